@@ -1,0 +1,280 @@
+// ctx3d — the command line: run | validate | inspect | plugins | dot.
+#include <algorithm>
+#include <cstring>
+#include <tuple>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ctx3d/kernel/graph.hpp"
+#include "ctx3d/kernel/registry.hpp"
+#include "ctx3d/kernel/run.hpp"
+#include "ctx3d/kernel/util.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+const char* kUsage =
+    "usage: ctx3d COMMAND [options]\n"
+    "\n"
+    "commands:\n"
+    "  run GRAPH        validate, then run a graph; prints where the results are\n"
+    "  validate GRAPH   check a graph and report every error with file and line\n"
+    "  inspect STAGE    a stage's ports and parameters (types, defaults, units, docs)\n"
+    "  plugins          every stage with its library and version, and load problems\n"
+    "  dot GRAPH        the graph in Graphviz format\n"
+    "\n"
+    "'ctx3d COMMAND --help' describes each command.\n";
+
+const std::map<std::string, std::string> kHelp = {
+    {"run",
+     "usage: ctx3d run GRAPH [options]\n"
+     "  --out DIR          run folder (default: runs/<graph name>); written as DIR.incomplete\n"
+     "                     and renamed when the run succeeds (DIR.failed when it does not)\n"
+     "  --set NAME=VALUE   set a graph variable; --set NODE.PARAM=VALUE sets a parameter\n"
+     "  --jobs N           worker threads (default: all cores); results do not depend on it\n"
+     "  --seed N           the graph seed (default: the graph's seed attribute, or 0)\n"
+     "  --cache DIR        node-output cache (default: $CTX3D_CACHE or ~/.cache/ctx3d)\n"
+     "  --no-cache         compute every node, store nothing\n"
+     "  --explain          say for each node whether it would run or be reused, and why; run nothing\n"
+     "  --plugin-path P    load plugins from P too (a folder or a file; also $CTX3D_PLUGIN_PATH)\n"
+     "  --progress / --no-progress   force progress bars on or off\n"},
+    {"validate",
+     "usage: ctx3d validate GRAPH [--set NAME=VALUE]... [--plugin-path P]\n"
+     "  Checks the graph and its includes against the loaded stages; reports every error\n"
+     "  as FILE:LINE: error: ...; exits 1 when the graph is invalid.\n"},
+    {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P]\n  Prints the stage's ports and parameters.\n"},
+    {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, and libraries that failed to load.\n"},
+    {"dot", "usage: ctx3d dot GRAPH [-o FILE] [--set NAME=VALUE]...\n  Writes the graph in Graphviz format (stdout by default).\n"},
+};
+
+struct Args {
+  std::string command, target, out, cache, dot_out;
+  Overrides ov;
+  std::vector<std::string> plugin_paths;
+  int jobs = 0;
+  long long seed = -1;
+  bool no_cache = false, explain = false, help = false;
+  int progress = -1;
+  std::vector<std::string> errors;
+};
+
+Args parse_args(int argc, char** argv) {
+  Args a;
+  std::vector<std::string> pos;
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    auto value = [&](const char* what) -> std::string {
+      if (i + 1 >= argc) {
+        a.errors.push_back(s + " needs " + what);
+        return "";
+      }
+      return argv[++i];
+    };
+    if (s == "--help" || s == "-h") a.help = true;
+    else if (s == "--out" || s == "-o") (a.command == "dot" ? a.dot_out : a.out) = value("a folder");
+    else if (s == "--cache") a.cache = value("a folder");
+    else if (s == "--no-cache") a.no_cache = true;
+    else if (s == "--explain") a.explain = true;
+    else if (s == "--progress") a.progress = 1;
+    else if (s == "--no-progress") a.progress = 0;
+    else if (s == "--plugin-path") a.plugin_paths.push_back(value("a path"));
+    else if (s == "--jobs" || s == "-j") {
+      auto v = value("a number");
+      try { a.jobs = std::stoi(v); } catch (...) { a.errors.push_back("--jobs needs a number, got '" + v + "'"); }
+      if (a.jobs < 1) a.errors.push_back("--jobs must be at least 1");
+    } else if (s == "--seed") {
+      auto v = value("a number");
+      try { a.seed = std::stoll(v); } catch (...) { a.errors.push_back("--seed needs a number, got '" + v + "'"); }
+    } else if (s == "--set") {
+      auto v = value("NAME=VALUE");
+      auto eq = v.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        a.errors.push_back("--set needs NAME=VALUE, got '" + v + "'");
+        continue;
+      }
+      auto name = v.substr(0, eq), val = v.substr(eq + 1);
+      if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
+      else a.ov.vars[name] = val;
+    } else if (s.size() > 1 && s[0] == '-') {
+      a.errors.push_back("unknown option '" + s + "'" +
+                         did_you_mean(s, {"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain",
+                                          "--plugin-path", "--progress", "--no-progress", "--help"}));
+    } else if (a.command.empty()) {
+      a.command = s;
+    } else {
+      pos.push_back(s);
+    }
+  }
+  if (!pos.empty()) a.target = pos[0];
+  if (pos.size() > 1) a.errors.push_back("unexpected argument '" + pos[1] + "'");
+  return a;
+}
+
+void load_plugins(Registry& reg, const Args& a) {
+  reg.load_default();
+  for (auto& p : a.plugin_paths) reg.load_path(p);
+}
+
+void print_problems(const Registry& reg) {
+  for (auto& p : reg.problems()) std::cerr << p.file << ": warning: plugin not loaded: " << p.message << "\n";
+}
+
+// Parse and plan; prints diagnostics. Returns false on any error.
+bool make_plan(const Args& a, const Registry& reg, Plan& plan) {
+  std::vector<Diagnostic> diags;
+  auto doc = parse_graph(a.target, a.ov, diags);
+  if (a.seed >= 0) doc.seed = static_cast<uint64_t>(a.seed);
+  bool parsed = std::none_of(diags.begin(), diags.end(), [](const Diagnostic& d) { return !d.warning; });
+  bool ok = build_plan(doc, reg, a.ov, plan, diags) && parsed;
+  std::stable_sort(diags.begin(), diags.end(), [](const Diagnostic& x, const Diagnostic& y) {
+    return std::tie(x.loc.file, x.loc.line) < std::tie(y.loc.file, y.loc.line);
+  });
+  for (auto& d : diags) std::cerr << d.str() << "\n";
+  std::size_t errors = 0;
+  for (auto& d : diags) errors += !d.warning;
+  if (!ok) {
+    print_problems(reg);
+    std::cerr << a.target << ": " << errors << " error" << (errors == 1 ? "" : "s") << "; nothing was run\n";
+  }
+  return ok;
+}
+
+std::string param_line(const ParamSpec& p) {
+  std::ostringstream ss;
+  ss << "  " << p.name << " : " << to_string(p.type);
+  if (p.type == ParamType::List) ss << " of " << to_string(p.element);
+  if (p.type == ParamType::Enum) ss << " {" << join(p.choices, ", ") << "}";
+  ss << "  default " << (p.def ? (p.def->empty() ? "\"\"" : *p.def) : "(required)");
+  if (!p.unit.empty()) ss << "  unit " << p.unit;
+  if (p.min || p.max)
+    ss << "  range [" << (p.min ? Param::format_number(*p.min) : "-inf") << ", "
+       << (p.max ? Param::format_number(*p.max) : "inf") << "]";
+  if (!p.doc.empty()) ss << "\n      " << p.doc;
+  return ss.str();
+}
+
+int cmd_inspect(const Args& a, const Registry& reg) {
+  const StageInfo* s = reg.find(a.target);
+  if (!s) {
+    std::cerr << "ctx3d: unknown stage '" << a.target << "'" << did_you_mean(a.target, reg.stage_names()) << "\n";
+    print_problems(reg);
+    return 1;
+  }
+  auto& sp = s->spec;
+  std::cout << sp.name << " (version " << sp.version << ", plugin " << s->plugin->name << " " << s->plugin->version
+            << ")\n  " << sp.doc << "\n  library: " << s->plugin->file << "\n";
+  if (!sp.cacheable) std::cout << "  not cacheable\n";
+  std::cout << "\ninputs:\n";
+  if (sp.inputs.empty()) std::cout << "  (none: a source)\n";
+  for (auto& p : sp.inputs)
+    std::cout << "  " << p.name << " : " << p.type << (p.gather ? "  [gathers every scene]" : "  [per scene]")
+              << (p.optional ? "  (optional)" : "") << "\n      " << p.doc << "\n";
+  std::cout << "\noutputs:\n";
+  for (auto& p : sp.outputs)
+    std::cout << "  " << p.name << " : " << p.type << (p.many ? "  [one per scene]" : "") << (p.optional ? "  (optional)" : "")
+              << "\n      " << p.doc << "\n";
+  std::cout << "\nparameters:\n";
+  if (sp.params.empty()) std::cout << "  (none)\n";
+  for (auto& p : sp.params) std::cout << param_line(p) << "\n";
+  return 0;
+}
+
+int cmd_plugins(const Registry& reg) {
+  std::size_t w = 5;
+  for (auto& n : reg.stage_names()) w = std::max(w, n.size());
+  std::cout << std::string("stage") + std::string(w - 5 + 2, ' ') << "plugin (version)  library\n";
+  for (auto& n : reg.stage_names()) {
+    auto* s = reg.find(n);
+    std::cout << n << std::string(w - n.size() + 2, ' ') << s->plugin->name << " (" << s->plugin->version << ")  "
+              << s->plugin->file << "\n";
+  }
+  if (reg.stage_names().empty()) std::cout << "(no stages loaded; plugin folder: " << default_plugin_dir() << ")\n";
+  for (auto& p : reg.problems()) std::cout << "not loaded: " << p.file << ": " << p.message << "\n";
+  return 0;
+}
+
+std::string command_line(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a = parse_args(argc, argv);
+  if (a.command.empty() || a.command == "help") {
+    std::cout << kUsage;
+    return a.help || a.command == "help" ? 0 : 2;
+  }
+  if (a.command == "--version" || a.command == "version") {
+    std::cout << "ctx3d " << CTX3D_VERSION << "\n" << kernel_fingerprint() << "\n";
+    return 0;
+  }
+  auto h = kHelp.find(a.command);
+  if (h == kHelp.end()) {
+    std::vector<std::string> cmds;
+    for (auto& kv : kHelp) cmds.push_back(kv.first);
+    std::cerr << "ctx3d: unknown command '" << a.command << "'" << did_you_mean(a.command, cmds) << "\n" << kUsage;
+    return 2;
+  }
+  if (a.help) {
+    std::cout << h->second;
+    return 0;
+  }
+  if (!a.errors.empty()) {
+    for (auto& e : a.errors) std::cerr << "ctx3d: " << e << "\n";
+    std::cerr << h->second;
+    return 2;
+  }
+  Registry reg;
+  load_plugins(reg, a);
+  if (a.command == "plugins") return cmd_plugins(reg);
+  if (a.target.empty()) {
+    std::cerr << h->second;
+    return 2;
+  }
+  if (a.command == "inspect") return cmd_inspect(a, reg);
+
+  Plan plan;
+  if (!make_plan(a, reg, plan)) return 1;
+  if (a.command == "validate") {
+    std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
+    return 0;
+  }
+  if (a.command == "dot") {
+    auto dot = to_dot(plan);
+    if (a.dot_out.empty()) {
+      std::cout << dot;
+    } else {
+      write_file_atomic(a.dot_out, dot);
+      std::cout << a.dot_out << "\n";
+    }
+    return 0;
+  }
+  // run
+  RunOptions opt;
+  opt.out_dir = a.out.empty() ? "runs/" + plan.doc.name : a.out;
+  opt.jobs = a.jobs;
+  opt.cache_dir = a.cache;
+  opt.use_cache = !a.no_cache;
+  opt.progress = a.progress;
+  opt.command_line = command_line(argc, argv);
+  opt.overrides = a.ov;
+  if (a.explain) {
+    for (auto& line : explain_plan(plan, opt)) std::cout << line << "\n";
+    return 0;
+  }
+  auto res = run_plan(plan, opt);
+  if (!res.ok) {
+    std::cerr << "ctx3d: run failed: " << res.error << "\n";
+    return 1;
+  }
+  std::cout << "results: " << res.out_dir << "\n";
+  return 0;
+}

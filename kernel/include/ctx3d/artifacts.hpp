@@ -1,0 +1,167 @@
+// ctx3d — the shared artifact types that travel between stages.
+//
+// Each type has a stable port-type name (kType), a binary save() and a static load(),
+// and is implemented once in the kernel library so its vtable never lives in a plugin.
+// Plain arrays (std::array) hold poses: fixed-size Eigen members would tie the layout
+// to the alignment flags each library was built with.
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "ctx3d/data.hpp"
+
+namespace ctx3d {
+
+using Cloud = pcl::PointCloud<pcl::PointXYZRGBL>;
+using Mat4 = std::array<float, 16>;  // row-major 4x4
+CTX3D_API Mat4 identity4();
+
+// One scanned place: points with per-point class labels (0 = none).
+struct CTX3D_API Scene : Data {
+  static constexpr const char* kType = "scene";
+  std::string id;                        // unique within a run (the map key)
+  std::string source;                    // file it came from
+  std::string room_type;                 // place category, "" when unknown
+  Cloud::Ptr cloud{new Cloud};
+  Mat4 pose = identity4();               // current frame -> sensor frame it was read in
+  bool world_frame = false;              // z up, floor at z = 0, metres
+  std::array<float, 3> sensor_origin{{0, 0, 0}};  // sensor position in the current frame
+  std::map<uint32_t, std::string> classes;        // label id -> class name
+  std::map<std::string, std::string> info;        // free-form provenance (pose source, ...)
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Scene> load(std::istream& in);
+  // Label ids whose class name equals name (mOSD objects share one name).
+  std::vector<uint32_t> labels_of(const std::string& name) const;
+};
+
+// Per-point surface normals, index-aligned with a Scene's cloud.
+struct CTX3D_API Normals : Data {
+  static constexpr const char* kType = "normals";
+  std::string scene_id;
+  pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
+  std::size_t invalid = 0;  // points whose normal could not be estimated (NaN kept here only)
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Normals> load(std::istream& in);
+};
+
+// Candidate object positions (the thesis's TFP cloud), optionally labelled.
+struct CTX3D_API Candidates : Data {
+  static constexpr const char* kType = "candidates";
+  std::string scene_id;
+  std::vector<std::array<float, 3>> points;
+  std::vector<int8_t> label;  // +1 positive, -1 negative, empty when unlabelled
+  float step = 0;             // lattice step, metres
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Candidates> load(std::istream& in);
+};
+
+// A named slice of the feature vector ("height", "vfh_shape", ...).
+struct FeatureBlock {
+  std::string name;
+  uint32_t offset = 0;
+  uint32_t width = 0;
+};
+
+// Feature matrix (row-major, rows x dim) with labels and provenance per row.
+struct CTX3D_API Samples : Data {
+  static constexpr const char* kType = "samples";
+  uint32_t dim = 0;
+  std::vector<float> x;
+  std::vector<int8_t> y;             // +1 / -1, 0 when unknown
+  std::vector<uint32_t> scene;       // index into scene_ids
+  std::vector<uint32_t> qpoint;      // QPoint index within its scene
+  std::vector<uint32_t> candidate;   // OPoint (candidate) index within its scene
+  std::vector<FeatureBlock> blocks;
+  std::vector<std::string> scene_ids;
+
+  std::size_t rows() const { return dim ? x.size() / dim : 0; }
+  const float* row(std::size_t i) const { return x.data() + i * dim; }
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Samples> load(std::istream& in);
+};
+
+// A trained model: an opaque, self-describing payload owned by the stage that made it.
+struct CTX3D_API Model : Data {
+  static constexpr const char* kType = "model";
+  std::string format;   // e.g. "ctx3d-svm/1"
+  std::string payload;  // bytes in that format
+  std::map<std::string, std::string> meta;
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Model> load(std::istream& in);
+};
+
+// Per-candidate probabilities of being the context of one object class.
+struct CTX3D_API Probabilities : Data {
+  static constexpr const char* kType = "probabilities";
+  std::string scene_id;
+  std::string object_class;
+  std::vector<float> p;        // one per candidate
+  std::vector<int8_t> label;   // copied from the candidates when known
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Probabilities> load(std::istream& in);
+};
+
+// A small table of text cells (results, curves); written as CSV.
+struct CTX3D_API Table : Data {
+  static constexpr const char* kType = "table";
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Table> load(std::istream& in);
+  std::string to_csv() const;
+};
+
+// Named numbers (E(5%), AUROC, ...), in insertion order.
+struct CTX3D_API Metrics : Data {
+  static constexpr const char* kType = "metrics";
+  std::vector<std::pair<std::string, double>> values;
+
+  void set(const std::string& k, double v);
+  double at(const std::string& k) const;  // throws when missing
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Metrics> load(std::istream& in);
+};
+
+// One number; the smallest type, used by examples and the kernel's tests.
+struct CTX3D_API Scalar : Data {
+  static constexpr const char* kType = "scalar";
+  double value = 0;
+  Scalar() = default;
+  explicit Scalar(double v) : value(v) {}
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Scalar> load(std::istream& in);
+};
+
+}  // namespace ctx3d

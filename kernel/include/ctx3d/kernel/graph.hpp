@@ -1,0 +1,103 @@
+// ctx3d kernel — graph files: parsing, variables, includes, validation, planning.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "ctx3d/kernel/registry.hpp"
+
+namespace ctx3d {
+
+struct SrcLoc {
+  std::string file;
+  int line = 0;
+};
+
+struct CTX3D_API Diagnostic {
+  SrcLoc loc;
+  std::string message;
+  bool warning = false;
+  std::string str() const;  // "file:line: error: message"
+};
+
+struct ParamSetting {
+  std::string name, value;
+  SrcLoc loc;
+};
+
+struct InputWire {
+  std::string port;
+  std::string from_node, from_port;
+  SrcLoc loc;
+};
+
+struct NodeDecl {
+  std::string id, stage;
+  SrcLoc loc;
+  std::vector<ParamSetting> params;
+  std::vector<InputWire> inputs;
+};
+
+// A sweep axis: one node parameter and the values it takes (the variants are the product).
+struct SweepAxis {
+  std::string node, param;
+  std::vector<std::string> values;
+  SrcLoc loc;
+};
+
+struct GraphDoc {
+  std::string file;  // the top-level graph file
+  std::string name;
+  uint64_t seed = 0;
+  std::map<std::string, std::string> vars;         // after --set overrides
+  std::vector<NodeDecl> nodes;
+  std::vector<SweepAxis> sweep;
+  std::vector<std::pair<std::string, std::string>> sources;  // every file read: path, text
+};
+
+// Overrides from --set: "name=value" sets a variable, "node.param=value" a parameter.
+struct Overrides {
+  std::map<std::string, std::string> vars;
+  std::vector<std::pair<std::string, std::string>> params;  // "node.param", value
+};
+
+// Parse a graph file and its includes; every problem goes to diags (never thrown).
+CTX3D_API GraphDoc parse_graph(const std::string& file, const Overrides& ov, std::vector<Diagnostic>& diags);
+
+struct PlanWire {
+  std::size_t node;  // index into Plan::nodes
+  std::string port;
+};
+
+struct PlanNode {
+  NodeDecl decl;
+  const StageInfo* stage = nullptr;
+  std::map<std::string, ParamValue> params;             // every parameter, defaults included
+  std::map<std::string, std::vector<PlanWire>> inputs;  // port -> sources
+};
+
+struct CTX3D_API Plan {
+  GraphDoc doc;
+  std::vector<PlanNode> nodes;
+  std::vector<std::size_t> order;  // a topological order
+  std::size_t index_of(const std::string& id) const;  // npos when absent
+};
+
+// Check the whole graph against the registry. Returns true when there are no errors.
+CTX3D_API bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, Plan& plan,
+                          std::vector<Diagnostic>& diags);
+
+// Parse and check one parameter value. Empty error means ok.
+CTX3D_API ParamValue parse_param_value(const ParamSpec& spec, const std::string& text, std::string& error);
+
+CTX3D_API std::string to_dot(const Plan& plan);
+
+// The plan with each sweep variant's parameters applied (one plan when there is no sweep).
+struct Variant {
+  std::string name;                                   // "v03"
+  std::vector<std::pair<std::string, std::string>> settings;  // "node.param" -> value
+};
+CTX3D_API std::vector<Variant> sweep_variants(const GraphDoc& doc);
+
+}  // namespace ctx3d

@@ -1,0 +1,39 @@
+// ctx3d kernel — running a validated plan: scheduling, per-scene mapping, caching,
+// the run folder and its manifest.
+#pragma once
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "ctx3d/kernel/graph.hpp"
+
+namespace ctx3d {
+
+struct RunOptions {
+  std::string out_dir = "ctx3d-run";
+  int jobs = 0;                 // 0: all cores
+  std::string cache_dir;        // "" : default (CTX3D_CACHE or ~/.cache/ctx3d)
+  bool use_cache = true;
+  int progress = -1;            // -1 auto (bars on a terminal), 0 plain lines, 1 bars
+  std::ostream* log = nullptr;  // where messages go (default std::cerr)
+  std::string command_line;     // recorded in the manifest
+  Overrides overrides;          // recorded in the manifest
+};
+
+struct RunResult {
+  bool ok = false;
+  std::string error;    // first failure: node, stage, scene and message
+  std::string out_dir;  // where the results are (or the .failed folder)
+  std::vector<std::string> ran, reused;  // node ids
+};
+
+CTX3D_API RunResult run_plan(const Plan& plan, const RunOptions& opt);
+
+// For each node in order: whether it would run or be reused, and why.
+CTX3D_API std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt);
+
+CTX3D_API std::string default_cache_dir();
+CTX3D_API int default_jobs();
+
+}  // namespace ctx3d

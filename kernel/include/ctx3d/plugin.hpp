@@ -1,0 +1,80 @@
+// ctx3d — the plugin manifest. A plugin library ends with one line:
+//
+//     CTX3D_PLUGIN("my_plugin", "1.0", MyStage, MyOtherStage)
+//
+// which exports the single symbol the kernel looks for. The manifest's first fields are
+// plain C and frozen across ABI versions, so the kernel can read the ABI version and the
+// build fingerprint of any library before it touches a C++ object from it.
+#pragma once
+
+#include <cstdint>
+
+#include <Eigen/Core>
+#include <boost/config.hpp>
+#include <boost/version.hpp>
+#include <pcl/pcl_config.h>
+
+#include "ctx3d/stage.hpp"
+
+// Bump when anything in kernel/include/ctx3d changes layout or virtual interface.
+#define CTX3D_ABI_VERSION 1u
+
+#define CTX3D_STR2(x) #x
+#define CTX3D_STR(x) CTX3D_STR2(x)
+
+// Everything that must agree between the kernel and a plugin for C++ objects to cross.
+#define CTX3D_BUILD_FINGERPRINT                                                       \
+  "compiler=gcc-" CTX3D_STR(__GNUC__) "." CTX3D_STR(__GNUC_MINOR__)                   \
+  ";cxx11abi=" CTX3D_STR(_GLIBCXX_USE_CXX11_ABI)                                       \
+  ";eigen=" CTX3D_STR(EIGEN_WORLD_VERSION) "." CTX3D_STR(EIGEN_MAJOR_VERSION) "." CTX3D_STR(EIGEN_MINOR_VERSION) \
+  ";eigen_align=" CTX3D_STR(EIGEN_MAX_STATIC_ALIGN_BYTES)                              \
+  ";pcl=" PCL_VERSION_PRETTY ";boost=" BOOST_LIB_VERSION
+
+namespace ctx3d {
+
+struct StageEntry {
+  StageSpec (*spec)();
+  Stage* (*create)();
+  void (*destroy)(Stage*);
+};
+
+extern "C" {
+struct PluginManifest {
+  uint32_t magic;  // kManifestMagic
+  uint32_t abi_version;
+  const char* fingerprint;
+  const char* plugin_name;
+  const char* plugin_version;
+  uint32_t n_stages;
+  const StageEntry* stages;
+};
+}
+constexpr uint32_t kManifestMagic = 0x43334450u;  // "C3DP"
+constexpr const char* kManifestSymbol = "ctx3d_plugin_manifest";
+
+namespace detail {
+template <class S>
+StageSpec spec_of() { return S::spec(); }
+template <class S>
+Stage* create_of() { return new S(); }
+template <class S>
+void destroy_of(Stage* s) { delete s; }
+template <class... S>
+struct StageTable {
+  static constexpr StageEntry entries[sizeof...(S)] = {{&spec_of<S>, &create_of<S>, &destroy_of<S>}...};
+};
+}  // namespace detail
+}  // namespace ctx3d
+
+#ifndef CTX3D_PLUGIN_ABI
+#define CTX3D_PLUGIN_ABI CTX3D_ABI_VERSION  // tests override this to build a mismatching plugin
+#endif
+
+#define CTX3D_PLUGIN(NAME, VERSION, ...)                                                      \
+  extern "C" BOOST_SYMBOL_EXPORT const ::ctx3d::PluginManifest* ctx3d_plugin_manifest() {     \
+    using table = ::ctx3d::detail::StageTable<__VA_ARGS__>;                                    \
+    static const ::ctx3d::PluginManifest m{                                                    \
+        ::ctx3d::kManifestMagic, CTX3D_PLUGIN_ABI, CTX3D_BUILD_FINGERPRINT, NAME, VERSION,     \
+        static_cast<uint32_t>(sizeof(table::entries) / sizeof(table::entries[0])), table::entries}; \
+    return &m;                                                                                 \
+  }

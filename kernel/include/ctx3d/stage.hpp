@@ -1,0 +1,237 @@
+// ctx3d — what a stage author writes against.
+//
+// A stage is a class with a static spec() (its ports and parameters) and a run(Context&).
+// The kernel validates graphs against specs, maps per-scene stages over every scene in
+// parallel, and hands each run a Context with its inputs, parameters and outputs.
+// A fresh stage object is made for every run, so a stage needs no locking.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "ctx3d/data.hpp"
+
+namespace ctx3d {
+
+// ---- parameters --------------------------------------------------------------------
+enum class ParamType { Int, Float, Bool, String, Path, Enum, List };
+CTX3D_API const char* to_string(ParamType t);
+
+struct ParamSpec {
+  std::string name;
+  ParamType type = ParamType::String;
+  std::optional<std::string> def;  // no default: the graph must set it
+  std::string unit;                // "m", "deg", "1", ... ("" when not a quantity)
+  std::optional<double> min, max;  // inclusive range for Int/Float (and List elements)
+  std::vector<std::string> choices;  // Enum values
+  ParamType element = ParamType::String;  // List element type (Int, Float or String)
+  std::string doc;
+
+  // Builders read like a declaration: Param::Float("radius", 0.03).unit("m").range(0, 1).doc("...")
+  ParamSpec& with_unit(std::string u) { unit = std::move(u); return *this; }
+  ParamSpec& range(double lo, double hi) { min = lo; max = hi; return *this; }
+  ParamSpec& at_least(double lo) { min = lo; return *this; }
+  ParamSpec& describe(std::string d) { doc = std::move(d); return *this; }
+  ParamSpec& required() { def.reset(); return *this; }
+};
+
+namespace Param {
+CTX3D_API std::string format_number(double v);
+inline ParamSpec make(std::string n, ParamType t, std::optional<std::string> d) {
+  ParamSpec p;
+  p.name = std::move(n);
+  p.type = t;
+  p.def = std::move(d);
+  return p;
+}
+inline ParamSpec Int(std::string n, long long d) { return make(std::move(n), ParamType::Int, std::to_string(d)); }
+inline ParamSpec Float(std::string n, double d) { return make(std::move(n), ParamType::Float, format_number(d)); }
+inline ParamSpec Bool(std::string n, bool d) { return make(std::move(n), ParamType::Bool, d ? "true" : "false"); }
+inline ParamSpec String(std::string n, std::string d) { return make(std::move(n), ParamType::String, std::move(d)); }
+inline ParamSpec Path(std::string n, std::string d) { return make(std::move(n), ParamType::Path, std::move(d)); }
+inline ParamSpec Enum(std::string n, std::string d, std::vector<std::string> choices) {
+  auto p = make(std::move(n), ParamType::Enum, std::move(d));
+  p.choices = std::move(choices);
+  return p;
+}
+inline ParamSpec List(std::string n, std::string d, ParamType element = ParamType::String) {
+  auto p = make(std::move(n), ParamType::List, std::move(d));
+  p.element = element;
+  return p;
+}
+}  // namespace Param
+
+// A validated parameter value. The canonical text is what the cache key and manifest use.
+class ParamValue {
+ public:
+  using Variant = std::variant<long long, double, bool, std::string, std::vector<std::string>>;
+  ParamValue() = default;
+  ParamValue(std::string text, Variant v) : text_(std::move(text)), v_(std::move(v)) {}
+  const std::string& text() const { return text_; }
+  const Variant& variant() const { return v_; }
+
+  template <class T>
+  T as() const;
+
+ private:
+  std::string text_;
+  Variant v_;
+};
+
+template <>
+inline long long ParamValue::as<long long>() const { return std::get<long long>(v_); }
+template <>
+inline int ParamValue::as<int>() const { return static_cast<int>(std::get<long long>(v_)); }
+template <>
+inline std::size_t ParamValue::as<std::size_t>() const { return static_cast<std::size_t>(std::get<long long>(v_)); }
+template <>
+inline double ParamValue::as<double>() const {
+  if (auto* i = std::get_if<long long>(&v_)) return static_cast<double>(*i);
+  return std::get<double>(v_);
+}
+template <>
+inline float ParamValue::as<float>() const { return static_cast<float>(as<double>()); }
+template <>
+inline bool ParamValue::as<bool>() const { return std::get<bool>(v_); }
+template <>
+inline std::string ParamValue::as<std::string>() const { return std::get<std::string>(v_); }
+template <>
+inline std::vector<std::string> ParamValue::as<std::vector<std::string>>() const {
+  return std::get<std::vector<std::string>>(v_);
+}
+template <>
+inline std::vector<double> ParamValue::as<std::vector<double>>() const {
+  std::vector<double> out;
+  for (auto& s : std::get<std::vector<std::string>>(v_)) out.push_back(std::stod(s));
+  return out;
+}
+
+// ---- ports -------------------------------------------------------------------------
+struct PortSpec {
+  std::string name;
+  std::string type;  // a port-type name, or "any" (inputs only: accepts every type)
+  std::string doc;
+  bool optional = false;  // input may stay unconnected / output may stay empty
+  bool gather = false;    // input: receive every scene's value at once (no mapping)
+  bool many = false;      // output: the stage emits one value per key (a scene source)
+};
+
+// ---- the stage's declaration --------------------------------------------------------
+struct StageSpec {
+  std::string name;
+  std::string doc;
+  std::string version = "1";  // bump when outputs change for the same inputs (cache key)
+  std::vector<PortSpec> inputs, outputs;
+  std::vector<ParamSpec> params;
+  bool cacheable = true;  // false for stages with side effects beyond their outputs
+
+  StageSpec() = default;
+  StageSpec(std::string n, std::string d) : name(std::move(n)), doc(std::move(d)) {}
+  StageSpec& input(std::string n, std::string type, std::string d) {
+    inputs.push_back({std::move(n), std::move(type), std::move(d)});
+    return *this;
+  }
+  StageSpec& optional_input(std::string n, std::string type, std::string d) {
+    input(std::move(n), std::move(type), std::move(d)).inputs.back().optional = true;
+    return *this;
+  }
+  StageSpec& gather_input(std::string n, std::string type, std::string d) {
+    input(std::move(n), std::move(type), std::move(d)).inputs.back().gather = true;
+    return *this;
+  }
+  StageSpec& output(std::string n, std::string type, std::string d) {
+    outputs.push_back({std::move(n), std::move(type), std::move(d)});
+    return *this;
+  }
+  StageSpec& many_output(std::string n, std::string type, std::string d) {
+    output(std::move(n), std::move(type), std::move(d)).outputs.back().many = true;
+    return *this;
+  }
+  StageSpec& param(ParamSpec p) {
+    params.push_back(std::move(p));
+    return *this;
+  }
+  StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
+  StageSpec& not_cacheable() { cacheable = false; return *this; }
+};
+
+// Thrown by Context::progress() when the run is being stopped (another node failed).
+struct CTX3D_API Cancelled : std::exception {
+  const char* what() const noexcept override { return "cancelled"; }
+};
+
+// ---- what a running stage sees -------------------------------------------------------
+class CTX3D_API Context {
+ public:
+  virtual ~Context();
+
+  // Identity of this run: node id, and the scene key when mapped ("" otherwise).
+  virtual const std::string& node_id() const = 0;
+  virtual const std::string& key() const = 0;
+  // Deterministic seed per (graph seed, node, key): independent of --jobs.
+  virtual uint64_t seed() const = 0;
+  // Threads this stage may use for its own parallel loops.
+  virtual int threads() const = 0;
+
+  // Inputs. input_data: the value for this run (null if an optional input is unconnected).
+  virtual DataPtr input_data(const std::string& port) const = 0;
+  // Gather inputs: every value with its key, in upstream order.
+  virtual std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string& port) const = 0;
+  virtual bool connected(const std::string& port) const = 0;
+  virtual const ParamValue& param(const std::string& name) const = 0;
+
+  // Outputs. output(): the value of this run; emit(): one value per key (many-outputs).
+  virtual void output(const std::string& port, DataPtr value) = 0;
+  virtual void emit(const std::string& port, const std::string& key, DataPtr value) = 0;
+  // A file for the run folder: write to the returned (temporary) path; the kernel
+  // renames it to `relative` only when the run succeeds.
+  virtual std::string output_file(const std::string& relative) = 0;
+  // Declare a file this run reads: it is hashed into the manifest and the cache
+  // re-checks it before reusing this node's results.
+  virtual void read_file(const std::string& path) = 0;
+
+  // Reporting. progress() throws Cancelled when the run is being stopped.
+  virtual void progress(double done, double total) = 0;
+  virtual void log(const std::string& message) = 0;
+  virtual void warn(const std::string& message) = 0;
+  virtual void metric(const std::string& name, double value) = 0;
+  virtual void info(const std::string& name, const std::string& value) = 0;
+
+  // Typed conveniences.
+  template <class T>
+  T get(const std::string& name) const { return param(name).as<T>(); }
+
+  template <class T>
+  std::shared_ptr<const T> input(const std::string& port) const {
+    auto d = input_data(port);
+    if (!d) return nullptr;
+    auto t = data_cast<T>(d);
+    if (!t)
+      throw Error("input '" + port + "' holds a '" + d->type_name() + "', expected '" + T::kType + "'");
+    return t;
+  }
+  template <class T>
+  std::vector<std::pair<std::string, std::shared_ptr<const T>>> gather(const std::string& port) const {
+    std::vector<std::pair<std::string, std::shared_ptr<const T>>> out;
+    for (auto& kv : gather_data(port)) {
+      auto t = data_cast<T>(kv.second);
+      if (!t)
+        throw Error("input '" + port + "' holds a '" + kv.second->type_name() + "', expected '" + T::kType + "'");
+      out.emplace_back(kv.first, t);
+    }
+    return out;
+  }
+};
+
+class CTX3D_API Stage {
+ public:
+  virtual ~Stage();
+  virtual void run(Context& ctx) = 0;
+};
+
+}  // namespace ctx3d

@@ -1,0 +1,695 @@
+// Graph files. Parsing collects every problem with its file and line instead of stopping
+// at the first, so a user fixes a graph in one pass.
+#include "ctx3d/kernel/graph.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <set>
+#include <sstream>
+
+#include <boost/graph/adjacency_list.hpp>
+#include <boost/graph/strong_components.hpp>
+#include <boost/graph/topological_sort.hpp>
+#include <tinyxml2.h>
+
+#include "ctx3d/kernel/util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace ctx3d {
+
+std::string Diagnostic::str() const {
+  std::string s = loc.file;
+  if (loc.line > 0) s += ":" + std::to_string(loc.line);
+  return s + (warning ? ": warning: " : ": error: ") + message;
+}
+
+const char* to_string(ParamType t) {
+  switch (t) {
+    case ParamType::Int: return "int";
+    case ParamType::Float: return "float";
+    case ParamType::Bool: return "bool";
+    case ParamType::String: return "string";
+    case ParamType::Path: return "path";
+    case ParamType::Enum: return "enum";
+    case ParamType::List: return "list";
+  }
+  return "?";
+}
+
+namespace Param {
+std::string format_number(double v) {
+  std::ostringstream ss;
+  ss.precision(15);
+  ss << v;
+  return ss.str();
+}
+}  // namespace Param
+
+std::size_t Plan::index_of(const std::string& id) const {
+  for (std::size_t k = 0; k < nodes.size(); ++k)
+    if (nodes[k].decl.id == id) return k;
+  return std::string::npos;
+}
+
+// ---- parsing -----------------------------------------------------------------------------
+namespace {
+
+using Scope = std::map<std::string, std::string>;
+
+struct Parser {
+  const Overrides& ov;
+  std::vector<Diagnostic>& diags;
+  GraphDoc& doc;
+  std::set<std::string> declared_vars;
+  std::vector<std::string> stack;  // include chain, for recursion detection
+
+  void error(const SrcLoc& loc, const std::string& msg) { diags.push_back({loc, msg, false}); }
+
+  // ${name} substitution; an undefined name is an error at this line.
+  std::string subst(const std::string& in, const Scope& scope, const SrcLoc& loc) {
+    std::string out;
+    for (std::size_t i = 0; i < in.size();) {
+      if (in[i] == '$' && i + 1 < in.size() && in[i + 1] == '{') {
+        auto end = in.find('}', i + 2);
+        if (end == std::string::npos) {
+          error(loc, "unterminated '${' in '" + in + "'");
+          return out + in.substr(i);
+        }
+        auto name = in.substr(i + 2, end - i - 2);
+        auto it = scope.find(name);
+        if (it == scope.end()) {
+          std::vector<std::string> names;
+          for (auto& kv : scope) names.push_back(kv.first);
+          error(loc, "undefined variable '${" + name + "}'" + did_you_mean(name, names));
+        } else {
+          out += it->second;
+        }
+        i = end + 1;
+      } else {
+        out += in[i++];
+      }
+    }
+    return out;
+  }
+
+  void check_attrs(const tinyxml2::XMLElement* e, const std::vector<std::string>& allowed, const SrcLoc& loc) {
+    for (auto* a = e->FirstAttribute(); a; a = a->Next()) {
+      if (std::find(allowed.begin(), allowed.end(), a->Name()) == allowed.end())
+        error(loc, std::string("unknown attribute '") + a->Name() + "' on <" + e->Name() + ">" +
+                       did_you_mean(a->Name(), allowed));
+    }
+  }
+
+  std::string attr(const tinyxml2::XMLElement* e, const char* name) {
+    const char* v = e->Attribute(name);
+    return v ? v : "";
+  }
+
+  // Parse one file into doc. `prefix` renames the file's node ids (include ... prefix="train.").
+  void parse_file(const std::string& path, Scope scope, const std::string& prefix, const SrcLoc& from, bool top) {
+    std::string abs = fs::absolute(path).lexically_normal().string();
+    if (std::find(stack.begin(), stack.end(), abs) != stack.end()) {
+      std::string chain;
+      for (auto& s : stack) chain += fs::path(s).filename().string() + " -> ";
+      error(from, "recursive include: " + chain + fs::path(abs).filename().string());
+      return;
+    }
+    std::string text;
+    try {
+      text = read_text_file(path);
+    } catch (const std::exception&) {
+      error(from.file.empty() ? SrcLoc{path, 0} : from,
+            top ? "cannot read graph file '" + path + "'" : "included graph '" + path + "' does not exist or cannot be read");
+      return;
+    }
+    doc.sources.emplace_back(abs, text);
+    tinyxml2::XMLDocument xml;
+    if (xml.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS) {
+      // tinyxml2's text reads "Error=NAME ErrorID=.. Line number=N: detail"; keep name and detail.
+      std::string detail = xml.ErrorStr();
+      auto colon = detail.find(": ");
+      detail = colon == std::string::npos ? "" : " (" + detail.substr(colon + 2) + ")";
+      error({path, xml.ErrorLineNum()}, std::string("malformed XML: ") + xml.ErrorName() + detail);
+      return;
+    }
+    auto* root = xml.RootElement();
+    if (!root || std::string(root->Name()) != "graph") {
+      error({path, root ? root->GetLineNum() : 1}, "the root element must be <graph>");
+      return;
+    }
+    stack.push_back(abs);
+    SrcLoc rloc{path, root->GetLineNum()};
+    check_attrs(root, {"name", "seed", "doc"}, rloc);
+    if (top) {
+      doc.name = attr(root, "name");
+      if (doc.name.empty()) doc.name = fs::path(path).stem().string();
+      if (auto* s = root->Attribute("seed")) {
+        char* end = nullptr;
+        errno = 0;
+        doc.seed = std::strtoull(s, &end, 10);
+        if (!*s || *end || errno) error(rloc, std::string("seed must be a non-negative integer, got '") + s + "'");
+      }
+    }
+    // Variables first, so they may be used anywhere in the file.
+    for (auto* e = root->FirstChildElement("var"); e; e = e->NextSiblingElement("var")) {
+      SrcLoc loc{path, e->GetLineNum()};
+      check_attrs(e, {"name", "value", "doc"}, loc);
+      auto name = attr(e, "name");
+      if (name.empty()) {
+        error(loc, "<var> needs a name");
+        continue;
+      }
+      declared_vars.insert(name);
+      if (top && ov.vars.count(name)) {
+        scope[name] = ov.vars.at(name);
+      } else if (!scope.count(name)) {
+        scope[name] = subst(attr(e, "value"), scope, loc);
+      }
+    }
+    if (top) doc.vars = scope;
+    const std::vector<std::string> kinds = {"var", "include", "node", "sweep"};
+    auto base_dir = fs::path(path).parent_path();
+    for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
+      SrcLoc loc{path, e->GetLineNum()};
+      std::string kind = e->Name();
+      if (kind == "var") continue;
+      if (kind == "include") {
+        check_attrs(e, {"file", "prefix"}, loc);
+        auto file = subst(attr(e, "file"), scope, loc);
+        if (file.empty()) {
+          error(loc, "<include> needs a file");
+          continue;
+        }
+        Scope sub = scope;
+        for (auto* v = e->FirstChildElement(); v; v = v->NextSiblingElement()) {
+          SrcLoc vl{path, v->GetLineNum()};
+          if (std::string(v->Name()) != "var") {
+            error(vl, std::string("unknown element <") + v->Name() + "> in <include> (only <var>)");
+            continue;
+          }
+          check_attrs(v, {"name", "value"}, vl);
+          sub[attr(v, "name")] = subst(attr(v, "value"), scope, vl);
+          declared_vars.insert(attr(v, "name"));
+        }
+        fs::path p = file;
+        if (p.is_relative()) p = base_dir / p;
+        parse_file(p.string(), sub, prefix + subst(attr(e, "prefix"), scope, loc), loc, false);
+      } else if (kind == "node") {
+        parse_node(e, scope, prefix, loc);
+      } else if (kind == "sweep") {
+        check_attrs(e, {}, loc);
+        for (auto* a = e->FirstChildElement(); a; a = a->NextSiblingElement()) {
+          SrcLoc al{path, a->GetLineNum()};
+          if (std::string(a->Name()) != "axis") {
+            error(al, std::string("unknown element <") + a->Name() + "> in <sweep> (only <axis>)");
+            continue;
+          }
+          check_attrs(a, {"param", "values"}, al);
+          auto target = subst(attr(a, "param"), scope, al);
+          auto dot = target.rfind('.');
+          if (dot == std::string::npos) {
+            error(al, "sweep axis param must be 'node.param', got '" + target + "'");
+            continue;
+          }
+          SweepAxis ax;
+          ax.node = prefix + target.substr(0, dot);
+          ax.param = target.substr(dot + 1);
+          for (auto& v : split(subst(attr(a, "values"), scope, al), ','))
+            if (!trim(v).empty()) ax.values.push_back(trim(v));
+          if (ax.values.empty()) error(al, "sweep axis '" + target + "' has no values");
+          ax.loc = al;
+          doc.sweep.push_back(ax);
+        }
+      } else {
+        error(loc, "unknown element <" + kind + ">" + did_you_mean(kind, kinds));
+      }
+    }
+    stack.pop_back();
+  }
+
+  void parse_node(const tinyxml2::XMLElement* e, const Scope& scope, const std::string& prefix, const SrcLoc& loc) {
+    check_attrs(e, {"id", "stage", "doc"}, loc);
+    NodeDecl n;
+    n.loc = loc;
+    n.id = subst(attr(e, "id"), scope, loc);
+    n.stage = subst(attr(e, "stage"), scope, loc);
+    if (n.id.empty()) error(loc, "<node> needs an id");
+    if (n.stage.empty()) error(loc, "<node> '" + n.id + "' needs a stage");
+    if (n.id.find_first_of(". ") != std::string::npos)
+      error(loc, "node id '" + n.id + "' may not contain '.' or spaces ('.' separates node and port)");
+    n.id = prefix + n.id;
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      SrcLoc cl{loc.file, c->GetLineNum()};
+      std::string kind = c->Name();
+      if (kind == "param") {
+        check_attrs(c, {"name", "value"}, cl);
+        ParamSetting p;
+        p.loc = cl;
+        p.name = attr(c, "name");
+        const char* v = c->Attribute("value");
+        p.value = subst(v ? v : (c->GetText() ? trim(c->GetText()) : ""), scope, cl);
+        if (p.name.empty()) error(cl, "<param> needs a name");
+        n.params.push_back(p);
+      } else if (kind == "input") {
+        check_attrs(c, {"port", "from"}, cl);
+        auto port = attr(c, "port");
+        auto from = subst(attr(c, "from"), scope, cl);
+        if (port.empty()) error(cl, "<input> needs a port");
+        // Several sources may feed one (gather) port: from="a.out b.out".
+        std::istringstream ss(from);
+        std::string one;
+        int count = 0;
+        while (ss >> one) {
+          ++count;
+          auto dot = one.rfind('.');
+          if (dot == std::string::npos || dot == 0 || dot + 1 == one.size()) {
+            error(cl, "input '" + port + "': from must be 'node.port', got '" + one + "'");
+            continue;
+          }
+          InputWire w;
+          w.port = port;
+          w.from_node = one.substr(0, dot);
+          w.from_port = one.substr(dot + 1);
+          w.loc = cl;
+          n.inputs.push_back(w);
+        }
+        if (!count) error(cl, "input '" + port + "' has no 'from'");
+      } else {
+        error(cl, "unknown element <" + kind + "> in <node>" + did_you_mean(kind, {"param", "input"}));
+      }
+    }
+    // Wires to nodes of the same included file get its prefix; resolved after parsing.
+    pending_prefix.push_back({doc.nodes.size(), prefix});
+    doc.nodes.push_back(std::move(n));
+  }
+  std::vector<std::pair<std::size_t, std::string>> pending_prefix;
+
+  void resolve_prefixes() {
+    std::set<std::string> ids;
+    for (auto& n : doc.nodes) ids.insert(n.id);
+    for (auto& pp : pending_prefix) {
+      if (pp.second.empty()) continue;
+      for (auto& w : doc.nodes[pp.first].inputs)
+        if (ids.count(pp.second + w.from_node)) w.from_node = pp.second + w.from_node;
+    }
+  }
+};
+
+}  // namespace
+
+GraphDoc parse_graph(const std::string& file, const Overrides& ov, std::vector<Diagnostic>& diags) {
+  GraphDoc doc;
+  doc.file = file;
+  Parser p{ov, diags, doc, {}, {}, {}};
+  p.parse_file(file, Scope{}, "", SrcLoc{}, true);
+  p.resolve_prefixes();
+  std::vector<std::string> declared(p.declared_vars.begin(), p.declared_vars.end());
+  for (auto& kv : ov.vars)
+    if (!p.declared_vars.count(kv.first) && !doc.sources.empty())
+      diags.push_back({{file, 0}, "--set " + kv.first + ": the graph declares no variable '" + kv.first + "'" +
+                                      did_you_mean(kv.first, declared), false});
+  return doc;
+}
+
+// ---- parameter values ----------------------------------------------------------------------
+namespace {
+bool parse_int(const std::string& s, long long& v) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtoll(s.c_str(), &end, 10);
+  return !*end && !errno;
+}
+bool parse_float(const std::string& s, double& v) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtod(s.c_str(), &end);
+  return !*end && !errno && std::isfinite(v);
+}
+std::string range_text(const ParamSpec& s) {
+  std::string lo = s.min ? Param::format_number(*s.min) : "-inf", hi = s.max ? Param::format_number(*s.max) : "inf";
+  return "[" + lo + ", " + hi + "]";
+}
+bool in_range(const ParamSpec& s, double v) { return (!s.min || v >= *s.min) && (!s.max || v <= *s.max); }
+}  // namespace
+
+ParamValue parse_param_value(const ParamSpec& spec, const std::string& raw, std::string& error) {
+  std::string text = trim(raw);
+  error.clear();
+  switch (spec.type) {
+    case ParamType::Int: {
+      long long v = 0;
+      if (!parse_int(text, v)) { error = "expects an int, got '" + text + "'"; return {}; }
+      if (!in_range(spec, static_cast<double>(v))) { error = "value " + text + " is outside " + range_text(spec); return {}; }
+      return {std::to_string(v), v};
+    }
+    case ParamType::Float: {
+      double v = 0;
+      if (!parse_float(text, v)) { error = "expects a float, got '" + text + "'"; return {}; }
+      if (!in_range(spec, v)) { error = "value " + text + " is outside " + range_text(spec); return {}; }
+      return {Param::format_number(v), v};
+    }
+    case ParamType::Bool: {
+      std::string l = text;
+      std::transform(l.begin(), l.end(), l.begin(), ::tolower);
+      if (l == "true" || l == "1" || l == "yes" || l == "on") return {"true", true};
+      if (l == "false" || l == "0" || l == "no" || l == "off") return {"false", false};
+      error = "expects a bool (true/false), got '" + text + "'";
+      return {};
+    }
+    case ParamType::String:
+    case ParamType::Path:
+      return {text, text};
+    case ParamType::Enum: {
+      if (std::find(spec.choices.begin(), spec.choices.end(), text) == spec.choices.end()) {
+        error = "'" + text + "' is not one of {" + join(spec.choices, ", ") + "}" + did_you_mean(text, spec.choices);
+        return {};
+      }
+      return {text, text};
+    }
+    case ParamType::List: {
+      std::vector<std::string> items;
+      if (!text.empty())
+        for (auto& it : split(text, ',')) items.push_back(trim(it));
+      for (auto& it : items) {
+        if (spec.element == ParamType::Int || spec.element == ParamType::Float) {
+          double v = 0;
+          long long iv = 0;
+          bool ok = spec.element == ParamType::Int ? parse_int(it, iv) : parse_float(it, v);
+          if (spec.element == ParamType::Int) v = static_cast<double>(iv);
+          if (!ok) { error = "list element '" + it + "' is not a " + to_string(spec.element); return {}; }
+          if (!in_range(spec, v)) { error = "list element " + it + " is outside " + range_text(spec); return {}; }
+        }
+      }
+      return {join(items, ","), items};
+    }
+  }
+  error = "unknown parameter type";
+  return {};
+}
+
+// ---- validation and planning ------------------------------------------------------------------
+namespace {
+std::vector<std::string> port_names(const std::vector<PortSpec>& ports) {
+  std::vector<std::string> v;
+  for (auto& p : ports) v.push_back(p.name);
+  return v;
+}
+const PortSpec* find_port(const std::vector<PortSpec>& ports, const std::string& name) {
+  for (auto& p : ports)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+const ParamSpec* find_param(const StageSpec& s, const std::string& name) {
+  for (auto& p : s.params)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+std::vector<std::string> param_names(const StageSpec& s) {
+  std::vector<std::string> v;
+  for (auto& p : s.params) v.push_back(p.name);
+  return v;
+}
+std::string where(const SrcLoc& l) { return fs::path(l.file).filename().string() + ":" + std::to_string(l.line); }
+}  // namespace
+
+bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, Plan& plan,
+                std::vector<Diagnostic>& diags) {
+  std::size_t errors_before = 0;
+  for (auto& d : diags) errors_before += !d.warning;
+  auto error = [&](const SrcLoc& loc, const std::string& m) { diags.push_back({loc, m, false}); };
+  plan = Plan{};
+  plan.doc = doc;
+  std::map<std::string, std::size_t> ids;
+  std::vector<std::string> all_ids;
+  for (auto& n : doc.nodes) all_ids.push_back(n.id);
+
+  for (auto& n : doc.nodes) {
+    if (n.id.empty()) continue;
+    auto it = ids.find(n.id);
+    if (it != ids.end()) {
+      error(n.loc, "duplicate node id '" + n.id + "' (first defined at " + where(plan.nodes[it->second].decl.loc) + ")");
+      continue;
+    }
+    PlanNode pn;
+    pn.decl = n;
+    pn.stage = reg.find(n.stage);
+    if (!pn.stage && !n.stage.empty()) {
+      std::string hint = did_you_mean(n.stage, reg.stage_names());
+      std::string extra;
+      if (!reg.problems().empty())
+        extra = "; note: " + std::to_string(reg.problems().size()) + " plugin(s) failed to load (see 'ctx3d plugins')";
+      error(n.loc, "node '" + n.id + "': unknown stage '" + n.stage + "'" + hint + extra);
+    }
+    ids[n.id] = plan.nodes.size();
+    plan.nodes.push_back(std::move(pn));
+  }
+
+  // Parameters: every setting checked, then defaults filled and required ones demanded.
+  for (auto& pn : plan.nodes) {
+    if (!pn.stage) continue;
+    const auto& spec = pn.stage->spec;
+    std::map<std::string, SrcLoc> seen;
+    for (auto& s : pn.decl.params) {
+      const ParamSpec* ps = find_param(spec, s.name);
+      if (!ps) {
+        error(s.loc, "node '" + pn.decl.id + "' (stage " + spec.name + "): unknown parameter '" + s.name + "'" +
+                         did_you_mean(s.name, param_names(spec)));
+        continue;
+      }
+      if (seen.count(s.name)) {
+        error(s.loc, "node '" + pn.decl.id + "': parameter '" + s.name + "' set twice (also at " + where(seen[s.name]) + ")");
+        continue;
+      }
+      seen[s.name] = s.loc;
+      std::string err;
+      auto v = parse_param_value(*ps, s.value, err);
+      if (!err.empty()) {
+        error(s.loc, "node '" + pn.decl.id + "': parameter '" + s.name + "' (" + to_string(ps->type) + ") " + err);
+        continue;
+      }
+      pn.params[s.name] = v;
+    }
+  }
+  // --set node.param=value
+  for (auto& kv : ov.params) {
+    auto dot = kv.first.rfind('.');
+    std::string nid = kv.first.substr(0, dot), pname = kv.first.substr(dot + 1);
+    auto it = ids.find(nid);
+    SrcLoc loc{doc.file, 0};
+    if (it == ids.end()) {
+      error(loc, "--set " + kv.first + ": no node '" + nid + "'" + did_you_mean(nid, all_ids));
+      continue;
+    }
+    auto& pn = plan.nodes[it->second];
+    if (!pn.stage) continue;
+    const ParamSpec* ps = find_param(pn.stage->spec, pname);
+    if (!ps) {
+      error(loc, "--set " + kv.first + ": stage " + pn.stage->spec.name + " has no parameter '" + pname + "'" +
+                     did_you_mean(pname, param_names(pn.stage->spec)));
+      continue;
+    }
+    std::string err;
+    auto v = parse_param_value(*ps, kv.second, err);
+    if (!err.empty()) {
+      error(loc, "--set " + kv.first + ": " + err);
+      continue;
+    }
+    pn.params[pname] = v;
+  }
+  for (auto& pn : plan.nodes) {
+    if (!pn.stage) continue;
+    for (auto& ps : pn.stage->spec.params) {
+      if (pn.params.count(ps.name)) continue;
+      if (!ps.def) {
+        error(pn.decl.loc, "node '" + pn.decl.id + "' (stage " + pn.stage->spec.name + "): missing required parameter '" +
+                               ps.name + "' (" + to_string(ps.type) + (ps.doc.empty() ? "" : ": " + ps.doc) + ")");
+        continue;
+      }
+      std::string err;
+      auto v = parse_param_value(ps, *ps.def, err);
+      if (!err.empty()) {
+        error(pn.decl.loc, "stage " + pn.stage->spec.name + ": default of '" + ps.name + "' is invalid: " + err);
+        continue;
+      }
+      pn.params[ps.name] = v;
+    }
+  }
+
+  // Inputs: ports, sources, types.
+  for (std::size_t k = 0; k < plan.nodes.size(); ++k) {
+    auto& pn = plan.nodes[k];
+    if (!pn.stage) continue;
+    const auto& spec = pn.stage->spec;
+    for (auto& w : pn.decl.inputs) {
+      const PortSpec* in = find_port(spec.inputs, w.port);
+      if (!in) {
+        error(w.loc, "node '" + pn.decl.id + "' (stage " + spec.name + "): unknown input port '" + w.port + "'" +
+                         did_you_mean(w.port, port_names(spec.inputs)));
+        continue;
+      }
+      auto it = ids.find(w.from_node);
+      if (it == ids.end()) {
+        error(w.loc, "node '" + pn.decl.id + "' input '" + w.port + "': no node '" + w.from_node + "'" +
+                         did_you_mean(w.from_node, all_ids));
+        continue;
+      }
+      auto& src = plan.nodes[it->second];
+      if (!src.stage) continue;
+      const PortSpec* out = find_port(src.stage->spec.outputs, w.from_port);
+      if (!out) {
+        error(w.loc, "node '" + pn.decl.id + "' input '" + w.port + "': node '" + w.from_node + "' (stage " +
+                         src.stage->spec.name + ") has no output port '" + w.from_port + "'" +
+                         did_you_mean(w.from_port, port_names(src.stage->spec.outputs)));
+        continue;
+      }
+      if (in->type != "any" && in->type != out->type) {
+        error(w.loc, "type mismatch: '" + w.from_node + "." + w.from_port + "' (stage " + src.stage->spec.name +
+                         ", defined at " + where(src.decl.loc) + ") gives '" + out->type + "', but input '" +
+                         pn.decl.id + "." + w.port + "' (stage " + spec.name + ") takes '" + in->type + "'");
+        continue;
+      }
+      auto& wires = pn.inputs[w.port];
+      if (!wires.empty() && !in->gather) {
+        error(w.loc, "node '" + pn.decl.id + "': input '" + w.port + "' is connected more than once (only gather inputs take several sources)");
+        continue;
+      }
+      wires.push_back({it->second, w.from_port});
+    }
+    // A port named by some <input> already has its own error if that wiring failed.
+    std::set<std::string> named;
+    for (auto& w : pn.decl.inputs) named.insert(w.port);
+    for (auto& in : spec.inputs)
+      if (!in.optional && !named.count(in.name))
+        error(pn.decl.loc, "node '" + pn.decl.id + "' (stage " + spec.name + "): input '" + in.name + "' (" + in.type +
+                               ") is not connected");
+  }
+
+  // Sweep axes name real parameters with valid values.
+  for (auto& ax : doc.sweep) {
+    auto it = ids.find(ax.node);
+    if (it == ids.end()) {
+      error(ax.loc, "sweep: no node '" + ax.node + "'" + did_you_mean(ax.node, all_ids));
+      continue;
+    }
+    auto& pn = plan.nodes[it->second];
+    if (!pn.stage) continue;
+    const ParamSpec* ps = find_param(pn.stage->spec, ax.param);
+    if (!ps) {
+      error(ax.loc, "sweep: stage " + pn.stage->spec.name + " has no parameter '" + ax.param + "'" +
+                        did_you_mean(ax.param, param_names(pn.stage->spec)));
+      continue;
+    }
+    for (auto& v : ax.values) {
+      std::string err;
+      parse_param_value(*ps, v, err);
+      if (!err.empty()) error(ax.loc, "sweep: " + ax.node + "." + ax.param + ": " + err);
+    }
+  }
+
+  // Order and cycles, with Boost.Graph.
+  using G = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
+  G g(plan.nodes.size());
+  for (std::size_t k = 0; k < plan.nodes.size(); ++k)
+    for (auto& kv : plan.nodes[k].inputs)
+      for (auto& w : kv.second) boost::add_edge(w.node, k, g);
+  std::vector<int> comp(plan.nodes.size());
+  int ncomp = plan.nodes.empty() ? 0 : boost::strong_components(g, comp.data());
+  bool cyclic = false;
+  for (int c = 0; c < ncomp; ++c) {
+    std::vector<std::size_t> members;
+    for (std::size_t k = 0; k < comp.size(); ++k)
+      if (comp[k] == c) members.push_back(k);
+    bool self = members.size() == 1 && boost::edge(members[0], members[0], g).second;
+    if (members.size() < 2 && !self) continue;
+    cyclic = true;
+    // Walk the cycle from its first member, staying inside the component.
+    std::vector<std::size_t> path{members[0]};
+    std::set<std::size_t> on_path{members[0]};
+    std::function<bool(std::size_t)> walk = [&](std::size_t v) -> bool {
+      for (auto [e, end] = boost::out_edges(v, g); e != end; ++e) {
+        auto t = boost::target(*e, g);
+        if (comp[t] != c) continue;
+        if (t == members[0]) return true;
+        if (on_path.count(t)) continue;
+        path.push_back(t);
+        on_path.insert(t);
+        if (walk(t)) return true;
+        path.pop_back();
+      }
+      return false;
+    };
+    walk(members[0]);
+    std::string chain;
+    for (auto v : path) chain += plan.nodes[v].decl.id + " -> ";
+    chain += plan.nodes[members[0]].decl.id;
+    error(plan.nodes[members[0]].decl.loc, "cycle: " + chain);
+  }
+  if (!cyclic) {
+    std::vector<std::size_t> rev;
+    boost::topological_sort(g, std::back_inserter(rev));
+    plan.order.assign(rev.rbegin(), rev.rend());
+  }
+  for (auto& pn : plan.nodes)
+    if (pn.stage)
+      for (auto* ports : {&pn.stage->spec.inputs, &pn.stage->spec.outputs})
+        for (auto& p : *ports)
+          if (p.type != "any" && !is_known_type(p.type))
+            diags.push_back({pn.decl.loc, "stage " + pn.stage->spec.name + " port '" + p.name + "' has type '" + p.type +
+                                              "' that the kernel cannot cache" + did_you_mean(p.type, known_types()), true});
+  std::size_t errors = 0;
+  for (auto& d : diags) errors += !d.warning;
+  return errors == errors_before && errors == 0;
+}
+
+std::string to_dot(const Plan& plan) {
+  auto q = [](const std::string& s) {
+    std::string o = "\"";
+    for (char c : s) o += c == '"' ? std::string("\\\"") : c == '\n' ? std::string("\\n") : std::string(1, c);
+    return o + "\"";
+  };
+  std::ostringstream ss;
+  ss << "digraph " << q(plan.doc.name) << " {\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n";
+  for (auto& n : plan.nodes) ss << "  " << q(n.decl.id) << " [label=" << q(n.decl.id + "\n" + n.decl.stage) << "];\n";
+  for (auto& n : plan.nodes)
+    for (auto& kv : n.inputs)
+      for (auto& w : kv.second) {
+        std::string type;
+        if (auto* st = plan.nodes[w.node].stage)
+          for (auto& o : st->spec.outputs)
+            if (o.name == w.port) type = o.type;
+        ss << "  " << q(plan.nodes[w.node].decl.id) << " -> " << q(n.decl.id) << " [label="
+           << q(w.port + " -> " + kv.first + (type.empty() ? "" : "\n(" + type + ")")) << "];\n";
+      }
+  ss << "}\n";
+  return ss.str();
+}
+
+std::vector<Variant> sweep_variants(const GraphDoc& doc) {
+  std::vector<Variant> out{{"", {}}};
+  for (auto& ax : doc.sweep) {
+    std::vector<Variant> next;
+    for (auto& v : out)
+      for (auto& value : ax.values) {
+        Variant nv = v;
+        nv.settings.emplace_back(ax.node + "." + ax.param, value);
+        next.push_back(nv);
+      }
+    out = next;
+  }
+  if (!doc.sweep.empty()) {
+    int width = static_cast<int>(std::to_string(out.size()).size());
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      std::string num = std::to_string(k + 1);
+      out[k].name = "v" + std::string(std::max(0, width - static_cast<int>(num.size())), '0') + num;
+    }
+  }
+  return out;
+}
+
+}  // namespace ctx3d

@@ -1,0 +1,226 @@
+// Plugin loading. Libraries are opened with RTLD_NOW so an unresolved symbol fails here,
+// at load, naming the file, rather than in the middle of a run. The manifest's C header
+// (magic, ABI version, fingerprint) is checked before any C++ object is touched.
+#include "ctx3d/kernel/registry.hpp"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+
+#include <boost/dll/shared_library.hpp>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/kernel/util.hpp"
+
+#ifndef CTX3D_DEFAULT_PLUGIN_DIR
+#define CTX3D_DEFAULT_PLUGIN_DIR ""
+#endif
+
+namespace fs = std::filesystem;
+
+namespace ctx3d {
+
+Stage::~Stage() = default;
+Context::~Context() = default;
+
+std::string kernel_fingerprint() { return CTX3D_BUILD_FINGERPRINT; }
+
+std::string default_plugin_dir() {
+  if (const char* d = std::getenv("CTX3D_DEFAULT_PLUGIN_DIR")) return d;
+  return CTX3D_DEFAULT_PLUGIN_DIR;
+}
+
+Registry::Registry() = default;
+Registry::~Registry() {
+  // Stage infos hold plugin pointers; drop them before the libraries themselves.
+  stages_.clear();
+  plugins_.clear();
+}
+
+void Registry::load_default() {
+  auto dir = default_plugin_dir();
+  if (!dir.empty() && fs::is_directory(dir)) load_path(dir);
+  if (const char* p = std::getenv("CTX3D_PLUGIN_PATH"))
+    for (auto& entry : split(p, ':'))
+      if (!entry.empty()) load_path(entry);
+}
+
+void Registry::load_path(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    std::vector<std::string> files;
+    for (auto& e : fs::directory_iterator(path, ec)) {
+      auto name = e.path().filename().string();
+      if (e.is_regular_file() && name.rfind("ctx3d_", 0) == 0 && e.path().extension() == ".so")
+        files.push_back(e.path().string());
+    }
+    std::sort(files.begin(), files.end());  // deterministic order, deterministic messages
+    for (auto& f : files) load_file(f);
+  } else if (fs::is_regular_file(path, ec)) {
+    load_file(path);
+  } else {
+    problems_.push_back({path, "plugin path does not exist"});
+  }
+}
+
+namespace {
+// "a=1;b=2" -> the fields that differ, for a precise mismatch message.
+std::string fingerprint_diff(const std::string& mine, const std::string& theirs) {
+  auto parse = [](const std::string& s) {
+    std::map<std::string, std::string> m;
+    for (auto& kv : split(s, ';')) {
+      auto eq = kv.find('=');
+      if (eq != std::string::npos) m[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    return m;
+  };
+  auto a = parse(mine), b = parse(theirs);
+  std::vector<std::string> diffs;
+  for (auto& kv : a) {
+    auto it = b.find(kv.first);
+    std::string other = it == b.end() ? "(missing)" : it->second;
+    if (other != kv.second) diffs.push_back(kv.first + ": kernel " + kv.second + ", plugin " + other);
+  }
+  return join(diffs, "; ");
+}
+}  // namespace
+
+bool Registry::load_file(const std::string& file) {
+  auto abs = fs::absolute(file).lexically_normal().string();
+  for (auto& p : plugins_)
+    if (p->file == abs) return true;  // already loaded
+  auto plugin = std::make_shared<LoadedPlugin>();
+  plugin->file = abs;
+  try {
+    plugin->lib = std::make_shared<boost::dll::shared_library>(
+        abs, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+  } catch (const std::exception& e) {
+    const char* why = dlerror();  // boost's message is generic; dlerror names the symbol
+    std::string msg = e.what();
+    // Re-open to obtain dlerror's text: it carries the unresolved symbol's name.
+    if (void* h = dlopen(abs.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+      dlclose(h);
+    } else if ((why = dlerror())) {
+      msg = why;
+    }
+    problems_.push_back({abs, "cannot load: " + msg});
+    return false;
+  }
+  if (!plugin->lib->has(kManifestSymbol)) {
+    problems_.push_back({abs, std::string("not a ctx3d plugin: it exports no '") + kManifestSymbol +
+                                  "' (end the plugin with CTX3D_PLUGIN(...))"});
+    return false;
+  }
+  auto fn = plugin->lib->get<const PluginManifest*()>(kManifestSymbol);
+  const PluginManifest* m = fn();
+  if (!m || m->magic != kManifestMagic) {
+    problems_.push_back({abs, "manifest has the wrong magic number: not a ctx3d manifest"});
+    return false;
+  }
+  if (m->abi_version != CTX3D_ABI_VERSION) {
+    problems_.push_back({abs, "ABI version mismatch: plugin built for ctx3d ABI " + std::to_string(m->abi_version) +
+                                  ", this kernel has ABI " + std::to_string(CTX3D_ABI_VERSION) +
+                                  "; rebuild the plugin against this kernel's headers"});
+    return false;
+  }
+  plugin->fingerprint = m->fingerprint ? m->fingerprint : "";
+  if (plugin->fingerprint != kernel_fingerprint()) {
+    problems_.push_back({abs, "build fingerprint mismatch (" + fingerprint_diff(kernel_fingerprint(), plugin->fingerprint) +
+                                  "); rebuild the plugin with the kernel's compiler and libraries"});
+    return false;
+  }
+  plugin->name = m->plugin_name ? m->plugin_name : "";
+  plugin->version = m->plugin_version ? m->plugin_version : "";
+  try {
+    plugin->file_sha1 = file_sha1(abs);
+  } catch (const std::exception& e) {
+    problems_.push_back({abs, e.what()});
+    return false;
+  }
+  std::vector<StageInfo> found;
+  for (uint32_t k = 0; k < m->n_stages; ++k) {
+    StageInfo info;
+    info.entry = &m->stages[k];
+    try {
+      info.spec = info.entry->spec();
+    } catch (const std::exception& e) {
+      problems_.push_back({abs, std::string("stage spec threw: ") + e.what()});
+      return false;
+    }
+    info.plugin = plugin;
+    auto it = stages_.find(info.spec.name);
+    if (it != stages_.end()) {
+      problems_.push_back({abs, "stage '" + info.spec.name + "' is already provided by " + it->second.plugin->file +
+                                    "; this library was not loaded"});
+      return false;
+    }
+    found.push_back(std::move(info));
+  }
+  for (auto& f : found) stages_[f.spec.name] = std::move(f);
+  plugins_.push_back(plugin);
+  return true;
+}
+
+const StageInfo* Registry::find(const std::string& stage) const {
+  auto it = stages_.find(stage);
+  return it == stages_.end() ? nullptr : &it->second;
+}
+
+std::vector<std::string> Registry::stage_names() const {
+  std::vector<std::string> v;
+  for (auto& kv : stages_) v.push_back(kv.first);
+  return v;
+}
+
+std::shared_ptr<Stage> Registry::create(const StageInfo& info) {
+  auto plugin = info.plugin;
+  auto destroy = info.entry->destroy;
+  Stage* s = info.entry->create();
+  // The deleter runs plugin code and then lets go of the library: in that order.
+  return std::shared_ptr<Stage>(s, [plugin, destroy](Stage* p) mutable {
+    destroy(p);
+    plugin.reset();
+  });
+}
+
+DataPtr pin_to_library(DataPtr d, std::shared_ptr<LoadedPlugin> lib) {
+  if (!d) return d;
+  const Data* raw = d.get();
+  return DataPtr(raw, [d, lib](const Data*) mutable {
+    d.reset();
+    lib.reset();
+  });
+}
+
+// ---- types the kernel knows how to load back -------------------------------------------
+namespace {
+using Loader = DataPtr (*)(std::istream&);
+template <class T>
+DataPtr loader(std::istream& in) { return T::load(in); }
+const std::map<std::string, Loader>& loaders() {
+  static const std::map<std::string, Loader> m = {
+      {Scene::kType, &loader<Scene>},       {Normals::kType, &loader<Normals>},
+      {Candidates::kType, &loader<Candidates>}, {Samples::kType, &loader<Samples>},
+      {Model::kType, &loader<Model>},       {Probabilities::kType, &loader<Probabilities>},
+      {Table::kType, &loader<Table>},       {Metrics::kType, &loader<Metrics>},
+      {Scalar::kType, &loader<Scalar>},
+  };
+  return m;
+}
+}  // namespace
+
+bool is_known_type(const std::string& type) { return loaders().count(type) > 0; }
+std::vector<std::string> known_types() {
+  std::vector<std::string> v;
+  for (auto& kv : loaders()) v.push_back(kv.first);
+  return v;
+}
+DataPtr load_data(const std::string& type, std::istream& in) {
+  auto it = loaders().find(type);
+  if (it == loaders().end()) throw Error("no loader for port type '" + type + "'");
+  return it->second(in);
+}
+
+}  // namespace ctx3d

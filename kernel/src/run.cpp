@@ -1,0 +1,1029 @@
+// Running a plan.
+//
+// Every node becomes a "prepare" task on the pool: it looks the node up in the cache and
+// either restores its outputs or splits it into one task per scene (the map). The task
+// that finishes a node's last item assembles its outputs, stores them in the cache and
+// tells the scheduler, which releases the node's dependents. Outputs are assembled in
+// upstream order, and seeds derive from (graph seed, node, scene), so results do not
+// depend on --jobs. The first failure cancels what has not started and is reported
+// with the node, the stage and the scene.
+#include "ctx3d/kernel/run.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "ctx3d/kernel/util.hpp"
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace ctx3d {
+
+std::string default_cache_dir() {
+  if (const char* c = std::getenv("CTX3D_CACHE")) return c;
+  if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/ctx3d";
+  if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/ctx3d";
+  return ".ctx3d-cache";
+}
+
+int default_jobs() {
+  unsigned n = std::thread::hardware_concurrency();
+  return n ? static_cast<int>(n) : 1;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string now_iso() {
+  std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+struct Item {
+  std::string key;
+  DataPtr data;
+};
+using Batch = std::vector<Item>;
+
+struct FileRead {
+  std::string path, sha1;
+  uint64_t size = 0;
+  int64_t mtime = 0;
+};
+
+bool stat_file(const std::string& path, uint64_t& size, int64_t& mtime) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) return false;
+  size = static_cast<uint64_t>(st.st_size);
+  mtime = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000ll + st.st_mtim.tv_nsec;
+  return true;
+}
+
+FileRead hash_read(const std::string& path) {
+  FileRead f;
+  f.path = fs::absolute(path).lexically_normal().string();
+  if (!stat_file(f.path, f.size, f.mtime)) throw Error("cannot read file '" + path + "'");
+  f.sha1 = file_sha1(f.path);
+  return f;
+}
+
+// ---- logging and progress --------------------------------------------------------------
+class Logger {
+ public:
+  Logger(std::ostream& out, bool tty) : out_(out), tty_(tty) {}
+  void open_file(const std::string& path) { file_.open(path, std::ios::app); }
+  void line(const std::string& s) {
+    std::lock_guard<std::mutex> lk(m_);
+    clear_bar();
+    out_ << s << "\n";
+    out_.flush();
+    if (file_) file_ << s << "\n" << std::flush;
+  }
+  // Progress: a redrawn bar on a terminal, a plain line every 10 s otherwise.
+  void progress(const std::string& node, const std::string& key, double frac) {
+    std::lock_guard<std::mutex> lk(m_);
+    auto now = Clock::now();
+    if (tty_) {
+      if (std::chrono::duration<double>(now - last_bar_).count() < 0.1 && frac < 1) return;
+      last_bar_ = now;
+      int width = 30, fill = static_cast<int>(frac * width + 0.5);
+      std::ostringstream ss;
+      ss << "\r\033[K" << node << (key.empty() ? "" : " [" + key + "]") << " |" << std::string(fill, '#')
+         << std::string(width - fill, ' ') << "| " << static_cast<int>(frac * 100) << "%";
+      out_ << ss.str() << std::flush;
+      bar_shown_ = true;
+    } else {
+      auto& last = last_line_[node];
+      if (last.time_since_epoch().count() && std::chrono::duration<double>(now - last).count() < 10) return;
+      last = now;
+      std::ostringstream ss;
+      ss << "ctx3d: " << node << (key.empty() ? "" : " [" + key + "]") << ": " << static_cast<int>(frac * 100) << "%";
+      out_ << ss.str() << "\n" << std::flush;
+    }
+  }
+  void finish() {
+    std::lock_guard<std::mutex> lk(m_);
+    clear_bar();
+  }
+
+ private:
+  void clear_bar() {
+    if (bar_shown_) out_ << "\r\033[K" << std::flush;
+    bar_shown_ = false;
+  }
+  std::ostream& out_;
+  bool tty_;
+  std::ofstream file_;
+  std::mutex m_;
+  bool bar_shown_ = false;
+  Clock::time_point last_bar_{};
+  std::map<std::string, Clock::time_point> last_line_;
+};
+
+// ---- a small pool ------------------------------------------------------------------------
+class Pool {
+ public:
+  explicit Pool(int n) {
+    for (int k = 0; k < n; ++k) threads_.emplace_back([this] { work(); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  void submit(std::function<void()> f) {
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      q_.push_back(std::move(f));
+      ++pending_;
+    }
+    cv_.notify_one();
+  }
+  void wait_idle() {
+    std::unique_lock<std::mutex> lk(m_);
+    idle_.wait(lk, [this] { return pending_ == 0; });
+  }
+
+ private:
+  void work() {
+    for (;;) {
+      std::function<void()> f;
+      {
+        std::unique_lock<std::mutex> lk(m_);
+        cv_.wait(lk, [this] { return stop_ || !q_.empty(); });
+        if (q_.empty()) return;
+        f = std::move(q_.front());
+        q_.pop_front();
+      }
+      f();  // tasks catch their own exceptions
+      {
+        std::lock_guard<std::mutex> lk(m_);
+        if (--pending_ == 0) idle_.notify_all();
+      }
+    }
+  }
+  std::vector<std::thread> threads_;
+  std::deque<std::function<void()>> q_;
+  std::mutex m_;
+  std::condition_variable cv_, idle_;
+  std::size_t pending_ = 0;
+  bool stop_ = false;
+};
+
+// ---- per-node and per-task state -------------------------------------------------------------
+struct TaskResult {
+  std::map<std::string, std::vector<Item>> out;
+  std::vector<std::string> reads;
+  std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
+  std::vector<std::pair<std::string, double>> metrics;
+  std::vector<std::pair<std::string, std::string>> infos;
+  std::vector<std::string> warnings;
+};
+
+enum class Status { Pending, Running, Ran, Reused, Failed, NotRun };
+const char* status_name(Status s) {
+  switch (s) {
+    case Status::Pending: return "pending";
+    case Status::Running: return "running";
+    case Status::Ran: return "ran";
+    case Status::Reused: return "reused";
+    case Status::Failed: return "failed";
+    case Status::NotRun: return "not run";
+  }
+  return "?";
+}
+
+struct NodeRun {
+  Status status = Status::Pending;
+  std::map<std::string, Batch> outputs;
+  std::string key, digest;
+  Clock::time_point start;
+  double wall = 0;
+  std::atomic<std::size_t> peak_rss{0};
+  std::atomic<bool> active{false};
+  std::vector<FileRead> reads;
+  std::vector<std::string> files_written;
+  json metrics = json::object(), infos = json::object();
+  std::vector<std::string> warnings;
+  // mapping
+  std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
+  std::vector<TaskResult> tasks;
+  std::atomic<std::size_t> left{0};
+  std::mutex m;
+  std::vector<double> item_progress;
+};
+
+// ---- the stage's view ----------------------------------------------------------------------
+struct Runner;
+
+class RunContext final : public Context {
+ public:
+  RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult& res);
+  const std::string& node_id() const override;
+  const std::string& key() const override { return key_; }
+  uint64_t seed() const override { return seed_; }
+  int threads() const override { return threads_; }
+  DataPtr input_data(const std::string& port) const override;
+  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string& port) const override;
+  bool connected(const std::string& port) const override;
+  const ParamValue& param(const std::string& name) const override;
+  void output(const std::string& port, DataPtr value) override;
+  void emit(const std::string& port, const std::string& key, DataPtr value) override;
+  std::string output_file(const std::string& relative) override;
+  void read_file(const std::string& path) override;
+  void progress(double done, double total) override;
+  void log(const std::string& message) override;
+  void warn(const std::string& message) override;
+  void metric(const std::string& name, double value) override;
+  void info(const std::string& name, const std::string& value) override;
+
+  std::map<std::string, DataPtr> single;
+  std::map<std::string, std::vector<std::pair<std::string, DataPtr>>> gathered;
+
+ private:
+  const PortSpec* out_port(const std::string& port, bool many) const;
+  Runner& r_;
+  std::size_t node_, item_;
+  TaskResult& res_;
+  std::string key_;
+  uint64_t seed_;
+  int threads_;
+};
+
+struct Runner {
+  const Plan& plan;
+  const RunOptions& opt;
+  Logger& log;
+  std::string tmp_dir;  // the run folder while the run is going
+  std::string cache_dir;
+  bool use_cache;
+  int jobs;
+  std::vector<std::unique_ptr<NodeRun>> runs;
+  std::atomic<bool> cancel{false};
+  std::mutex m;
+  std::condition_variable cv;
+  std::deque<std::size_t> finished;
+  std::string first_error;
+  std::set<std::string> claimed_files;
+  std::mutex files_m;
+  Runner(const Plan& p, const RunOptions& o, Logger& l) : plan(p), opt(o), log(l) {}
+
+  const PlanNode& pn(std::size_t k) const { return plan.nodes[k]; }
+  std::string label(std::size_t k) const { return pn(k).decl.id; }
+
+  void fail(std::size_t k, const std::string& key, const std::string& what) {
+    std::string msg = "node '" + pn(k).decl.id + "' (stage " + pn(k).decl.stage + ")" +
+                      (key.empty() ? "" : " failed on scene '" + key + "'") + (key.empty() ? " failed" : "") + ": " + what;
+    {
+      std::lock_guard<std::mutex> lk(m);
+      if (first_error.empty()) first_error = msg;
+    }
+    cancel = true;
+  }
+
+  // Inputs of node k as batches: port -> items (gather inputs concatenated).
+  std::map<std::string, Batch> input_batches(std::size_t k) {
+    std::map<std::string, Batch> in;
+    for (auto& kv : pn(k).inputs) {
+      Batch b;
+      for (auto& w : kv.second) {
+        auto& src = runs[w.node]->outputs[w.port];
+        b.insert(b.end(), src.begin(), src.end());
+      }
+      in[kv.first] = std::move(b);
+    }
+    return in;
+  }
+
+  std::string compute_key(std::size_t k) {
+    const auto& node = pn(k);
+    const auto& st = *node.stage;
+    Hasher h;
+    h.add(std::string("ctx3d-cache-1")).add(st.spec.name).add(st.spec.version);
+    h.add(st.plugin->name).add(st.plugin->version).add(st.plugin->fingerprint).add(st.plugin->file_sha1);
+    h.add(std::to_string(plan.doc.seed)).add(node.decl.id);
+    for (auto& kv : node.params) h.add(kv.first).add(kv.second.text());
+    for (auto& kv : node.inputs) {
+      h.add(kv.first);
+      for (auto& w : kv.second) h.add(runs[w.node]->digest).add(w.port);
+    }
+    return h.hex();
+  }
+
+  static std::string digest_of(const std::string& key, const std::vector<FileRead>& reads) {
+    Hasher h;
+    h.add(key);
+    for (auto& f : reads) h.add(f.path).add(f.sha1);
+    return h.hex();
+  }
+
+  std::string entry_dir(const std::string& key) const { return cache_dir + "/objects/" + key.substr(0, 2) + "/" + key; }
+  std::string index_file(std::size_t k) const {
+    return cache_dir + "/index/" + sha1_hex(fs::absolute(plan.doc.file).lexically_normal().string()).substr(0, 12) + "/" +
+           pn(k).decl.id + ".json";
+  }
+
+  json key_components(std::size_t k) {
+    const auto& node = pn(k);
+    json j;
+    j["stage"] = node.stage->spec.name + "@" + node.stage->spec.version;
+    j["plugin"] = node.stage->plugin->file_sha1;
+    j["seed"] = plan.doc.seed;
+    for (auto& kv : node.params) j["params"][kv.first] = kv.second.text();
+    for (auto& kv : node.inputs)
+      for (auto& w : kv.second) j["inputs"][kv.first].push_back(runs[w.node]->digest);
+    return j;
+  }
+
+  // Reuse a cache entry when it exists and every file it read is unchanged.
+  bool try_restore(std::size_t k) {
+    auto& run = *runs[k];
+    auto dir = entry_dir(run.key);
+    json meta;
+    try {
+      std::ifstream in(dir + "/meta.json");
+      if (!in) return false;
+      in >> meta;
+    } catch (...) {
+      return false;
+    }
+    std::vector<FileRead> reads;
+    for (auto& f : meta["reads"]) {
+      FileRead fr;
+      fr.path = f["path"];
+      fr.sha1 = f["sha1"];
+      fr.size = f["size"];
+      fr.mtime = f["mtime"];
+      uint64_t size;
+      int64_t mtime;
+      if (!stat_file(fr.path, size, mtime)) return false;
+      if (size != fr.size || mtime != fr.mtime) {
+        try {
+          if (file_sha1(fr.path) != fr.sha1) return false;
+        } catch (...) {
+          return false;
+        }
+      }
+      reads.push_back(fr);
+    }
+    std::map<std::string, Batch> outputs;
+    try {
+      for (auto& [port, items] : meta["outputs"].items()) {
+        Batch b;
+        for (auto& it : items) {
+          std::ifstream in(dir + "/" + it["file"].get<std::string>(), std::ios::binary);
+          if (!in) return false;
+          b.push_back({it["key"], load_data(it["type"], in)});
+        }
+        outputs[port] = std::move(b);
+      }
+      for (auto& rel : meta["files"]) {
+        auto dst = fs::path(tmp_dir) / rel.get<std::string>();
+        fs::create_directories(dst.parent_path());
+        fs::copy_file(fs::path(dir) / "files" / rel.get<std::string>(), dst, fs::copy_options::overwrite_existing);
+        run.files_written.push_back(rel);
+      }
+    } catch (const std::exception& e) {
+      log.line("ctx3d: warning: cache entry " + run.key.substr(0, 12) + " of node '" + label(k) + "' is unreadable (" +
+               e.what() + "); recomputing");
+      run.files_written.clear();
+      return false;
+    }
+    run.outputs = std::move(outputs);
+    run.reads = std::move(reads);
+    run.metrics = meta.value("metrics", json::object());
+    run.infos = meta.value("info", json::object());
+    run.keys = meta.value("keys", std::vector<std::string>{});
+    return true;
+  }
+
+  void store(std::size_t k) {
+    auto& run = *runs[k];
+    auto final_dir = entry_dir(run.key);
+    if (fs::exists(final_dir)) return;
+    static std::atomic<int> counter{0};
+    auto tmp = cache_dir + "/tmp/" + run.key + "." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+    fs::create_directories(tmp);
+    json meta;
+    meta["key"] = run.key;
+    meta["node"] = label(k);
+    meta["stage"] = pn(k).decl.stage;
+    meta["reads"] = json::array();
+    for (auto& f : run.reads) meta["reads"].push_back({{"path", f.path}, {"sha1", f.sha1}, {"size", f.size}, {"mtime", f.mtime}});
+    meta["outputs"] = json::object();
+    for (auto& [port, batch] : run.outputs) {
+      json items = json::array();
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        std::string file = "out." + port + "." + std::to_string(i) + ".bin";
+        std::ofstream o(tmp + "/" + file, std::ios::binary);
+        batch[i].data->save(o);
+        if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
+        items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file}});
+      }
+      meta["outputs"][port] = items;
+    }
+    meta["files"] = run.files_written;
+    for (auto& rel : run.files_written) {
+      auto dst = fs::path(tmp) / "files" / rel;
+      fs::create_directories(dst.parent_path());
+      fs::copy_file(fs::path(tmp_dir) / rel, dst, fs::copy_options::overwrite_existing);
+    }
+    meta["metrics"] = run.metrics;
+    meta["info"] = run.infos;
+    meta["keys"] = run.keys;
+    {
+      std::ofstream o(tmp + "/meta.json");
+      o << meta.dump(1);
+    }
+    fs::create_directories(fs::path(final_dir).parent_path());
+    std::error_code ec;
+    fs::rename(tmp, final_dir, ec);
+    if (ec) fs::remove_all(tmp, ec);  // another process stored it first
+  }
+
+  void write_index(std::size_t k) {
+    auto f = index_file(k);
+    fs::create_directories(fs::path(f).parent_path());
+    json j = key_components(k);
+    j["key"] = runs[k]->key;
+    write_file_atomic(f, j.dump(1));
+  }
+
+  void node_done(std::size_t k) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      finished.push_back(k);
+    }
+    cv.notify_all();
+  }
+
+  // ---- the three kinds of task ---------------------------------------------------------
+  void prepare(Pool& pool, std::size_t k) {
+    auto& run = *runs[k];
+    if (cancel) {
+      run.status = Status::NotRun;
+      return node_done(k);
+    }
+    run.start = Clock::now();
+    run.status = Status::Running;
+    run.active = true;
+    try {
+      run.key = compute_key(k);
+      bool cacheable = use_cache && pn(k).stage->spec.cacheable;
+      if (cacheable && try_restore(k)) {
+        run.digest = digest_of(run.key, run.reads);
+        run.status = Status::Reused;
+        run.wall = seconds_since(run.start);
+        run.active = false;
+        write_index(k);
+        log.line("ctx3d: " + label(k) + ": reused from cache (" + run.key.substr(0, 12) + ")");
+        return node_done(k);
+      }
+      plan_items(k);
+    } catch (const std::exception& e) {
+      fail(k, "", e.what());
+      run.status = Status::Failed;
+      run.active = false;
+      return node_done(k);
+    }
+    if (run.keys.empty()) return finish_node(k);
+    run.tasks.resize(run.keys.size());
+    run.item_progress.assign(run.keys.size(), 0.0);
+    run.left = run.keys.size();
+    for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); });
+  }
+
+  // Decide the map: one run per scene key of the per-scene inputs, or a single run.
+  void plan_items(std::size_t k) {
+    auto& run = *runs[k];
+    auto batches = input_batches(k);
+    std::vector<std::string> keys;
+    std::string keys_from;
+    bool mapped = false;
+    for (auto& in : pn(k).stage->spec.inputs) {
+      if (in.gather || !batches.count(in.name)) continue;
+      auto& b = batches[in.name];
+      bool single = b.size() == 1 && b[0].key.empty();
+      if (single) continue;
+      std::vector<std::string> ks;
+      for (auto& it : b) ks.push_back(it.key);
+      if (!mapped) {
+        keys = ks;
+        keys_from = in.name;
+        mapped = true;
+      } else if (ks != keys) {
+        throw Error("inputs '" + keys_from + "' (" + std::to_string(keys.size()) + " scenes) and '" + in.name + "' (" +
+                    std::to_string(ks.size()) + " scenes) do not carry the same scenes in the same order");
+      }
+    }
+    run.keys = mapped ? keys : std::vector<std::string>{""};
+    if (mapped && keys.empty()) log.line("ctx3d: warning: " + label(k) + ": its inputs hold no scenes; nothing to do");
+  }
+
+  void item(std::size_t k, std::size_t i) {
+    auto& run = *runs[k];
+    if (!cancel) {
+      auto& res = run.tasks[i];
+      const auto& key = run.keys[i];
+      try {
+        RunContext ctx(*this, k, i, res);
+        auto batches = input_batches(k);
+        for (auto& in : pn(k).stage->spec.inputs) {
+          auto it = batches.find(in.name);
+          if (it == batches.end()) continue;
+          if (in.gather) {
+            for (auto& x : it->second) ctx.gathered[in.name].emplace_back(x.key, x.data);
+          } else if (it->second.size() == 1 && it->second[0].key.empty()) {
+            ctx.single[in.name] = it->second[0].data;
+          } else {
+            ctx.single[in.name] = it->second.at(i).data;
+          }
+        }
+        auto stage = Registry::create(*pn(k).stage);
+        try {
+          stage->run(ctx);
+        } catch (const Cancelled&) {
+          throw;
+        } catch (const std::exception& e) {
+          // Copy the message now: the exception object belongs to the plugin.
+          throw Error(e.what());
+        } catch (...) {
+          throw Error("unknown exception thrown by the stage");
+        }
+        // Pin every value to the library whose code made it.
+        for (auto& kv : res.out)
+          for (auto& it : kv.second) it.data = pin_to_library(it.data, pn(k).stage->plugin);
+        stage.reset();
+        for (auto& out : pn(k).stage->spec.outputs)
+          if (!out.optional && !out.many && !res.out.count(out.name))
+            throw Error("the stage finished without producing its output '" + out.name + "'");
+        for (auto& f : res.files) {
+          auto dst = fs::path(tmp_dir) / f.first;
+          fs::rename(f.second, dst);
+        }
+      } catch (const Cancelled&) {
+      } catch (const std::exception& e) {
+        fail(k, key, e.what());
+      }
+    }
+    if (--run.left == 0) finish_node(k);
+  }
+
+  void finish_node(std::size_t k) {
+    auto& run = *runs[k];
+    try {
+      if (cancel) {
+        for (auto& t : run.tasks)
+          for (auto& f : t.files) fs::remove(f.second);
+        run.status = first_error.find("node '" + label(k) + "'") == 0 ? Status::Failed : Status::NotRun;
+        run.active = false;
+        return node_done(k);
+      }
+      std::set<std::string> read_paths;
+      for (std::size_t i = 0; i < run.tasks.size(); ++i) {
+        auto& t = run.tasks[i];
+        const auto& key = run.keys[i];
+        for (auto& [port, items] : t.out) {
+          auto& b = run.outputs[port];
+          for (auto& it : items) b.push_back(it);
+        }
+        for (auto& p : t.reads) read_paths.insert(p);
+        for (auto& f : t.files) run.files_written.push_back(f.first);
+        for (auto& m : t.metrics) run.metrics[key.empty() ? "_" : key][m.first] = m.second;
+        for (auto& m : t.infos) run.infos[key.empty() ? "_" : key][m.first] = m.second;
+        for (auto& w : t.warnings) run.warnings.push_back(w);
+      }
+      for (auto& out : pn(k).stage->spec.outputs) {
+        auto& b = run.outputs[out.name];
+        std::set<std::string> seen;
+        for (auto& it : b)
+          if (!seen.insert(it.key).second) throw Error("output '" + out.name + "' holds scene '" + it.key + "' twice");
+      }
+      for (auto& p : read_paths) run.reads.push_back(hash_read(p));
+      run.digest = digest_of(run.key, run.reads);
+      if (use_cache && pn(k).stage->spec.cacheable) {
+        store(k);
+        write_index(k);
+      }
+      run.status = Status::Ran;
+      run.wall = seconds_since(run.start);
+      run.active = false;
+      std::ostringstream ss;
+      ss << "ctx3d: " << label(k) << ": ran";
+      if (!(run.keys.size() == 1 && run.keys[0].empty())) ss << " on " << run.keys.size() << " items";
+      ss << " in " << std::fixed << std::setprecision(2) << run.wall << " s";
+      log.line(ss.str());
+    } catch (const std::exception& e) {
+      fail(k, "", e.what());
+      run.status = Status::Failed;
+      run.active = false;
+    }
+    node_done(k);
+  }
+
+  // ---- the scheduler -------------------------------------------------------------------
+  void schedule() {
+    const std::size_t n = plan.nodes.size();
+    runs.clear();
+    for (std::size_t k = 0; k < n; ++k) runs.emplace_back(new NodeRun);
+    std::vector<std::size_t> deps(n, 0);
+    std::vector<std::vector<std::size_t>> users(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      std::set<std::size_t> srcs;
+      for (auto& kv : pn(k).inputs)
+        for (auto& w : kv.second) srcs.insert(w.node);
+      deps[k] = srcs.size();
+      for (auto s : srcs) users[s].push_back(k);
+    }
+    // Peak memory: sample the process RSS while nodes run and charge it to each of them.
+    std::atomic<bool> sampling{true};
+    std::thread sampler([&] {
+      while (sampling) {
+        std::size_t rss = current_rss_bytes();
+        for (auto& r : runs)
+          if (r->active && rss > r->peak_rss) r->peak_rss = rss;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    });
+    {
+      Pool pool(jobs);
+      std::size_t done = 0;
+      for (auto k : plan.order)
+        if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); });
+      std::unique_lock<std::mutex> lk(m);
+      while (done < n) {
+        cv.wait(lk, [this] { return !finished.empty(); });
+        while (!finished.empty()) {
+          auto k = finished.front();
+          finished.pop_front();
+          ++done;
+          for (auto u : users[k])
+            if (--deps[u] == 0) {
+              if (runs[k]->status == Status::Ran || runs[k]->status == Status::Reused) {
+                pool.submit([this, &pool, u] { prepare(pool, u); });
+              } else {
+                // An upstream node failed: everything below it is not run.
+                std::function<void(std::size_t)> skip = [&](std::size_t v) {
+                  runs[v]->status = Status::NotRun;
+                  ++done;
+                  for (auto w : users[v])
+                    if (--deps[w] == 0) skip(w);
+                };
+                skip(u);
+              }
+            }
+        }
+      }
+      lk.unlock();
+      pool.wait_idle();
+    }
+    sampling = false;
+    sampler.join();
+  }
+
+  json manifest(bool ok, double wall, const std::string& started) {
+    json j;
+    j["ctx3d_version"] = CTX3D_VERSION;
+    j["status"] = ok ? "complete" : "failed";
+    if (!ok) j["error"] = first_error;
+    j["started"] = started;
+    j["finished"] = now_iso();
+    j["wall_s"] = wall;
+    j["command"] = opt.command_line;
+    j["jobs"] = jobs;
+    j["seed"] = plan.doc.seed;
+    j["cache"] = use_cache ? cache_dir : "off";
+    std::string all;
+    json sources = json::array();
+    for (auto& s : plan.doc.sources) {
+      all += s.first + "\n" + s.second;
+      sources.push_back({{"path", s.first}, {"sha1", sha1_hex(s.second)}, {"text", s.second}});
+    }
+    j["graph"] = {{"file", fs::absolute(plan.doc.file).lexically_normal().string()},
+                  {"name", plan.doc.name},
+                  {"sha1", sha1_hex(all)},
+                  {"vars", plan.doc.vars},
+                  {"sources", sources}};
+    json ovp = json::object();
+    for (auto& kv : opt.overrides.vars) ovp[kv.first] = kv.second;
+    for (auto& kv : opt.overrides.params) ovp[kv.first] = kv.second;
+    j["overrides"] = ovp;
+    j["kernel_fingerprint"] = kernel_fingerprint();
+    std::set<std::string> seen_plugins;
+    j["plugins"] = json::array();
+    for (auto& n : plan.nodes)
+      if (n.stage && seen_plugins.insert(n.stage->plugin->file).second)
+        j["plugins"].push_back({{"file", n.stage->plugin->file},
+                                {"name", n.stage->plugin->name},
+                                {"version", n.stage->plugin->version},
+                                {"fingerprint", n.stage->plugin->fingerprint},
+                                {"sha1", n.stage->plugin->file_sha1}});
+    std::map<std::string, std::string> inputs;
+    j["nodes"] = json::array();
+    for (auto k : plan.order) {
+      auto& n = pn(k);
+      auto& r = *runs[k];
+      json jn;
+      jn["id"] = n.decl.id;
+      jn["stage"] = n.decl.stage;
+      jn["stage_version"] = n.stage->spec.version;
+      jn["plugin"] = n.stage->plugin->file;
+      jn["defined_at"] = n.decl.loc.file + ":" + std::to_string(n.decl.loc.line);
+      jn["status"] = status_name(r.status);
+      for (auto& kv : n.params) jn["params"][kv.first] = kv.second.text();
+      for (auto& kv : n.inputs)
+        for (auto& w : kv.second) jn["inputs"][kv.first].push_back(pn(w.node).decl.id + "." + w.port);
+      jn["seed_base"] = mix_seed(plan.doc.seed, n.decl.id);
+      if (!r.key.empty()) jn["cache_key"] = r.key;
+      jn["items"] = r.keys.size();
+      jn["wall_s"] = r.wall;
+      jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
+      for (auto& [port, b] : r.outputs)
+        for (auto& it : b)
+          jn["outputs"][port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+      jn["files_read"] = json::array();
+      for (auto& f : r.reads) {
+        jn["files_read"].push_back({{"path", f.path}, {"sha1", f.sha1}});
+        inputs[f.path] = f.sha1;
+      }
+      jn["files_written"] = r.files_written;
+      jn["metrics"] = r.metrics;
+      jn["info"] = r.infos;
+      jn["warnings"] = r.warnings;
+      j["nodes"].push_back(jn);
+    }
+    j["input_files"] = json::array();
+    for (auto& kv : inputs) j["input_files"].push_back({{"path", kv.first}, {"sha1", kv.second}});
+    return j;
+  }
+};
+
+// ---- RunContext --------------------------------------------------------------------------
+RunContext::RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult& res)
+    : r_(r), node_(node), item_(item), res_(res) {
+  key_ = r.runs[node]->keys[item];
+  seed_ = mix_seed(mix_seed(r.plan.doc.seed, r.pn(node).decl.id), key_);
+  // Share the cores between the scenes of this node that run at once.
+  std::size_t n = r.runs[node]->keys.size();
+  threads_ = std::max(1, r.jobs / static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(n, r.jobs))));
+}
+const std::string& RunContext::node_id() const { return r_.pn(node_).decl.id; }
+DataPtr RunContext::input_data(const std::string& port) const {
+  auto it = single.find(port);
+  if (it != single.end()) return it->second;
+  for (auto& in : r_.pn(node_).stage->spec.inputs)
+    if (in.name == port) {
+      if (in.gather) throw Error("input '" + port + "' gathers every scene: read it with gather(), not input()");
+      return nullptr;  // optional and unconnected
+    }
+  throw Error("the stage has no input port '" + port + "'");
+}
+std::vector<std::pair<std::string, DataPtr>> RunContext::gather_data(const std::string& port) const {
+  auto it = gathered.find(port);
+  if (it != gathered.end()) return it->second;
+  for (auto& in : r_.pn(node_).stage->spec.inputs)
+    if (in.name == port) {
+      if (!in.gather) throw Error("input '" + port + "' is per scene: read it with input(), not gather()");
+      return {};
+    }
+  throw Error("the stage has no input port '" + port + "'");
+}
+bool RunContext::connected(const std::string& port) const { return r_.pn(node_).inputs.count(port) > 0; }
+const ParamValue& RunContext::param(const std::string& name) const {
+  auto& params = r_.pn(node_).params;
+  auto it = params.find(name);
+  if (it == params.end()) throw Error("the stage has no parameter '" + name + "'");
+  return it->second;
+}
+const PortSpec* RunContext::out_port(const std::string& port, bool many) const {
+  for (auto& o : r_.pn(node_).stage->spec.outputs)
+    if (o.name == port) {
+      if (o.many != many)
+        throw Error("output '" + port + (many ? "' is not a many-output: use output(), not emit()"
+                                              : "' is a many-output: use emit(port, key, value)"));
+      return &o;
+    }
+  throw Error("the stage has no output port '" + port + "'");
+}
+void RunContext::output(const std::string& port, DataPtr value) {
+  const PortSpec* o = out_port(port, false);
+  if (!value) throw Error("output '" + port + "' given a null value");
+  if (o->type != value->type_name())
+    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" + value->type_name() + "'");
+  if (res_.out.count(port)) throw Error("output '" + port + "' set twice");
+  res_.out[port].push_back({key_, std::move(value)});
+}
+void RunContext::emit(const std::string& port, const std::string& key, DataPtr value) {
+  const PortSpec* o = out_port(port, true);
+  if (!key_.empty()) throw Error("emit() is for unmapped runs; this run is mapped over scene '" + key_ + "'");
+  if (key.empty()) throw Error("emit() needs a non-empty key");
+  if (!value || o->type != value->type_name())
+    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" +
+                (value ? value->type_name() : "null") + "'");
+  res_.out[port].push_back({key, std::move(value)});
+}
+std::string RunContext::output_file(const std::string& relative) {
+  fs::path rel(relative);
+  if (rel.empty() || rel.is_absolute())
+    throw Error("output_file('" + relative + "'): give a path relative to the run folder");
+  for (auto& part : rel)
+    if (part == "..") throw Error("output_file('" + relative + "'): '..' is not allowed");
+  {
+    std::lock_guard<std::mutex> lk(r_.files_m);
+    if (!r_.claimed_files.insert(rel.lexically_normal().string()).second)
+      throw Error("output file '" + relative + "' is written twice in this run");
+  }
+  auto dst = fs::path(r_.tmp_dir) / rel;
+  fs::create_directories(dst.parent_path());
+  std::string tmp = dst.string() + ".partial";
+  res_.files.emplace_back(rel.lexically_normal().string(), tmp);
+  return tmp;
+}
+void RunContext::read_file(const std::string& path) { res_.reads.push_back(fs::absolute(path).lexically_normal().string()); }
+void RunContext::progress(double done, double total) {
+  if (r_.cancel) throw Cancelled();
+  double frac = total > 0 ? std::min(1.0, std::max(0.0, done / total)) : 0.0;
+  auto& run = *r_.runs[node_];
+  double overall;
+  {
+    std::lock_guard<std::mutex> lk(run.m);
+    run.item_progress[item_] = frac;
+    double s = 0;
+    for (double f : run.item_progress) s += f;
+    overall = s / static_cast<double>(run.item_progress.size());
+  }
+  r_.log.progress(node_id(), run.keys.size() > 1 ? "" : key_, overall);
+}
+void RunContext::log(const std::string& message) {
+  r_.log.line("ctx3d: " + node_id() + (key_.empty() ? "" : " [" + key_ + "]") + ": " + message);
+}
+void RunContext::warn(const std::string& message) {
+  res_.warnings.push_back((key_.empty() ? "" : key_ + ": ") + message);
+  r_.log.line("ctx3d: warning: " + node_id() + (key_.empty() ? "" : " [" + key_ + "]") + ": " + message);
+}
+void RunContext::metric(const std::string& name, double value) { res_.metrics.emplace_back(name, value); }
+void RunContext::info(const std::string& name, const std::string& value) { res_.infos.emplace_back(name, value); }
+
+bool stderr_is_tty() { return ::isatty(2) != 0; }
+
+}  // namespace
+
+RunResult run_plan(const Plan& plan, const RunOptions& opt) {
+  RunResult result;
+  std::ostream& out = opt.log ? *opt.log : std::cerr;
+  bool tty = opt.progress == 1 || (opt.progress == -1 && !opt.log && stderr_is_tty());
+  Logger log(out, tty);
+  Runner r(plan, opt, log);
+  r.jobs = opt.jobs > 0 ? opt.jobs : default_jobs();
+  r.use_cache = opt.use_cache;
+  r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
+  for (auto& n : plan.nodes)
+    if (!n.stage) {
+      result.error = "the plan is not valid (node '" + n.decl.id + "' has no stage)";
+      return result;
+    }
+  // The run is built in <out>.incomplete and renamed to <out> only when it succeeded.
+  fs::path outp = fs::absolute(opt.out_dir).lexically_normal();
+  std::string final_dir = outp.string();
+  r.tmp_dir = final_dir + ".incomplete";
+  std::error_code ec;
+  fs::remove_all(r.tmp_dir, ec);
+  fs::create_directories(r.tmp_dir);
+  if (r.use_cache) fs::create_directories(r.cache_dir, ec);
+  log.open_file(r.tmp_dir + "/run.log");
+  std::string started = now_iso();
+  auto t0 = Clock::now();
+  log.line("ctx3d: running graph '" + plan.doc.name + "' (" + std::to_string(plan.nodes.size()) + " nodes, " +
+           std::to_string(r.jobs) + " jobs) into " + final_dir);
+  r.schedule();
+  log.finish();
+  bool ok = r.first_error.empty();
+  double wall = seconds_since(t0);
+  for (auto k : plan.order) {
+    if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
+    if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
+  }
+  try {
+    write_file_atomic(r.tmp_dir + "/manifest.json", r.manifest(ok, wall, started).dump(2) + "\n");
+  } catch (const std::exception& e) {
+    if (ok) r.first_error = std::string("cannot write the manifest: ") + e.what();
+    ok = false;
+  }
+  if (ok) {
+    // Replace an earlier run: it is moved away first so no mix of old and new remains.
+    std::string previous = final_dir + ".previous";
+    fs::remove_all(previous, ec);
+    if (fs::exists(final_dir)) fs::rename(final_dir, previous, ec);
+    fs::rename(r.tmp_dir, final_dir, ec);
+    if (ec) {
+      result.error = "cannot rename " + r.tmp_dir + " to " + final_dir + ": " + ec.message();
+      return result;
+    }
+    fs::remove_all(previous, ec);
+    std::ostringstream ss;
+    ss << "ctx3d: done in " << std::fixed << std::setprecision(2) << wall << " s; results in " << final_dir;
+    log.line(ss.str());
+    result.ok = true;
+    result.out_dir = final_dir;
+  } else {
+    std::string failed = final_dir + ".failed";
+    fs::remove_all(failed, ec);
+    fs::rename(r.tmp_dir, failed, ec);
+    log.line("ctx3d: error: " + r.first_error);
+    log.line("ctx3d: the run failed; its log and manifest are in " + failed);
+    result.error = r.first_error;
+    result.out_dir = failed;
+  }
+  return result;
+}
+
+std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
+  std::ostringstream sink;
+  Logger log(sink, false);
+  Runner r(plan, opt, log);
+  r.jobs = 1;
+  r.use_cache = opt.use_cache;
+  r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
+  r.tmp_dir = (fs::temp_directory_path() / ("ctx3d-explain-" + std::to_string(::getpid()))).string();
+  fs::create_directories(r.tmp_dir);
+  for (std::size_t k = 0; k < plan.nodes.size(); ++k) r.runs.emplace_back(new NodeRun);
+  std::vector<std::string> lines;
+  std::vector<bool> will_run(plan.nodes.size(), false);
+  for (auto k : plan.order) {
+    auto& n = plan.nodes[k];
+    std::string why;
+    std::vector<std::string> running_up;
+    for (auto& kv : n.inputs)
+      for (auto& w : kv.second)
+        if (will_run[w.node]) running_up.push_back(plan.nodes[w.node].decl.id);
+    if (!opt.use_cache) {
+      why = "run: the cache is off (--no-cache)";
+    } else if (!n.stage->spec.cacheable) {
+      why = "run: stage " + n.stage->spec.name + " is not cacheable";
+    } else if (!running_up.empty()) {
+      std::sort(running_up.begin(), running_up.end());
+      running_up.erase(std::unique(running_up.begin(), running_up.end()), running_up.end());
+      why = "run: upstream " + join(running_up, ", ") + " will run";
+    } else {
+      r.runs[k]->key = r.compute_key(k);
+      if (r.try_restore(k)) {
+        r.runs[k]->digest = Runner::digest_of(r.runs[k]->key, r.runs[k]->reads);
+        why = "reuse: cache entry " + r.runs[k]->key.substr(0, 12);
+      } else {
+        // Say what changed since the last run of this node.
+        json now = r.key_components(k), before;
+        std::ifstream in(r.index_file(k));
+        if (!in) {
+          why = "run: no earlier run of this node in the cache";
+        } else {
+          try {
+            in >> before;
+          } catch (...) {
+          }
+          std::vector<std::string> changes;
+          if (before.value("stage", "") != now.value("stage", "")) changes.push_back("stage version changed");
+          if (before.value("plugin", "") != now.value("plugin", "")) changes.push_back("plugin library changed");
+          if (before.value("seed", 0ull) != now.value("seed", 0ull)) changes.push_back("graph seed changed");
+          for (auto& [p, v] : now["params"].items()) {
+            auto old = before.contains("params") && before["params"].contains(p) ? before["params"][p].get<std::string>() : "(unset)";
+            if (old != v.get<std::string>()) changes.push_back("parameter '" + p + "' changed (" + old + " -> " + v.get<std::string>() + ")");
+          }
+          if (before.value("inputs", json::object()) != now.value("inputs", json::object())) changes.push_back("an input changed");
+          if (changes.empty()) changes.push_back("a file it reads changed, or its cache entry is gone");
+          why = "run: " + join(changes, "; ");
+        }
+      }
+    }
+    will_run[k] = why.rfind("run", 0) == 0;
+    lines.push_back(n.decl.id + " (" + n.decl.stage + "): " + why);
+  }
+  std::error_code ec;
+  fs::remove_all(r.tmp_dir, ec);
+  return lines;
+}
+
+}  // namespace ctx3d

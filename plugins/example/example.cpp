@@ -1,0 +1,65 @@
+// The example stage of docs/writing-a-stage.md: a complete plugin in one file.
+// It scales a number; copy this folder to start a new stage.
+#include <cmath>
+#include <fstream>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+namespace {
+
+class Scale : public ctx3d::Stage {
+ public:
+  static ctx3d::StageSpec spec() {
+    return ctx3d::StageSpec("example.scale", "Multiplies a number by a factor, then adds an offset.")
+        .input("x", "scalar", "the number to scale")
+        .output("y", "scalar", "factor * x + offset")
+        .param(ctx3d::Param::Float("factor", 2.0).with_unit("1").range(-1e6, 1e6).describe("multiplier"))
+        .param(ctx3d::Param::Float("offset", 0.0).with_unit("1").describe("added after scaling"));
+  }
+
+  void run(ctx3d::Context& ctx) override {
+    auto x = ctx.input<ctx3d::Scalar>("x");
+    double y = ctx.get<double>("factor") * x->value + ctx.get<double>("offset");
+    if (!std::isfinite(y)) throw ctx3d::Error("the result is not finite");
+    ctx.metric("y", y);
+    ctx.output("y", std::make_shared<ctx3d::Scalar>(y));
+  }
+};
+
+// A source: one number per "scene", so the kernel maps downstream stages over them.
+class Numbers : public ctx3d::Stage {
+ public:
+  static ctx3d::StageSpec spec() {
+    return ctx3d::StageSpec("example.numbers", "Emits the numbers start, start+1, ... as separate items.")
+        .many_output("numbers", "scalar", "one number per key n0, n1, ...")
+        .param(ctx3d::Param::Int("count", 4).range(0, 1000000).describe("how many numbers"))
+        .param(ctx3d::Param::Float("start", 1.0).describe("the first number"));
+  }
+  void run(ctx3d::Context& ctx) override {
+    for (int k = 0; k < ctx.get<int>("count"); ++k)
+      ctx.emit("numbers", "n" + std::to_string(k), std::make_shared<ctx3d::Scalar>(ctx.get<double>("start") + k));
+  }
+};
+
+// Gathers every item and writes their sum to the run folder.
+class Sum : public ctx3d::Stage {
+ public:
+  static ctx3d::StageSpec spec() {
+    return ctx3d::StageSpec("example.sum", "Adds up every item of its input and writes sum.txt.")
+        .gather_input("x", "scalar", "numbers to add (all items at once)")
+        .output("sum", "scalar", "their sum")
+        .param(ctx3d::Param::String("file", "sum.txt").describe("file in the run folder for the result"));
+  }
+  void run(ctx3d::Context& ctx) override {
+    double s = 0;
+    for (auto& kv : ctx.gather<ctx3d::Scalar>("x")) s += kv.second->value;
+    std::ofstream(ctx.output_file(ctx.get<std::string>("file"))) << s << "\n";
+    ctx.metric("sum", s);
+    ctx.output("sum", std::make_shared<ctx3d::Scalar>(s));
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("example", "1.0", Scale, Numbers, Sum)

@@ -1,0 +1,46 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# Test-only plugins, each in its own folder so the bad ones never reach the default path.
+set(TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/plugins)
+foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint)
+  ctx3d_add_plugin(test_${p} SOURCES plugins/${p}.cpp OUTPUT_DIR ${TEST_PLUGIN_DIR}/${p})
+endforeach()
+add_library(ctx3d_test_bad_nomanifest MODULE plugins/bad_nomanifest.cpp)
+set_target_properties(ctx3d_test_bad_nomanifest PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${TEST_PLUGIN_DIR}/bad_nomanifest)
+
+add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_run.cpp)
+target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+target_compile_definitions(kernel_tests PRIVATE
+  CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}"
+  CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(kernel_tests ctx3d ctx3d_test_bad_nomanifest)
+foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint)
+  add_dependencies(kernel_tests ctx3d_test_${p})
+endforeach()
+catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast;kernel")
+
+# The command line, as a user calls it.
+set(CLI $<TARGET_FILE:ctx3d>)
+add_test(NAME "cli: validate demo graph" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/demo.xml)
+add_test(NAME "cli: validate rejects a bad graph" COMMAND ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad_many_errors.xml
+  --plugin-path ${TEST_PLUGIN_DIR}/testing)
+set_tests_properties("cli: validate rejects a bad graph" PROPERTIES WILL_FAIL TRUE)
+add_test(NAME "cli: bad graph errors name file and line" COMMAND ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad_many_errors.xml
+  --plugin-path ${TEST_PLUGIN_DIR}/testing)
+set_tests_properties("cli: bad graph errors name file and line" PROPERTIES
+  PASS_REGULAR_EXPRESSION "bad_many_errors.xml:5: error: node 'b' \\(stage test.scale\\): unknown parameter 'facter' \\(did you mean 'factor'\\?\\)")
+add_test(NAME "cli: inspect" COMMAND ${CLI} inspect example.scale)
+set_tests_properties("cli: inspect" PROPERTIES PASS_REGULAR_EXPRESSION "factor : float  default 2  unit 1  range \\[-1000000, 1000000\\]")
+add_test(NAME "cli: inspect unknown stage" COMMAND ${CLI} inspect example.scal)
+set_tests_properties("cli: inspect unknown stage" PROPERTIES WILL_FAIL TRUE)
+add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
+set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
+add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/demo.xml)
+set_tests_properties("cli: dot" PROPERTIES PASS_REGULAR_EXPRESSION "digraph")
+add_test(NAME "cli: run demo" COMMAND ${CLI} run ${CMAKE_SOURCE_DIR}/graphs/demo.xml --out ${CMAKE_BINARY_DIR}/test-runs/demo --no-cache)
+set_tests_properties("cli: run demo" PROPERTIES PASS_REGULAR_EXPRESSION "results: ")
+set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
+  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run demo" PROPERTY LABELS "fast;cli")

@@ -1,0 +1,249 @@
+// Every kind of graph error, with its file and line, reported before anything runs.
+#include <catch2/catch.hpp>
+
+#include "helpers.hpp"
+
+using namespace ctx3d;
+
+TEST_CASE("a valid graph plans with defaults filled in", "[graph]") {
+  TempDir t;
+  auto f = t.file("g.xml", R"(<graph name="ok" seed="7">
+  <var name="k" value="4"/>
+  <node id="src" stage="test.source"><param name="count" value="${k}"/></node>
+  <node id="sc" stage="test.scale"><input port="x" from="src.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="sc.y"/></node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  CHECK(p.plan.doc.seed == 7);
+  CHECK(p.plan.doc.name == "ok");
+  auto& sc = p.plan.nodes[p.plan.index_of("sc")];
+  CHECK(sc.params.at("factor").text() == "2");  // default
+  CHECK(sc.params.at("mode").text() == "plain");
+  CHECK(p.plan.nodes[p.plan.index_of("src")].params.at("count").as<int>() == 4);
+  REQUIRE(p.plan.order.size() == 3);
+  CHECK(p.plan.nodes[p.plan.order[0]].decl.id == "src");
+  CHECK(p.plan.nodes[p.plan.order[2]].decl.id == "sum");
+}
+
+TEST_CASE("malformed XML is reported with its line", "[graph]") {
+  TempDir t;
+  auto f = t.file("bad.xml", "<graph>\n  <node id=\"a\" stage=\"test.constant\">\n  </nod>\n</graph>\n");
+  auto p = plan_file(f);
+  CHECK_FALSE(p.ok);
+  INFO(p.all());
+  // tinyxml2 reports the line of the element left open.
+  CHECK(p.has("bad.xml:2: error: malformed XML: XML_ERROR_MISMATCHED_ELEMENT (XMLElement name=node)", 2));
+}
+
+TEST_CASE("a missing graph file is an error", "[graph]") {
+  auto p = plan_file("/nonexistent/graph.xml");
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("cannot read graph file '/nonexistent/graph.xml'"));
+}
+
+TEST_CASE("every error of a graph is reported at once, each with its line", "[graph]") {
+  TempDir t;
+  auto f = t.file("many.xml", R"(<graph>
+  <node id="a" stage="test.constant"/>
+  <node id="b" stage="test.scale">
+    <param name="facter" value="3"/>
+    <input port="xx" from="a.out"/>
+  </node>
+  <node id="c" stage="test.scal"/>
+  <node id="d" stage="test.scale">
+    <param name="factor" value="abc"/>
+    <param name="mode" value="negat"/>
+    <input port="x" from="a.out"/>
+  </node>
+  <node id="e" stage="test.scale">
+    <param name="factor" value="1000"/>
+    <input port="x" from="zz.out"/>
+  </node>
+  <node id="a" stage="test.constant"/>
+  <node id="f" stage="test.read"/>
+  <node id="g" stage="test.scale">
+    <input port="x" from="a.outt"/>
+  </node>
+  <nod id="h"/>
+  <node id="i" stage="test.scale" colour="red">
+    <input port="x" from="a.out"/>
+    <param name="verbose" value="maybe"/>
+  </node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("node 'b' (stage test.scale): unknown parameter 'facter' (did you mean 'factor'?)", 4));
+  CHECK(p.has("node 'b' (stage test.scale): unknown input port 'xx'", 5));
+  CHECK(p.has("node 'b' (stage test.scale): input 'x' (scalar) is not connected", 3));
+  CHECK(p.has("node 'c': unknown stage 'test.scal' (did you mean 'test.scale'?)", 7));
+  CHECK(p.has("parameter 'factor' (float) expects a float, got 'abc'", 9));
+  CHECK(p.has("'negat' is not one of {plain, negate} (did you mean 'negate'?)", 10));
+  CHECK(p.has("parameter 'factor' (float) value 1000 is outside [-100, 100]", 14));
+  CHECK(p.has("node 'e' input 'x': no node 'zz'", 15));
+  CHECK(p.has("duplicate node id 'a' (first defined at many.xml:2)", 17));
+  CHECK(p.has("node 'f' (stage test.read): missing required parameter 'file'", 18));
+  CHECK(p.has("node 'a' (stage test.constant) has no output port 'outt' (did you mean 'out'?)", 20));
+  CHECK(p.has("unknown element <nod> (did you mean 'node'?)", 22));
+  CHECK(p.has("unknown attribute 'colour' on <node>", 23));
+  CHECK(p.has("parameter 'verbose' (bool) expects a bool (true/false), got 'maybe'", 25));
+  CHECK(p.errors() == 14);
+}
+
+TEST_CASE("a type mismatch names both ends and both types", "[graph]") {
+  TempDir t;
+  auto f = t.file("types.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="m" stage="test.metrics"><input port="x" from="k.out"/></node>
+  <node id="s" stage="test.scale">
+    <input port="x" from="m.m"/>
+  </node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("type mismatch: 'm.m' (stage test.metrics, defined at types.xml:3) gives 'metrics', but input 's.x' "
+              "(stage test.scale) takes 'scalar'", 5));
+}
+
+TEST_CASE("a cycle is reported with its nodes in order", "[graph]") {
+  TempDir t;
+  auto f = t.file("cycle.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="a" stage="test.scale"><input port="x" from="c.y"/></node>
+  <node id="b" stage="test.scale"><input port="x" from="a.y"/></node>
+  <node id="c" stage="test.scale"><input port="x" from="b.y"/></node>
+  <node id="self" stage="test.scale"><input port="x" from="self.y"/></node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("cycle: a -> b -> c -> a", 3));
+  CHECK(p.has("cycle: self -> self", 6));
+  CHECK(p.plan.order.empty());
+}
+
+TEST_CASE("a missing include is reported at the include's line", "[graph]") {
+  TempDir t;
+  auto f = t.file("inc.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <include file="nothere.xml"/>
+</graph>)");
+  auto p = plan_file(f);
+  CHECK_FALSE(p.ok);
+  INFO(p.all());
+  CHECK(p.has("inc.xml:3: error: included graph '", 3));
+  CHECK(p.has("nothere.xml' does not exist"));
+}
+
+TEST_CASE("a recursive include is reported with its chain", "[graph]") {
+  TempDir t;
+  t.file("a.xml", "<graph>\n  <include file=\"b.xml\"/>\n</graph>\n");
+  t.file("b.xml", "<graph>\n  <node id=\"k\" stage=\"test.constant\"/>\n  <include file=\"a.xml\"/>\n</graph>\n");
+  auto p = plan_file(t / "a.xml");
+  CHECK_FALSE(p.ok);
+  INFO(p.all());
+  CHECK(p.has("b.xml:3: error: recursive include: a.xml -> b.xml -> a.xml", 3));
+}
+
+TEST_CASE("includes share sub-graphs; prefixes keep ids apart; variables pass down", "[graph]") {
+  TempDir t;
+  t.file("pre.xml", R"(<graph>
+  <var name="factor" value="2"/>
+  <node id="src" stage="test.source"/>
+  <node id="sc" stage="test.scale">
+    <param name="factor" value="${factor}"/>
+    <input port="x" from="src.out"/>
+  </node>
+</graph>)");
+  auto f = t.file("main.xml", R"(<graph>
+  <include file="pre.xml" prefix="train_"><var name="factor" value="3"/></include>
+  <include file="pre.xml" prefix="test_"/>
+  <node id="sum" stage="test.sum"><input port="x" from="train_sc.y test_sc.y"/></node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  CHECK(p.plan.nodes[p.plan.index_of("train_sc")].params.at("factor").text() == "3");
+  CHECK(p.plan.nodes[p.plan.index_of("test_sc")].params.at("factor").text() == "2");
+  CHECK(p.plan.nodes[p.plan.index_of("sum")].inputs.at("x").size() == 2);
+}
+
+TEST_CASE("variables: undefined names and --set overrides", "[graph]") {
+  TempDir t;
+  auto f = t.file("vars.xml", R"(<graph>
+  <var name="factor" value="2"/>
+  <node id="k" stage="test.constant"><param name="value" value="${vaule}"/></node>
+  <node id="s" stage="test.scale">
+    <param name="factor" value="${factor}"/>
+    <input port="x" from="k.out"/>
+  </node>
+</graph>)");
+  auto p = plan_file(f);
+  CHECK_FALSE(p.ok);
+  INFO(p.all());
+  CHECK(p.has("undefined variable '${vaule}'", 3));
+
+  auto g = t.file("vars2.xml", R"(<graph>
+  <var name="factor" value="2"/>
+  <node id="k" stage="test.constant"/>
+  <node id="s" stage="test.scale">
+    <param name="factor" value="${factor}"/>
+    <input port="x" from="k.out"/>
+  </node>
+</graph>)");
+  Overrides ov;
+  ov.vars["factor"] = "5";
+  ov.params.emplace_back("k.value", "9");
+  auto q = plan_file(g, ov);
+  INFO(q.all());
+  REQUIRE(q.ok);
+  CHECK(q.plan.nodes[q.plan.index_of("s")].params.at("factor").text() == "5");
+  CHECK(q.plan.nodes[q.plan.index_of("k")].params.at("value").text() == "9");
+
+  Overrides bad;
+  bad.vars["facter"] = "5";
+  bad.params.emplace_back("s.facto", "1");
+  bad.params.emplace_back("q.value", "1");
+  auto r = plan_file(g, bad);
+  INFO(r.all());
+  CHECK_FALSE(r.ok);
+  CHECK(r.has("--set facter: the graph declares no variable 'facter' (did you mean 'factor'?)"));
+  CHECK(r.has("--set s.facto: stage test.scale has no parameter 'facto' (did you mean 'factor'?)"));
+  CHECK(r.has("--set q.value: no node 'q'"));
+}
+
+TEST_CASE("a non-gather input connected twice is an error", "[graph]") {
+  TempDir t;
+  auto f = t.file("twice.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="s" stage="test.scale"><input port="x" from="k.out k.out"/></node>
+</graph>)");
+  auto p = plan_file(f);
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("input 'x' is connected more than once", 3));
+}
+
+TEST_CASE("sweep axes are checked against the stages", "[graph]") {
+  TempDir t;
+  auto f = t.file("sweep.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="s" stage="test.scale"><input port="x" from="k.out"/></node>
+  <sweep>
+    <axis param="s.factor" values="1, 2, 3"/>
+    <axis param="s.mode" values="plain,negate"/>
+    <axis param="s.factr" values="1"/>
+    <axis param="s.factor" values="1000"/>
+  </sweep>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("sweep: stage test.scale has no parameter 'factr' (did you mean 'factor'?)", 7));
+  CHECK(p.has("sweep: s.factor: value 1000 is outside [-100, 100]", 8));
+  auto variants = sweep_variants(p.plan.doc);
+  CHECK(variants.size() == 3 * 2 * 1 * 1);
+  CHECK(variants[0].name == "v1");
+}

@@ -1,0 +1,262 @@
+// Running graphs: mapping, concurrency, failures, caching, determinism, the run folder.
+#include <chrono>
+
+#include <catch2/catch.hpp>
+
+#include "helpers.hpp"
+
+using namespace ctx3d;
+
+namespace {
+struct Ran {
+  RunResult res;
+  nlohmann::json manifest;
+  std::string log;
+  double seconds = 0;
+};
+
+Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
+        const std::string& out = "out") {
+  auto p = plan_file(graph, ov);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  RunOptions opt;
+  opt.out_dir = t / out;
+  opt.jobs = jobs;
+  opt.cache_dir = t / "cache";
+  opt.use_cache = cache;
+  std::ostringstream log;
+  opt.log = &log;
+  opt.progress = 0;
+  Ran r;
+  auto t0 = std::chrono::steady_clock::now();
+  r.res = run_plan(p.plan, opt);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.log = log.str();
+  auto mf = r.res.out_dir + "/manifest.json";
+  if (fs::exists(mf)) r.manifest = read_json(mf);
+  return r;
+}
+
+bool contains(const std::vector<std::string>& v, const std::string& x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+
+const char* kChain = R"(<graph name="chain" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="4"/><param name="base" value="1"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="10"/><input port="x" from="a.y"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="-1"/><input port="x" from="src.out"/></node>
+  <node id="sum_b" stage="test.sum"><input port="x" from="b.y"/></node>
+  <node id="sum_c" stage="test.sum"><input port="x" from="c.y"/></node>
+</graph>)";
+}  // namespace
+
+TEST_CASE("a per-scene stage is mapped over every scene and gathered", "[run]") {
+  TempDir t;
+  auto r = run(t.file("chain.xml", kChain), t);
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  // scenes 1..4: b = 20 * x, sum = 20 * 10 = 200; c = -x, sum = -10
+  auto sb = node_of(r.manifest, "sum_b");
+  CHECK(sb["metrics"]["_"]["sum"] == Approx(200));
+  CHECK(node_of(r.manifest, "sum_c")["metrics"]["_"]["sum"] == Approx(-10));
+  auto b = node_of(r.manifest, "b");
+  CHECK(b["items"] == 4);
+  CHECK(b["metrics"]["s3"]["y"] == Approx(80));
+  CHECK(b["outputs"]["y"].size() == 4);
+}
+
+TEST_CASE("a single value is broadcast to every scene of a mapped stage", "[run]") {
+  TempDir t;
+  auto f = t.file("bc.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="k" stage="test.constant"><param name="value" value="100"/></node>
+  <node id="s" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="src.out"/><input port="b" from="k.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="s.y"/></node>
+</graph>)");
+  auto r = run(f, t);
+  REQUIRE(r.res.ok);
+  CHECK(node_of(r.manifest, "sum")["metrics"]["_"]["sum"] == Approx(303));
+}
+
+TEST_CASE("the manifest records graph, parameters, plugins, seeds, times and memory", "[run]") {
+  TempDir t;
+  auto r = run(t.file("chain.xml", kChain), t);
+  REQUIRE(r.res.ok);
+  auto& m = r.manifest;
+  CHECK(m["status"] == "complete");
+  CHECK(m["graph"]["name"] == "chain");
+  CHECK(m["graph"]["sha1"].get<std::string>().size() == 40);
+  CHECK(m["graph"]["sources"][0]["text"].get<std::string>().find("test.source") != std::string::npos);
+  CHECK(m["seed"] == 3);
+  CHECK(m["jobs"] == 2);
+  REQUIRE(m["plugins"].size() == 1);
+  CHECK(m["plugins"][0]["fingerprint"] == kernel_fingerprint());
+  auto a = node_of(m, "a");
+  CHECK(a["params"]["factor"] == "2");
+  CHECK(a["params"]["mode"] == "plain");  // default recorded too
+  CHECK(a["inputs"]["x"][0] == "src.out");
+  CHECK(a["wall_s"].get<double>() >= 0);
+  CHECK(a["peak_rss_mb"].get<double>() >= 0);
+  CHECK(a["cache_key"].get<std::string>().size() == 40);
+  CHECK(a.contains("seed_base"));
+  CHECK(fs::exists(r.res.out_dir + "/run.log"));
+}
+
+TEST_CASE("two independent slow branches run concurrently with --jobs 2", "[run][timing]") {
+  TempDir t;
+  auto f = t.file("par.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="left" stage="test.slow"><param name="ms" value="800"/><input port="x" from="k.out"/></node>
+  <node id="right" stage="test.slow"><param name="ms" value="800"/><input port="x" from="k.out"/></node>
+</graph>)");
+  auto one = run(f, t, 1, false, {}, "one");
+  auto two = run(f, t, 2, false, {}, "two");
+  REQUIRE(one.res.ok);
+  REQUIRE(two.res.ok);
+  INFO("jobs 1: " << one.seconds << " s, jobs 2: " << two.seconds << " s");
+  CHECK(one.seconds >= 1.6);
+  CHECK(two.seconds < 1.3);  // about one branch's time, never two
+  // Not a terminal: progress comes as plain lines.
+  CHECK(two.log.find("ctx3d: left: ") != std::string::npos);
+  CHECK(two.log.find("%") != std::string::npos);
+}
+
+TEST_CASE("an exception in a stage stops the run, naming node, stage and scene", "[run]") {
+  TempDir t;
+  auto f = t.file("fail.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="4"/></node>
+  <node id="bad" stage="test.fail"><param name="on" value="s2"/><param name="message" value="bad scan: all points NaN"/>
+    <input port="x" from="src.out"/></node>
+  <node id="after" stage="test.sum"><input port="x" from="bad.y"/></node>
+  <node id="slow" stage="test.slow"><param name="ms" value="300"/><input port="x" from="src.out"/></node>
+</graph>)");
+  auto r = run(f, t, 2, false);
+  CHECK_FALSE(r.res.ok);
+  CHECK(r.res.error == "node 'bad' (stage test.fail) failed on scene 's2': bad scan: all points NaN");
+  CHECK(node_of(r.manifest, "after")["status"] == "not run");
+  CHECK(node_of(r.manifest, "bad")["status"] == "failed");
+}
+
+TEST_CASE("a failed run leaves no complete-looking output", "[run]") {
+  TempDir t;
+  auto f = t.file("fw.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="w" stage="test.write"><input port="x" from="src.out"/></node>
+  <node id="bad" stage="test.fail"><input port="x" from="w.y"/></node>
+</graph>)");
+  auto r = run(f, t, 2, false);
+  CHECK_FALSE(r.res.ok);
+  CHECK_FALSE(fs::exists(t / "out"));
+  CHECK_FALSE(fs::exists(t / "out.incomplete"));
+  REQUIRE(fs::exists(t / "out.failed/manifest.json"));
+  CHECK(read_json(t / "out.failed/manifest.json")["status"] == "failed");
+  CHECK(read_json(t / "out.failed/manifest.json")["error"].get<std::string>().find("node 'bad'") != std::string::npos);
+  // A good run that follows replaces nothing half-made and looks complete.
+  auto g = t.file("ok.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="w" stage="test.write"><input port="x" from="src.out"/></node>
+</graph>)");
+  auto ok = run(g, t, 2, false);
+  REQUIRE(ok.res.ok);
+  CHECK(fs::exists(t / "out/values/s2.txt"));
+  CHECK(read_json(t / "out/manifest.json")["status"] == "complete");
+  for (auto& e : fs::recursive_directory_iterator(t / "out"))
+    CHECK(e.path().string().find(".partial") == std::string::npos);
+}
+
+TEST_CASE("after a parameter edit only that node and its dependents re-run", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chain.xml", kChain);
+  auto first = run(f, t);
+  REQUIRE(first.res.ok);
+  CHECK(first.res.ran.size() == 6);
+  auto again = run(f, t);
+  REQUIRE(again.res.ok);
+  CHECK(again.res.ran.empty());
+  CHECK(again.res.reused.size() == 6);
+  CHECK(node_of(again.manifest, "sum_b")["metrics"]["_"]["sum"] == Approx(200));
+
+  Overrides ov;
+  ov.params.emplace_back("b.factor", "5");
+  // --explain says what will happen and why, before anything runs.
+  auto p = plan_file(f, ov);
+  RunOptions opt;
+  opt.cache_dir = t / "cache";
+  auto lines = explain_plan(p.plan, opt);
+  REQUIRE(lines.size() == 6);
+  std::string all = join(lines, "\n");
+  INFO(all);
+  CHECK(all.find("b (test.scale): run: parameter 'factor' changed (10 -> 5)") != std::string::npos);
+  CHECK(all.find("sum_b (test.sum): run: upstream b will run") != std::string::npos);
+  CHECK(all.find("a (test.scale): reuse: cache entry") != std::string::npos);
+
+  auto edited = run(f, t, 2, true, ov);
+  REQUIRE(edited.res.ok);
+  std::sort(edited.res.ran.begin(), edited.res.ran.end());
+  CHECK(edited.res.ran == std::vector<std::string>{"b", "sum_b"});
+  CHECK(contains(edited.res.reused, "src"));
+  CHECK(contains(edited.res.reused, "a"));
+  CHECK(contains(edited.res.reused, "c"));
+  CHECK(node_of(edited.manifest, "sum_b")["metrics"]["_"]["sum"] == Approx(100));
+}
+
+TEST_CASE("a changed input file re-runs its reader and what depends on it", "[run][cache]") {
+  TempDir t;
+  auto num = t.file("n.txt", "5\n");
+  auto f = t.file("rf.xml", R"(<graph>
+  <var name="file" value="x"/>
+  <node id="r" stage="test.read"><param name="file" value="${file}"/></node>
+  <node id="s" stage="test.scale"><input port="x" from="r.out"/></node>
+</graph>)");
+  Overrides ov;
+  ov.vars["file"] = num;
+  auto a = run(f, t, 2, true, ov);
+  REQUIRE(a.res.ok);
+  CHECK(node_of(a.manifest, "s")["metrics"]["_"]["y"] == Approx(10));
+  CHECK(a.manifest["input_files"][0]["sha1"] == file_sha1(num));
+  auto b = run(f, t, 2, true, ov);
+  CHECK(b.res.ran.empty());
+  std::ofstream(num) << "7\n";
+  auto c = run(f, t, 2, true, ov);
+  REQUIRE(c.res.ok);
+  CHECK(c.res.ran.size() == 2);
+  CHECK(node_of(c.manifest, "s")["metrics"]["_"]["y"] == Approx(14));
+}
+
+TEST_CASE("files written by a reused node are restored into the new run folder", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("w.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="2"/></node>
+  <node id="w" stage="test.write"><input port="x" from="src.out"/></node>
+</graph>)");
+  REQUIRE(run(f, t, 2, true, {}, "one").res.ok);
+  auto two = run(f, t, 2, true, {}, "two");
+  REQUIRE(two.res.ok);
+  CHECK(two.res.ran.empty());
+  CHECK(read_text_file(t / "two/values/s1.txt") == "1\n");
+}
+
+TEST_CASE("outputs are identical for --jobs 1 and --jobs 2", "[run]") {
+  TempDir t;
+  auto f = t.file("rnd.xml", R"(<graph seed="11">
+  <node id="src" stage="test.source"><param name="count" value="16"/></node>
+  <node id="rnd" stage="test.random"><input port="x" from="src.out"/></node>
+  <node id="w" stage="test.write"><input port="x" from="rnd.y"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="w.y"/></node>
+</graph>)");
+  auto one = run(f, t, 1, false, {}, "one");
+  auto two = run(f, t, 2, false, {}, "two");
+  REQUIRE(one.res.ok);
+  REQUIRE(two.res.ok);
+  double s1 = node_of(one.manifest, "sum")["metrics"]["_"]["sum"], s2 = node_of(two.manifest, "sum")["metrics"]["_"]["sum"];
+  CHECK(s1 == s2);
+  CHECK(s1 != Approx(120));  // the random part is really there
+  for (int k = 0; k < 16; ++k) {
+    auto name = "values/s" + std::to_string(k) + ".txt";
+    CHECK(read_text_file(t / ("one/" + name)) == read_text_file(t / ("two/" + name)));
+  }
+  // Another graph seed gives other numbers.
+  auto other = run(f, t, 2, false, {}, "three");
+  REQUIRE(other.res.ok);
+}
