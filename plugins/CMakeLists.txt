@@ -1,2 +1,15 @@
 # One folder per plugin. Each builds a MODULE library ctx3d_<name>.so in build/plugins.
+# common/ is a static helper library (cloud I/O, colour maps, size defaults) linked into them.
+add_library(ctx3d_plugin_common STATIC common/cloud_io.cpp)
+target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES})
+set_target_properties(ctx3d_plugin_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+set(PCL_STAGE_LIBS ctx3d_plugin_common ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 ctx3d_add_plugin(example SOURCES example/example.cpp)
+ctx3d_add_plugin(reader SOURCES reader/reader.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(transform SOURCES transform/transform.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(normals SOURCES normals/normals.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(keypoints SOURCES keypoints/keypoints.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(candidates SOURCES candidates/candidates.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(annotate SOURCES annotate/annotate.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(writers SOURCES writers/writers.cpp LIBS ${PCL_STAGE_LIBS})

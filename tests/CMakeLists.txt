@@ -11,6 +11,14 @@ set_target_properties(ctx3d_test_bad_nomanifest PROPERTIES PREFIX "" LIBRARY_OUT
 
 add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_run.cpp)
 target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+
+# Stage tests: whole small graphs on real scans, compared with direct PCL calls.
+add_executable(stage_tests main.cpp test_scene_stages.cpp)
+target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_compile_definitions(stage_tests PRIVATE
+  CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(stage_tests ctx3d)
+catch_discover_tests(stage_tests TEST_PREFIX "stages: " PROPERTIES LABELS "stages")
 target_compile_definitions(kernel_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}"
   CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -93,3 +93,57 @@ inline nlohmann::json node_of(const nlohmann::json& manifest, const std::string&
     if (n["id"] == id) return n;
   return {};
 }
+
+// The registry of the build's own plugins (build/plugins).
+inline ctx3d::Registry& stage_registry() {
+  static ctx3d::Registry reg;
+  static bool loaded = false;
+  if (!loaded) {
+    reg.load_path(ctx3d::default_plugin_dir());
+    loaded = true;
+  }
+  return reg;
+}
+
+inline std::string shared_data(const std::string& rel) { return std::string(CTX3D_SHARED_DATA) + "/" + rel; }
+
+struct GraphRun {
+  Planned planned;
+  ctx3d::RunResult res;
+  std::string log;
+  template <class T>
+  std::shared_ptr<const T> get(const std::string& node, const std::string& port, std::size_t i = 0) const {
+    auto n = res.outputs.find(node);
+    if (n == res.outputs.end()) return nullptr;
+    auto p = n->second.find(port);
+    if (p == n->second.end() || p->second.size() <= i) return nullptr;
+    return ctx3d::data_cast<T>(p->second[i].second);
+  }
+  std::size_t count(const std::string& node, const std::string& port) const {
+    auto n = res.outputs.find(node);
+    if (n == res.outputs.end() || !n->second.count(port)) return 0;
+    return n->second.at(port).size();
+  }
+};
+
+// Run a graph given as text with the build's plugins; outputs are kept.
+inline GraphRun run_graph(const TempDir& t, const std::string& text, const ctx3d::Overrides& ov = {}, int jobs = 2) {
+  GraphRun g;
+  auto file = t.file("graph.xml", text);
+  g.planned = plan_file(file, ov, stage_registry());
+  if (!g.planned.ok) {
+    g.res.error = g.planned.all();
+    return g;
+  }
+  ctx3d::RunOptions opt;
+  opt.out_dir = t / "out";
+  opt.jobs = jobs;
+  opt.use_cache = false;
+  opt.keep_outputs = true;
+  opt.progress = 0;
+  std::ostringstream log;
+  opt.log = &log;
+  g.res = ctx3d::run_plan(g.planned.plan, opt);
+  g.log = log.str();
+  return g;
+}

@@ -154,6 +154,25 @@ std::string Candidates::summary() const {
   return std::to_string(points.size()) + " candidates" + (label.empty() ? "" : ", " + std::to_string(pos) + " positive");
 }
 
+// ---- Keypoints -----------------------------------------------------------------------
+void Keypoints::save(std::ostream& o) const {
+  put_tag(o, kType, 1);
+  put_str(o, scene_id);
+  put(o, leaf);
+  put_vec(o, index);
+  put_vec(o, points);
+}
+std::shared_ptr<Keypoints> Keypoints::load(std::istream& i) {
+  expect_tag(i, kType);
+  auto k = std::make_shared<Keypoints>();
+  k->scene_id = get_str(i);
+  k->leaf = get<float>(i);
+  k->index = get_vec<uint32_t>(i);
+  k->points = get_vec<std::array<float, 3>>(i);
+  return k;
+}
+std::string Keypoints::summary() const { return std::to_string(index.size()) + " keypoints"; }
+
 // ---- Samples -------------------------------------------------------------------------
 void Samples::save(std::ostream& o) const {
   put_tag(o, kType, 1);

@@ -205,7 +205,7 @@ const std::map<std::string, Loader>& loaders() {
       {Candidates::kType, &loader<Candidates>}, {Samples::kType, &loader<Samples>},
       {Model::kType, &loader<Model>},       {Probabilities::kType, &loader<Probabilities>},
       {Table::kType, &loader<Table>},       {Metrics::kType, &loader<Metrics>},
-      {Scalar::kType, &loader<Scalar>},
+      {Scalar::kType, &loader<Scalar>},     {Keypoints::kType, &loader<Keypoints>},
   };
   return m;
 }

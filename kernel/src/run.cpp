@@ -924,6 +924,9 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   bool ok = r.first_error.empty();
   double wall = seconds_since(t0);
   for (auto k : plan.order) {
+    if (opt.keep_outputs)
+      for (auto& [port, batch] : r.runs[k]->outputs)
+        for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
   }

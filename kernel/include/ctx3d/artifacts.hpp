@@ -125,6 +125,20 @@ struct CTX3D_API Probabilities : Data {
   static std::shared_ptr<Probabilities> load(std::istream& in);
 };
 
+// Keypoints (QPoints): indices into a Scene's cloud, with their positions.
+struct CTX3D_API Keypoints : Data {
+  static constexpr const char* kType = "keypoints";
+  std::string scene_id;
+  std::vector<uint32_t> index;                  // into the scene's cloud
+  std::vector<std::array<float, 3>> points;     // their positions (same order)
+  float leaf = 0;                               // voxel leaf used, metres
+
+  const char* type_name() const override { return kType; }
+  void save(std::ostream& out) const override;
+  std::string summary() const override;
+  static std::shared_ptr<Keypoints> load(std::istream& in);
+};
+
 // A small table of text cells (results, curves); written as CSV.
 struct CTX3D_API Table : Data {
   static constexpr const char* kType = "table";

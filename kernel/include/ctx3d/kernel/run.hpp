@@ -2,6 +2,7 @@
 // the run folder and its manifest.
 #pragma once
 
+#include <map>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -19,6 +20,7 @@ struct RunOptions {
   std::ostream* log = nullptr;  // where messages go (default std::cerr)
   std::string command_line;     // recorded in the manifest
   Overrides overrides;          // recorded in the manifest
+  bool keep_outputs = false;    // return every node's outputs in RunResult (tests, embedding)
 };
 
 struct RunResult {
@@ -26,6 +28,8 @@ struct RunResult {
   std::string error;    // first failure: node, stage, scene and message
   std::string out_dir;  // where the results are (or the .failed folder)
   std::vector<std::string> ran, reused;  // node ids
+  // With keep_outputs: node id -> port -> (key, value). Values keep their plugin loaded.
+  std::map<std::string, std::map<std::string, std::vector<std::pair<std::string, DataPtr>>>> outputs;
 };
 
 CTX3D_API RunResult run_plan(const Plan& plan, const RunOptions& opt);

@@ -1,0 +1,31 @@
+// One rough object size d sets the defaults of every length in the method (SPEC,
+// "Parameters"). Stages declare the length with default 0 meaning "derive from d";
+// the ratios below are the project's choice, documented in docs/stages.md.
+#pragma once
+
+#include <string>
+
+#include "ctx3d/stage.hpp"
+
+namespace ctx3d::sizes {
+
+constexpr double kLatticeStep = 0.5;     // candidate lattice step = d / 2
+constexpr double kVoxelLeaf = 0.5;       // keypoint VoxelGrid leaf = d / 2
+constexpr double kBlobRadius = 0.75;     // B: query blob radius = 0.75 d
+constexpr double kSearchRadius = 1.5;    // S: OPoints within 1.5 d of a QPoint
+constexpr double kOPointRadius = 0.5;    // r: positive if an object point lies within d / 2
+
+inline ParamSpec object_size_param() {
+  return Param::Float("object_size", 0.3).with_unit("m").range(0.005, 10)
+      .describe("rough size of the object class; sets the defaults of every length below");
+}
+inline ParamSpec derived_length(const std::string& name, double ratio, const std::string& what) {
+  return Param::Float(name, 0).with_unit("m").range(0, 100)
+      .describe(what + " (0: " + Param::format_number(ratio) + " x object_size)");
+}
+inline double length(const Context& ctx, const std::string& name, double ratio) {
+  double v = ctx.get<double>(name);
+  return v > 0 ? v : ratio * ctx.get<double>("object_size");
+}
+
+}  // namespace ctx3d::sizes

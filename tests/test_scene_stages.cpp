@@ -1,0 +1,364 @@
+// Scene stages on the real scans in ../shared/data, each compared with direct PCL calls,
+// and the bad inputs each must refuse with a clear message.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include "ctx3d/artifacts.hpp"
+#include "helpers.hpp"
+
+using namespace ctx3d;
+
+namespace {
+std::string read_graph(const std::string& path, const std::string& extra = "") {
+  return "<graph>\n  <node id=\"read\" stage=\"scene.read\"><param name=\"path\" value=\"" + path + "\"/>" + extra +
+         "</node>\n</graph>\n";
+}
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+}  // namespace
+
+TEST_CASE("reader: mOSD scene with its label scheme", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, read_graph(shared_data("mosd/learn0.pcd"), "<param name=\"labels\" value=\"mosd\"/>"));
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("read", "scenes");
+  REQUIRE(s);
+  CHECK(s->id == "learn0");
+  CHECK(s->cloud->size() == 182292);                      // points_valid in mosd/manifest.csv
+  CHECK(s->info.at("nan_dropped") == std::to_string(307200 - 182292));
+  std::size_t table = 0, objects = 0;
+  for (auto& p : *s->cloud) {
+    if (p.label >= 1 && p.label <= 9) ++table;
+    if (p.label >= 20) ++objects;
+  }
+  CHECK(table == 153323);                                 // n_table_points
+  CHECK(objects > 0);
+  CHECK(s->labels_of("table").size() >= 1);
+  CHECK(s->labels_of("object").size() >= 2);              // 2 objects in learn0
+  CHECK((s->cloud->at(0).rgba & 0xffffff) != 0x808080);   // colours were read
+}
+
+TEST_CASE("reader: NYU frames with sidecar class names and room types; a folder with a glob", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, read_graph(shared_data("nyu"), "<param name=\"glob\" value=\"nyu_*.pcd\"/>"));
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  REQUIRE(g.count("read", "scenes") == 2);
+  auto k = g.get<Scene>("read", "scenes", 0);
+  CHECK(k->id == "nyu_0001");
+  CHECK(k->room_type == "kitchen");
+  CHECK(k->cloud->size() == 307200);
+  CHECK(k->cloud->height == 480);  // organisation kept: nothing was dropped
+  CHECK(k->labels_of("floor") == std::vector<uint32_t>{2});
+  CHECK(k->classes.at(12) == "counter");
+  CHECK(g.get<Scene>("read", "scenes", 1)->room_type == "office");
+}
+
+TEST_CASE("reader: xyz-only and rgb clouds, PLY, and a scene list", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, read_graph(shared_data("pcl/room_scan1.pcd")));
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("read", "scenes");
+  CHECK(s->cloud->size() == 112586);
+  CHECK(s->classes.empty());
+  // A PLY written by PCL reads back to the same points.
+  pcl::PointCloud<pcl::PointXYZRGB> small;
+  pcl::io::loadPCDFile(shared_data("pcl/table_scene_mug_stereo_textured.pcd"), small);
+  pcl::PointCloud<pcl::PointXYZRGB> finite;
+  for (auto& p : small)
+    if (std::isfinite(p.x) && finite.size() < 5000) finite.push_back(p);
+  pcl::io::savePLYFileBinary(t / "mug.ply", finite);
+  auto list = t.file("scenes.txt", "# a scene list\n" + t / "mug.ply" + " room=lab id=mug\n" +
+                                       shared_data("nyu/nyu_0009.pcd") + "\n");
+  auto h = run_graph(t, read_graph(list));
+  INFO(h.res.error << h.log);
+  REQUIRE(h.res.ok);
+  auto mug = h.get<Scene>("read", "scenes", 0);
+  CHECK(mug->id == "mug");
+  CHECK(mug->room_type == "lab");
+  REQUIRE(mug->cloud->size() == finite.size());
+  CHECK(mug->cloud->at(10).x == finite[10].x);
+  CHECK((mug->cloud->at(10).rgba & 0xffffff) == (finite[10].rgba & 0xffffff));
+  CHECK(h.get<Scene>("read", "scenes", 1)->room_type == "office");
+}
+
+TEST_CASE("reader: bad files get a clear error naming the scene and the file", "[stages][bad-input]") {
+  TempDir t;
+  auto fails_with = [&](const std::string& path, const std::string& needle) {
+    auto g = run_graph(t, read_graph(path));
+    INFO(g.res.error);
+    CHECK_FALSE(g.res.ok);
+    CHECK(g.res.error.find("node 'read' (stage scene.read)") != std::string::npos);
+    CHECK(g.res.error.find(needle) != std::string::npos);
+  };
+  fails_with(t / "missing.pcd", "does not exist");
+  fails_with(t.file("empty.pcd", ""), "scene 'empty'");
+  fails_with(t / "empty.pcd", "is empty");
+  auto bytes = read_text_file(shared_data("mosd/learn0.pcd"));
+  fails_with(t.file("truncated.pcd", bytes.substr(0, bytes.size() / 3)), "scene 'truncated'");
+  fails_with(t / "truncated.pcd", "is truncated");
+  fails_with(t.file("garbage.pcd", "this is not a point cloud\n\x01\x02\x03"), "scene 'garbage'");
+  fails_with(t.file("nan.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+                               "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\nnan nan nan\nnan 0 0\n0 nan 1\n"),
+             "all 3 points are NaN");
+  fails_with(t.file("nopoints.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\n"
+                                    "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n"),
+             "scene 'nopoints'");
+  fails_with(t.file("d.pcd", "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 8\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+                             "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n0 0 1 3\n"),
+             "unsupported type of the label field");
+  fails_with(t.file("list.txt", t / "missing.pcd" + " colour=red\n"), "unknown key 'colour'");
+}
+
+TEST_CASE("reader: NaN points are dropped and counted", "[stages][bad-input]") {
+  TempDir t;
+  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 200\nHEIGHT 1\n"
+                    "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 200\nDATA ascii\n";
+  for (int k = 0; k < 200; ++k) pcd += (k % 4 == 0 ? std::string("nan nan nan") : std::to_string(k * 0.01) + " 0 1") + "\n";
+  auto g = run_graph(t, read_graph(t.file("some_nan.pcd", pcd)));
+  INFO(g.res.error);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("read", "scenes");
+  CHECK(s->cloud->size() == 150);
+  CHECK(s->info.at("nan_dropped") == "50");
+  for (auto& p : *s->cloud) CHECK(std::isfinite(p.x));
+}
+
+TEST_CASE("transform: NYU floor at z = 0 and walls vertical after estimating the pose", "[stages][data][slow]") {
+  TempDir t;
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + shared_data("nyu") + R"("/></node>
+  <node id="world" stage="scene.transform"><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  for (std::size_t i = 0; i < 2; ++i) {
+    auto s = g.get<Scene>("world", "scene", i);
+    INFO(s->id << ": " << s->info.at("pose_source"));
+    CHECK(s->world_frame);
+    std::vector<double> floor_z;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr wall(new pcl::PointCloud<pcl::PointXYZ>);
+    for (auto& p : *s->cloud) {
+      if (p.label == 2) floor_z.push_back(std::fabs(p.z));
+      if (p.label == 1) wall->push_back({p.x, p.y, p.z});
+    }
+    std::vector<double> signed_z;
+    for (auto& p : *s->cloud)
+      if (p.label == 2) signed_z.push_back(p.z);
+    std::sort(signed_z.begin(), signed_z.end());
+    INFO("floor z percentiles 10/50/90: " << signed_z[signed_z.size() / 10] << " " << signed_z[signed_z.size() / 2] << " "
+                                          << signed_z[signed_z.size() * 9 / 10] << " of " << signed_z.size());
+    CHECK(median(floor_z) < 0.02);
+    // The largest wall plane, fitted directly with PCL, is vertical within 3 degrees.
+    pcl::SACSegmentation<pcl::PointXYZ> seg;
+    seg.setModelType(pcl::SACMODEL_PLANE);
+    seg.setMethodType(pcl::SAC_RANSAC);
+    seg.setDistanceThreshold(0.02);
+    seg.setOptimizeCoefficients(true);
+    seg.setInputCloud(wall);
+    pcl::PointIndices inl;
+    pcl::ModelCoefficients c;
+    seg.segment(inl, c);
+    REQUIRE(c.values.size() == 4);
+    double nz = std::fabs(c.values[2]) / std::sqrt(c.values[0] * c.values[0] + c.values[1] * c.values[1] + c.values[2] * c.values[2]);
+    CHECK(std::asin(nz) * 180 / M_PI < 3.0);
+    // The camera is held at head height (shared/data/README.md: about 1.2 m).
+    CHECK(s->sensor_origin[2] > 1.0);
+    CHECK(s->sensor_origin[2] < 1.4);
+  }
+}
+
+TEST_CASE("transform: tabletop scans use the support plane", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + shared_data("mosd/test3.pcd") + R"("/><param name="labels" value="mosd"/></node>
+  <node id="world" stage="scene.transform"><param name="reference" value="support"/><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("world", "scene");
+  std::vector<double> table_z, object_z;
+  for (auto& p : *s->cloud) {
+    if (p.label >= 1 && p.label <= 9) table_z.push_back(std::fabs(p.z));
+    if (p.label >= 20) object_z.push_back(p.z);
+  }
+  CHECK(median(table_z) < 0.01);
+  CHECK(median(object_z) > 0.02);  // objects stand on the table, above it
+}
+
+TEST_CASE("transform: pose files, and pose files of the wrong shape", "[stages][bad-input]") {
+  TempDir t;
+  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+                    "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 0 0\n0 1 0\n";
+  auto cloud = t.file("two.pcd", pcd);
+  auto graph = [&](const std::string& pose) {
+    return R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + cloud + R"("/><param name="min_points" value="1"/></node>
+  <node id="world" stage="scene.transform"><param name="pose" value="file"/><param name="pose_file" value=")" + pose +
+           R"("/><input port="scene" from="read.scenes"/></node>
+</graph>)";
+  };
+  // A rotation of 90 degrees about z and a shift of 2 m up.
+  auto g = run_graph(t, graph(t.file("p16.txt", "0 -1 0 0\n1 0 0 0\n0 0 1 2\n0 0 0 1\n")));
+  INFO(g.res.error);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("world", "scene");
+  CHECK(s->cloud->at(0).x == Approx(0).margin(1e-6));
+  CHECK(s->cloud->at(0).y == Approx(1));
+  CHECK(s->cloud->at(0).z == Approx(2));
+  CHECK(s->sensor_origin[2] == Approx(2));
+  auto q = run_graph(t, graph(t.file("p7.txt", "0 0 2  0.70710678 0 0 0.70710678\n")));  // same pose as quaternion
+  REQUIRE(q.res.ok);
+  CHECK(q.get<Scene>("world", "scene")->cloud->at(0).y == Approx(1));
+  auto bad = run_graph(t, graph(t.file("p5.txt", "1 2 3 4 5\n")));
+  CHECK_FALSE(bad.res.ok);
+  CHECK(bad.res.error.find("holds 5 numbers; expected 16") != std::string::npos);
+  CHECK(bad.res.error.find("failed on scene 'two'") != std::string::npos);
+}
+
+TEST_CASE("normals, keypoints and candidates agree with direct PCL calls on a real scan", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + shared_data("mosd/learn5.pcd") + R"("/><param name="labels" value="mosd"/></node>
+  <node id="world" stage="scene.transform"><param name="reference" value="support"/><input port="scene" from="read.scenes"/></node>
+  <node id="normals" stage="scene.normals"><param name="radius" value="0.02"/><input port="scene" from="world.scene"/></node>
+  <node id="kp" stage="scene.keypoints"><param name="object_size" value="0.1"/><input port="scene" from="world.scene"/></node>
+  <node id="cand" stage="scene.candidates"><param name="object_size" value="0.1"/><param name="object_class" value="object"/>
+    <input port="scene" from="world.scene"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("world", "scene");
+  auto n = g.get<Normals>("normals", "normals");
+  REQUIRE(n->normals->size() == s->cloud->size());
+  // Normals: the same as PCL's NormalEstimationOMP called directly with the same settings.
+  pcl::NormalEstimationOMP<pcl::PointXYZRGBL, pcl::Normal> ne(1);
+  ne.setInputCloud(s->cloud);
+  ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZRGBL>::Ptr(new pcl::search::KdTree<pcl::PointXYZRGBL>));
+  ne.setRadiusSearch(0.02);
+  ne.setViewPoint(s->sensor_origin[0], s->sensor_origin[1], s->sensor_origin[2]);
+  pcl::PointCloud<pcl::Normal> direct;
+  ne.compute(direct);
+  std::size_t invalid = 0, differ = 0;
+  for (std::size_t i = 0; i < direct.size(); ++i) {
+    auto& a = direct[i];
+    auto& b = (*n->normals)[i];
+    if (!std::isfinite(a.normal_x)) {
+      ++invalid;
+      if (std::isfinite(b.normal_x)) ++differ;
+      continue;
+    }
+    if (std::fabs(a.normal_x - b.normal_x) > 1e-6 || std::fabs(a.normal_z - b.normal_z) > 1e-6) ++differ;
+  }
+  CHECK(differ == 0);
+  CHECK(n->invalid == invalid);
+  // Normals face the sensor.
+  std::size_t facing = 0, valid = 0;
+  for (std::size_t i = 0; i < direct.size(); i += 97) {
+    auto& p = (*s->cloud)[i];
+    auto& q = (*n->normals)[i];
+    if (!std::isfinite(q.normal_x)) continue;
+    ++valid;
+    facing += (s->sensor_origin[0] - p.x) * q.normal_x + (s->sensor_origin[1] - p.y) * q.normal_y + (s->sensor_origin[2] - p.z) * q.normal_z >= 0;
+  }
+  CHECK(facing == valid);
+
+  // Keypoints: one real scene point per VoxelGrid cell, nearest the cell's centroid.
+  auto kp = g.get<Keypoints>("kp", "keypoints");
+  pcl::VoxelGrid<pcl::PointXYZRGBL> vg;
+  vg.setInputCloud(s->cloud);
+  vg.setLeafSize(0.05f, 0.05f, 0.05f);
+  pcl::PointCloud<pcl::PointXYZRGBL> cells;
+  vg.filter(cells);
+  CHECK(kp->leaf == Approx(0.05));
+  CHECK(kp->index.size() <= cells.size());
+  CHECK(kp->index.size() >= cells.size() * 95 / 100);
+  for (std::size_t k = 0; k < kp->index.size(); ++k) CHECK(kp->points[k][0] == (*s->cloud)[kp->index[k]].x);
+
+  // Candidates: on the lattice, in free space, and positive exactly near object points.
+  auto c = g.get<Candidates>("cand", "candidates");
+  REQUIRE(c->points.size() > 100);
+  REQUIRE(c->label.size() == c->points.size());
+  pcl::search::KdTree<pcl::PointXYZRGBL> tree;
+  tree.setInputCloud(s->cloud);
+  std::size_t positives = 0;
+  for (std::size_t k = 0; k < c->points.size(); ++k) {
+    auto& q = c->points[k];
+    for (int d = 0; d < 3; ++d) CHECK(std::fabs(q[d] / 0.05 - std::round(q[d] / 0.05)) < 1e-3);
+    pcl::PointXYZRGBL pq;
+    pq.x = q[0]; pq.y = q[1]; pq.z = q[2];
+    std::vector<int> idx;
+    std::vector<float> d2;
+    CHECK(tree.radiusSearch(pq, 0.025, idx, d2) == 0);
+    tree.radiusSearch(pq, 0.05, idx, d2);
+    bool near_object = std::any_of(idx.begin(), idx.end(), [&](int i) { return (*s->cloud)[i].label >= 20; });
+    CHECK((c->label[k] > 0) == near_object);
+    positives += c->label[k] > 0;
+  }
+  CHECK(positives > 0);
+}
+
+TEST_CASE("annotate labels the points around each centre; other labels pass through", "[stages]") {
+  TempDir t;
+  std::string pcd = "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 5\nHEIGHT 1\n"
+                    "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n0 0 0 0\n0.05 0 0 0\n1 1 1 0\n1.02 1 1 0\n3 3 3 7\n";
+  auto cloud = t.file("five.pcd", pcd);
+  auto centres = t.file("five.centres", "# x y z class radius\n0 0 0 bin 0.1\n1 1 1 mug 0.05\n");
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + cloud + R"("/><param name="min_points" value="1"/></node>
+  <node id="ann" stage="scene.annotate"><param name="centres" value=")" + centres + R"("/><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  INFO(g.res.error);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("ann", "scene");
+  auto bin = s->labels_of("bin"), mug = s->labels_of("mug");
+  REQUIRE(bin.size() == 1);
+  REQUIRE(mug.size() == 1);
+  CHECK(s->cloud->at(0).label == bin[0]);
+  CHECK(s->cloud->at(1).label == bin[0]);
+  CHECK(s->cloud->at(2).label == mug[0]);
+  CHECK(s->cloud->at(3).label == mug[0]);
+  CHECK(s->cloud->at(4).label == 7);  // untouched
+  CHECK(bin[0] != 7);
+  CHECK(mug[0] != 7);
+  auto bad = t.file("bad.centres", "0 0 0 bin\n");
+  auto b = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + cloud + R"("/><param name="min_points" value="1"/></node>
+  <node id="ann" stage="scene.annotate"><param name="centres" value=")" + bad + R"("/><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  CHECK_FALSE(b.res.ok);
+  CHECK(b.res.error.find("bad.centres:1: expected 'x y z class radius'") != std::string::npos);
+}
+
+TEST_CASE("writers: heat maps and clouds open in PCL as PCD and PLY", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + shared_data("mosd/test1.pcd") + R"("/><param name="labels" value="mosd"/></node>
+  <node id="cand" stage="scene.candidates"><param name="object_size" value="0.1"/><param name="object_class" value="object"/>
+    <input port="scene" from="read.scenes"/></node>
+  <node id="heat" stage="write.heatmap"><param name="file" value="heat/{scene}.pcd"/>
+    <input port="candidates" from="cand.candidates"/><input port="scene" from="read.scenes"/></node>
+  <node id="cloud" stage="write.cloud"><param name="color_by" value="label"/><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Scene>("read", "scenes");
+  auto c = g.get<Candidates>("cand", "candidates");
+  pcl::PointCloud<pcl::PointXYZRGB> heat, cloud;
+  REQUIRE(pcl::io::loadPCDFile(t / "out/heat/test1.pcd", heat) == 0);
+  CHECK(heat.size() == s->cloud->size() + c->points.size());
+  REQUIRE(pcl::io::loadPLYFile(t / "out/clouds/test1.ply", cloud) == 0);
+  CHECK(cloud.size() == s->cloud->size());
+  CHECK(cloud[0].x == s->cloud->at(0).x);
+}
