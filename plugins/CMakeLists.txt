@@ -1,7 +1,7 @@
 # One folder per plugin. Each builds a MODULE library ctx3d_<name>.so in build/plugins.
 # common/ is a static helper library (cloud I/O, colour maps, size defaults) linked into them.
-add_library(ctx3d_plugin_common STATIC common/cloud_io.cpp)
-target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES})
+add_library(ctx3d_plugin_common STATIC common/cloud_io.cpp common/context.cpp)
+target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 set_target_properties(ctx3d_plugin_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
 set(PCL_STAGE_LIBS ctx3d_plugin_common ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
@@ -13,3 +13,5 @@ ctx3d_add_plugin(keypoints SOURCES keypoints/keypoints.cpp LIBS ${PCL_STAGE_LIBS
 ctx3d_add_plugin(candidates SOURCES candidates/candidates.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(annotate SOURCES annotate/annotate.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(writers SOURCES writers/writers.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(context_vfh SOURCES context_vfh/context_vfh.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIBS ${PCL_STAGE_LIBS})

@@ -9,6 +9,7 @@ PACKAGES=(
   libboost-dev libboost-filesystem-dev libboost-system-dev libboost-graph-dev
   libtinyxml2-dev nlohmann-json3-dev catch2
   libsvm-dev libsvm-tools
+  libbenchmark-dev
 )
 
 missing=()

@@ -13,7 +13,7 @@ add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_
 target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 # Stage tests: whole small graphs on real scans, compared with direct PCL calls.
-add_executable(stage_tests main.cpp test_scene_stages.cpp)
+add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp)
 target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_compile_definitions(stage_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
@@ -52,3 +52,14 @@ add_test(NAME "cli: run demo" COMMAND ${CLI} run ${CMAKE_SOURCE_DIR}/graphs/demo
 set_tests_properties("cli: run demo" PROPERTIES PASS_REGULAR_EXPRESSION "results: ")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
   "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run demo" PROPERTY LABELS "fast;cli")
+
+# Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
+find_package(benchmark REQUIRED)
+add_executable(bench_normals bench/bench_normals.cpp)
+target_link_libraries(bench_normals PRIVATE ctx3d_kernel benchmark::benchmark nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_compile_definitions(bench_normals PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(bench_normals ctx3d)
+add_executable(bench_features bench/bench_features.cpp)
+target_link_libraries(bench_features PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_features PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(bench_features ctx3d)

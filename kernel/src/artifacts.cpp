@@ -195,7 +195,7 @@ std::shared_ptr<Samples> Samples::load(std::istream& i) {
   expect_tag(i, kType);
   auto s = std::make_shared<Samples>();
   s->dim = get<uint32_t>(i);
-  s->x = get_vec<float>(i);
+  s->x = get_vec<float, BufferAllocator<float>>(i);
   s->y = get_vec<int8_t>(i);
   s->scene = get_vec<uint32_t>(i);
   s->qpoint = get_vec<uint32_t>(i);

@@ -223,6 +223,7 @@ struct NodeRun {
   std::string key, digest;
   Clock::time_point start;
   double wall = 0;
+  std::atomic<double> run_s{0};  // time inside Stage::run, summed over items
   std::atomic<std::size_t> peak_rss{0};
   std::atomic<bool> active{false};
   std::vector<FileRead> reads;
@@ -564,8 +565,12 @@ struct Runner {
           }
         }
         auto stage = Registry::create(*pn(k).stage);
+        auto t0 = Clock::now();
         try {
           stage->run(ctx);
+          double dt = seconds_since(t0);
+          for (double cur = run.run_s; !run.run_s.compare_exchange_weak(cur, cur + dt);) {
+          }
         } catch (const Cancelled&) {
           throw;
         } catch (const std::exception& e) {
@@ -761,6 +766,7 @@ struct Runner {
       if (!r.key.empty()) jn["cache_key"] = r.key;
       jn["items"] = r.keys.size();
       jn["wall_s"] = r.wall;
+      jn["run_s"] = r.run_s.load();
       jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
       for (auto& [port, b] : r.outputs)
         for (auto& it : b)

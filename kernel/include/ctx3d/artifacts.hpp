@@ -82,7 +82,7 @@ struct FeatureBlock {
 struct CTX3D_API Samples : Data {
   static constexpr const char* kType = "samples";
   uint32_t dim = 0;
-  std::vector<float> x;
+  FloatBuffer x;                     // rows * dim, not zeroed on resize
   std::vector<int8_t> y;             // +1 / -1, 0 when unknown
   std::vector<uint32_t> scene;       // index into scene_ids
   std::vector<uint32_t> qpoint;      // QPoint index within its scene

@@ -6,14 +6,19 @@
 // a stage has emitted it, so many consumers may read it concurrently.
 #pragma once
 
+#include <sys/mman.h>
+
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 #include <istream>
 #include <memory>
 #include <ostream>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #define CTX3D_API __attribute__((visibility("default")))
@@ -45,6 +50,42 @@ struct CTX3D_API Error : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// An allocator for large numeric buffers (feature matrices): elements are not zeroed on
+// resize (the producer writes every one), and buffers of 8 MiB or more are 2 MiB-aligned
+// and marked for transparent huge pages, so filling them costs a few page faults instead
+// of one per 4 KiB.
+template <class T>
+struct BufferAllocator {
+  using value_type = T;
+  BufferAllocator() = default;
+  template <class U>
+  BufferAllocator(const BufferAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) {
+    std::size_t bytes = n * sizeof(T);
+    if (bytes >= (8u << 20)) {
+      constexpr std::size_t huge = 2u << 20;
+      std::size_t rounded = (bytes + huge - 1) / huge * huge;
+      void* p = std::aligned_alloc(huge, rounded);
+      if (!p) throw std::bad_alloc();
+      ::madvise(p, rounded, MADV_HUGEPAGE);
+      return static_cast<T*>(p);
+    }
+    void* p = std::malloc(bytes ? bytes : 1);
+    if (!p) throw std::bad_alloc();
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t) noexcept { std::free(p); }
+  template <class U>
+  void construct(U* p) noexcept { ::new (static_cast<void*>(p)) U; }  // default-init: no zeroing
+  template <class U, class... A>
+  void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
+  template <class U>
+  bool operator==(const BufferAllocator<U>&) const noexcept { return true; }
+  template <class U>
+  bool operator!=(const BufferAllocator<U>&) const noexcept { return false; }
+};
+using FloatBuffer = std::vector<float, BufferAllocator<float>>;
+
 // ---- little-endian binary helpers for save()/load() -------------------------------
 namespace io {
 
@@ -57,8 +98,8 @@ inline void put_str(std::ostream& o, const std::string& s) {
   put<uint64_t>(o, s.size());
   o.write(s.data(), static_cast<std::streamsize>(s.size()));
 }
-template <class T>
-void put_vec(std::ostream& o, const std::vector<T>& v) {
+template <class T, class A>
+void put_vec(std::ostream& o, const std::vector<T, A>& v) {
   static_assert(std::is_trivially_copyable<T>::value, "put_vec: trivially copyable only");
   put<uint64_t>(o, v.size());
   if (!v.empty()) o.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(T)));
@@ -77,11 +118,11 @@ inline std::string get_str(std::istream& i) {
   if (n && !i.read(&s[0], static_cast<std::streamsize>(n))) throw Error("truncated data (reading a string)");
   return s;
 }
-template <class T>
-std::vector<T> get_vec(std::istream& i) {
+template <class T, class A = std::allocator<T>>
+std::vector<T, A> get_vec(std::istream& i) {
   auto n = get<uint64_t>(i);
   if (n > (1ull << 36) / sizeof(T)) throw Error("corrupt data (array length)");
-  std::vector<T> v(n);
+  std::vector<T, A> v(n);
   if (n && !i.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T))))
     throw Error("truncated data (reading an array)");
   return v;

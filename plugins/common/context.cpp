@@ -1,0 +1,134 @@
+#include "context.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sizes.hpp"
+
+namespace ctx3d::context {
+
+Layout make_layout(const std::vector<std::string>& names) {
+  Layout l;
+  l.height = l.orientation = l.shape = l.viewpoint = l.offset = false;
+  for (auto& n : names) {
+    if (n == "height") l.height = true;
+    else if (n == "orientation") l.orientation = true;
+    else if (n == "vfh_shape") l.shape = true;
+    else if (n == "vfh_viewpoint") l.viewpoint = true;
+    else if (n == "offset") l.offset = true;
+    else throw Error("unknown feature block '" + n + "' (height, orientation, vfh_shape, vfh_viewpoint, offset)");
+  }
+  auto add = [&](bool on, const char* name, uint32_t w, int& off) {
+    if (!on) return;
+    off = static_cast<int>(l.dim);
+    l.blocks.push_back({name, l.dim, w});
+    l.dim += w;
+  };
+  add(l.height, "height", 1, l.o_height);
+  add(l.orientation, "orientation", 1, l.o_orient);
+  add(l.shape, "vfh_shape", 180, l.o_shape);
+  add(l.viewpoint, "vfh_viewpoint", 128, l.o_vp);
+  add(l.offset, "offset", 3, l.o_offset);
+  if (!l.dim) throw Error("no feature block selected");
+  return l;
+}
+
+void declare(StageSpec& spec) {
+  spec.input("scene", "scene", "the scene in the world frame (labels unused)")
+      .input("normals", "normals", "its normals")
+      .input("candidates", "candidates", "the candidate OPoints; their labels become the samples' labels")
+      .input("keypoints", "keypoints", "the QPoints")
+      .output("samples", "samples", "one sample per (QPoint, OPoint within S)")
+      .param(sizes::object_size_param())
+      .param(sizes::derived_length("blob_radius", sizes::kBlobRadius, "B: radius of the query blob"))
+      .param(sizes::derived_length("search_radius", sizes::kSearchRadius, "S: OPoints within this distance of the QPoint"))
+      .param(Param::Int("min_blob_points", 3).range(3, 1000000).describe("smaller blobs are skipped and counted"))
+      .param(Param::List("blocks", "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
+                 .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid)"));
+}
+
+Params read_params(const Context& ctx) {
+  Params p;
+  p.blob_radius = sizes::length(ctx, "blob_radius", sizes::kBlobRadius);
+  p.search_radius = sizes::length(ctx, "search_radius", sizes::kSearchRadius);
+  p.min_blob_points = ctx.get<int>("min_blob_points");
+  p.layout = make_layout(ctx.get<std::vector<std::string>>("blocks"));
+  return p;
+}
+
+Inputs read_inputs(const Context& ctx) {
+  Inputs in{ctx.input<Scene>("scene"), ctx.input<Normals>("normals"), ctx.input<Candidates>("candidates"),
+            ctx.input<Keypoints>("keypoints")};
+  const auto& id = in.scene->id;
+  if (in.normals->normals->size() != in.scene->cloud->size())
+    throw Error("scene '" + id + "': " + std::to_string(in.normals->normals->size()) + " normals for " +
+                std::to_string(in.scene->cloud->size()) + " points (normals of another scene?)");
+  for (auto i : in.keypoints->index)
+    if (i >= in.scene->cloud->size()) throw Error("scene '" + id + "': keypoint index " + std::to_string(i) + " out of range");
+  if (!in.candidates->label.empty() && in.candidates->label.size() != in.candidates->points.size())
+    throw Error("scene '" + id + "': candidates and their labels differ in number");
+  return in;
+}
+
+Index build_index(const Inputs& in) {
+  Index ix;
+  // Unsorted results: the traversal order is deterministic, and both stages use it.
+  ix.scene_tree.reset(new pcl::search::KdTree<pcl::PointXYZRGBL>(false));
+  ix.scene_tree->setInputCloud(in.scene->cloud);
+  ix.candidate_cloud.reset(new pcl::PointCloud<pcl::PointXYZ>);
+  for (auto& p : in.candidates->points) ix.candidate_cloud->push_back({p[0], p[1], p[2]});
+  ix.candidate_tree.reset(new pcl::search::KdTree<pcl::PointXYZ>(true));
+  if (!ix.candidate_cloud->empty()) ix.candidate_tree->setInputCloud(ix.candidate_cloud);
+  return ix;
+}
+
+void Counters::add(const Counters& o) {
+  blobs += o.blobs;
+  small_blobs += o.small_blobs;
+  nan_normals_dropped += o.nan_normals_dropped;
+  no_opoints += o.no_opoints;
+  opoint_at_centroid += o.opoint_at_centroid;
+}
+void Counters::report(Context& ctx) const {
+  ctx.metric("blobs", static_cast<double>(blobs));
+  ctx.metric("blobs_too_small", static_cast<double>(small_blobs));
+  ctx.metric("blob_points_without_normal", static_cast<double>(nan_normals_dropped));
+  ctx.metric("blobs_without_opoints", static_cast<double>(no_opoints));
+  ctx.metric("opoints_at_centroid", static_cast<double>(opoint_at_centroid));
+}
+
+std::vector<int> blob(const Inputs& in, const Index& ix, const Params& p, std::size_t k, Counters& c) {
+  std::vector<int> idx;
+  std::vector<float> d2;
+  ix.scene_tree->radiusSearch((*in.scene->cloud)[in.keypoints->index[k]], p.blob_radius, idx, d2);
+  const auto& n = *in.normals->normals;
+  auto bad = [&](int i) { return !std::isfinite(n[i].normal_x) || !std::isfinite(n[i].normal_y) || !std::isfinite(n[i].normal_z); };
+  auto end = std::remove_if(idx.begin(), idx.end(), bad);
+  c.nan_normals_dropped += static_cast<std::size_t>(idx.end() - end);
+  idx.erase(end, idx.end());
+  return idx;
+}
+
+std::vector<int> opoints(const Inputs& in, const Index& ix, const Params& p, std::size_t k) {
+  std::vector<int> idx;
+  std::vector<float> d2;
+  if (ix.candidate_cloud->empty()) return idx;
+  auto& q = in.keypoints->points[k];
+  ix.candidate_tree->radiusSearch(pcl::PointXYZ(q[0], q[1], q[2]), p.search_radius, idx, d2);
+  std::sort(idx.begin(), idx.end());
+  return idx;
+}
+
+void head(const Inputs& in, const std::vector<int>& blob, float& h, float& theta) {
+  double z = 0, nx = 0, ny = 0, nz = 0;
+  for (int i : blob) {
+    z += (*in.scene->cloud)[i].z;
+    const auto& n = (*in.normals->normals)[i];
+    nx += n.normal_x; ny += n.normal_y; nz += n.normal_z;
+  }
+  h = static_cast<float>(z / static_cast<double>(blob.size()));
+  double norm = std::sqrt(nx * nx + ny * ny + nz * nz);
+  theta = norm > 0 ? static_cast<float>(std::acos(std::max(-1.0, std::min(1.0, nz / norm)))) : static_cast<float>(M_PI / 2);
+}
+
+}  // namespace ctx3d::context

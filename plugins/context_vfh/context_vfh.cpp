@@ -1,0 +1,239 @@
+// features.context_vfh — thesis Algorithm 3, factored. PCL's VFH (features/impl/vfh.hpp)
+// has two parts: the 180 shape bins depend on the blob alone (pair features of each point
+// against the blob's centroid and mean normal), and only the 128 viewpoint bins depend on
+// the viewpoint, through d = normalize(viewpoint - centroid). So the shape part is computed
+// once per blob, and each OPoint costs one dot product and one increment per blob point.
+//
+// Exactness: samples must equal pcl::VFHEstimation's bin for bin, so the arithmetic follows
+// PCL's: the centroid from pcl::compute3DCentroid (its 4th component is 1, so d is
+// normalised as a 4-vector with w = -1 and is not quite a unit vector), pair features from
+// pcl::computePairFeatures, the dot product summed in the order of Eigen's 4-float
+// reduction ((x + z) + y), the bin index computed in double, and every bin accumulated by
+// repeated float additions in point order, as PCL does.
+#include <cmath>
+
+#include <pcl/common/centroid.h>
+#include <pcl/features/pfh_tools.h>
+
+#include "../common/context.hpp"
+#include "../common/parallel.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+constexpr int kShapeBins = 45, kVpBins = 128;
+
+// pcl::computePairFeatures for p1 = blob centroid, n1 = mean normal, inlined with the same
+// float operations in the same order: Eigen's 4-float dot and squared norm sum as
+// (x + z) + (y + w), cross3 is mul-then-sub per component, and the acos comparison that
+// picks the source point is decided by |angle| unless the two are too close to call, when
+// acosf decides exactly as PCL does.
+inline float dot4(float ax, float ay, float az, float bx, float by, float bz) { return (ax * bx + az * bz) + ay * by; }
+
+inline bool pair_features(const float p1[3], const float n1[3], const float p2[3], const float n2[3], float f[4]) {
+  float dx = p2[0] - p1[0], dy = p2[1] - p1[1], dz = p2[2] - p1[2];
+  f[3] = std::sqrt(dot4(dx, dy, dz, dx, dy, dz));
+  if (f[3] == 0.0f) return false;
+  float angle1 = dot4(n1[0], n1[1], n1[2], dx, dy, dz) / f[3];
+  float angle2 = dot4(n2[0], n2[1], n2[2], dx, dy, dz) / f[3];
+  float a1 = std::fabs(angle1), a2 = std::fabs(angle2);
+  bool swap = std::fabs(a1 - a2) > 1e-5f ? a1 < a2 : std::acos(a1) > std::acos(a2);
+  const float* u = n1;
+  const float* t = n2;
+  if (swap) {
+    u = n2;
+    t = n1;
+    dx = -dx; dy = -dy; dz = -dz;
+    f[2] = -angle2;
+  } else {
+    f[2] = angle1;
+  }
+  float vx = dy * u[2] - dz * u[1], vy = dz * u[0] - dx * u[2], vz = dx * u[1] - dy * u[0];
+  float vn = std::sqrt(dot4(vx, vy, vz, vx, vy, vz));
+  if (vn == 0.0f) return false;
+  vx /= vn; vy /= vn; vz /= vn;
+  float wx = u[1] * vz - u[2] * vy, wy = u[2] * vx - u[0] * vz, wz = u[0] * vy - u[1] * vx;
+  f[1] = dot4(vx, vy, vz, t[0], t[1], t[2]);
+  f[0] = std::atan2(dot4(wx, wy, wz, t[0], t[1], t[2]), dot4(u[0], u[1], u[2], t[0], t[1], t[2]));
+  return true;
+}
+
+// The 180 shape bins of VFH for one blob (the fourth 45-bin block, the distance
+// component, stays zero: PCL's default size_component = false).
+void shape_histogram(const Cloud& cloud, const pcl::PointCloud<pcl::Normal>& normals, const std::vector<int>& b,
+                     const Eigen::Vector4f& c, const Eigen::Vector4f& nc, float* out) {
+  std::fill(out, out + 4 * kShapeBins, 0.f);
+  const float incr = 100.0f / static_cast<float>(b.size() - 1);
+  const float d_pi = 1.0f / (2.0f * static_cast<float>(M_PI));
+  const float p1[3] = {c[0], c[1], c[2]}, n1[3] = {nc[0], nc[1], nc[2]};
+  float f[4];
+  for (int i : b) {
+    const float p2[3] = {cloud[i].x, cloud[i].y, cloud[i].z};
+    const float n2[3] = {normals[i].normal_x, normals[i].normal_y, normals[i].normal_z};
+    if (!pair_features(p1, n1, p2, n2, f)) continue;
+    for (int k = 0; k < 3; ++k) {
+      int raw = static_cast<int>(std::floor(kShapeBins * ((f[k] + M_PI) * d_pi)));
+      out[k * kShapeBins + std::max(std::min(raw, kShapeBins - 1), 0)] += incr;
+    }
+  }
+}
+
+// PCL adds the same increment to a bin once per point, in float. The value after k
+// additions is a function of k alone, so the viewpoint loop counts in integers and looks
+// the value up here: exact, and free of the load-add-store chain of a float histogram.
+std::vector<float> repeated_sums(float incr, std::size_t n) {
+  std::vector<float> s(n + 1, 0.f);
+  for (std::size_t k = 1; k <= n; ++k) s[k] = s[k - 1] + incr;
+  return s;
+}
+
+// Viewpoint bins of n normals for one direction d. PCL's index is floor((dot + 1) * 64)
+// in double; since dot * 64 is exact in float and 64 is an integer, that equals
+// floor(dot * 64) + 64, computed here in float (vectorisable). A negative index (dot < -1)
+// lands in the last bin, as PCL's cast of a negative floor to size_t does.
+// Bin indices first (a plain loop the compiler vectorises), then counts in four lane
+// histograms so consecutive increments of one bin do not wait on each other.
+inline void viewpoint_bins(const float* nx, const float* ny, const float* nz, std::size_t n, float dx, float dy,
+                           float dz, int* bins) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const float u = ((nx[i] * dx + nz[i] * dz) + ny[i] * dy) * 64.0f;
+    int t = static_cast<int>(u);
+    t -= static_cast<float>(t) > u;  // floor
+    int b = t + 64;
+    b = b < 0 ? kVpBins - 1 : b;
+    bins[i] = b > kVpBins - 1 ? kVpBins - 1 : b;
+  }
+}
+
+template <class Count>
+void viewpoint_counts(const int* bins, std::size_t n, Count* counts /* 4 x kVpBins */) {
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++counts[bins[i]];
+    ++counts[kVpBins + bins[i + 1]];
+    ++counts[2 * kVpBins + bins[i + 2]];
+    ++counts[3 * kVpBins + bins[i + 3]];
+  }
+  for (; i < n; ++i) ++counts[bins[i]];
+}
+
+template <class Count>
+void viewpoint_histogram(const float* nx, const float* ny, const float* nz, std::size_t n, const float d[3],
+                         const std::vector<float>& sums, int* bins, float* hv) {
+  Count counts[4 * kVpBins] = {};
+  viewpoint_bins(nx, ny, nz, n, d[0], d[1], d[2], bins);
+  viewpoint_counts(bins, n, counts);
+  for (int bin = 0; bin < kVpBins; ++bin)
+    hv[bin] = sums[static_cast<std::size_t>(counts[bin]) + counts[kVpBins + bin] + counts[2 * kVpBins + bin] +
+                   counts[3 * kVpBins + bin]];
+}
+
+class ContextVfh : public Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("features.context_vfh",
+                "Context features [h, theta, VFH_308(blob, viewpoint = OPoint)] for every QPoint and every candidate "
+                "OPoint within S; exactly pcl::VFHEstimation's values, with the shape part computed once per blob.");
+    context::declare(s);
+    return s;
+  }
+
+  void run(Context& ctx) override {
+    auto in = context::read_inputs(ctx);
+    auto p = context::read_params(ctx);
+    auto ix = context::build_index(in);
+    const auto& L = p.layout;
+    const Cloud& cloud = *in.scene->cloud;
+    const auto& normals = *in.normals->normals;
+    const std::size_t nq = in.keypoints->index.size();
+    // Pass 1: blobs and OPoints of every QPoint, so samples can be written in place.
+    struct Q {
+      std::vector<int> blob, ops;
+      context::Counters c;
+      std::size_t first = 0;  // first sample row
+    };
+    std::vector<Q> qs(nq);
+    parallel_for(ctx, nq, [&](std::size_t k) {
+      auto& q = qs[k];
+      q.blob = context::blob(in, ix, p, k, q.c);
+      if (static_cast<int>(q.blob.size()) < p.min_blob_points) {
+        ++q.c.small_blobs;
+        q.blob.clear();
+        return;
+      }
+      q.ops = context::opoints(in, ix, p, k);
+      if (q.ops.empty()) { ++q.c.no_opoints; q.blob.clear(); return; }
+      ++q.c.blobs;
+    });
+    std::size_t rows = 0;
+    for (auto& q : qs) { q.first = rows; rows += q.ops.size(); }
+    auto out = std::make_shared<Samples>();
+    out->dim = L.dim;
+    out->blocks = L.blocks;
+    out->scene_ids = {in.scene->id};
+    out->x.resize(rows * L.dim);  // every element is written below
+    out->y.resize(rows);
+    out->scene.assign(rows, 0);
+    out->qpoint.resize(rows);
+    out->candidate.resize(rows);
+    // Pass 2: every blob's samples, written straight into the output.
+    parallel_for(ctx, nq, [&](std::size_t k) {
+      auto& q = qs[k];
+      if (q.ops.empty()) return;
+      const auto& b = q.blob;
+      float h, theta;
+      context::head(in, b, h, theta);
+      Eigen::Vector4f c;
+      pcl::compute3DCentroid(cloud, b, c);
+      Eigen::Vector4f nc = Eigen::Vector4f::Zero();
+      for (int i : b) nc.noalias() += normals[i].getNormalVector4fMap();
+      nc /= static_cast<float>(b.size());
+      float shape[4 * kShapeBins];
+      if (L.shape) shape_histogram(cloud, normals, b, c, nc, shape);
+      const std::size_t n = b.size();
+      std::vector<float> nx(n), ny(n), nz(n);
+      std::vector<int> bins(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        nx[i] = normals[b[i]].normal_x;
+        ny[i] = normals[b[i]].normal_y;
+        nz[i] = normals[b[i]].normal_z;
+      }
+      const auto sums = repeated_sums(static_cast<float>(100.0 / static_cast<double>(n)), n);
+      for (std::size_t s = 0; s < q.ops.size(); ++s) {
+        const std::size_t row = q.first + s;
+        const int j = q.ops[s];
+        const auto& v = in.candidates->points[j];
+        float* r = out->x.data() + row * L.dim;
+        if (L.height) r[L.o_height] = h;
+        if (L.orientation) r[L.o_orient] = theta;
+        if (L.shape) std::copy(shape, shape + 4 * kShapeBins, r + L.o_shape);
+        if (L.offset)
+          for (int d = 0; d < 3; ++d) r[L.o_offset + d] = v[d] - c[d];
+        if (L.viewpoint) {
+          Eigen::Vector4f d = Eigen::Vector4f(v[0], v[1], v[2], 0) - c;
+          if (d[0] == 0 && d[1] == 0 && d[2] == 0) ++q.c.opoint_at_centroid;  // PCL's w = -1 keeps d finite
+          d.normalize();
+          const float dd[3] = {d[0], d[1], d[2]};
+          // 16-bit lane counters while a lane cannot overflow them, else 32-bit.
+          if (n < 4 * 65535) viewpoint_histogram<uint16_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
+          else viewpoint_histogram<uint32_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
+        }
+        out->y[row] = in.candidates->label.empty() ? 0 : in.candidates->label[j];
+        out->qpoint[row] = static_cast<uint32_t>(k);
+        out->candidate[row] = static_cast<uint32_t>(j);
+      }
+      std::vector<int>().swap(q.blob);
+    });
+    context::Counters total;
+    for (auto& q : qs) total.add(q.c);
+    total.report(ctx);
+    ctx.metric("samples", static_cast<double>(rows));
+    ctx.output("samples", out);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("context_vfh", "1.0", ContextVfh)

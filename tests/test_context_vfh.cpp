@@ -1,0 +1,142 @@
+// The fast context-feature stage against the reference (one pcl::VFHEstimation per pair):
+// the same samples, the same labels, every bin within 1e-4, on real scans.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "ctx3d/artifacts.hpp"
+#include "helpers.hpp"
+
+using namespace ctx3d;
+
+namespace {
+std::string features_graph(const std::string& scene, const std::string& reference, double size,
+                           const std::string& extra = "") {
+  auto s = std::to_string(size);
+  return R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + scene + R"("/><param name="labels" value="mosd"/></node>
+  <node id="world" stage="scene.transform"><param name="reference" value="support"/><input port="scene" from="read.scenes"/></node>
+  <node id="normals" stage="scene.normals"><param name="radius" value="0.015"/><input port="scene" from="world.scene"/></node>
+  <node id="kp" stage="scene.keypoints"><param name="object_size" value=")" + s + R"("/><input port="scene" from="world.scene"/></node>
+  <node id="cand" stage="scene.candidates"><param name="object_size" value=")" + s + R"("/><param name="object_class" value="object"/>
+    <input port="scene" from="world.scene"/></node>
+  <node id="fast" stage="features.context_vfh"><param name="object_size" value=")" + s + R"("/>)" + extra + R"(
+    <input port="scene" from="world.scene"/><input port="normals" from="normals.normals"/>
+    <input port="candidates" from="cand.candidates"/><input port="keypoints" from="kp.keypoints"/></node>
+  <node id="ref" stage=")" + reference + R"("><param name="object_size" value=")" + s + R"("/>)" + extra + R"(
+    <input port="scene" from="world.scene"/><input port="normals" from="normals.normals"/>
+    <input port="candidates" from="cand.candidates"/><input port="keypoints" from="kp.keypoints"/></node>
+</graph>)";
+}
+
+struct Agreement {
+  std::size_t rows = 0, values = 0, exact = 0, over_tolerance = 0, positives = 0;
+  double max_diff = 0;
+};
+
+Agreement compare(const Samples& a, const Samples& b) {
+  Agreement r;
+  REQUIRE(a.dim == b.dim);
+  REQUIRE(a.rows() == b.rows());
+  REQUIRE(a.y == b.y);
+  REQUIRE(a.qpoint == b.qpoint);
+  REQUIRE(a.candidate == b.candidate);
+  r.rows = a.rows();
+  std::size_t nonfinite = 0;
+  for (std::size_t k = 0; k < a.x.size(); ++k) {
+    nonfinite += !std::isfinite(a.x[k]);
+    double d = std::fabs(static_cast<double>(a.x[k]) - b.x[k]);
+    r.max_diff = std::max(r.max_diff, d);
+    r.exact += d == 0;
+    r.over_tolerance += d > 1e-4;
+  }
+  CHECK(nonfinite == 0);
+  r.values = a.x.size();
+  for (auto y : a.y) r.positives += y > 0;
+  return r;
+}
+}  // namespace
+
+TEST_CASE("context_vfh equals pcl::VFHEstimation bin for bin on real scans", "[features][data]") {
+  for (std::string scene : {"mosd/test1.pcd", "mosd/learn33.pcd"}) {
+    TempDir t;
+    auto g = run_graph(t, features_graph(shared_data(scene), "features.context_vfh_pcl", 0.06));
+    INFO(scene << ": " << g.res.error << g.log);
+    REQUIRE(g.res.ok);
+    auto fast = g.get<Samples>("fast", "samples");
+    auto ref = g.get<Samples>("ref", "samples");
+    REQUIRE(fast);
+    REQUIRE(ref);
+    auto a = compare(*fast, *ref);
+    INFO(scene << ": " << a.rows << " samples, " << a.exact << " of " << a.values << " values identical, max |diff| "
+               << a.max_diff);
+    WARN(scene << ": " << a.rows << " samples; " << a.exact << " of " << a.values << " values bit-identical; max |diff| " << a.max_diff);
+    CHECK(a.rows > 1000);
+    CHECK(a.positives > 0);
+    CHECK(a.over_tolerance == 0);
+    CHECK(fast->dim == 310);
+    REQUIRE(fast->blocks.size() == 4);
+    CHECK(fast->blocks[2].name == "vfh_shape");
+    CHECK(fast->blocks[3].offset == 182);
+    // Every viewpoint histogram sums to 100 (PCL normalises bins to percentages).
+    for (std::size_t r = 0; r < fast->rows(); r += 101) {
+      double s = 0;
+      for (int k = 0; k < 128; ++k) s += fast->row(r)[182 + k];
+      CHECK(s == Approx(100).epsilon(1e-4));
+    }
+  }
+}
+
+TEST_CASE("context_vfh: blocks can be switched off, and the offset block added", "[features][data]") {
+  TempDir t;
+  auto g = run_graph(t, features_graph(shared_data("mosd/test2.pcd"), "features.context_vfh_pcl", 0.08,
+                                       R"(<param name="blocks" value="height,vfh_viewpoint,offset"/>)"));
+  INFO(g.res.error);
+  REQUIRE(g.res.ok);
+  auto fast = g.get<Samples>("fast", "samples");
+  auto ref = g.get<Samples>("ref", "samples");
+  CHECK(fast->dim == 1 + 128 + 3);
+  CHECK(fast->blocks[2].name == "offset");
+  auto a = compare(*fast, *ref);
+  CHECK(a.over_tolerance == 0);
+  // The offset is OPoint minus blob centroid: never zero, and within S + B of the blob.
+  for (std::size_t r = 0; r < fast->rows(); r += 37) {
+    auto* o = fast->row(r) + 129;
+    double d = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    CHECK(d > 0);
+    CHECK(d < 0.08 * (1.5 + 0.75) + 1e-6);
+  }
+}
+
+TEST_CASE("context_vfh: small blobs, missing normals and a class absent from the scene never give NaN", "[features][bad-input]") {
+  TempDir t;
+  // A sparse cloud: most blobs have fewer than 3 points; every third normal cannot be estimated.
+  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 400\nHEIGHT 1\n"
+                    "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 400\nDATA ascii\n";
+  for (int k = 0; k < 400; ++k) {
+    double x = (k % 20) * 0.01, y = (k / 20) * 0.01, z = (k % 7 == 0) ? 0.3 + k * 0.003 : 0.0;
+    pcd += std::to_string(x) + " " + std::to_string(y) + " " + std::to_string(z) + "\n";
+  }
+  auto file = t.file("sparse.pcd", pcd);
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + file + R"("/></node>
+  <node id="normals" stage="scene.normals"><param name="radius" value="0.012"/><param name="max_invalid_fraction" value="1"/>
+    <input port="scene" from="read.scenes"/></node>
+  <node id="kp" stage="scene.keypoints"><param name="object_size" value="0.05"/><input port="scene" from="read.scenes"/></node>
+  <node id="cand" stage="scene.candidates"><param name="object_size" value="0.05"/><param name="object_class" value="mug"/>
+    <input port="scene" from="read.scenes"/></node>
+  <node id="fast" stage="features.context_vfh"><param name="object_size" value="0.05"/>
+    <input port="scene" from="read.scenes"/><input port="normals" from="normals.normals"/>
+    <input port="candidates" from="cand.candidates"/><input port="keypoints" from="kp.keypoints"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto s = g.get<Samples>("fast", "samples");
+  CHECK(std::all_of(s->x.begin(), s->x.end(), [](float v) { return std::isfinite(v); }));
+  for (auto y : s->y) CHECK(y == -1);  // no mug in the scene: all negative, with a warning
+  CHECK(g.log.find("has no points of class 'mug'") != std::string::npos);
+  auto m = read_json(t / "out/manifest.json");
+  auto metrics = node_of(m, "fast")["metrics"]["sparse"];
+  CHECK(metrics["blobs_too_small"].get<double>() > 0);
+  CHECK(metrics["blob_points_without_normal"].get<double>() > 0);
+}
