@@ -24,6 +24,8 @@ find_package(tinyxml2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED)
+find_library(LIBSVM_LIBRARY svm REQUIRED)
+find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
 
 set(CTX3D_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
 

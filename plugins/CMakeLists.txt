@@ -2,6 +2,14 @@
 # common/ is a static helper library (cloud I/O, colour maps, size defaults) linked into them.
 add_library(ctx3d_plugin_common STATIC common/cloud_io.cpp common/context.cpp)
 target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
+
+# The SVM stages link LIBSVM and never PCL's component libraries: libpcl_ml (a dependency
+# of pcl_segmentation) bundles its own modified LIBSVM exporting the same svm_* symbols
+# with another struct layout, and a plugin linked to both may bind to PCL's copy.
+add_library(ctx3d_svm_common STATIC common/svm_model.cpp)
+target_include_directories(ctx3d_svm_common PUBLIC ${LIBSVM_INCLUDE_DIR})
+target_link_libraries(ctx3d_svm_common PUBLIC ctx3d_kernel ${LIBSVM_LIBRARY} OpenMP::OpenMP_CXX)
+set_target_properties(ctx3d_svm_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 set_target_properties(ctx3d_plugin_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
 set(PCL_STAGE_LIBS ctx3d_plugin_common ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
@@ -15,3 +23,7 @@ ctx3d_add_plugin(annotate SOURCES annotate/annotate.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(writers SOURCES writers/writers.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(context_vfh SOURCES context_vfh/context_vfh.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
+ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)
+ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_common)
+ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp LIBS nlohmann_json::nlohmann_json)

@@ -53,6 +53,14 @@ set_tests_properties("cli: run demo" PROPERTIES PASS_REGULAR_EXPRESSION "results
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
   "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run demo" PROPERTY LABELS "fast;cli")
 
+# Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
+add_executable(learning_tests main.cpp test_learning.cpp)
+target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_compile_definitions(learning_tests PRIVATE
+  CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(learning_tests ctx3d ctx3d_test_testing)
+catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "learning")
+
 # Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
 find_package(benchmark REQUIRED)
 add_executable(bench_normals bench/bench_normals.cpp)

@@ -147,3 +147,37 @@ inline GraphRun run_graph(const TempDir& t, const std::string& text, const ctx3d
   g.log = log.str();
   return g;
 }
+
+// The build's plugins and the testing plugin together.
+inline ctx3d::Registry& full_registry() {
+  static ctx3d::Registry reg;
+  static bool loaded = false;
+  if (!loaded) {
+    reg.load_path(ctx3d::default_plugin_dir());
+    reg.load_path(test_plugin("testing"));
+    loaded = true;
+  }
+  return reg;
+}
+
+inline GraphRun run_graph_with(const ctx3d::Registry& reg, const TempDir& t, const std::string& text,
+                               const std::string& name = "graph.xml", int jobs = 2) {
+  GraphRun g;
+  auto file = t.file(name, text);
+  g.planned = plan_file(file, {}, reg);
+  if (!g.planned.ok) {
+    g.res.error = g.planned.all();
+    return g;
+  }
+  ctx3d::RunOptions opt;
+  opt.out_dir = t / (name + ".out");
+  opt.jobs = jobs;
+  opt.use_cache = false;
+  opt.keep_outputs = true;
+  opt.progress = 0;
+  std::ostringstream log;
+  opt.log = &log;
+  g.res = ctx3d::run_plan(g.planned.plan, opt);
+  g.log = log.str();
+  return g;
+}

@@ -154,6 +154,9 @@ struct Parser {
         if (!*s || *end || errno) error(rloc, std::string("seed must be a non-negative integer, got '") + s + "'");
       }
     }
+    // ${graph_dir}: this file's folder, so graphs can name data relative to themselves.
+    scope["graph_dir"] = fs::path(abs).parent_path().string();
+    declared_vars.insert("graph_dir");
     // Variables first, so they may be used anywhere in the file.
     for (auto* e = root->FirstChildElement("var"); e; e = e->NextSiblingElement("var")) {
       SrcLoc loc{path, e->GetLineNum()};

@@ -1,5 +1,7 @@
 // Stages for the kernel's own tests: sources, maps, gathers, slow and failing stages.
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -166,6 +168,53 @@ class Metric : public Stage {
   }
 };
 
+// Two noisy classes in a small feature space laid out like context features
+// (height, orientation, an 8-bin non-negative histogram), one candidate per sample.
+class SyntheticSamples : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.samples", "Random labelled samples of two overlapping classes, seeded.")
+        .output("samples", "samples", "the samples")
+        .output("candidates", "candidates", "one labelled candidate per sample")
+        .param(Param::Int("n", 400).range(0, 10000000).describe("samples"))
+        .param(Param::Float("positive_share", 0.3).range(0, 1).describe("share of positives"))
+        .param(Param::Float("separation", 1.0).range(0, 100).describe("distance between the class means"))
+        .param(Param::Bool("with_nan", false).describe("put a NaN into the first sample"))
+        .param(Param::Bool("other_layout", false).describe("name the blocks differently"));
+  }
+  void run(Context& ctx) override {
+    std::mt19937_64 rng(ctx.seed());
+    std::normal_distribution<double> g(0, 1);
+    std::uniform_real_distribution<double> u(0, 1);
+    auto s = std::make_shared<Samples>();
+    auto c = std::make_shared<Candidates>();
+    s->dim = 10;
+    s->blocks = {{"height", 0, 1}, {"orientation", 1, 1}, {ctx.get<bool>("other_layout") ? "shape" : "vfh_viewpoint", 2, 8}};
+    s->scene_ids = {"synthetic"};
+    int n = ctx.get<int>("n");
+    double sep = ctx.get<double>("separation");
+    s->x.resize(static_cast<std::size_t>(n) * 10);
+    for (int r = 0; r < n; ++r) {
+      bool pos = u(rng) < ctx.get<double>("positive_share");
+      double m = pos ? sep : 0;
+      float* x = s->x.data() + static_cast<std::size_t>(r) * 10;
+      x[0] = static_cast<float>(0.7 + 0.3 * g(rng) + 0.4 * m);
+      x[1] = static_cast<float>(1.5 + 0.5 * g(rng) - 0.3 * m);
+      for (int k = 0; k < 8; ++k) x[2 + k] = static_cast<float>(std::fabs(10 + 4 * g(rng) + (k < 4 ? 5 : -5) * m));
+      s->y.push_back(pos ? 1 : -1);
+      s->scene.push_back(0);
+      s->qpoint.push_back(static_cast<uint32_t>(r));
+      s->candidate.push_back(static_cast<uint32_t>(r));
+      c->points.push_back({static_cast<float>(r), 0, x[0]});
+      c->label.push_back(pos ? 1 : -1);
+    }
+    if (ctx.get<bool>("with_nan") && n > 0) s->x[0] = std::numeric_limits<float>::quiet_NaN();
+    c->scene_id = "synthetic";
+    ctx.output("samples", s);
+    ctx.output("candidates", c);
+  }
+};
+
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric)
+CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples)

@@ -1,0 +1,43 @@
+<?xml version="1.0"?>
+<!-- Shared preprocessing: read scenes, bring them to the world frame, normals, QPoints,
+     labelled candidates, context features. Included by the training and test graphs with a
+     prefix (train_, test_), so both sides are computed the same way. -->
+<graph name="preprocess">
+  <var name="scenes" value="" doc="a .pcd/.ply file, a folder, or a scene list"/>
+  <var name="glob" value="*.pcd"/>
+  <var name="labels" value="auto"/>
+  <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
+  <var name="object_class" value="object"/>
+  <var name="object_size" value="0.3"/>
+  <var name="normal_radius" value="0.03"/>
+  <var name="features" value="features.context_vfh"/>
+  <node id="read" stage="scene.read">
+    <param name="path" value="${scenes}"/>
+    <param name="glob" value="${glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <node id="world" stage="scene.transform">
+    <param name="reference" value="${reference}"/>
+    <input port="scene" from="read.scenes"/>
+  </node>
+  <node id="normals" stage="scene.normals">
+    <param name="radius" value="${normal_radius}"/>
+    <input port="scene" from="world.scene"/>
+  </node>
+  <node id="keypoints" stage="scene.keypoints">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="world.scene"/>
+  </node>
+  <node id="candidates" stage="scene.candidates">
+    <param name="object_size" value="${object_size}"/>
+    <param name="object_class" value="${object_class}"/>
+    <input port="scene" from="world.scene"/>
+  </node>
+  <node id="features" stage="${features}">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="world.scene"/>
+    <input port="normals" from="normals.normals"/>
+    <input port="candidates" from="candidates.candidates"/>
+    <input port="keypoints" from="keypoints.keypoints"/>
+  </node>
+</graph>

@@ -1,0 +1,96 @@
+// samples.balance — the training set (thesis 3.3): every positive sample plus k times as
+// many negatives drawn at random (seeded), over the samples of many scenes; or a fixed
+// positive share (the thesis's first trash-bin runs used 10% positive, 90% negative).
+#include <algorithm>
+#include <random>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+class Balance : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("samples.balance",
+                     "All positives plus k x as many random negatives (or a given positive share), from every scene.")
+        .gather_input("samples", "samples", "labelled samples of the training scenes")
+        .output("samples", "samples", "the training set, scene provenance kept")
+        .param(Param::Enum("mode", "ratio", {"ratio", "share"}).describe("ratio: k negatives per positive; share: positive share"))
+        .param(Param::Float("k", 2).range(0, 1e6).describe("negatives per positive (mode=ratio)"))
+        .param(Param::Float("positive_share", 0.1).range(0.0001, 1).describe("share of positives in the set (mode=share)"))
+        .param(Param::Int("max_samples", 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"));
+  }
+
+  void run(Context& ctx) override {
+    auto items = ctx.gather<Samples>("samples");
+    if (items.empty()) throw Error("no samples are connected");
+    std::vector<std::pair<std::size_t, std::size_t>> pos, neg;  // (item, row)
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      const auto& s = *items[i].second;
+      if (s.dim != items[0].second->dim) throw Error("scene '" + items[i].first + "' has another feature layout");
+      for (std::size_t r = 0; r < s.rows(); ++r) {
+        if (s.y[r] > 0) pos.emplace_back(i, r);
+        else if (s.y[r] < 0) neg.emplace_back(i, r);
+      }
+    }
+    if (pos.empty()) throw Error("no positive samples in " + std::to_string(items.size()) + " scenes: is object_class right?");
+    if (neg.empty()) throw Error("no negative samples in " + std::to_string(items.size()) + " scenes");
+    std::size_t want_neg;
+    if (ctx.get<std::string>("mode") == "ratio") {
+      want_neg = static_cast<std::size_t>(std::llround(ctx.get<double>("k") * static_cast<double>(pos.size())));
+    } else {
+      double share = ctx.get<double>("positive_share");
+      want_neg = static_cast<std::size_t>(std::llround(static_cast<double>(pos.size()) * (1 - share) / share));
+    }
+    std::mt19937_64 rng(ctx.seed());
+    std::size_t cap = static_cast<std::size_t>(ctx.get<int>("max_samples"));
+    if (cap && pos.size() + std::min(want_neg, neg.size()) > cap) {
+      double f = static_cast<double>(cap) / static_cast<double>(pos.size() + std::min(want_neg, neg.size()));
+      std::shuffle(pos.begin(), pos.end(), rng);
+      pos.resize(std::max<std::size_t>(1, static_cast<std::size_t>(static_cast<double>(pos.size()) * f)));
+      want_neg = static_cast<std::size_t>(static_cast<double>(want_neg) * f);
+    }
+    if (want_neg > neg.size()) {
+      ctx.warn("only " + std::to_string(neg.size()) + " negatives for the " + std::to_string(want_neg) + " asked; all are used");
+      want_neg = neg.size();
+    }
+    // A partial Fisher-Yates: the first want_neg entries are a uniform random subset.
+    for (std::size_t k = 0; k < want_neg; ++k) {
+      std::uniform_int_distribution<std::size_t> u(k, neg.size() - 1);
+      std::swap(neg[k], neg[u(rng)]);
+    }
+    neg.resize(want_neg);
+    std::vector<std::pair<std::size_t, std::size_t>> all = pos;
+    all.insert(all.end(), neg.begin(), neg.end());
+    std::sort(all.begin(), all.end());  // keep scene and row order
+    auto out = std::make_shared<Samples>();
+    out->dim = items[0].second->dim;
+    out->blocks = items[0].second->blocks;
+    std::vector<uint32_t> scene_index(items.size(), 0);
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      scene_index[i] = static_cast<uint32_t>(out->scene_ids.size());
+      out->scene_ids.push_back(items[i].second->scene_ids.empty() ? items[i].first : items[i].second->scene_ids[0]);
+    }
+    out->x.resize(all.size() * out->dim);
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      const auto& s = *items[all[k].first].second;
+      std::size_t r = all[k].second;
+      std::copy(s.row(r), s.row(r) + s.dim, out->x.data() + k * out->dim);
+      out->y.push_back(s.y[r]);
+      out->scene.push_back(scene_index[all[k].first]);
+      out->qpoint.push_back(s.qpoint[r]);
+      out->candidate.push_back(s.candidate[r]);
+    }
+    ctx.metric("positives", static_cast<double>(pos.size()));
+    ctx.metric("negatives", static_cast<double>(neg.size()));
+    ctx.metric("samples", static_cast<double>(all.size()));
+    ctx.output("samples", out);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("balance", "1.0", Balance)

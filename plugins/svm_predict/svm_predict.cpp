@@ -1,0 +1,115 @@
+// svm.predict — context probabilities for every sample, then per candidate ("from sample
+// base to point base", thesis 3.4.1): the maximum, or the mean, over the samples that have
+// the candidate as OPoint. Decision values are computed from the model directly in
+// batches (method=fast) or by LIBSVM's svm_predict_probability per sample (method=libsvm).
+#include <cmath>
+#include <mutex>
+
+#include <libsvm/svm.h>
+
+#include "../common/parallel.hpp"
+#include "../common/svm_model.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+class Predict : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("svm.predict", "Probability of being the object's context for every sample and every candidate.")
+        .input("model", "model", "a model from svm.train")
+        .input("samples", "samples", "the scene's samples")
+        .input("candidates", "candidates", "the scene's candidates (their labels are carried along for evaluation)")
+        .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
+        .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
+        .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
+        .param(Param::Enum("method", "fast", {"fast", "libsvm"})
+                   .describe("fast: batched decision values from the model; libsvm: svm_predict_probability per sample"))
+        .param(Param::String("object_class", "").describe("name recorded with the probabilities"));
+  }
+
+  void run(Context& ctx) override {
+    auto model = ctx.input<Model>("model");
+    auto s = ctx.input<Samples>("samples");
+    auto cand = ctx.input<Candidates>("candidates");
+    if (model->format != svm::kFormat)
+      throw Error("model format '" + model->format + "' is not '" + svm::kFormat + "' (not made by svm.train?)");
+    auto m = svm::ModelData::deserialize(model->payload);
+    const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
+    m.check_layout(*s, "scene '" + id + "'");
+    if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
+    const std::size_t n = s->rows(), dim = m.dim;
+    for (auto c : s->candidate)
+      if (c >= cand->points.size()) throw Error("scene '" + id + "': a sample names candidate " + std::to_string(c) + " of " +
+                                                std::to_string(cand->points.size()) + " (samples of another scene?)");
+    std::vector<double> p(n);
+    const std::size_t block = 1024;
+    std::size_t blocks = (n + block - 1) / block;
+    bool use_libsvm = ctx.get<std::string>("method") == "libsvm";
+    svm_model* lib = use_libsvm ? svm::load_libsvm(m) : nullptr;
+    std::size_t bad = 0;
+    std::mutex bad_m;
+    parallel_for(ctx, blocks, [&](std::size_t b) {
+      std::size_t r0 = b * block, nb = std::min(block, n - r0);
+      std::vector<double> X(nb * dim), dec(nb);
+      std::size_t nonfinite = 0;
+      for (std::size_t r = 0; r < nb; ++r) {
+        const float* x = s->row(r0 + r);
+        for (std::size_t k = 0; k < dim; ++k) nonfinite += !std::isfinite(x[k]);
+        m.scaling.apply(x, X.data() + r * dim, static_cast<uint32_t>(dim));
+      }
+      if (nonfinite) {
+        std::lock_guard<std::mutex> lk(bad_m);
+        bad += nonfinite;
+        return;
+      }
+      if (lib) {
+        std::vector<svm_node> nodes(dim + 1);
+        double est[2];
+        int labels[2];
+        svm_get_labels(lib, labels);
+        for (std::size_t r = 0; r < nb; ++r) {
+          std::size_t j = 0;
+          for (std::size_t k = 0; k < dim; ++k)
+            if (X[r * dim + k] != 0) nodes[j++] = {static_cast<int>(k + 1), X[r * dim + k]};
+          nodes[j] = {-1, 0};
+          svm_predict_probability(lib, nodes.data(), est);
+          p[r0 + r] = labels[0] == 1 ? est[0] : est[1];
+        }
+      } else {
+        svm::decision_values(m, X.data(), nb, dec.data());
+        for (std::size_t r = 0; r < nb; ++r) p[r0 + r] = svm::positive_probability(m, dec[r]);
+      }
+    });
+    if (lib) svm_free_and_destroy_model(&lib);
+    if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
+    // Samples to candidates.
+    auto out = std::make_shared<Probabilities>();
+    out->scene_id = cand->scene_id.empty() ? id : cand->scene_id;
+    out->object_class = ctx.get<std::string>("object_class");
+    out->p.assign(cand->points.size(), 0.f);
+    out->label = cand->label;
+    std::vector<uint32_t> hits(cand->points.size(), 0);
+    bool mean = ctx.get<std::string>("aggregate") == "mean";
+    for (std::size_t r = 0; r < n; ++r) {
+      auto c = s->candidate[r];
+      float v = static_cast<float>(p[r]);
+      out->p[c] = mean ? out->p[c] + v : std::max(out->p[c], v);
+      ++hits[c];
+    }
+    std::size_t unseen = 0;
+    for (std::size_t c = 0; c < hits.size(); ++c) {
+      if (mean && hits[c]) out->p[c] /= static_cast<float>(hits[c]);
+      unseen += hits[c] == 0;
+    }
+    ctx.metric("samples", static_cast<double>(n));
+    ctx.metric("candidates_without_samples", static_cast<double>(unseen));
+    ctx.output("probabilities", out);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("svm_predict", "1.0", Predict)

@@ -1,0 +1,226 @@
+// svm.train — LIBSVM C-SVC on the (balanced) training samples of many scenes (thesis 3.2.2,
+// Learning; 3.2.3). Scaling is fitted here, on the training samples only, and stored with
+// the model. Linear and RBF kernels go to LIBSVM directly; chi-square and the two-part
+// kernel through LIBSVM's precomputed-kernel mode.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <libsvm/svm.h>
+
+#include "../common/parallel.hpp"
+#include "../common/svm_model.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+std::mutex& libsvm_mutex() {  // LIBSVM's rand() and print hook are process-wide
+  static std::mutex m;
+  return m;
+}
+void quiet(const char*) {}
+
+class Train : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("svm.train",
+                     "Trains a LIBSVM C-SVC context model with per-class weights and Platt probabilities; kernels "
+                     "linear, rbf, chi2 (exp(-gamma chi^2)) and two_part (one kernel on [h, theta], one on the histograms).")
+        .gather_input("samples", "samples", "training samples (every item is used)")
+        .output("model", "model", "the self-contained model: LIBSVM decision function, scaling, layout, kernel")
+        .param(Param::Enum("kernel", "rbf", {"linear", "rbf", "chi2", "two_part"}).describe("kernel"))
+        .param(Param::Float("C", 1).range(1e-6, 1e9).describe("misclassification cost"))
+        .param(Param::Float("gamma", 0.01).range(1e-9, 1e6).describe("gamma of rbf / chi2"))
+        .param(Param::Float("weight_positive", 1).range(1e-6, 1e6).describe("C multiplier of the positive class (thesis w_1)"))
+        .param(Param::Float("weight_negative", 1).range(1e-6, 1e6).describe("C multiplier of the negative class (w_-1)"))
+        .param(Param::Enum("kernel_a", "rbf", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the scalar blocks"))
+        .param(Param::Enum("kernel_b", "chi2", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the histogram blocks"))
+        .param(Param::Float("gamma_a", 1).range(1e-9, 1e6).describe("two_part: gamma of kernel_a"))
+        .param(Param::Float("gamma_b", 0.01).range(1e-9, 1e6).describe("two_part: gamma of kernel_b"))
+        .param(Param::Float("weight_a", 0.5).range(0, 1e6).describe("two_part: weight of kernel_a"))
+        .param(Param::Float("weight_b", 0.5).range(0, 1e6).describe("two_part: weight of kernel_b"))
+        .param(Param::Enum("scaling", "auto", {"auto", "per_feature", "per_block", "none"})
+                   .describe("auto: per_feature for linear/rbf, per_block (non-negative) for chi2/two_part"))
+        .param(Param::Float("lower", -1).describe("per_feature scaling: lower bound (svm-scale -l)"))
+        .param(Param::Float("upper", 1).describe("per_feature scaling: upper bound (svm-scale -u)"))
+        .param(Param::Bool("probability", true).describe("fit Platt's sigmoid (LIBSVM -b 1)"))
+        .param(Param::Float("cache_mb", 500).with_unit("MiB").range(1, 100000).describe("LIBSVM kernel cache"))
+        .param(Param::Float("eps", 0.001).range(1e-12, 1).describe("LIBSVM stopping tolerance"))
+        .param(Param::Bool("shrinking", true).describe("LIBSVM shrinking heuristics"))
+        .param(Param::Int("libsvm_seed", 1).describe("srand() seed for LIBSVM's probability cross-validation (1 = svm-train's)"));
+  }
+
+  void run(Context& ctx) override {
+    // Concatenate every gathered item.
+    auto items = ctx.gather<Samples>("samples");
+    if (items.empty()) throw Error("no training samples are connected");
+    const auto& first = *items[0].second;
+    uint32_t dim = first.dim;
+    std::size_t l = 0;
+    for (auto& it : items) {
+      if (it.second->dim != dim || it.second->blocks.size() != first.blocks.size())
+        throw Error("training samples of '" + it.first + "' have another feature layout than those of '" + items[0].first + "'");
+      l += it.second->rows();
+    }
+    if (l == 0) throw Error("the training set is empty");
+    std::vector<const float*> rows;
+    std::vector<double> y;
+    rows.reserve(l);
+    for (auto& it : items)
+      for (std::size_t r = 0; r < it.second->rows(); ++r) {
+        const float* x = it.second->row(r);
+        for (uint32_t k = 0; k < dim; ++k)
+          if (!std::isfinite(x[k]))
+            throw Error("training sample " + std::to_string(r) + " of '" + it.first + "' has a non-finite feature " +
+                        std::to_string(k));
+        if (it.second->y[r] == 0) throw Error("training samples of '" + it.first + "' are unlabelled");
+        rows.push_back(x);
+        y.push_back(it.second->y[r] > 0 ? 1 : -1);
+      }
+    std::size_t pos = static_cast<std::size_t>(std::count(y.begin(), y.end(), 1.0));
+    if (pos == 0 || pos == l)
+      throw Error("the training set holds a single class (" + std::to_string(pos) + " positive of " + std::to_string(l) + ")");
+
+    svm::ModelData m;
+    m.dim = dim;
+    m.blocks = first.blocks;
+    m.kernel.type = svm::kernel_from(ctx.get<std::string>("kernel"));
+    m.kernel.gamma = ctx.get<double>("gamma");
+    m.kernel.kernel_a = svm::kernel_from(ctx.get<std::string>("kernel_a"));
+    m.kernel.kernel_b = svm::kernel_from(ctx.get<std::string>("kernel_b"));
+    m.kernel.gamma_a = ctx.get<double>("gamma_a");
+    m.kernel.gamma_b = ctx.get<double>("gamma_b");
+    m.kernel.weight_a = ctx.get<double>("weight_a");
+    m.kernel.weight_b = ctx.get<double>("weight_b");
+    bool precomputed = m.kernel.type == svm::Kernel::Chi2 || m.kernel.type == svm::Kernel::TwoPart;
+    std::string mode = ctx.get<std::string>("scaling");
+    if (mode == "auto") mode = precomputed ? "per_block" : "per_feature";
+    m.scaling.mode = mode;
+    m.scaling.lower = ctx.get<double>("lower");
+    m.scaling.upper = ctx.get<double>("upper");
+    m.scaling.lo.assign(dim, INFINITY);
+    m.scaling.hi.assign(dim, -INFINITY);
+    for (auto* x : rows)
+      for (uint32_t k = 0; k < dim; ++k) {
+        m.scaling.lo[k] = std::min(m.scaling.lo[k], static_cast<double>(x[k]));
+        m.scaling.hi[k] = std::max(m.scaling.hi[k], static_cast<double>(x[k]));
+      }
+    m.scaling.finish(m.blocks, dim);
+    // The serialised model must reproduce these multipliers: build part_b the same way.
+    m = svm::ModelData::deserialize(m.serialize());
+    std::vector<double> X(l * dim);
+    for (std::size_t r = 0; r < l; ++r) m.scaling.apply(rows[r], X.data() + r * dim, dim);
+    if (precomputed)
+      for (double v : X)
+        if (v < 0) throw Error("the chi-square kernel needs non-negative features; use scaling=per_block or lower=0");
+    m.n_train = l;
+    m.n_positive = pos;
+
+    // The problem: sparse rows (zeros omitted, as svm-scale writes them) or kernel rows.
+    std::vector<std::vector<svm_node>> nodes(l);
+    if (!precomputed) {
+      for (std::size_t r = 0; r < l; ++r) {
+        for (uint32_t k = 0; k < dim; ++k)
+          if (X[r * dim + k] != 0) nodes[r].push_back({static_cast<int>(k + 1), X[r * dim + k]});
+        nodes[r].push_back({-1, 0});
+      }
+    } else {
+      ctx.log("computing the " + std::to_string(l) + " x " + std::to_string(l) + " kernel matrix");
+      for (auto& n : nodes) n.resize(l + 2);
+      parallel_for(ctx, l, [&](std::size_t i) {
+        nodes[i][0] = {0, static_cast<double>(i + 1)};
+        for (std::size_t j = 0; j < l; ++j)
+          nodes[i][j + 1] = {static_cast<int>(j + 1), svm::kernel_value(m, X.data() + i * dim, X.data() + j * dim)};
+        nodes[i][l + 1] = {-1, 0};
+      });
+    }
+    std::vector<svm_node*> xs(l);
+    for (std::size_t r = 0; r < l; ++r) xs[r] = nodes[r].data();
+    svm_problem prob;
+    prob.l = static_cast<int>(l);
+    prob.y = y.data();
+    prob.x = xs.data();
+    svm_parameter par{};
+    par.svm_type = C_SVC;
+    par.kernel_type = m.kernel.type == svm::Kernel::Linear ? LINEAR : m.kernel.type == svm::Kernel::Rbf ? RBF : PRECOMPUTED;
+    par.gamma = m.kernel.gamma;
+    par.degree = 3;
+    par.cache_size = ctx.get<double>("cache_mb");
+    par.eps = ctx.get<double>("eps");
+    par.C = ctx.get<double>("C");
+    int labels[2] = {1, -1};
+    double weights[2] = {ctx.get<double>("weight_positive"), ctx.get<double>("weight_negative")};
+    par.nr_weight = 2;
+    par.weight_label = labels;
+    par.weight = weights;
+    par.shrinking = ctx.get<bool>("shrinking") ? 1 : 0;
+    par.probability = ctx.get<bool>("probability") ? 1 : 0;
+    if (const char* err = svm_check_parameter(&prob, &par)) throw Error(std::string("LIBSVM refuses the parameters: ") + err);
+    auto t0 = std::chrono::steady_clock::now();
+    svm_model* model = nullptr;
+    {
+      std::lock_guard<std::mutex> lk(libsvm_mutex());
+      svm_set_print_string_function(&quiet);
+      std::srand(static_cast<unsigned>(ctx.get<int>("libsvm_seed")));
+      model = svm_train(&prob, &par);
+    }
+    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // Copy the decision function out of LIBSVM's model.
+    int nsv = model->l;
+    m.label0 = model->label[0];
+    m.rho = model->rho[0];
+    m.has_probability = model->probA && model->probB;
+    if (m.has_probability) {
+      m.prob_a = model->probA[0];
+      m.prob_b = model->probB[0];
+    }
+    m.coef.assign(model->sv_coef[0], model->sv_coef[0] + nsv);
+    m.sv.assign(static_cast<std::size_t>(nsv) * dim, 0.0);
+    for (int i = 0; i < nsv; ++i) {
+      std::size_t src = static_cast<std::size_t>(model->sv_indices[i] - 1);  // 1-based training index
+      std::copy(X.begin() + static_cast<std::ptrdiff_t>(src * dim), X.begin() + static_cast<std::ptrdiff_t>((src + 1) * dim),
+                m.sv.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(i) * dim));
+    }
+    if (!precomputed) {
+      char path[] = "/tmp/ctx3d-svm-XXXXXX";
+      int fd = ::mkstemp(path);
+      if (fd >= 0) {
+        ::close(fd);
+        if (svm_save_model(path, model) == 0) {
+          std::ifstream in(path);
+          std::ostringstream ss;
+          ss << in.rdbuf();
+          m.libsvm_text = ss.str();
+        }
+        std::remove(path);
+      }
+    }
+    svm_free_and_destroy_model(&model);
+    auto out = std::make_shared<Model>();
+    out->format = svm::kFormat;
+    out->payload = m.serialize();
+    out->meta["kernel"] = svm::kernel_name(m.kernel.type);
+    out->meta["support_vectors"] = std::to_string(nsv);
+    out->meta["training_samples"] = std::to_string(l);
+    out->meta["scaling"] = mode;
+    ctx.metric("training_samples", static_cast<double>(l));
+    ctx.metric("positives", static_cast<double>(pos));
+    ctx.metric("support_vectors", nsv);
+    ctx.metric("train_s", secs);
+    ctx.log("trained on " + std::to_string(l) + " samples (" + std::to_string(pos) + " positive): " + std::to_string(nsv) +
+            " support vectors in " + std::to_string(secs) + " s");
+    ctx.output("model", out);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("svm_train", "1.0", Train)
