@@ -1,17 +1,12 @@
 <?xml version="1.0"?>
-<!-- The README's main job. Until the scene stages exist it runs the example stages:
-     numbers -> scale (mapped over every number) -> sum (gathers them) -> sum.txt -->
+<!-- The README's main job: a context model for "object on the table" on real Kinect scans
+     (the mOSD tabletop scenes in ../shared/data): train on 11 learn scenes, evaluate on 6
+     held-out test scenes beside the random and height-only baselines, and write heat maps
+     (heatmaps/*.ply), metrics.json and e_curve.csv into the run folder. -->
 <graph name="demo" seed="1">
-  <var name="count" value="5"/>
-  <var name="factor" value="3"/>
-  <node id="numbers" stage="example.numbers">
-    <param name="count" value="${count}"/>
-  </node>
-  <node id="scaled" stage="example.scale">
-    <param name="factor" value="${factor}"/>
-    <input port="x" from="numbers.numbers"/>
-  </node>
-  <node id="total" stage="example.sum">
-    <input port="x" from="scaled.y"/>
-  </node>
+  <include file="evaluate_context.xml">
+    <var name="train_glob" value="learn1*.pcd"/>
+    <var name="test_glob" value="test1?.pcd"/>
+    <var name="max_train_samples" value="4000"/>
+  </include>
 </graph>

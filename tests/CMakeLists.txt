@@ -13,9 +13,9 @@ add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_
 target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 # Stage tests: whole small graphs on real scans, compared with direct PCL calls.
-add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp)
+add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp test_graphs.cpp)
 target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
-target_compile_definitions(stage_tests PRIVATE
+target_compile_definitions(stage_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(stage_tests ctx3d)
 catch_discover_tests(stage_tests TEST_PREFIX "stages: " PROPERTIES LABELS "stages")
@@ -46,12 +46,12 @@ add_test(NAME "cli: inspect unknown stage" COMMAND ${CLI} inspect example.scal)
 set_tests_properties("cli: inspect unknown stage" PROPERTIES WILL_FAIL TRUE)
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
-add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/demo.xml)
+add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)
 set_tests_properties("cli: dot" PROPERTIES PASS_REGULAR_EXPRESSION "digraph")
-add_test(NAME "cli: run demo" COMMAND ${CLI} run ${CMAKE_SOURCE_DIR}/graphs/demo.xml --out ${CMAKE_BINARY_DIR}/test-runs/demo --no-cache)
-set_tests_properties("cli: run demo" PROPERTIES PASS_REGULAR_EXPRESSION "results: ")
+add_test(NAME "cli: run example graph" COMMAND ${CLI} run ${CMAKE_SOURCE_DIR}/graphs/example.xml --out ${CMAKE_BINARY_DIR}/test-runs/example --no-cache)
+set_tests_properties("cli: run example graph" PROPERTIES PASS_REGULAR_EXPRESSION "results: ")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
-  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run demo" PROPERTY LABELS "fast;cli")
+  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph" PROPERTY LABELS "fast;cli")
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
 add_executable(learning_tests main.cpp test_learning.cpp)
@@ -71,3 +71,7 @@ add_executable(bench_features bench/bench_features.cpp)
 target_link_libraries(bench_features PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_features PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_features ctx3d)
+add_executable(bench_predict bench/bench_predict.cpp)
+target_link_libraries(bench_predict PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_predict PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(bench_predict ctx3d)

@@ -1,0 +1,59 @@
+// Prediction: the batched predictor (decision values from the model, one matrix product
+// per block of samples for RBF) against LIBSVM's svm_predict_probability loop, on the same
+// model and the same real samples (graphs/evaluate_context.xml on the mOSD scans), at 1
+// and 2 threads, as ratios in this run. Upstream nodes come from a cache; only svm.predict
+// is timed (its Stage::run time). Also reports the training time of that model.
+#include <algorithm>
+#include <cstdio>
+
+#include "../helpers.hpp"
+
+using namespace ctx3d;
+
+int main(int argc, char** argv) {
+  std::string cache = argc > 1 ? argv[1] : (std::filesystem::temp_directory_path() / "ctx3d-bench-predict-cache").string();
+  std::string graph = std::string(CTX3D_SOURCE_DIR) + "/graphs/evaluate_context.xml";
+  std::printf("graph %s, cache %s\n", graph.c_str(), cache.c_str());
+  auto run = [&](const std::string& method, int jobs, const std::string& train_samples) {
+    Overrides ov;
+    ov.vars["max_train_samples"] = train_samples;
+    ov.params.emplace_back("predict.method", method);
+    auto p = plan_file(graph, ov, stage_registry());
+    if (!p.ok) throw std::runtime_error(p.all());
+    TempDir t;
+    RunOptions opt;
+    opt.out_dir = t / "out";
+    opt.cache_dir = cache;
+    opt.jobs = jobs;
+    opt.progress = 0;
+    std::ostringstream log;
+    opt.log = &log;
+    auto res = run_plan(p.plan, opt);
+    if (!res.ok) throw std::runtime_error(res.error);
+    return read_json(res.out_dir + "/manifest.json");
+  };
+  for (std::string n : {"6000", "7500"}) {
+    // Warm the cache (features, model), then time predict only.
+    auto warm = run("fast", 2, n);
+    auto train = node_of(warm, "train");
+    double samples = node_of(warm, "predict")["metrics"]["test0"]["samples"];
+    (void)samples;
+    double total = 0;
+    for (auto& kv : node_of(warm, "predict")["metrics"].items()) total += kv.value()["samples"].get<double>();
+    std::printf("\ntraining set %s samples x 310 features: %s support vectors, train %.1f s, peak RSS %.0f MiB\n", n.c_str(),
+                train["metrics"]["_"]["support_vectors"].dump().c_str(), train["metrics"]["_"]["train_s"].get<double>(),
+                train["peak_rss_mb"].get<double>());
+    std::printf("%-8s %12s %12s %9s   (%0.f test samples)\n", "threads", "fast smp/s", "libsvm smp/s", "ratio", total);
+    double f1 = 0, l1 = 0;
+    for (int jobs : {1, 2}) {
+      std::vector<double> fs;
+      for (int rep = 0; rep < 3; ++rep) fs.push_back(total / node_of(run("fast", jobs, n), "predict")["run_s"].get<double>());
+      std::sort(fs.begin(), fs.end());
+      double ls = total / node_of(run("libsvm", jobs, n), "predict")["run_s"].get<double>();
+      if (jobs == 1) { f1 = fs[1]; l1 = ls; }
+      std::printf("%-8d %12.0f %12.0f %8.1fx\n", jobs, fs[1], ls, fs[1] / ls);
+      if (jobs == 2) std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread)\n", "", fs[1] / f1, ls / l1);
+    }
+  }
+  return 0;
+}
