@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <memory>
 #include <sstream>
 
 #include <boost/uuid/detail/sha1.hpp>
@@ -127,6 +129,15 @@ std::size_t current_rss_bytes() {
   std::size_t pages = 0, resident = 0;
   in >> pages >> resident;
   return resident * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+}
+
+std::mutex& named_mutex(const std::string& name) {
+  static std::mutex guard;
+  static std::map<std::string, std::unique_ptr<std::mutex>> all;
+  std::lock_guard<std::mutex> lk(guard);
+  auto& m = all[name];
+  if (!m) m.reset(new std::mutex);
+  return *m;
 }
 
 std::string join(const std::vector<std::string>& v, const std::string& sep) {

@@ -1,5 +1,7 @@
 #include "svm_model.hpp"
 
+#include "ctx3d/kernel/util.hpp"
+
 #include <unistd.h>
 
 #include <cmath>
@@ -267,7 +269,11 @@ svm_model* load_libsvm(const ModelData& m) {
   if (fd < 0) throw Error("cannot create a temporary file for the LIBSVM model");
   ::close(fd);
   std::ofstream(path) << m.libsvm_text;
-  svm_model* model = svm_load_model(path);
+  svm_model* model = nullptr;
+  {
+    std::lock_guard<std::mutex> lk(named_mutex("libsvm"));  // svm_load_model calls setlocale
+    model = svm_load_model(path);
+  }
   std::remove(path);
   if (!model) throw Error("LIBSVM could not read the stored model");
   return model;

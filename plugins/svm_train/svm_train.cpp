@@ -16,16 +16,15 @@
 
 #include "../common/parallel.hpp"
 #include "../common/svm_model.hpp"
+#include "ctx3d/kernel/util.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
 
 namespace {
 
-std::mutex& libsvm_mutex() {  // LIBSVM's rand() and print hook are process-wide
-  static std::mutex m;
-  return m;
-}
+// LIBSVM's rand() state, print hook and locale switching are process-wide.
+std::mutex& libsvm_mutex() { return named_mutex("libsvm"); }
 void quiet(const char*) {}
 
 class Train : public Stage {
@@ -194,7 +193,12 @@ class Train : public Stage {
       int fd = ::mkstemp(path);
       if (fd >= 0) {
         ::close(fd);
-        if (svm_save_model(path, model) == 0) {
+        int saved;
+        {
+          std::lock_guard<std::mutex> lk(libsvm_mutex());  // svm_save_model calls setlocale
+          saved = svm_save_model(path, model);
+        }
+        if (saved == 0) {
           std::ifstream in(path);
           std::ostringstream ss;
           ss << in.rdbuf();

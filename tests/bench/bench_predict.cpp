@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
     Overrides ov;
     ov.vars["max_train_samples"] = train_samples;
     ov.params.emplace_back("predict.method", method);
+    static int counter = 0;  // a fresh cache key for predict in every timed run
+    ov.params.emplace_back("predict.object_class", "bench" + std::to_string(counter++));
     auto p = plan_file(graph, ov, stage_registry());
     if (!p.ok) throw std::runtime_error(p.all());
     TempDir t;
@@ -36,10 +38,11 @@ int main(int argc, char** argv) {
     // Warm the cache (features, model), then time predict only.
     auto warm = run("fast", 2, n);
     auto train = node_of(warm, "train");
-    double samples = node_of(warm, "predict")["metrics"]["test0"]["samples"];
-    (void)samples;
     double total = 0;
-    for (auto& kv : node_of(warm, "predict")["metrics"].items()) total += kv.value()["samples"].get<double>();
+    auto pm = node_of(warm, "predict")["metrics"];
+    for (auto& kv : pm.items())
+      if (kv.value().contains("samples")) total += kv.value()["samples"].get<double>();
+    if (total == 0) throw std::runtime_error("no prediction samples: " + pm.dump());
     std::printf("\ntraining set %s samples x 310 features: %s support vectors, train %.1f s, peak RSS %.0f MiB\n", n.c_str(),
                 train["metrics"]["_"]["support_vectors"].dump().c_str(), train["metrics"]["_"]["train_s"].get<double>(),
                 train["peak_rss_mb"].get<double>());

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,11 @@ CTX3D_API void write_file_atomic(const std::string& path, const std::string& con
 
 // Peak resident set size of the process so far, and the current one, in bytes.
 CTX3D_API std::size_t current_rss_bytes();
+
+// A process-wide mutex by name, shared by every plugin (a static mutex in a plugin would
+// be one per library). For libraries that are not thread-safe: LIBSVM's model I/O calls
+// setlocale, and its rand() state is global.
+CTX3D_API std::mutex& named_mutex(const std::string& name);
 
 CTX3D_API std::string join(const std::vector<std::string>& v, const std::string& sep);
 CTX3D_API std::vector<std::string> split(const std::string& s, char sep);
