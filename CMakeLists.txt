@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.20)
-project(ctx3d VERSION 0.1.0 LANGUAGES CXX)
+# C as well: VTK (found through PCL) asks for MPI with its C component.
+project(ctx3d VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

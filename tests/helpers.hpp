@@ -126,17 +126,18 @@ struct GraphRun {
   }
 };
 
-// Run a graph given as text with the build's plugins; outputs are kept.
-inline GraphRun run_graph(const TempDir& t, const std::string& text, const ctx3d::Overrides& ov = {}, int jobs = 2) {
+// Run a graph given as text; outputs are kept, the cache is off.
+inline GraphRun run_graph_on(const ctx3d::Registry& reg, const TempDir& t, const std::string& text,
+                             const std::string& name, const ctx3d::Overrides& ov, int jobs) {
   GraphRun g;
-  auto file = t.file("graph.xml", text);
-  g.planned = plan_file(file, ov, stage_registry());
+  auto file = t.file(name, text);
+  g.planned = plan_file(file, ov, reg);
   if (!g.planned.ok) {
     g.res.error = g.planned.all();
     return g;
   }
   ctx3d::RunOptions opt;
-  opt.out_dir = t / "out";
+  opt.out_dir = t / (name == "graph.xml" ? std::string("out") : name + ".out");
   opt.jobs = jobs;
   opt.use_cache = false;
   opt.keep_outputs = true;
@@ -146,6 +147,11 @@ inline GraphRun run_graph(const TempDir& t, const std::string& text, const ctx3d
   g.res = ctx3d::run_plan(g.planned.plan, opt);
   g.log = log.str();
   return g;
+}
+
+// With the build's plugins.
+inline GraphRun run_graph(const TempDir& t, const std::string& text, const ctx3d::Overrides& ov = {}, int jobs = 2) {
+  return run_graph_on(stage_registry(), t, text, "graph.xml", ov, jobs);
 }
 
 // The build's plugins and the testing plugin together.
@@ -162,22 +168,5 @@ inline ctx3d::Registry& full_registry() {
 
 inline GraphRun run_graph_with(const ctx3d::Registry& reg, const TempDir& t, const std::string& text,
                                const std::string& name = "graph.xml", int jobs = 2) {
-  GraphRun g;
-  auto file = t.file(name, text);
-  g.planned = plan_file(file, {}, reg);
-  if (!g.planned.ok) {
-    g.res.error = g.planned.all();
-    return g;
-  }
-  ctx3d::RunOptions opt;
-  opt.out_dir = t / (name + ".out");
-  opt.jobs = jobs;
-  opt.use_cache = false;
-  opt.keep_outputs = true;
-  opt.progress = 0;
-  std::ostringstream log;
-  opt.log = &log;
-  g.res = ctx3d::run_plan(g.planned.plan, opt);
-  g.log = log.str();
-  return g;
+  return run_graph_on(reg, t, text, name, {}, jobs);
 }
