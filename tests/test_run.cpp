@@ -260,3 +260,46 @@ TEST_CASE("outputs are identical for --jobs 1 and --jobs 2", "[run]") {
   auto other = run(f, t, 2, false, {}, "three");
   REQUIRE(other.res.ok);
 }
+
+TEST_CASE("a sweep shares upstream nodes, runs its variants and writes one table with the best", "[run][sweep]") {
+  TempDir t;
+  auto f = t.file("sweep.xml", R"(<graph seed="2">
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="a" stage="test.scale"><input port="x" from="src.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="a.y"/></node>
+  <sweep objective="sum.sum" goal="max">
+    <axis param="a.factor" values="1,2,3"/>
+    <axis param="a.mode" values="plain,negate"/>
+  </sweep>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  auto variants = expand_sweep(p.plan);
+  REQUIRE(variants.size() == 6);
+  CHECK(p.plan.nodes.size() == 1 + 6 * 2);  // src once; a and sum per variant
+  CHECK(p.plan.index_of("src") != std::string::npos);
+  CHECK(p.plan.index_of("a@v6") != std::string::npos);
+  RunOptions opt;
+  opt.out_dir = t / "out";
+  opt.cache_dir = t / "cache";
+  opt.variants = variants;
+  std::ostringstream log;
+  opt.log = &log;
+  auto res = run_plan(p.plan, opt);
+  INFO(res.error << log.str());
+  REQUIRE(res.ok);
+  CHECK(std::count(res.ran.begin(), res.ran.end(), "src") == 1);
+  auto csv = read_text_file(t / "out/sweep.csv");
+  INFO(csv);
+  auto lines = split(trim(csv), '\n');
+  REQUIRE(lines.size() == 7);
+  CHECK(lines[0] == "variant,a.factor,a.mode,sum.sum,best");
+  // src emits 0, 1, 2: the sum is 3 * factor, negated by mode=negate.
+  CHECK(lines[1] == "v1,1,plain,3,");
+  CHECK(lines[2] == "v2,1,negate,-3,");
+  CHECK(lines[5] == "v5,3,plain,9,best");
+  auto m = read_json(t / "out/manifest.json");
+  CHECK(m["sweep"]["variants"].size() == 6);
+  CHECK(m["sweep"]["variants"][4]["settings"]["a.factor"] == "3");
+}

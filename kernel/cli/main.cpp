@@ -243,6 +243,7 @@ int main(int argc, char** argv) {
 
   Plan plan;
   if (!make_plan(a, reg, plan)) return 1;
+  auto variants = expand_sweep(plan);  // a sweep's variants share every node no swept parameter reaches
   if (a.command == "validate") {
     std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
     return 0;
@@ -266,6 +267,8 @@ int main(int argc, char** argv) {
   opt.progress = a.progress;
   opt.command_line = command_line(argc, argv);
   opt.overrides = a.ov;
+  opt.variants = variants;
+  if (variants.size() > 1) std::cerr << "ctx3d: sweep of " << variants.size() << " variants\n";
   if (a.explain) {
     for (auto& line : explain_plan(plan, opt)) std::cout << line << "\n";
     return 0;

@@ -204,7 +204,9 @@ struct Parser {
       } else if (kind == "node") {
         parse_node(e, scope, prefix, loc);
       } else if (kind == "sweep") {
-        check_attrs(e, {}, loc);
+        check_attrs(e, {"objective", "goal"}, loc);
+        doc.sweep_objective = subst(attr(e, "objective"), scope, loc);
+        doc.sweep_maximize = attr(e, "goal") != "min";
         for (auto* a = e->FirstChildElement(); a; a = a->NextSiblingElement()) {
           SrcLoc al{path, a->GetLineNum()};
           if (std::string(a->Name()) != "axis") {
@@ -693,6 +695,76 @@ std::vector<Variant> sweep_variants(const GraphDoc& doc) {
     }
   }
   return out;
+}
+
+
+std::vector<Variant> expand_sweep(Plan& plan) {
+  auto variants = sweep_variants(plan.doc);
+  if (plan.doc.sweep.empty()) return variants;
+  // The nodes a swept parameter reaches: the swept nodes and everything downstream.
+  const std::size_t n = plan.nodes.size();
+  std::vector<std::vector<std::size_t>> users(n);
+  for (std::size_t k = 0; k < n; ++k)
+    for (auto& kv : plan.nodes[k].inputs)
+      for (auto& w : kv.second) users[w.node].push_back(k);
+  std::vector<bool> cloned(n, false);
+  std::function<void(std::size_t)> mark = [&](std::size_t k) {
+    if (cloned[k]) return;
+    cloned[k] = true;
+    for (auto u : users[k]) mark(u);
+  };
+  for (auto& ax : plan.doc.sweep) mark(plan.index_of(ax.node));
+  std::vector<PlanNode> out;
+  std::vector<std::size_t> shared_index(n, std::string::npos);
+  for (std::size_t k = 0; k < n; ++k)
+    if (!cloned[k]) {
+      shared_index[k] = out.size();
+      out.push_back(plan.nodes[k]);
+    }
+  for (auto& o : out)
+    for (auto& kv : o.inputs)
+      for (auto& w : kv.second) w.node = shared_index[w.node];
+  for (auto& v : variants) {
+    std::vector<std::size_t> clone_index(n, std::string::npos);
+    for (std::size_t k = 0; k < n; ++k)
+      if (cloned[k]) {
+        clone_index[k] = out.size();
+        PlanNode c = plan.nodes[k];
+        c.decl.id += "@" + v.name;
+        for (auto& s : v.settings) {
+          auto dot = s.first.rfind('.');
+          if (s.first.substr(0, dot) != plan.nodes[k].decl.id) continue;
+          const std::string pname = s.first.substr(dot + 1);
+          for (auto& ps : c.stage->spec.params)
+            if (ps.name == pname) {
+              std::string err;
+              c.params[pname] = parse_param_value(ps, s.second, err);
+            }
+        }
+        out.push_back(std::move(c));
+      }
+    for (std::size_t k = 0; k < n; ++k)
+      if (cloned[k])
+        for (auto& kv : out[clone_index[k]].inputs)
+          for (auto& w : kv.second) {
+            // Wires point into the original numbering here: remap to the clone or the shared node.
+            std::size_t src = w.node;
+            w.node = cloned[src] ? clone_index[src] : shared_index[src];
+          }
+    for (std::size_t k = 0; k < n; ++k)
+      if (cloned[k]) v.nodes.push_back(out[clone_index[k]].decl.id);
+  }
+  plan.nodes = std::move(out);
+  // A new topological order over the expanded nodes.
+  using G = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
+  G g(plan.nodes.size());
+  for (std::size_t k = 0; k < plan.nodes.size(); ++k)
+    for (auto& kv : plan.nodes[k].inputs)
+      for (auto& w : kv.second) boost::add_edge(w.node, k, g);
+  std::vector<std::size_t> rev;
+  boost::topological_sort(g, std::back_inserter(rev));
+  plan.order.assign(rev.rbegin(), rev.rend());
+  return variants;
 }
 
 }  // namespace ctx3d

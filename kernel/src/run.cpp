@@ -12,7 +12,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -738,6 +740,16 @@ struct Runner {
     for (auto& kv : opt.overrides.params) ovp[kv.first] = kv.second;
     j["overrides"] = ovp;
     j["kernel_fingerprint"] = kernel_fingerprint();
+    if (opt.variants.size() > 1) {
+      j["sweep"]["objective"] = plan.doc.sweep_objective;
+      for (auto& v : opt.variants) {
+        json jv;
+        jv["name"] = v.name;
+        for (auto& st : v.settings) jv["settings"][st.first] = st.second;
+        jv["nodes"] = v.nodes;
+        j["sweep"]["variants"].push_back(jv);
+      }
+    }
     std::set<std::string> seen_plugins;
     j["plugins"] = json::array();
     for (auto& n : plan.nodes)
@@ -896,6 +908,53 @@ void RunContext::info(const std::string& name, const std::string& value) { res_.
 
 bool stderr_is_tty() { return ::isatty(2) != 0; }
 
+// One row per sweep variant: its parameter values and every metric its cloned nodes
+// reported (unmapped nodes: their "_" metrics), as "node.metric"; the best is marked.
+std::string sweep_table(const Plan& plan, Runner& r, const std::vector<Variant>& variants) {
+  std::vector<std::string> params, metrics;
+  for (auto& s : variants[0].settings) params.push_back(s.first);
+  std::vector<std::map<std::string, double>> values(variants.size());
+  for (std::size_t v = 0; v < variants.size(); ++v)
+    for (auto& id : variants[v].nodes) {
+      std::size_t k = plan.index_of(id);
+      if (k == std::string::npos || !r.runs[k]->metrics.contains("_")) continue;
+      std::string base = id.substr(0, id.find('@'));
+      for (auto& [name, val] : r.runs[k]->metrics["_"].items()) {
+        if (!val.is_number()) continue;
+        std::string col = base + "." + name;
+        if (std::find(metrics.begin(), metrics.end(), col) == metrics.end()) metrics.push_back(col);
+        values[v][col] = val.get<double>();
+      }
+    }
+  const std::string& obj = plan.doc.sweep_objective;
+  std::size_t best = std::string::npos;
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    auto it = values[v].find(obj);
+    if (it == values[v].end() || !std::isfinite(it->second)) continue;
+    if (best == std::string::npos || (plan.doc.sweep_maximize ? it->second > values[best][obj] : it->second < values[best][obj]))
+      best = v;
+  }
+  std::ostringstream o;
+  o << "variant";
+  for (auto& p : params) o << "," << p;
+  for (auto& m : metrics) o << "," << m;
+  o << ",best\n";
+  o.precision(10);
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    o << variants[v].name;
+    for (auto& s : variants[v].settings) o << "," << s.second;
+    for (auto& m : metrics) {
+      o << ",";
+      auto it = values[v].find(m);
+      if (it != values[v].end()) o << it->second;
+    }
+    o << "," << (v == best ? "best" : "") << "\n";
+  }
+  if (!obj.empty() && best == std::string::npos)
+    r.log.line("ctx3d: warning: no variant reported the sweep objective '" + obj + "'");
+  return o.str();
+}
+
 }  // namespace
 
 RunResult run_plan(const Plan& plan, const RunOptions& opt) {
@@ -935,6 +994,14 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
         for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
+  }
+  if (ok && opt.variants.size() > 1) {
+    try {
+      write_file_atomic(r.tmp_dir + "/sweep.csv", sweep_table(plan, r, opt.variants));
+    } catch (const std::exception& e) {
+      r.first_error = std::string("cannot write the sweep table: ") + e.what();
+      ok = false;
+    }
   }
   try {
     write_file_atomic(r.tmp_dir + "/manifest.json", r.manifest(ok, wall, started).dump(2) + "\n");

@@ -53,6 +53,8 @@ struct GraphDoc {
   std::map<std::string, std::string> vars;         // after --set overrides
   std::vector<NodeDecl> nodes;
   std::vector<SweepAxis> sweep;
+  std::string sweep_objective;   // "node.metric" to rank variants by (e.g. evaluate.model.E(5%))
+  bool sweep_maximize = true;
   std::vector<std::pair<std::string, std::string>> sources;  // every file read: path, text
 };
 
@@ -97,7 +99,12 @@ CTX3D_API std::string to_dot(const Plan& plan);
 struct Variant {
   std::string name;                                   // "v03"
   std::vector<std::pair<std::string, std::string>> settings;  // "node.param" -> value
+  std::vector<std::string> nodes;                     // its cloned node ids ("train@v03", ...)
 };
 CTX3D_API std::vector<Variant> sweep_variants(const GraphDoc& doc);
+// Expand a sweep in place: nodes that no swept parameter reaches stay single and shared
+// (computed once); the swept nodes and everything downstream are cloned per variant as
+// "id@vNN" with the variant's values. Returns the variants (one unnamed when no sweep).
+CTX3D_API std::vector<Variant> expand_sweep(Plan& plan);
 
 }  // namespace ctx3d

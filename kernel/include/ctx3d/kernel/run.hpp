@@ -21,6 +21,7 @@ struct RunOptions {
   std::string command_line;     // recorded in the manifest
   Overrides overrides;          // recorded in the manifest
   bool keep_outputs = false;    // return every node's outputs in RunResult (tests, embedding)
+  std::vector<Variant> variants;  // from expand_sweep: written as sweep.csv with the best marked
 };
 
 struct RunResult {
