@@ -54,7 +54,7 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
   "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph" PROPERTY LABELS "fast;cli")
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
-add_executable(learning_tests main.cpp test_learning.cpp)
+add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp)
 target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")

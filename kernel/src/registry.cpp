@@ -94,8 +94,11 @@ bool Registry::load_file(const std::string& file) {
   auto plugin = std::make_shared<LoadedPlugin>();
   plugin->file = abs;
   try {
+    // RTLD_DEEPBIND: a plugin binds to its own dependencies before the host program's.
+    // Without it, a host that links PCL's libpcl_ml (which bundles a modified LIBSVM)
+    // makes the SVM plugins call PCL's svm_train with another struct layout.
     plugin->lib = std::make_shared<boost::dll::shared_library>(
-        abs, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+        abs, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_deepbind);
   } catch (const std::exception& e) {
     const char* why = dlerror();  // boost's message is generic; dlerror names the symbol
     std::string msg = e.what();

@@ -157,12 +157,12 @@ class Evaluate : public Stage {
       const auto& p = *probs[s].second;
       const auto& c = *cands[s].second;
       if (p.p.size() != c.points.size())
-        throw Error("scene '" + probs[s].first + "': " + std::to_string(p.p.size()) + " probabilities for " +
+        throw Error("scene '" + (p.scene_id.empty() ? probs[s].first : p.scene_id) + "': " + std::to_string(p.p.size()) + " probabilities for " +
                     std::to_string(c.points.size()) + " candidates");
       if (p.label.size() != p.p.size())
         throw Error("scene '" + probs[s].first + "' has no candidate labels: set object_class on its candidates stage");
       SceneData d;
-      d.id = probs[s].first;
+      d.id = p.scene_id.empty() ? probs[s].first : p.scene_id;  // the data's own id over the map key
       std::mt19937_64 tie(ctx.seed() + s);
       for (std::size_t k = 0; k < p.p.size(); ++k) {
         if (!std::isfinite(p.p[k])) throw Error("scene '" + d.id + "': probability " + std::to_string(k) + " is not finite");

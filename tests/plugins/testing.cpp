@@ -215,6 +215,36 @@ class SyntheticSamples : public Stage {
   }
 };
 
+// Given scores and labels as one scene's candidate probabilities (hand-computed cases).
+class GivenProbabilities : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.probabilities", "Probabilities and candidates from parameter lists.")
+        .output("probabilities", "probabilities", "the scores")
+        .output("candidates", "candidates", "candidates at height z = index / 10")
+        .param(Param::List("scores", "", ParamType::Float).describe("one score per candidate"))
+        .param(Param::List("labels", "", ParamType::Int).describe("+1 / -1 per candidate"))
+        .param(Param::String("scene", "s").describe("scene id"));
+  }
+  void run(Context& ctx) override {
+    auto p = std::make_shared<Probabilities>();
+    auto c = std::make_shared<Candidates>();
+    auto scores = ctx.get<std::vector<double>>("scores");
+    auto labels = ctx.get<std::vector<double>>("labels");
+    if (scores.size() != labels.size()) throw Error("scores and labels differ in length");
+    p->scene_id = c->scene_id = ctx.get<std::string>("scene");
+    for (std::size_t k = 0; k < scores.size(); ++k) {
+      p->p.push_back(static_cast<float>(scores[k]));
+      p->label.push_back(labels[k] > 0 ? 1 : -1);
+      c->label.push_back(labels[k] > 0 ? 1 : -1);
+      c->points.push_back({0, 0, static_cast<float>(k) / 10});
+    }
+    ctx.output("probabilities", p);
+    ctx.output("candidates", c);
+  }
+};
+
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples)
+CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
+             GivenProbabilities)
