@@ -100,14 +100,11 @@ bool Registry::load_file(const std::string& file) {
     plugin->lib = std::make_shared<boost::dll::shared_library>(
         abs, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_deepbind);
   } catch (const std::exception& e) {
-    const char* why = dlerror();  // boost's message is generic; dlerror names the symbol
+    // Boost's message is generic; dlerror's names the unresolved symbol, so open once more
+    // (with the same flags) to read it.
     std::string msg = e.what();
-    // Re-open to obtain dlerror's text: it carries the unresolved symbol's name.
-    if (void* h = dlopen(abs.c_str(), RTLD_NOW | RTLD_LOCAL)) {
-      dlclose(h);
-    } else if ((why = dlerror())) {
-      msg = why;
-    }
+    if (void* h = dlopen(abs.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND)) dlclose(h);
+    else if (const char* why = dlerror()) msg = why;
     problems_.push_back({abs, "cannot load: " + msg});
     return false;
   }

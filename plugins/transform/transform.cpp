@@ -29,7 +29,6 @@ struct PlaneFound {
   Eigen::Vector3d n;  // unit, oriented towards up_hint
   double d;           // n.p + d = 0
   std::size_t inliers;
-  double tilt_deg;    // angle to up_hint
 };
 
 Mat4 read_pose_file(const std::string& path) {
@@ -122,21 +121,16 @@ class Transform : public Stage {
   }
 
  private:
-  // Planes by repeated RANSAC on `cloud`; `axis` set: only planes whose normal is within
-  // max_tilt of it (PCL's perpendicular-plane model), else any plane.
+  // Planes by repeated RANSAC on `cloud`, largest first.
   static std::vector<PlaneFound> find_planes(Context& ctx, pcl::PointCloud<pcl::PointXYZ>::Ptr cloud,
-                                             const Eigen::Vector3d* axis, const Eigen::Vector3d& sensor) {
+                                             const Eigen::Vector3d& sensor) {
     std::vector<PlaneFound> planes;
     std::size_t n0 = cloud->size();
     auto rest = cloud;
     for (int k = 0; k < ctx.get<int>("max_planes") && rest->size() >= 50; ++k) {
       pcl::SACSegmentation<pcl::PointXYZ> seg;
       seg.setOptimizeCoefficients(true);
-      seg.setModelType(axis ? pcl::SACMODEL_PERPENDICULAR_PLANE : pcl::SACMODEL_PLANE);
-      if (axis) {
-        seg.setAxis(Eigen::Vector3f(static_cast<float>((*axis)[0]), static_cast<float>((*axis)[1]), static_cast<float>((*axis)[2])));
-        seg.setEpsAngle(ctx.get<double>("max_tilt") * M_PI / 180.0);
-      }
+      seg.setModelType(pcl::SACMODEL_PLANE);
       seg.setMethodType(pcl::SAC_RANSAC);
       seg.setDistanceThreshold(ctx.get<double>("distance"));
       seg.setMaxIterations(1000);
@@ -150,12 +144,12 @@ class Transform : public Stage {
       n /= norm;
       // Orient every plane towards the sensor: the sensor looks down on floors and tables.
       if (n.dot(sensor) + d < 0) { n = -n; d = -d; }
-      planes.push_back({n, d, inl->indices.size(), 0});
+      planes.push_back({n, d, inl->indices.size()});
       std::ostringstream ps;
       ps.precision(3);
       ps << "plane " << k << ": n = (" << n[0] << ", " << n[1] << ", " << n[2] << "), " << inl->indices.size()
          << " inliers, sensor " << n.dot(sensor) + d << " m above";
-      ctx.info("plane_" + std::to_string(k) + (axis ? "_horizontal" : ""), ps.str());
+      ctx.info("plane_" + std::to_string(k), ps.str());
       pcl::ExtractIndices<pcl::PointXYZ> ex;
       ex.setInputCloud(rest);
       ex.setIndices(inl);
@@ -287,7 +281,7 @@ class Transform : public Stage {
     double cos_tilt = std::cos(ctx.get<double>("max_tilt") * M_PI / 180.0);
     {
       // Tabletop: the largest plane near up_hint, else the largest plane at all.
-      planes = find_planes(ctx, ds, nullptr, sensor);
+      planes = find_planes(ctx, ds, sensor);
       for (auto& p : planes)
         if (std::fabs(p.n.dot(up_hint)) >= cos_tilt && (!ref || p.inliers > ref->inliers)) ref = &p;
       how = "support plane (largest near up_hint)";
