@@ -27,6 +27,9 @@ find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED)
 find_library(LIBSVM_LIBRARY svm REQUIRED)
 find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
+find_package(embree 3 REQUIRED)          # ray casting for scene.synthesize
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)  # PNG/SVG pictures and plots
 
 set(CTX3D_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/plugins)
 
@@ -35,6 +38,7 @@ add_library(ctx3d_kernel SHARED
   kernel/src/artifacts.cpp
   kernel/src/graph.cpp
   kernel/src/registry.cpp
+  kernel/src/report.cpp
   kernel/src/run.cpp
   kernel/src/util.cpp)
 target_include_directories(ctx3d_kernel PUBLIC ${CMAKE_SOURCE_DIR}/kernel/include ${PCL_INCLUDE_DIRS})
@@ -47,7 +51,7 @@ target_link_libraries(ctx3d_kernel
 set_target_properties(ctx3d_kernel PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
 add_executable(ctx3d kernel/cli/main.cpp)
-target_compile_definitions(ctx3d PRIVATE CTX3D_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(ctx3d PRIVATE CTX3D_VERSION="${PROJECT_VERSION}" CTX3D_GRAPH_DIR="${CMAKE_SOURCE_DIR}/graphs")
 target_link_libraries(ctx3d PRIVATE ctx3d_kernel)
 
 # ctx3d_add_plugin(NAME SOURCES ... [LIBS ...] [OUTPUT_DIR dir])

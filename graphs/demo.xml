@@ -1,12 +1,56 @@
 <?xml version="1.0"?>
-<!-- The README's main job: a context model for "object on the table" on real Kinect scans
-     (the mOSD tabletop scenes in ../shared/data): train on 11 learn scenes, evaluate on 6
-     held-out test scenes beside the random and height-only baselines, and write heat maps
-     (heatmaps/*.ply), metrics.json and e_curve.csv into the run folder. -->
+<!-- The README's main job: synthesise scanned rooms of five place categories, train a
+     trash-bin context model on some, evaluate it on rooms it has never seen beside the
+     random and height-only baselines - and on unseen rooms from which every trash bin was
+     removed (the context is there, the object is not: the thesis's central case) - and
+     write the heat maps, the E-curve plots and the metrics into the run folder
+     (scripts/demo.sh adds report.html). -->
 <graph name="demo" seed="1">
-  <include file="evaluate_context.xml">
-    <var name="train_glob" value="learn1*.pcd"/>
-    <var name="test_glob" value="test1?.pcd"/>
-    <var name="max_train_samples" value="4000"/>
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="object_class" value="trash bin"/>
+  <var name="object_size" value="0.3"/>
+  <var name="train_rooms" value="10"/>
+  <var name="test_rooms" value="5"/>
+  <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
+  <var name="max_train_samples" value="4000"/>
+  <node id="synth_train" stage="scene.synthesize">
+    <param name="rooms" value="${train_rooms}"/>
+    <param name="places" value="${places}"/>
+    <param name="seed" value="1"/>
+    <param name="id_prefix" value="train"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <node id="synth_test" stage="scene.synthesize">
+    <param name="rooms" value="${test_rooms}"/>
+    <param name="places" value="${places}"/>
+    <param name="seed" value="1"/>
+    <param name="first" value="1000"/>
+    <param name="id_prefix" value="test"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <node id="synth_removed" stage="scene.synthesize">
+    <param name="rooms" value="${test_rooms}"/>
+    <param name="places" value="${places}"/>
+    <param name="seed" value="1"/>
+    <param name="first" value="2000"/>
+    <param name="id_prefix" value="removed"/>
+    <param name="remove" value="${object_class}"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <!-- Label the points around each removed object, so its context's candidates are the positives. -->
+  <node id="annotate_removed" stage="scene.annotate">
+    <input port="scene" from="synth_removed.scenes"/>
+  </node>
+  <include file="parts/evaluate_core.xml">
+    <var name="train_source" value="synth_train.scenes"/>
+    <var name="test_source" value="synth_test.scenes"/>
+  </include>
+  <include file="parts/heldout.xml" prefix="removed_">
+    <var name="test_source" value="annotate_removed.scene"/>
+    <var name="files_prefix" value="removed_"/>
+    <var name="title" value="rooms with the object removed"/>
   </include>
 </graph>

@@ -1,7 +1,8 @@
 <?xml version="1.0"?>
 <!-- Train a context model on the training scenes, evaluate it on held-out scenes (split by
      scene, never by point). Defaults: the mOSD tabletop scans, class "object on the table".
-     Any list of scenes works: --set train=... --set test=... --set object_class=... -->
+     Any list of scenes works: --set train=... --set test=... --set object_class=...
+     --set object_size=... (a folder with train_glob/test_glob, a .pcd/.ply, or a scene list). -->
 <graph name="evaluate_context" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
   <var name="train" value="${data}/mosd"/>
@@ -13,44 +14,18 @@
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.1"/>
   <var name="normal_radius" value="0.015"/>
-  <var name="kernel" value="rbf"/>
-  <var name="C" value="1"/>
-  <var name="gamma" value="0.01"/>
-  <var name="weight_positive" value="1"/>
-  <var name="max_train_samples" value="6000" doc="cap on the balanced training set (thesis-sized: about 7,500)"/>
-  <include file="preprocess.xml" prefix="train_">
-    <var name="scenes" value="${train}"/>
-    <var name="glob" value="${train_glob}"/>
+  <node id="train_read" stage="scene.read">
+    <param name="path" value="${train}"/>
+    <param name="glob" value="${train_glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <node id="test_read" stage="scene.read">
+    <param name="path" value="${test}"/>
+    <param name="glob" value="${test_glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <include file="parts/evaluate_core.xml">
+    <var name="train_source" value="train_read.scenes"/>
+    <var name="test_source" value="test_read.scenes"/>
   </include>
-  <include file="preprocess.xml" prefix="test_">
-    <var name="scenes" value="${test}"/>
-    <var name="glob" value="${test_glob}"/>
-  </include>
-  <node id="balance" stage="samples.balance">
-    <param name="max_samples" value="${max_train_samples}"/>
-    <input port="samples" from="train_features.samples"/>
-  </node>
-  <node id="train" stage="svm.train">
-    <param name="kernel" value="${kernel}"/>
-    <param name="C" value="${C}"/>
-    <param name="gamma" value="${gamma}"/>
-    <param name="weight_positive" value="${weight_positive}"/>
-    <input port="samples" from="balance.samples"/>
-  </node>
-  <node id="predict" stage="svm.predict">
-    <param name="object_class" value="${object_class}"/>
-    <input port="model" from="train.model"/>
-    <input port="samples" from="test_features.samples"/>
-    <input port="candidates" from="test_candidates.candidates"/>
-  </node>
-  <node id="evaluate" stage="evaluate.context">
-    <input port="probabilities" from="predict.probabilities"/>
-    <input port="candidates" from="test_candidates.candidates"/>
-    <input port="train_candidates" from="train_candidates.candidates"/>
-  </node>
-  <node id="heatmaps" stage="write.heatmap">
-    <input port="candidates" from="test_candidates.candidates"/>
-    <input port="probabilities" from="predict.probabilities"/>
-    <input port="scene" from="test_world.scene"/>
-  </node>
 </graph>

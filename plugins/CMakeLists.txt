@@ -6,7 +6,10 @@ target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES} O
 # The SVM stages link LIBSVM and never PCL's component libraries: libpcl_ml (a dependency
 # of pcl_segmentation) bundles its own modified LIBSVM exporting the same svm_* symbols
 # with another struct layout, and a plugin linked to both may bind to PCL's copy.
-add_library(ctx3d_svm_common STATIC common/svm_model.cpp)
+add_library(ctx3d_svm_common STATIC common/svm_model.cpp common/svm_gemm_avx2.cpp)
+# Only this file gets AVX2/FMA: it shares no Eigen or PCL types and is called after a
+# run-time CPU check (common/svm_gemm.hpp).
+set_source_files_properties(common/svm_gemm_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 target_include_directories(ctx3d_svm_common PUBLIC ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(ctx3d_svm_common PUBLIC ctx3d_kernel ${LIBSVM_LIBRARY} OpenMP::OpenMP_CXX)
 set_target_properties(ctx3d_svm_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
@@ -27,3 +30,9 @@ ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
 ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)
 ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_common)
 ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp LIBS nlohmann_json::nlohmann_json)
+ctx3d_add_plugin(place_kb SOURCES place_kb/place_kb.cpp)
+ctx3d_add_plugin(place_score SOURCES place_score/place_score.cpp LIBS nlohmann_json::nlohmann_json)
+ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConfig::CAIRO)
+ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
+ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp LIBS ${PCL_STAGE_LIBS} embree)
+ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)

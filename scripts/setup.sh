@@ -10,6 +10,8 @@ PACKAGES=(
   libtinyxml2-dev nlohmann-json3-dev catch2
   libsvm-dev libsvm-tools
   libbenchmark-dev
+  libembree-dev libcairo2-dev
+  chromium xvfb pcl-tools
 )
 
 missing=()

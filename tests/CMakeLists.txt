@@ -13,11 +13,11 @@ add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_
 target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 # Stage tests: whole small graphs on real scans, compared with direct PCL calls.
-add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp test_graphs.cpp)
-target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
-target_compile_definitions(stage_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp test_graphs.cpp test_synthesize.cpp test_pictures.cpp)
+target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
+target_compile_definitions(stage_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
-add_dependencies(stage_tests ctx3d)
+add_dependencies(stage_tests ctx3d ctx3d_test_testing)
 catch_discover_tests(stage_tests TEST_PREFIX "stages: " PROPERTIES LABELS "stages")
 target_compile_definitions(kernel_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}"
@@ -54,7 +54,7 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
   "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph" PROPERTY LABELS "fast;cli")
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
-add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp)
+add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp)
 target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")

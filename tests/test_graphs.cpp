@@ -1,5 +1,5 @@
-// The fixed graphs in graphs/: each validates, and the demo (a tabletop context model on
-// real mOSD scans) reaches its recorded metric floors, beside its baselines.
+// The fixed graphs in graphs/: each validates; the tabletop graph (real mOSD scans) and the
+// demo (synthetic rooms) reach their recorded metric floors, beside their baselines.
 #include <catch2/catch.hpp>
 
 #include "ctx3d/artifacts.hpp"
@@ -19,8 +19,8 @@ TEST_CASE("every graph in graphs/ validates", "[graphs]") {
   CHECK(n >= 4);
 }
 
-TEST_CASE("demo graph: a tabletop context model on real scans beats its baselines", "[graphs][slow]") {
-  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/demo.xml", {}, stage_registry());
+TEST_CASE("tabletop graph: a tabletop context model on real scans beats its baselines", "[graphs][slow]") {
+  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/tabletop.xml", {}, stage_registry());
   INFO(p.all());
   REQUIRE(p.ok);
   TempDir t;
@@ -46,4 +46,40 @@ TEST_CASE("demo graph: a tabletop context model on real scans beats its baseline
   CHECK(fs::exists(t / "demo/metrics.json"));
   CHECK(fs::exists(t / "demo/e_curve.csv"));
   CHECK(fs::exists(t / "demo/heatmaps/test10.ply"));
+}
+
+TEST_CASE("demo graph: a trash-bin context model on unseen synthetic rooms, with and without the bins", "[graphs][slow]") {
+  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/demo.xml", {}, stage_registry());
+  INFO(p.all());
+  REQUIRE(p.ok);
+  TempDir t;
+  RunOptions opt;
+  opt.out_dir = t / "demo";
+  opt.use_cache = false;
+  opt.keep_outputs = true;
+  opt.progress = 0;
+  std::ostringstream log;
+  opt.log = &log;
+  auto res = run_plan(p.plan, opt);
+  INFO(res.error << log.str());
+  REQUIRE(res.ok);
+  // Floors below the run recorded in docs/results.md.
+  auto m = data_cast<Metrics>(res.outputs["evaluate"]["metrics"][0].second);
+  REQUIRE(m);
+  CHECK(m->at("model.E(5%)") >= 0.6);
+  CHECK(m->at("model.AUROC") >= 0.9);
+  CHECK(m->at("model.E(5%)") > 3 * m->at("random.E(5%)"));
+  CHECK(m->at("model.E(5%)") > m->at("height_prior.E(5%)"));
+  CHECK(m->at("model.object_hit_rate") >= 0.5);
+  // The thesis's central case: the bins were removed, their context stays.
+  auto r = data_cast<Metrics>(res.outputs["removed_evaluate"]["metrics"][0].second);
+  REQUIRE(r);
+  CHECK(r->at("model.E(5%)") >= 0.2);
+  CHECK(r->at("model.AUROC") >= 0.8);
+  CHECK(r->at("model.E(5%)") > 2 * r->at("height_prior.E(5%)"));
+  for (std::string f : {"metrics.json", "removed_metrics.json", "plots/e_curve.svg", "plots/e_curve.png", "model.ctx3d",
+                        "pictures/test_1000_office_top.png", "pictures/removed_2002_bathroom_perspective.png", "heatmaps/test_1001_kitchen.ply"}) {
+    INFO(f);
+    CHECK(fs::exists(t / ("demo/" + f)));
+  }
 }

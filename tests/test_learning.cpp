@@ -72,7 +72,7 @@ TEST_CASE("scaling matches svm-scale; linear and RBF models match svm-train; pre
     TempDir t;
     auto g = run_graph_with(full_registry(), t, learn_graph(
         "<param name=\"kernel\" value=\"" + kernel + "\"/><param name=\"C\" value=\"2\"/><param name=\"gamma\" value=\"0.25\"/>"
-        "<param name=\"weight_positive\" value=\"3\"/>"));
+        "<param name=\"weight_positive\" value=\"3\"/>", "", "<param name=\"method\" value=\"exact\"/>"));
     INFO(kernel << ": " << g.res.error << g.log);
     REQUIRE(g.res.ok);
     auto model = g.get<Model>("train", "model");
@@ -193,6 +193,28 @@ TEST_CASE("fast prediction agrees with LIBSVM's svm_predict_probability loop", "
   double worst = 0;
   for (std::size_t k = 0; k < a->p.size(); ++k) worst = std::max(worst, std::fabs(double(a->p[k]) - b->p[k]));
   CHECK(worst < 1e-4);
+  // The AVX2 product (when this CPU has it) and the baseline one give the same decisions.
+  {
+    auto m = svm::ModelData::deserialize(fast.get<Model>("train", "model")->payload);
+    auto test = fast.get<Samples>("test", "samples");
+    std::vector<double> X(test->rows() * m.dim);
+    for (std::size_t r = 0; r < test->rows(); ++r) m.scaling.apply(test->row(r), X.data() + r * m.dim, m.dim);
+    std::vector<float> Xf(X.begin(), X.end());
+    std::vector<double> exact(test->rows()), simd(test->rows()), base(test->rows());
+    svm::decision_values(m, X.data(), test->rows(), exact.data());
+    svm::FastPredictor with(m, true), without(m, false);
+    CHECK_FALSE(without.uses_simd());
+    with.decision_values(Xf.data(), test->rows(), simd.data());
+    without.decision_values(Xf.data(), test->rows(), base.data());
+    double d1 = 0, d2 = 0;
+    for (std::size_t r = 0; r < test->rows(); ++r) {
+      d1 = std::max(d1, std::fabs(simd[r] - exact[r]));
+      d2 = std::max(d2, std::fabs(base[r] - exact[r]));
+    }
+    INFO("simd " << with.uses_simd() << ": max |dec - exact| " << d1 << " (baseline " << d2 << ")");
+    CHECK(d1 < 1e-4);
+    CHECK(d2 < 1e-4);
+  }
   // The classes are separable enough that the model is far from random.
   double pos = 0, neg = 0, np = 0, nn = 0;
   for (std::size_t k = 0; k < a->p.size(); ++k) (a->label[k] > 0 ? (pos += a->p[k], np += 1) : (neg += a->p[k], nn += 1));

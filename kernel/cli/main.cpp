@@ -1,4 +1,4 @@
-// ctx3d — the command line: run | validate | inspect | plugins | dot.
+// ctx3d — the command line: run | validate | inspect | plugins | dot | report.
 #include <algorithm>
 #include <cstring>
 #include <tuple>
@@ -11,6 +11,7 @@
 
 #include "ctx3d/kernel/graph.hpp"
 #include "ctx3d/kernel/registry.hpp"
+#include "ctx3d/kernel/report.hpp"
 #include "ctx3d/kernel/run.hpp"
 #include "ctx3d/kernel/util.hpp"
 
@@ -27,6 +28,8 @@ const char* kUsage =
     "  inspect STAGE    a stage's ports and parameters (types, defaults, units, docs)\n"
     "  plugins          every stage with its library and version, and load problems\n"
     "  dot GRAPH        the graph in Graphviz format\n"
+    "  report RUN_DIR   one self-contained HTML page of a run: graph, timings, metrics, pictures\n"
+    "  synthesize       synthetic scanned rooms with ground truth (runs graphs/synthesize.xml)\n"
     "\n"
     "'ctx3d COMMAND --help' describes each command.\n";
 
@@ -50,6 +53,16 @@ const std::map<std::string, std::string> kHelp = {
     {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P]\n  Prints the stage's ports and parameters.\n"},
     {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, and libraries that failed to load.\n"},
     {"dot", "usage: ctx3d dot GRAPH [-o FILE] [--set NAME=VALUE]...\n  Writes the graph in Graphviz format (stdout by default).\n"},
+    {"synthesize",
+     "usage: ctx3d synthesize [--out DIR] [--set rooms=N] [--set seed=S] [--set places=a,b] [--set remove=CLASS]\n"
+     "                        [--set rooms_per_scene=N] [--set views=N] [--set leaf=M] [run options]\n"
+     "  Runs graphs/synthesize.xml: DIR/scenes/*.pcd (sensor frame, pose in VIEWPOINT), sidecars\n"
+     "  with the label legend and place, object tables, and DIR/scenes.txt, a scene list for\n"
+     "  scene.read. Default DIR: synthetic. The same seed gives the same files.\n"},
+    {"report",
+     "usage: ctx3d report RUN_DIR [-o FILE]\n"
+     "  Writes RUN_DIR/report.html (or FILE): the graph, its parameters, per-stage timings, the\n"
+     "  metrics, the plots and heat maps, and a sweep's table with its best variant marked.\n"},
 };
 
 struct Args {
@@ -76,7 +89,7 @@ Args parse_args(int argc, char** argv) {
       return argv[++i];
     };
     if (s == "--help" || s == "-h") a.help = true;
-    else if (s == "--out" || s == "-o") (a.command == "dot" ? a.dot_out : a.out) = value("a folder");
+    else if (s == "--out" || s == "-o") (a.command == "dot" || a.command == "report" ? a.dot_out : a.out) = value("a folder");
     else if (s == "--cache") a.cache = value("a folder");
     else if (s == "--no-cache") a.no_cache = true;
     else if (s == "--explain") a.explain = true;
@@ -231,6 +244,28 @@ int main(int argc, char** argv) {
     for (auto& e : a.errors) std::cerr << "ctx3d: " << e << "\n";
     std::cerr << h->second;
     return 2;
+  }
+  if (a.command == "synthesize") {  // a fixed graph: the kernel knows nothing of rooms
+    if (!a.target.empty()) {
+      std::cerr << "ctx3d: synthesize takes no graph (set its variables with --set)\n" << h->second;
+      return 2;
+    }
+    a.target = std::string(CTX3D_GRAPH_DIR) + "/synthesize.xml";
+    if (a.out.empty()) a.out = "synthetic";
+    a.command = "run";
+  }
+  if (a.command == "report") {
+    if (a.target.empty()) {
+      std::cerr << h->second;
+      return 2;
+    }
+    try {
+      std::cout << "report: " << write_report(a.target, a.dot_out) << "\n";
+      return 0;
+    } catch (const std::exception& e) {
+      std::cerr << "ctx3d: report: " << e.what() << "\n";
+      return 1;
+    }
   }
   Registry reg;
   load_plugins(reg, a);

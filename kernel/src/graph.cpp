@@ -167,7 +167,9 @@ struct Parser {
         continue;
       }
       declared_vars.insert(name);
-      if (top && ov.vars.count(name)) {
+      // --set wins everywhere (in included files too); then the includer's value; then
+      // this file's default.
+      if (ov.vars.count(name)) {
         scope[name] = ov.vars.at(name);
       } else if (!scope.count(name)) {
         scope[name] = subst(attr(e, "value"), scope, loc);
@@ -195,7 +197,8 @@ struct Parser {
             continue;
           }
           check_attrs(v, {"name", "value"}, vl);
-          sub[attr(v, "name")] = subst(attr(v, "value"), scope, vl);
+          auto vn = attr(v, "name");
+          sub[vn] = ov.vars.count(vn) ? ov.vars.at(vn) : subst(attr(v, "value"), scope, vl);
           declared_vars.insert(attr(v, "name"));
         }
         fs::path p = file;

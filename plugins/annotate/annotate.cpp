@@ -1,9 +1,11 @@
 // scene.annotate — thesis Algorithm 2 without the mouse: object centres and radii from a file
 // (one "x y z class radius" per line, in the scene's current frame) label the scene points
-// within each radius. Points outside every radius keep their labels.
+// within each radius. Points outside every radius keep their labels. A scene may carry its
+// centres itself (info "annotations_text", e.g. the objects scene.synthesize left out).
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <pcl/kdtree/kdtree_flann.h>
 
@@ -31,14 +33,25 @@ class Annotate : public Stage {
     auto in = ctx.input<Scene>("scene");
     std::string file = ctx.get<std::string>("centres");
     if (file.empty() && in->info.count("annotations")) file = in->info.at("annotations");
-    if (file.empty()) {
+    std::istringstream inline_text;
+    std::ifstream file_in;
+    std::istream* src = nullptr;
+    if (file.empty() && in->info.count("annotations_text")) {
+      file = "scene '" + in->id + "' annotations";
+      inline_text.str(in->info.at("annotations_text"));
+      src = &inline_text;
+    } else if (!file.empty()) {
+      ctx.read_file(file);
+      file_in.open(file);
+      if (!file_in) throw Error("cannot read centres file '" + file + "'");
+      src = &file_in;
+    }
+    if (!src) {
       if (ctx.get<bool>("required")) throw Error("scene '" + in->id + "' has no centres file");
       ctx.output("scene", in);
       return;
     }
-    ctx.read_file(file);
-    std::ifstream f(file);
-    if (!f) throw Error("cannot read centres file '" + file + "'");
+    std::istream& f = *src;
     auto out = std::make_shared<Scene>(*in);
     out->cloud.reset(new Cloud(*in->cloud));
     pcl::KdTreeFLANN<pcl::PointXYZRGBL> tree;
@@ -53,10 +66,24 @@ class Annotate : public Stage {
       ++lineno;
       if (auto h = line.find('#'); h != std::string::npos) line = line.substr(0, h);
       std::istringstream ss(line);
-      double x, y, z, r;
-      std::string cls;
+      double x, y, z, r = -1;
       if (!(ss >> x)) continue;
-      if (!(ss >> y >> z >> cls >> r) || r < 0)
+      // The class is every word between z and the radius ("trash bin" has a space).
+      std::vector<std::string> words;
+      for (std::string w; ss >> w;) words.push_back(w);
+      bool ok = static_cast<bool>(std::istringstream(line) >> x >> y >> z) && words.size() >= 4;
+      std::string cls;
+      if (ok) {
+        try {
+          std::size_t used = 0;
+          r = std::stod(words.back(), &used);
+          ok = used == words.back().size();
+        } catch (...) {
+          ok = false;
+        }
+        for (std::size_t k = 2; k + 1 < words.size(); ++k) cls += (cls.empty() ? "" : " ") + words[k];
+      }
+      if (!ok || r < 0 || cls.empty())
         throw Error(file + ":" + std::to_string(lineno) + ": expected 'x y z class radius'");
       if (ctx.get<double>("radius") > 0) r = ctx.get<double>("radius");
       auto ids = out->labels_of(cls);

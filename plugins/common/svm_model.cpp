@@ -1,4 +1,5 @@
 #include "svm_model.hpp"
+#include "svm_gemm.hpp"
 
 #include "ctx3d/kernel/util.hpp"
 
@@ -250,6 +251,85 @@ void decision_values(const ModelData& m, const double* x, std::size_t n, double*
     double s = 0;
     for (std::size_t i = 0; i < nsv; ++i) s += m.coef[i] * kernel_value(m, x + r * dim, m.sv.data() + i * dim);
     out[r] = s - m.rho;
+  }
+}
+
+struct FastPredictor::Impl {
+  using RowMatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const ModelData& m;
+  RowMatF S;          // support vectors, nsv x dim
+  Eigen::VectorXf ss, coef, w;
+  float gamma = 0;
+  bool simd = false;          // AVX2 + FMA product (svm_gemm_avx2.cpp), chosen at run time
+  std::size_t dp = 0;         // padded row length for it
+  std::vector<float> Sp;      // support vectors, nsv x dp, zero padded
+  explicit Impl(const ModelData& md) : m(md) {}
+};
+
+FastPredictor::FastPredictor(const ModelData& m, bool allow_simd) : impl_(new Impl(m)) {
+  const auto nsv = static_cast<Eigen::Index>(m.nsv()), dim = static_cast<Eigen::Index>(m.dim);
+  impl_->coef.resize(nsv);
+  for (Eigen::Index i = 0; i < nsv; ++i) impl_->coef[i] = static_cast<float>(m.coef[i]);
+  if (m.kernel.type == Kernel::Linear) {
+    impl_->w = Eigen::VectorXf::Zero(dim);
+    for (Eigen::Index i = 0; i < nsv; ++i)
+      for (Eigen::Index k = 0; k < dim; ++k) impl_->w[k] += static_cast<float>(m.coef[i] * m.sv[i * dim + k]);
+  } else if (m.kernel.type == Kernel::Rbf) {
+    impl_->S.resize(nsv, dim);
+    for (Eigen::Index i = 0; i < nsv; ++i)
+      for (Eigen::Index k = 0; k < dim; ++k) impl_->S(i, k) = static_cast<float>(m.sv[i * dim + k]);
+    impl_->ss = impl_->S.rowwise().squaredNorm();
+    impl_->gamma = static_cast<float>(m.kernel.gamma);
+    impl_->simd = allow_simd && have_avx2_fma();
+    if (impl_->simd) {
+      impl_->dp = (m.dim + 7) / 8 * 8;
+      impl_->Sp.assign(m.nsv() * impl_->dp, 0.f);
+      for (std::size_t i = 0; i < m.nsv(); ++i)
+        for (std::size_t k = 0; k < m.dim; ++k) impl_->Sp[i * impl_->dp + k] = impl_->S(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+    }
+  }
+}
+bool FastPredictor::uses_simd() const { return impl_->simd; }
+FastPredictor::~FastPredictor() { delete impl_; }
+
+void FastPredictor::decision_values(const float* x, std::size_t n, double* out) const {
+  using RowMatF = Impl::RowMatF;
+  const ModelData& m = impl_->m;
+  const auto dim = static_cast<Eigen::Index>(m.dim);
+  if (m.kernel.type == Kernel::Linear) {
+    Eigen::Map<const RowMatF> X(x, static_cast<Eigen::Index>(n), dim);
+    Eigen::VectorXf d = X * impl_->w;
+    for (std::size_t r = 0; r < n; ++r) out[r] = static_cast<double>(d[static_cast<Eigen::Index>(r)]) - m.rho;
+    return;
+  }
+  if (m.kernel.type != Kernel::Rbf) {  // exact path for the kernels without a matrix form
+    std::vector<double> xd(x, x + n * m.dim);
+    ctx3d::svm::decision_values(m, xd.data(), n, out);
+    return;
+  }
+  // Blocks of 64 rows keep the 64 x nsv kernel block in cache.
+  const Eigen::Index block = 64;
+  RowMatF G;
+  Eigen::VectorXf xx, d;
+  std::vector<float> Xp(impl_->simd ? block * impl_->dp : 0, 0.f);
+  const auto nsv = static_cast<Eigen::Index>(m.nsv());
+  for (Eigen::Index r0 = 0; r0 < static_cast<Eigen::Index>(n); r0 += block) {
+    Eigen::Index nb = std::min<Eigen::Index>(block, static_cast<Eigen::Index>(n) - r0);
+    Eigen::Map<const RowMatF> X(x + r0 * dim, nb, dim);
+    if (impl_->simd) {
+      for (Eigen::Index r = 0; r < nb; ++r) std::copy(x + (r0 + r) * dim, x + (r0 + r + 1) * dim, Xp.data() + r * impl_->dp);
+      G.resize(nb, nsv);
+      gemm_xst_avx2(Xp.data(), static_cast<std::size_t>(nb), impl_->Sp.data(), m.nsv(), impl_->dp, G.data());
+    } else {
+      G.noalias() = X * impl_->S.transpose();
+    }
+    xx = X.rowwise().squaredNorm();
+    G *= -2.f;
+    G.colwise() += xx;
+    G.rowwise() += impl_->ss.transpose();
+    G = (G.array().max(0.f) * (-impl_->gamma)).exp().matrix();
+    d.noalias() = G * impl_->coef;
+    for (Eigen::Index r = 0; r < nb; ++r) out[r0 + r] = static_cast<double>(d[r]) - m.rho;
   }
 }
 

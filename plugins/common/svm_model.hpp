@@ -73,6 +73,27 @@ double kernel_value(const ModelData& m, const double* a, const double* b);
 // Decision values for n scaled rows (row-major n x dim), computed from the model directly:
 // for RBF one matrix product per block of rows (|x|^2 + |s|^2 - 2 x.s), for linear one dot.
 void decision_values(const ModelData& m, const double* x, std::size_t n, double* out);
+// The fast predictor: the same decision function in single precision, for linear and RBF
+// (one float matrix product per block of rows, Eigen's vectorised exp, one matrix-vector
+// product with the coefficients). Agrees with LIBSVM within about 1e-5 in probability; the
+// double-precision decision_values above is the exact one the oracle tests use. Other
+// kernels fall back to decision_values. Built once per model, then used from any thread.
+class FastPredictor {
+ public:
+  // allow_simd: use the AVX2 + FMA product when the CPU has it (false: baseline only).
+  explicit FastPredictor(const ModelData& m, bool allow_simd = true);
+  ~FastPredictor();
+  FastPredictor(const FastPredictor&) = delete;
+  FastPredictor& operator=(const FastPredictor&) = delete;
+  // n scaled rows (row-major n x dim, float) -> decision values.
+  void decision_values(const float* x, std::size_t n, double* out) const;
+  bool uses_simd() const;
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
 // P(sample is positive) from a decision value, as LIBSVM's svm_predict_probability.
 double positive_probability(const ModelData& m, double dec);
 

@@ -4,11 +4,15 @@
 // beside two baselines from the same run: random ranking (E(f) = f) and a height-only prior
 // (the height distribution of the positive training candidates). Ties in the ranking get
 // their expected value under random tie-breaking, so no order of equal scores is favoured.
+// With the scenes connected, also the object-level hit rate: the share of annotated objects
+// of the class that have a labelled-positive candidate in their scene's top 5% (each
+// positive candidate belongs to the object whose point is nearest to it).
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -114,12 +118,15 @@ class Evaluate : public Stage {
         .gather_input("probabilities", "probabilities", "the held-out scenes' candidate probabilities (with labels)")
         .gather_input("candidates", "candidates", "the same scenes' candidates (heights for the prior)")
         .gather_input("train_candidates", "candidates", "optional: labelled training candidates, for the height prior")
+        .gather_input("scenes", "scene", "optional: the held-out scenes (world frame), for the object-level hit rate")
         .output("metrics", "metrics", "pooled metrics of the model and the baselines")
         .output("curves", "table", "E curves: f, model, random, height prior")
         .param(Param::Int("bootstrap", 1000).range(0, 100000).describe("bootstrap resamples over scenes for the intervals"))
         .param(Param::Float("height_bin", 0.05).with_unit("m").range(0.001, 10).describe("bin of the height prior"))
-        .param(Param::String("prefix", "").describe("prefix of the written files (metrics.json, e_curve.csv)"));
+        .param(Param::String("prefix", "").describe("prefix of the written files (metrics.json, e_curve.csv)"))
+        .param(Param::Float("hit_fraction", 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"));
     s.inputs[2].optional = true;
+    s.inputs[3].optional = true;
     return s;
   }
 
@@ -267,6 +274,60 @@ class Evaluate : public Stage {
     metrics->set("scenes", static_cast<double>(scenes.size()));
     metrics->set("candidates", model.n);
     metrics->set("positives", model.positives);
+    // Object-level hit rate.
+    auto scene_inputs = ctx.gather<Scene>("scenes");
+    if (!scene_inputs.empty()) {
+      std::map<std::string, const Scene*> by_id;
+      for (auto& kv : scene_inputs) by_id[kv.second->id] = kv.second.get();
+      double f = ctx.get<double>("hit_fraction");
+      std::size_t objects = 0, hit = 0;
+      for (std::size_t s = 0; s < probs.size(); ++s) {
+        const auto& p = *probs[s].second;
+        const auto& c = *cands[s].second;
+        auto it = by_id.find(scenes[s].id);
+        if (it == by_id.end()) throw Error("scene '" + scenes[s].id + "' is not among the scenes given for the hit rate");
+        const Scene& sc = *it->second;
+        auto labels = sc.labels_of(p.object_class);
+        std::vector<std::array<float, 3>> opts;
+        std::vector<uint32_t> olab;
+        for (auto& q : *sc.cloud)
+          if (std::find(labels.begin(), labels.end(), q.label) != labels.end()) {
+            opts.push_back({q.x, q.y, q.z});
+            olab.push_back(q.label);
+          }
+        std::set<uint32_t> reachable, got;
+        std::vector<std::size_t> order(p.p.size());
+        for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+        std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return p.p[a] > p.p[b]; });
+        std::size_t top = static_cast<std::size_t>(std::ceil(f * static_cast<double>(order.size())));
+        std::vector<char> in_top(order.size(), 0);
+        for (std::size_t k = 0; k < top && k < order.size(); ++k) in_top[order[k]] = 1;
+        for (std::size_t k = 0; k < p.p.size(); ++k) {
+          if (p.label[k] <= 0 || opts.empty()) continue;
+          std::size_t best = 0;
+          double bd = 1e300;
+          for (std::size_t j = 0; j < opts.size(); ++j) {
+            double dx = opts[j][0] - c.points[k][0], dy = opts[j][1] - c.points[k][1], dz = opts[j][2] - c.points[k][2];
+            double d = dx * dx + dy * dy + dz * dz;
+            if (d < bd) bd = d, best = j;
+          }
+          reachable.insert(olab[best]);
+          if (in_top[k]) got.insert(olab[best]);
+        }
+        // Objects are those with a labelled-positive candidate (an object no candidate can
+        // reach is outside what any ranking can find).
+        objects += reachable.size();
+        hit += got.size();
+        j["scenes"][scenes[s].id]["objects"] = reachable.size();
+        j["scenes"][scenes[s].id]["objects_hit"] = got.size();
+      }
+      if (objects > 0) {
+        metrics->set("model.object_hit_rate", static_cast<double>(hit) / objects);
+        j["pooled"]["model"]["object_hit_rate"] = static_cast<double>(hit) / objects;
+      }
+      metrics->set("objects", static_cast<double>(objects));
+      j["objects"] = objects;
+    }
     // Curves.
     auto curves = std::make_shared<Table>();
     curves->columns = {"f", "model", "random"};

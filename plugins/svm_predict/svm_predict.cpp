@@ -1,8 +1,10 @@
 // svm.predict — context probabilities for every sample, then per candidate ("from sample
 // base to point base", thesis 3.4.1): the maximum, or the mean, over the samples that have
 // the candidate as OPoint. Decision values are computed from the model directly in
-// batches (method=fast) or by LIBSVM's svm_predict_probability per sample (method=libsvm).
+// batches, in single precision (method=fast) or double (method=exact), or by LIBSVM's
+// svm_predict_probability per sample (method=libsvm, the reference).
 #include <cmath>
+#include <memory>
 #include <mutex>
 
 #include <libsvm/svm.h>
@@ -25,8 +27,8 @@ class Predict : public Stage {
         .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
         .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
         .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
-        .param(Param::Enum("method", "fast", {"fast", "libsvm"})
-                   .describe("fast: batched decision values from the model; libsvm: svm_predict_probability per sample"))
+        .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
+                   .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
         .param(Param::String("object_class", "").describe("name recorded with the probabilities"));
   }
 
@@ -51,15 +53,21 @@ class Predict : public Stage {
     svm_model* lib = use_libsvm ? svm::load_libsvm(m) : nullptr;
     std::size_t bad = 0;
     std::mutex bad_m;
+    std::unique_ptr<svm::FastPredictor> fast;
+    bool exact = ctx.get<std::string>("method") == "exact";
+    if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
     parallel_for(ctx, blocks, [&](std::size_t b) {
       std::size_t r0 = b * block, nb = std::min(block, n - r0);
       std::vector<double> X(nb * dim), dec(nb);
+      std::vector<float> Xf(fast ? nb * dim : 0);
       std::size_t nonfinite = 0;
       for (std::size_t r = 0; r < nb; ++r) {
         const float* x = s->row(r0 + r);
         for (std::size_t k = 0; k < dim; ++k) nonfinite += !std::isfinite(x[k]);
         m.scaling.apply(x, X.data() + r * dim, static_cast<uint32_t>(dim));
       }
+      if (fast)
+        for (std::size_t k = 0; k < nb * dim; ++k) Xf[k] = static_cast<float>(X[k]);
       if (nonfinite) {
         std::lock_guard<std::mutex> lk(bad_m);
         bad += nonfinite;
@@ -79,7 +87,8 @@ class Predict : public Stage {
           p[r0 + r] = labels[0] == 1 ? est[0] : est[1];
         }
       } else {
-        svm::decision_values(m, X.data(), nb, dec.data());
+        if (fast) fast->decision_values(Xf.data(), nb, dec.data());
+        else svm::decision_values(m, X.data(), nb, dec.data());
         for (std::size_t r = 0; r < nb; ++r) p[r0 + r] = svm::positive_probability(m, dec[r]);
       }
     });

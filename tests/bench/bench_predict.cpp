@@ -2,7 +2,7 @@
 // per block of samples for RBF) against LIBSVM's svm_predict_probability loop, on the same
 // model and the same real samples (graphs/evaluate_context.xml on the mOSD scans), at 1
 // and 2 threads, as ratios in this run. Upstream nodes come from a cache; only svm.predict
-// is timed (its Stage::run time). Also reports the training time of that model.
+// is timed (the node's wall time: its items run in parallel). Also reports the training time of that model.
 #include <algorithm>
 #include <cstdio>
 
@@ -12,7 +12,31 @@ using namespace ctx3d;
 
 int main(int argc, char** argv) {
   std::string cache = argc > 1 ? argv[1] : (std::filesystem::temp_directory_path() / "ctx3d-bench-predict-cache").string();
-  std::string graph = std::string(CTX3D_SOURCE_DIR) + "/graphs/evaluate_context.xml";
+  // graphs/evaluate_context.xml up to svm.predict (same node ids, so the same cache
+  // entries), without the evaluation and pictures downstream of it.
+  std::string src = CTX3D_SOURCE_DIR;
+  TempDir gdir;
+  std::string graph = gdir.file("bench_predict.xml", R"(<graph name="bench_predict" seed="1">
+  <var name="data" value=")" + src + R"(/../shared/data"/>
+  <var name="labels" value="mosd"/>
+  <var name="reference" value="support"/>
+  <var name="object_class" value="object"/>
+  <var name="object_size" value="0.1"/>
+  <var name="normal_radius" value="0.015"/>
+  <var name="max_train_samples" value="6000"/>
+  <node id="train_read" stage="scene.read"><param name="path" value="${data}/mosd"/><param name="glob" value="learn*.pcd"/>
+    <param name="labels" value="${labels}"/></node>
+  <node id="test_read" stage="scene.read"><param name="path" value="${data}/mosd"/><param name="glob" value="test*.pcd"/>
+    <param name="labels" value="${labels}"/></node>
+  <include file=")" + src + R"(/graphs/parts/train_core.xml"><var name="train_source" value="train_read.scenes"/></include>
+  <include file=")" + src + R"(/graphs/parts/preprocess.xml" prefix="test_"><var name="source" value="test_read.scenes"/></include>
+  <node id="predict" stage="svm.predict">
+    <input port="model" from="train.model"/>
+    <input port="samples" from="test_features.samples"/>
+    <input port="candidates" from="test_candidates.candidates"/>
+  </node>
+</graph>
+)");
   std::printf("graph %s, cache %s\n", graph.c_str(), cache.c_str());
   auto run = [&](const std::string& method, int jobs, const std::string& train_samples) {
     Overrides ov;
@@ -50,9 +74,9 @@ int main(int argc, char** argv) {
     double f1 = 0, l1 = 0;
     for (int jobs : {1, 2}) {
       std::vector<double> fs;
-      for (int rep = 0; rep < 3; ++rep) fs.push_back(total / node_of(run("fast", jobs, n), "predict")["run_s"].get<double>());
+      for (int rep = 0; rep < 3; ++rep) fs.push_back(total / node_of(run("fast", jobs, n), "predict")["wall_s"].get<double>());
       std::sort(fs.begin(), fs.end());
-      double ls = total / node_of(run("libsvm", jobs, n), "predict")["run_s"].get<double>();
+      double ls = total / node_of(run("libsvm", jobs, n), "predict")["wall_s"].get<double>();
       if (jobs == 1) { f1 = fs[1]; l1 = ls; }
       std::printf("%-8d %12.0f %12.0f %8.1fx\n", jobs, fs[1], ls, fs[1] / ls);
       if (jobs == 2) std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread)\n", "", fs[1] / f1, ls / l1);

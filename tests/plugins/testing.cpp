@@ -1,4 +1,5 @@
 // Stages for the kernel's own tests: sources, maps, gathers, slow and failing stages.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -224,10 +225,12 @@ class GivenProbabilities : public Stage {
         .output("candidates", "candidates", "candidates at height z = index / 10")
         .param(Param::List("scores", "", ParamType::Float).describe("one score per candidate"))
         .param(Param::List("labels", "", ParamType::Int).describe("+1 / -1 per candidate"))
-        .param(Param::String("scene", "s").describe("scene id"));
+        .param(Param::String("scene", "s").describe("scene id"))
+        .param(Param::String("object_class", "").describe("the class the probabilities are the context of"));
   }
   void run(Context& ctx) override {
     auto p = std::make_shared<Probabilities>();
+    p->object_class = ctx.get<std::string>("object_class");
     auto c = std::make_shared<Candidates>();
     auto scores = ctx.get<std::vector<double>>("scores");
     auto labels = ctx.get<std::vector<double>>("labels");
@@ -244,7 +247,29 @@ class GivenProbabilities : public Stage {
   }
 };
 
+// Probabilities that know the answer: high on labelled positives, falling with height
+// elsewhere (for pictures and plots without training a model).
+class LabelProbabilities : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.label_probabilities", "Probabilities from the candidates' labels: 0.9 on positives, else 0.5 - z/5.")
+        .input("candidates", "candidates", "labelled candidates")
+        .output("probabilities", "probabilities", "per candidate")
+        .param(Param::String("object_class", "").describe("class name recorded"));
+  }
+  void run(Context& ctx) override {
+    auto c = ctx.input<Candidates>("candidates");
+    auto p = std::make_shared<Probabilities>();
+    p->scene_id = c->scene_id;
+    p->object_class = ctx.get<std::string>("object_class");
+    p->label = c->label;
+    for (std::size_t k = 0; k < c->points.size(); ++k)
+      p->p.push_back(!c->label.empty() && c->label[k] > 0 ? 0.9f : std::max(0.0f, 0.5f - c->points[k][2] / 5));
+    ctx.output("probabilities", p);
+  }
+};
+
 }  // namespace
 
 CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
-             GivenProbabilities)
+             GivenProbabilities, LabelProbabilities)

@@ -1,24 +1,18 @@
 <?xml version="1.0"?>
-<!-- Shared preprocessing: read scenes, bring them to the world frame, normals, QPoints,
-     labelled candidates, context features. Included by the training and test graphs with a
-     prefix (train_, test_), so both sides are computed the same way. -->
+<!-- Shared preprocessing: bring scenes to the world frame, normals, QPoints, labelled
+     candidates, context features. Included by the training and test graphs with a prefix
+     (train_, test_), so both sides are computed the same way. The scenes come from a node
+     of the including graph: a scene.read (real scans) or a scene.synthesize. -->
 <graph name="preprocess">
-  <var name="scenes" value="" doc="a .pcd/.ply file, a folder, or a scene list"/>
-  <var name="glob" value="*.pcd"/>
-  <var name="labels" value="auto"/>
+  <var name="source" value="" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
   <var name="normal_radius" value="0.03"/>
   <var name="features" value="features.context_vfh"/>
-  <node id="read" stage="scene.read">
-    <param name="path" value="${scenes}"/>
-    <param name="glob" value="${glob}"/>
-    <param name="labels" value="${labels}"/>
-  </node>
   <node id="world" stage="scene.transform">
     <param name="reference" value="${reference}"/>
-    <input port="scene" from="read.scenes"/>
+    <input port="scene" from="${source}"/>
   </node>
   <node id="normals" stage="scene.normals">
     <param name="radius" value="${normal_radius}"/>

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<!-- Prediction half, given scenes and a model: preprocessing (prefix test_), context
+     probabilities per candidate, heat-map clouds (heatmaps/*.ply) and pictures
+     (pictures/*.png). Included by predict_context.xml and evaluate_core.xml. -->
+<graph name="predict_core">
+  <var name="test_source" value="" doc="scenes to predict on: an output of the including graph"/>
+  <var name="model_source" value="" doc="the model: an output of the including graph (train.model, load_model.model)"/>
+  <include file="preprocess.xml" prefix="test_">
+    <var name="source" value="${test_source}"/>
+  </include>
+  <node id="predict" stage="svm.predict">
+    <param name="object_class" value="${object_class}"/>
+    <input port="model" from="${model_source}"/>
+    <input port="samples" from="test_features.samples"/>
+    <input port="candidates" from="test_candidates.candidates"/>
+  </node>
+  <node id="heatmaps" stage="write.heatmap">
+    <input port="candidates" from="test_candidates.candidates"/>
+    <input port="probabilities" from="predict.probabilities"/>
+    <input port="scene" from="test_world.scene"/>
+  </node>
+  <node id="pictures" stage="render.heatmap">
+    <input port="scene" from="test_world.scene"/>
+    <input port="candidates" from="test_candidates.candidates"/>
+    <input port="probabilities" from="predict.probabilities"/>
+  </node>
+</graph>

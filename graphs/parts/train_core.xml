@@ -1,0 +1,29 @@
+<?xml version="1.0"?>
+<!-- Training half of the method, given scenes: preprocessing (prefix train_), balancing
+     (all positives + k times as many negatives), an SVM with probabilities, and the model
+     written to model.ctx3d. Included by train_context.xml, evaluate_core.xml. -->
+<graph name="train_core">
+  <var name="train_source" value="" doc="training scenes: an output of the including graph"/>
+  <var name="kernel" value="rbf"/>
+  <var name="C" value="1"/>
+  <var name="gamma" value="0.01"/>
+  <var name="weight_positive" value="1"/>
+  <var name="max_train_samples" value="6000" doc="cap on the balanced training set (thesis-sized: about 7,500)"/>
+  <include file="preprocess.xml" prefix="train_">
+    <var name="source" value="${train_source}"/>
+  </include>
+  <node id="balance" stage="samples.balance">
+    <param name="max_samples" value="${max_train_samples}"/>
+    <input port="samples" from="train_features.samples"/>
+  </node>
+  <node id="train" stage="svm.train">
+    <param name="kernel" value="${kernel}"/>
+    <param name="C" value="${C}"/>
+    <param name="gamma" value="${gamma}"/>
+    <param name="weight_positive" value="${weight_positive}"/>
+    <input port="samples" from="balance.samples"/>
+  </node>
+  <node id="save_model" stage="model.write">
+    <input port="model" from="train.model"/>
+  </node>
+</graph>

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<!-- Predict an object's context on scenes with a model from train_context.xml: heat-map
+     clouds (heatmaps/*.ply, for pcl_viewer or CloudCompare) and pictures (pictures/*.png).
+     ctx3d run graphs/predict_context.xml --set scenes=... --set model=runs/train_context/model.ctx3d
+     object_size must be the one the model was trained with (the feature layout is checked). -->
+<graph name="predict_context" seed="1">
+  <var name="scenes" value="" doc="scenes: a folder, a .pcd/.ply file or a scene list"/>
+  <var name="glob" value="*.pcd"/>
+  <var name="labels" value="auto"/>
+  <var name="model" value="" doc="a model file written by train_context.xml (model.ctx3d)"/>
+  <var name="reference" value="floor"/>
+  <var name="object_class" value="trash bin"/>
+  <var name="object_size" value="0.3"/>
+  <node id="test_read" stage="scene.read">
+    <param name="path" value="${scenes}"/>
+    <param name="glob" value="${glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <node id="load_model" stage="model.read">
+    <param name="path" value="${model}"/>
+  </node>
+  <include file="parts/predict_core.xml">
+    <var name="test_source" value="test_read.scenes"/>
+    <var name="model_source" value="load_model.model"/>
+  </include>
+</graph>

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<!-- Synthetic scanned rooms with ground truth (what `ctx3d synthesize` runs): PCD files,
+     sidecars with the label legend and place category, object tables, and scenes.txt
+     (a scene list the reader takes) in the run folder's scenes/. -->
+<graph name="synthesize" seed="1">
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="rooms" value="5"/>
+  <var name="seed" value="1"/>
+  <var name="first" value="0"/>
+  <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
+  <var name="rooms_per_scene" value="1"/>
+  <var name="views" value="12"/>
+  <var name="leaf" value="0.02"/>
+  <var name="remove" value=""/>
+  <node id="synth" stage="scene.synthesize">
+    <param name="rooms" value="${rooms}"/>
+    <param name="seed" value="${seed}"/>
+    <param name="first" value="${first}"/>
+    <param name="places" value="${places}"/>
+    <param name="rooms_per_scene" value="${rooms_per_scene}"/>
+    <param name="views" value="${views}"/>
+    <param name="leaf" value="${leaf}"/>
+    <param name="remove" value="${remove}"/>
+    <param name="kb" value="${data}/kb"/>
+  </node>
+</graph>

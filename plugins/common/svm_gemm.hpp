@@ -1,0 +1,14 @@
+// The fast predictor's matrix product with wider vectors, chosen at run time.
+#pragma once
+
+#include <cstddef>
+
+namespace ctx3d::svm {
+
+// G = X S^T; rows of X (n) and S (m) have stride dp floats (a multiple of 8, zero padded).
+// Needs AVX2 and FMA: call only when have_avx2_fma() says so.
+void gemm_xst_avx2(const float* x, std::size_t n, const float* s, std::size_t m, std::size_t dp, float* g);
+
+inline bool have_avx2_fma() { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"); }
+
+}  // namespace ctx3d::svm

@@ -1,0 +1,53 @@
+// model.write / model.read — a trained model as a file, so training and prediction can be
+// separate graphs (train_context.xml writes model.ctx3d, predict_context.xml reads it).
+// The file is the kernel's own Model serialisation; svm.predict checks the layout on use.
+#include <fstream>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+class WriteModel : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("model.write", "Writes a model to a file in the run folder (read it back with model.read).")
+        .input("model", "model", "the model")
+        .param(Param::String("file", "model.ctx3d").describe("path in the run folder"));
+  }
+  void run(Context& ctx) override {
+    auto m = ctx.input<Model>("model");
+    std::ofstream out(ctx.output_file(ctx.get<std::string>("file")), std::ios::binary);
+    m->save(out);
+    if (!out) throw Error("cannot write the model file");
+  }
+};
+
+class ReadModel : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("model.read", "Reads a model file written by model.write (e.g. runs/train_context/model.ctx3d).")
+        .output("model", "model", "the model")
+        .param(Param::Path("path", "").required().describe("the model file"));
+  }
+  void run(Context& ctx) override {
+    auto path = ctx.get<std::string>("path");
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error("cannot open model file '" + path + "'");
+    ctx.read_file(path);
+    std::shared_ptr<Model> m;
+    try {
+      m = Model::load(in);
+    } catch (const std::exception& e) {
+      throw Error("model file '" + path + "': " + e.what());
+    }
+    ctx.info("format", m->format);
+    ctx.output("model", m);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("model_io", "1.0", WriteModel, ReadModel)

@@ -1,0 +1,186 @@
+// plot.curves — line plots of a table's columns against its first column, as SVG and PNG
+// (cairo renders both). Made for evaluate.context's E curves: the model beside the random
+// and height-only baselines, with E(5%) of each in the legend.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+struct Series {
+  std::string name;
+  std::vector<double> x, y;
+};
+
+const double kColours[][3] = {{0.85, 0.20, 0.15}, {0.45, 0.45, 0.45}, {0.15, 0.40, 0.80}, {0.20, 0.65, 0.25}, {0.60, 0.30, 0.70}};
+
+double value_at(const Series& s, double x) {  // linear interpolation, for the legend
+  for (std::size_t k = 1; k < s.x.size(); ++k)
+    if (s.x[k] >= x) {
+      double t = (x - s.x[k - 1]) / std::max(1e-12, s.x[k] - s.x[k - 1]);
+      return s.y[k - 1] + t * (s.y[k] - s.y[k - 1]);
+    }
+  return s.y.empty() ? NAN : s.y.back();
+}
+
+void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const std::string& title, const std::string& xlabel,
+          const std::string& ylabel, double mark) {
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_paint(cr);
+  double L = 70, R = 20, T = 40, B = 55;
+  double pw = W - L - R, ph = H - T - B;
+  auto X = [&](double x) { return L + x * pw; };
+  auto Y = [&](double y) { return T + (1 - y) * ph; };
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  // Grid and ticks.
+  cairo_set_line_width(cr, 1);
+  cairo_set_font_size(cr, 12);
+  for (int k = 0; k <= 10; ++k) {
+    double f = k / 10.0;
+    cairo_set_source_rgb(cr, 0.9, 0.9, 0.9);
+    cairo_move_to(cr, X(f), T);
+    cairo_line_to(cr, X(f), T + ph);
+    cairo_move_to(cr, L, Y(f));
+    cairo_line_to(cr, L + pw, Y(f));
+    cairo_stroke(cr);
+    if (k % 2 == 0) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "%.1f", f);
+      cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+      cairo_move_to(cr, X(f) - 9, T + ph + 16);
+      cairo_show_text(cr, buf);
+      cairo_move_to(cr, L - 28, Y(f) + 4);
+      cairo_show_text(cr, buf);
+    }
+  }
+  if (mark > 0 && mark < 1) {  // the operating point the thesis reports (5%)
+    double dash[] = {4, 4};
+    cairo_set_dash(cr, dash, 2, 0);
+    cairo_set_source_rgb(cr, 0.5, 0.5, 0.5);
+    cairo_move_to(cr, X(mark), T);
+    cairo_line_to(cr, X(mark), T + ph);
+    cairo_stroke(cr);
+    cairo_set_dash(cr, nullptr, 0, 0);
+  }
+  cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
+  cairo_rectangle(cr, L, T, pw, ph);
+  cairo_stroke(cr);
+  // Series.
+  for (std::size_t s = 0; s < series.size(); ++s) {
+    auto& c = kColours[s % 5];
+    cairo_set_source_rgb(cr, c[0], c[1], c[2]);
+    cairo_set_line_width(cr, s == 0 ? 2.5 : 1.8);
+    if (s == 1) {
+      double dash[] = {6, 4};
+      cairo_set_dash(cr, dash, 2, 0);
+    }
+    bool started = false;
+    for (std::size_t k = 0; k < series[s].x.size(); ++k) {
+      double x = series[s].x[k], y = series[s].y[k];
+      if (!std::isfinite(x) || !std::isfinite(y)) continue;
+      x = std::clamp(x, 0.0, 1.0);
+      y = std::clamp(y, 0.0, 1.0);
+      if (!started) cairo_move_to(cr, X(x), Y(y));
+      else cairo_line_to(cr, X(x), Y(y));
+      started = true;
+    }
+    cairo_stroke(cr);
+    cairo_set_dash(cr, nullptr, 0, 0);
+  }
+  // Legend, bottom right.
+  cairo_set_font_size(cr, 13);
+  for (std::size_t s = 0; s < series.size(); ++s) {
+    auto& c = kColours[s % 5];
+    double ly = T + ph - 18.0 * (series.size() - s) - 4;
+    cairo_set_source_rgb(cr, c[0], c[1], c[2]);
+    cairo_set_line_width(cr, 2.5);
+    cairo_move_to(cr, L + pw - 230, ly - 4);
+    cairo_line_to(cr, L + pw - 205, ly - 4);
+    cairo_stroke(cr);
+    char buf[160];
+    if (mark > 0) std::snprintf(buf, sizeof buf, "%s (at %.0f%%: %.3f)", series[s].name.c_str(), mark * 100, value_at(series[s], mark));
+    else std::snprintf(buf, sizeof buf, "%s", series[s].name.c_str());
+    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
+    cairo_move_to(cr, L + pw - 198, ly);
+    cairo_show_text(cr, buf);
+  }
+  cairo_set_font_size(cr, 15);
+  cairo_move_to(cr, L, 25);
+  cairo_show_text(cr, title.c_str());
+  cairo_set_font_size(cr, 13);
+  cairo_move_to(cr, L + pw / 2 - 60, H - 14);
+  cairo_show_text(cr, xlabel.c_str());
+  cairo_save(cr);
+  cairo_move_to(cr, 20, T + ph / 2 + 60);
+  cairo_rotate(cr, -M_PI / 2);
+  cairo_show_text(cr, ylabel.c_str());
+  cairo_restore(cr);
+}
+
+class PlotCurves : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("plot.curves",
+                     "Plots a table's columns against its first column (values in [0, 1]) as SVG and PNG; made for "
+                     "evaluate.context's E curves beside the baselines.")
+        .input("table", "table", "first column x, every other column a series")
+        .param(Param::String("file", "plots/e_curve").describe("path in the run folder without extension (.svg and .png are written)"))
+        .param(Param::String("title", "E curve: share of labelled-positive candidates in the top f").describe("plot title"))
+        .param(Param::String("xlabel", "f, top fraction of candidates").describe("x-axis label"))
+        .param(Param::String("ylabel", "E(f)").describe("y-axis label"))
+        .param(Param::Float("mark", 0.05).range(0, 1).describe("x of a dashed marker; the legend gives each series there (0: none)"))
+        .param(Param::Int("width", 720).range(100, 8192).with_unit("px").describe("width"))
+        .param(Param::Int("height", 540).range(100, 8192).with_unit("px").describe("height"));
+  }
+  void run(Context& ctx) override {
+    auto t = ctx.input<Table>("table");
+    if (t->columns.size() < 2 || t->rows.empty()) throw Error("the table needs an x column, a series and rows to plot");
+    std::vector<Series> series(t->columns.size() - 1);
+    for (std::size_t c = 1; c < t->columns.size(); ++c) series[c - 1].name = t->columns[c];
+    for (auto& row : t->rows) {
+      if (row.size() != t->columns.size()) throw Error("a table row has " + std::to_string(row.size()) + " cells for " + std::to_string(t->columns.size()) + " columns");
+      double x = std::strtod(row[0].c_str(), nullptr);
+      for (std::size_t c = 1; c < row.size(); ++c) {
+        series[c - 1].x.push_back(x);
+        series[c - 1].y.push_back(row[c] == "nan" ? NAN : std::strtod(row[c].c_str(), nullptr));
+      }
+    }
+    int W = ctx.get<int>("width"), H = ctx.get<int>("height");
+    auto base = ctx.get<std::string>("file");
+    auto args = std::make_tuple(ctx.get<std::string>("title"), ctx.get<std::string>("xlabel"), ctx.get<std::string>("ylabel"),
+                                ctx.get<double>("mark"));
+    {
+      auto path = ctx.output_file(base + ".svg");
+      cairo_surface_t* s = cairo_svg_surface_create(path.c_str(), W, H);
+      cairo_t* cr = cairo_create(s);
+      draw(cr, W, H, series, std::get<0>(args), std::get<1>(args), std::get<2>(args), std::get<3>(args));
+      cairo_destroy(cr);
+      cairo_surface_finish(s);
+      auto st = cairo_surface_status(s);
+      cairo_surface_destroy(s);
+      if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
+    }
+    {
+      auto path = ctx.output_file(base + ".png");
+      cairo_surface_t* s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
+      cairo_t* cr = cairo_create(s);
+      draw(cr, W, H, series, std::get<0>(args), std::get<1>(args), std::get<2>(args), std::get<3>(args));
+      auto st = cairo_surface_write_to_png(s, path.c_str());
+      cairo_destroy(cr);
+      cairo_surface_destroy(s);
+      if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
+    }
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("plot", "1.0", PlotCurves)

@@ -1,0 +1,306 @@
+// render.heatmap — PNG pictures of context probability over a scene, headless: a top-down
+// view and a perspective view. Scene points are drawn in grey with a z-buffer; candidates
+// are drawn over them coloured by probability (turbo), highest probability last, so the
+// most likely context is never hidden (by default only the top 10% of the scene's
+// candidates, so the scene stays visible); the annotated objects of the class are outlined
+// (convex hull of their projected points). cairo draws the overlays and encodes the PNG.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+
+#include <cairo.h>
+
+#include "../common/cloud_io.hpp"
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+struct Vec3 {
+  double x, y, z;
+};
+Vec3 sub(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+Vec3 cross(Vec3 a, Vec3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+Vec3 unit(Vec3 a) {
+  double n = std::sqrt(dot(a, a));
+  return {a.x / n, a.y / n, a.z / n};
+}
+
+// A camera maps a world point to pixel (u, v) and a depth (smaller = nearer).
+struct Camera {
+  bool ortho = true;
+  Vec3 eye{0, 0, 0}, right{1, 0, 0}, up{0, 1, 0}, fwd{0, 0, -1};
+  double scale = 1, cu = 0, cv = 0;  // ortho: pixels per metre; perspective: focal length in pixels
+  bool project(const Vec3& p, double& u, double& v, double& depth) const {
+    Vec3 d = sub(p, eye);
+    double x = dot(d, right), y = dot(d, up), z = dot(d, fwd);
+    if (ortho) {
+      u = cu + scale * x;
+      v = cv - scale * y;
+      depth = z;
+      return true;
+    }
+    if (z <= 0.05) return false;
+    u = cu + scale * x / z;
+    v = cv - scale * y / z;
+    depth = z;
+    return true;
+  }
+};
+
+struct Bounds {
+  Vec3 lo{1e30, 1e30, 1e30}, hi{-1e30, -1e30, -1e30};
+  void add(const Vec3& p) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+};
+
+// 2D convex hull (Andrew's monotone chain) of projected object points.
+std::vector<std::pair<double, double>> hull(std::vector<std::pair<double, double>> p) {
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return p;
+  std::vector<std::pair<double, double>> h(2 * p.size());
+  auto turn = [](auto& o, auto& a, auto& b) {
+    return (a.first - o.first) * (b.second - o.second) - (a.second - o.second) * (b.first - o.first);
+  };
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && turn(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && turn(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+struct Picture {
+  int w, h;
+  std::vector<uint32_t> px;   // cairo ARGB32 (premultiplied; we keep alpha = 255)
+  std::vector<float> depth;
+  Picture(int w_, int h_) : w(w_), h(h_), px(std::size_t(w_) * h_, 0xff202020u), depth(px.size(), std::numeric_limits<float>::infinity()) {}
+  void splat(double u, double v, int r, uint32_t rgb, double d, bool ztest) {
+    int cx = static_cast<int>(std::lround(u)), cy = static_cast<int>(std::lround(v));
+    for (int y = cy - r; y <= cy + r; ++y) {
+      if (y < 0 || y >= h) continue;
+      for (int x = cx - r; x <= cx + r; ++x) {
+        if (x < 0 || x >= w) continue;
+        std::size_t i = std::size_t(y) * w + x;
+        if (ztest && d >= depth[i]) continue;
+        if (ztest) depth[i] = static_cast<float>(d);
+        px[i] = 0xff000000u | rgb;
+      }
+    }
+  }
+};
+
+uint32_t grey_of(uint32_t rgb, double shade) {
+  double g = (0.3 * ((rgb >> 16) & 0xff) + 0.59 * ((rgb >> 8) & 0xff) + 0.11 * (rgb & 0xff)) / 255.0;
+  int v = static_cast<int>(std::clamp(40 + 150 * (0.35 + 0.65 * g) * shade, 0.0, 255.0));
+  return (uint32_t(v) << 16) | (uint32_t(v) << 8) | uint32_t(v);
+}
+
+void colour_bar(cairo_t* cr, int x, int y, int w, int h, const std::string& title) {
+  for (int k = 0; k < h; ++k) {
+    uint32_t c = cloudio::turbo(1.0 - static_cast<double>(k) / (h - 1));
+    cairo_set_source_rgb(cr, ((c >> 16) & 0xff) / 255.0, ((c >> 8) & 0xff) / 255.0, (c & 0xff) / 255.0);
+    cairo_rectangle(cr, x, y + k, w, 1);
+    cairo_fill(cr);
+  }
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_set_line_width(cr, 1);
+  cairo_rectangle(cr, x + 0.5, y + 0.5, w - 1, h - 1);
+  cairo_stroke(cr);
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, 13);
+  for (int t = 0; t <= 4; ++t) {
+    double f = t / 4.0;
+    double yy = y + (1 - f) * (h - 1);
+    cairo_move_to(cr, x + w, yy + 0.5);
+    cairo_line_to(cr, x + w + 5, yy + 0.5);
+    cairo_stroke(cr);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%.2f", f);
+    cairo_move_to(cr, x + w + 8, yy + 4.5);
+    cairo_show_text(cr, buf);
+  }
+  cairo_save(cr);
+  cairo_move_to(cr, x - 8, y + h / 2.0 + 40);
+  cairo_rotate(cr, -M_PI / 2);
+  cairo_show_text(cr, title.c_str());
+  cairo_restore(cr);
+}
+
+std::string expand(std::string pattern, const std::string& scene, const std::string& view) {
+  for (std::size_t p; (p = pattern.find("{scene}")) != std::string::npos;) pattern.replace(p, 7, scene);
+  for (std::size_t p; (p = pattern.find("{view}")) != std::string::npos;) pattern.replace(p, 6, view);
+  return pattern;
+}
+
+class RenderHeatmap : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("render.heatmap",
+                     "PNG heat maps of context probability over the scene (top-down and perspective), with a colour "
+                     "bar and the annotated objects outlined. Headless (cairo).")
+        .input("scene", "scene", "the scene in the world frame (z up)")
+        .input("candidates", "candidates", "candidate positions")
+        .input("probabilities", "probabilities", "per-candidate probability")
+        .param(Param::String("file", "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
+        .param(Param::List("views", "top,perspective").describe("views to render: top, perspective"))
+        .param(Param::Int("width", 900).range(64, 8192).with_unit("px").describe("picture width"))
+        .param(Param::Int("height", 700).range(64, 8192).with_unit("px").describe("picture height"))
+        .param(Param::Float("min_probability", 0.02).range(0, 1).describe("candidates below this are not drawn"))
+        .param(Param::Float("top_fraction", 0.1).range(0, 1).describe("draw only the scene's most likely candidates (this share; 1: all)"))
+        .param(Param::String("outline_class", "").describe("class whose objects are outlined (default: the probabilities' class)"));
+  }
+
+  void run(Context& ctx) override {
+    auto scene = ctx.input<Scene>("scene");
+    auto cand = ctx.input<Candidates>("candidates");
+    auto prob = ctx.input<Probabilities>("probabilities");
+    if (prob->p.size() != cand->points.size())
+      throw Error("scene '" + scene->id + "': " + std::to_string(prob->p.size()) + " probabilities for " +
+                  std::to_string(cand->points.size()) + " candidates");
+    if (scene->cloud->empty()) throw Error("scene '" + scene->id + "' has no points to render");
+    Bounds b;
+    for (auto& p : *scene->cloud)
+      if (std::isfinite(p.x)) b.add({p.x, p.y, p.z});
+    auto outline = ctx.get<std::string>("outline_class");
+    if (outline.empty()) outline = prob->object_class;
+    auto object_labels = scene->labels_of(outline);
+    int W = ctx.get<int>("width"), H = ctx.get<int>("height");
+    int plot_w = W - 90;  // room for the colour bar
+    for (auto& view : ctx.get<std::vector<std::string>>("views")) {
+      if (view != "top" && view != "perspective") throw Error("unknown view '" + view + "' (top, perspective)");
+      Camera cam;
+      Vec3 c{(b.lo.x + b.hi.x) / 2, (b.lo.y + b.hi.y) / 2, (b.lo.z + b.hi.z) / 2};
+      double ex = b.hi.x - b.lo.x, ey = b.hi.y - b.lo.y, ez = b.hi.z - b.lo.z;
+      double metres_per_px;
+      if (view == "top") {
+        cam.ortho = true;
+        cam.eye = {c.x, c.y, b.hi.z + 1};
+        cam.right = {1, 0, 0};
+        cam.up = {0, 1, 0};
+        cam.fwd = {0, 0, -1};
+        cam.scale = 0.94 * std::min(plot_w / std::max(ex, 1e-3), H / std::max(ey, 1e-3));
+        cam.cu = plot_w / 2.0;
+        cam.cv = H / 2.0;
+        metres_per_px = 1 / cam.scale;
+      } else {
+        // From a raised corner, looking at the centre: 45 degrees around, 35 down.
+        double radius = 0.5 * std::sqrt(ex * ex + ey * ey + ez * ez);
+        double dist = radius / std::tan(0.5 * 50 * M_PI / 180) * 1.05;
+        Vec3 dir = unit({std::cos(-M_PI / 4) * std::cos(0.6), std::sin(-M_PI / 4) * std::cos(0.6), std::sin(0.6)});
+        cam.ortho = false;
+        cam.eye = {c.x - dir.x * dist, c.y - dir.y * dist, c.z + dir.z * dist};
+        cam.fwd = unit(sub(c, cam.eye));
+        cam.right = unit(cross(cam.fwd, {0, 0, 1}));
+        cam.up = cross(cam.right, cam.fwd);
+        cam.scale = 0.5 * std::min(plot_w, H) / std::tan(0.5 * 50 * M_PI / 180);
+        cam.cu = plot_w / 2.0;
+        cam.cv = H / 2.0;
+        metres_per_px = dist / cam.scale;
+      }
+      Picture pic(W, H);
+      // Scene points: grey, shaded by height so surfaces separate.
+      int r_scene = std::clamp(static_cast<int>(std::ceil(0.006 / metres_per_px)) - 1, 0, 3);
+      for (auto& p : *scene->cloud) {
+        if (!std::isfinite(p.x)) continue;
+        double u, v, d;
+        if (!cam.project({p.x, p.y, p.z}, u, v, d) || u >= plot_w) continue;
+        double shade = 0.55 + 0.45 * (ez > 0 ? (p.z - b.lo.z) / ez : 1);
+        pic.splat(u, v, r_scene, grey_of(p.rgba & 0xffffff, shade), d, true);
+      }
+      // Candidates: by probability, ascending, so the highest ends on top.
+      std::vector<std::size_t> order(cand->points.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](auto a, auto c2) { return prob->p[a] < prob->p[c2]; });
+      double step = cand->step > 0 ? cand->step : 0.02;
+      double pmin = ctx.get<double>("min_probability");
+      double top = ctx.get<double>("top_fraction");
+      if (top < 1 && !order.empty()) {  // order is ascending: the cut is that far from the end
+        std::size_t keep = static_cast<std::size_t>(std::ceil(top * static_cast<double>(order.size())));
+        if (keep > 0) pmin = std::max<double>(pmin, prob->p[order[order.size() - std::min(keep, order.size())]]);
+        else pmin = 2;
+      }
+      std::size_t drawn = 0;
+      for (auto k : order) {
+        double p = prob->p[k];
+        if (p < pmin) continue;
+        auto& q = cand->points[k];
+        double u, v, d;
+        if (!cam.project({q[0], q[1], q[2]}, u, v, d) || u >= plot_w) continue;
+        double mpp = cam.ortho ? metres_per_px : d / cam.scale;
+        int r = std::clamp(static_cast<int>(std::lround(0.25 * step / mpp)), 0, 10);
+        pic.splat(u, v, r, cloudio::turbo(p), d, false);
+        ++drawn;
+      }
+      cairo_surface_t* surf = cairo_image_surface_create_for_data(reinterpret_cast<unsigned char*>(pic.px.data()),
+                                                                  CAIRO_FORMAT_ARGB32, W, H, W * 4);
+      cairo_t* cr = cairo_create(surf);
+      // Outlines of the annotated objects of the class.
+      std::map<uint32_t, std::vector<std::pair<double, double>>> obj;
+      for (auto& p : *scene->cloud)
+        if (std::find(object_labels.begin(), object_labels.end(), p.label) != object_labels.end()) {
+          double u, v, d;
+          if (cam.project({p.x, p.y, p.z}, u, v, d)) obj[p.label].emplace_back(u, v);
+        }
+      cairo_set_line_width(cr, 2);
+      for (auto& [label, pts] : obj) {
+        auto hl = hull(pts);
+        if (hl.size() < 3) continue;
+        cairo_move_to(cr, hl[0].first, hl[0].second);
+        for (auto& q : hl) cairo_line_to(cr, q.first, q.second);
+        cairo_close_path(cr);
+        cairo_set_source_rgb(cr, 1, 1, 1);
+        cairo_set_dash(cr, nullptr, 0, 0);
+        cairo_stroke_preserve(cr);
+        double dash[] = {5, 4};
+        cairo_set_source_rgb(cr, 0.9, 0.1, 0.6);
+        cairo_set_dash(cr, dash, 2, 0);
+        cairo_stroke(cr);
+      }
+      cairo_set_dash(cr, nullptr, 0, 0);
+      colour_bar(cr, W - 70, 40, 18, H - 80, "p(context of " + prob->object_class + ")");
+      cairo_set_source_rgb(cr, 1, 1, 1);
+      cairo_set_font_size(cr, 15);
+      cairo_move_to(cr, 10, 22);
+      char share[32];
+      std::snprintf(share, sizeof share, "%.0f%%", 100 * std::min(1.0, top));
+      std::string title = scene->id + " - " + view + " - top " + share + " of candidates - " + std::to_string(obj.size()) + " '" +
+                          outline + "' object(s) outlined";
+      cairo_show_text(cr, title.c_str());
+      if (view == "top") {  // a 1 m scale bar
+        double px = 1.0 / metres_per_px;
+        cairo_set_line_width(cr, 3);
+        cairo_move_to(cr, 12, H - 14);
+        cairo_line_to(cr, 12 + px, H - 14);
+        cairo_stroke(cr);
+        cairo_move_to(cr, 16 + px, H - 9);
+        cairo_show_text(cr, "1 m");
+      }
+      cairo_surface_flush(surf);
+      auto path = ctx.output_file(expand(ctx.get<std::string>("file"), scene->id, view));
+      auto status = cairo_surface_write_to_png(surf, path.c_str());
+      cairo_destroy(cr);
+      cairo_surface_destroy(surf);
+      if (status != CAIRO_STATUS_SUCCESS)
+        throw Error("scene '" + scene->id + "': writing " + path + ": " + cairo_status_to_string(status));
+      ctx.metric("candidates_drawn." + view, static_cast<double>(drawn));
+    }
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("render", "1.0", RenderHeatmap)

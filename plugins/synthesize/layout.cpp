@@ -1,0 +1,507 @@
+// Placement rules per place category. Furniture stands against walls in a local frame
+// (u along the wall, v into the room, z up); small objects sit where people put them: a
+// mouse to the right of a keyboard, a bin on the floor beside or under a desk and beside a
+// counter or toilet, a wiper on the whiteboard's ledge, a tap behind a sink.
+#include "layout.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace synth {
+
+namespace {
+
+using RGB = std::array<uint8_t, 3>;
+const RGB kFloor{{150, 130, 110}}, kWall{{225, 222, 210}}, kCeiling{{240, 240, 240}}, kWood{{165, 120, 75}},
+    kLightWood{{200, 170, 120}}, kGreyMetal{{150, 150, 155}}, kSteel{{190, 192, 198}}, kBlack{{35, 35, 38}},
+    kWhite{{245, 245, 245}}, kFabric{{60, 80, 130}}, kRed{{170, 40, 40}}, kTowel{{90, 150, 200}}, kCounter{{205, 200, 190}},
+    kCeramic{{238, 238, 235}}, kGlass{{170, 190, 200}}, kBin{{60, 60, 60}}, kMug{{200, 60, 50}}, kPhone{{50, 50, 55}};
+
+struct R {
+  std::mt19937_64& g;
+  double u(double a, double b) { return std::uniform_real_distribution<double>(a, b)(g); }
+  bool chance(double p) { return u(0, 1) < p; }
+  int i(int a, int b) { return std::uniform_int_distribution<int>(a, b)(g); }
+  double normal(double m, double iqr, double lo, double hi) {
+    return std::clamp(std::normal_distribution<double>(m, iqr / 1.349)(g), lo, hi);
+  }
+  RGB jitter(RGB c, int amount = 18) {
+    RGB o;
+    for (int k = 0; k < 3; ++k) o[k] = static_cast<uint8_t>(std::clamp(c[k] + i(-amount, amount), 0, 255));
+    return o;
+  }
+};
+
+// A wall-aligned frame: world(u, v) = o + u a + v n, with n pointing into the room.
+struct Frame {
+  double ox, oy, ax, ay, nx, ny;
+  void world(double u, double v, double& x, double& y) const {
+    x = ox + u * ax + v * nx;
+    y = oy + u * ay + v * ny;
+  }
+};
+
+struct Rect {
+  double x0, y0, x1, y1;
+  bool overlaps(const Rect& o, double gap) const {
+    return x0 < o.x1 + gap && o.x0 < x1 + gap && y0 < o.y1 + gap && o.y0 < y1 + gap;
+  }
+};
+
+struct Builder {
+  Layout& L;
+  Room& room;
+  R& r;
+  const Heights& h;
+  std::vector<Rect> used;  // floor footprints taken
+
+  double wall_length(int side) const {
+    return side < 2 ? room.hi[0] - room.lo[0] : room.hi[1] - room.lo[1];
+  }
+  Frame frame(int side, double t) const {
+    switch (side) {
+      case 0: return {room.lo[0] + t, room.lo[1], 1, 0, 0, 1};   // south wall
+      case 1: return {room.hi[0] - t, room.hi[1], -1, 0, 0, -1};  // north
+      case 2: return {room.lo[0], room.hi[1] - t, 0, -1, 1, 0};   // west
+      default: return {room.hi[0], room.lo[1] + t, 0, 1, -1, 0};  // east
+    }
+  }
+  Frame centre_frame(double cx, double cy) const { return {cx, cy, 1, 0, 0, 1}; }
+  void lbox(uint32_t obj, const Frame& f, double u0, double u1, double v0, double v1, double z0, double z1) {
+    double xa, ya, xb, yb;
+    f.world(u0, v0, xa, ya);
+    f.world(u1, v1, xb, yb);
+    L.box(obj, {std::min(xa, xb), std::min(ya, yb), z0}, {std::max(xa, xb), std::max(ya, yb), z1});
+  }
+  void lcyl(uint32_t obj, const Frame& f, double u, double v, double z0, double rad, double height) {
+    double x, y;
+    f.world(u, v, x, y);
+    L.cylinder(obj, x, y, z0, rad, height);
+  }
+  Rect footprint(const Frame& f, double u0, double u1, double v0, double v1) const {
+    double xa, ya, xb, yb;
+    f.world(u0, v0, xa, ya);
+    f.world(u1, v1, xb, yb);
+    return {std::min(xa, xb), std::min(ya, yb), std::max(xa, xb), std::max(ya, yb)};
+  }
+  bool inside(const Rect& q) const {
+    return q.x0 >= room.lo[0] - 1e-9 && q.y0 >= room.lo[1] - 1e-9 && q.x1 <= room.hi[0] + 1e-9 && q.y1 <= room.hi[1] + 1e-9;
+  }
+  bool take(const Rect& q, double gap = 0.05) {
+    if (!inside(q)) return false;
+    for (auto& o : used)
+      if (q.overlaps(o, gap)) return false;
+    used.push_back(q);
+    return true;
+  }
+  // Finds a free place of width w (along the wall) and depth d on some wall.
+  bool against_wall(double w, double d, Frame& f, int tries = 40, int side = -1, double clearance = 0.05) {
+    for (int k = 0; k < tries; ++k) {
+      int s = side >= 0 ? side : r.i(0, 3);
+      double len = wall_length(s);
+      if (len < w + 0.2) continue;
+      double t = r.u(0.1, len - w - 0.1);
+      Frame fr = frame(s, t);
+      if (take(footprint(fr, 0, w, 0, d), clearance)) {
+        f = fr;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // ---- furniture and objects ---------------------------------------------------------
+  void shell(double height) {
+    auto floor = L.add_object("floor", r.jitter(kFloor));
+    auto wall_c = r.jitter(kWall, 10);
+    double t = 0.1;
+    V3 lo = room.lo, hi = room.hi;
+    L.box(floor, {lo[0] - t, lo[1] - t, -0.05}, {hi[0] + t, hi[1] + t, 0});
+    auto ceil = L.add_object("ceiling", kCeiling);
+    L.box(ceil, {lo[0] - t, lo[1] - t, height}, {hi[0] + t, hi[1] + t, height + 0.05});
+    for (int s = 0; s < 4; ++s) {
+      auto w = L.add_object("wall", wall_c);
+      if (s == 0) L.box(w, {lo[0] - t, lo[1] - t, 0}, {hi[0] + t, lo[1], height});
+      if (s == 1) L.box(w, {lo[0] - t, hi[1], 0}, {hi[0] + t, hi[1] + t, height});
+      if (s == 2) L.box(w, {lo[0] - t, lo[1], 0}, {lo[0], hi[1], height});
+      if (s == 3) L.box(w, {hi[0], lo[1], 0}, {hi[0] + t, hi[1], height});
+    }
+  }
+  void trash_bin(const Frame& f, double u, double v) {
+    auto o = L.add_object("trash bin", r.jitter(kBin, 25));
+    double rad = r.u(0.11, 0.16), height = r.u(0.28, 0.42);
+    lcyl(o, f, u, v, 0, rad, height);
+  }
+  bool floor_bin(const Frame& f, double u, double v) {  // a bin at a floor spot if it is free
+    double x, y;
+    f.world(u, v, x, y);
+    Rect q{x - 0.16, y - 0.16, x + 0.16, y + 0.16};
+    if (!take(q, 0.01)) return false;
+    trash_bin(f, u, v);
+    return true;
+  }
+  void mug(const Frame& f, double u, double v, double z) {
+    auto o = L.add_object("mug", r.jitter(kMug, 60));
+    lcyl(o, f, u, v, z, 0.04, r.u(0.09, 0.11));
+  }
+  void telephone(const Frame& f, double u, double v, double z) {
+    auto o = L.add_object("telephone", r.jitter(kPhone, 12));
+    lbox(o, f, u - 0.1, u + 0.1, v - 0.09, v + 0.09, z, z + 0.06);
+    lbox(o, f, u - 0.1, u + 0.1, v - 0.09, v - 0.04, z + 0.06, z + 0.1);  // the handset
+  }
+  void books(const Frame& f, double u, double v, double z, int n) {
+    auto o = L.add_object("books", r.jitter(kRed, 70));
+    double zz = z;
+    for (int k = 0; k < n; ++k) {
+      double th = r.u(0.02, 0.05);
+      double du = r.u(-0.02, 0.02);
+      lbox(o, f, u - 0.11 + du, u + 0.11 + du, v - 0.15, v + 0.15, zz, zz + th);
+      zz += th;
+    }
+  }
+  void chair(double cx, double cy, int facing) {  // facing: 0 +y, 1 -y, 2 +x, 3 -x
+    auto o = L.add_object("chair", r.jitter(kFabric, 25));
+    double s = 0.22, seat = h.chair * 0.55;
+    Frame f = centre_frame(cx, cy);
+    lbox(o, f, -s, s, -s, s, seat - 0.05, seat);
+    for (int i = 0; i < 4; ++i) {
+      double u = (i & 1) ? s - 0.03 : -s, v = (i & 2) ? s - 0.03 : -s;
+      lbox(o, f, u, u + 0.03, v, v + 0.03, 0, seat - 0.05);
+    }
+    double bh = r.normal(h.chair, h.chair_iqr, 0.7, 1.05);
+    if (facing == 0) lbox(o, f, -s, s, -s, -s + 0.04, seat, bh);
+    if (facing == 1) lbox(o, f, -s, s, s - 0.04, s, seat, bh);
+    if (facing == 2) lbox(o, f, -s, -s + 0.04, -s, s, seat, bh);
+    if (facing == 3) lbox(o, f, s - 0.04, s, -s, s, seat, bh);
+  }
+  void desk_with_things(int& bins) {
+    double w = r.u(1.2, 1.6), d = r.u(0.65, 0.8);
+    Frame f;
+    if (!against_wall(w, d + 0.5, f)) return;  // room for the chair in front
+    double top = r.normal(h.desk, h.desk_iqr, 0.68, 0.8);
+    auto desk = L.add_object("desk", r.jitter(kLightWood));
+    lbox(desk, f, 0, w, 0, d, top - 0.03, top);
+    lbox(desk, f, 0, 0.03, 0.03, d - 0.02, 0, top - 0.03);
+    lbox(desk, f, w - 0.03, w, 0.03, d - 0.02, 0, top - 0.03);
+    lbox(desk, f, 0.03, w - 0.03, 0.03, 0.05, 0.3, top - 0.03);
+    double c = w / 2 + r.u(-0.15, 0.15);
+    if (r.chance(0.9)) {
+      auto m = L.add_object("monitor", kBlack);
+      lbox(m, f, c - 0.1, c + 0.1, 0.1, 0.28, top, top + 0.02);
+      lbox(m, f, c - 0.025, c + 0.025, 0.15, 0.19, top + 0.02, top + 0.14);
+      lbox(m, f, c - 0.28, c + 0.28, 0.12, 0.16, top + 0.12, top + 0.47);
+    }
+    bool kb = r.chance(0.85);
+    if (kb) {
+      auto k = L.add_object("keyboard", r.jitter(kBlack, 10));
+      lbox(k, f, c - 0.22, c + 0.22, 0.36, 0.51, top, top + 0.03);
+      if (r.chance(0.85)) {  // to the user's right: they face the wall, so -u
+        auto mo = L.add_object("computer mouse", r.jitter(kGreyMetal, 30));
+        double mu = c - 0.22 - r.u(0.07, 0.14);
+        double mv = r.u(0.37, 0.45);
+        lbox(mo, f, mu - 0.06, mu, mv, mv + 0.1, top, top + 0.035);
+      }
+    }
+    bool left_corner = r.chance(0.5);
+    if (r.chance(0.55)) telephone(f, left_corner ? 0.18 : w - 0.18, 0.2, top);
+    if (r.chance(0.5)) mug(f, left_corner ? w - r.u(0.1, 0.3) : r.u(0.1, 0.3), r.u(0.4, 0.6), top);
+    if (r.chance(0.35)) books(f, left_corner ? w - 0.2 : 0.2, 0.25, top, r.i(1, 4));
+    if (r.chance(0.85)) {
+      double x, y;
+      f.world(c, d + 0.3, x, y);
+      int facing = f.nx > 0.5 ? 3 : f.nx < -0.5 ? 2 : f.ny > 0.5 ? 1 : 0;  // back to the room
+      chair(x, y, facing);
+    }
+    if (bins == 0 || r.chance(0.6)) {  // beside the desk, or under it
+      double choice = r.u(0, 1);
+      bool ok = false;
+      if (choice < 0.35) ok = floor_bin(f, -0.2, 0.25);
+      else if (choice < 0.7) ok = floor_bin(f, w + 0.2, 0.25);
+      if (!ok) {
+        trash_bin(f, r.chance(0.5) ? 0.25 : w - 0.25, 0.3);  // under the desk, between its panels
+        ok = true;
+      }
+      bins += ok;
+    }
+  }
+  void shelf() {
+    double w = r.u(0.7, 1.0), d = 0.35, height = r.normal(h.shelf, h.shelf_iqr, 1.2, 2.2);
+    Frame f;
+    if (!against_wall(w, d, f)) return;
+    auto o = L.add_object("shelf", r.jitter(kWood));
+    lbox(o, f, 0, w, 0, 0.02, 0, height);
+    lbox(o, f, 0, 0.02, 0, d, 0, height);
+    lbox(o, f, w - 0.02, w, 0, d, 0, height);
+    int n = std::max(3, static_cast<int>(height / 0.38));
+    for (int k = 0; k <= n; ++k) {
+      double z = k * (height - 0.02) / n;
+      lbox(o, f, 0.02, w - 0.02, 0.02, d, z, z + 0.02);
+      if (k < n && k > 0 && r.chance(0.7)) {
+        auto b = L.add_object("books", r.jitter(kRed, 80));
+        double u = 0.04;
+        while (u < w - 0.1) {
+          double t = r.u(0.02, 0.06), bh = r.u(0.18, 0.3);
+          if (r.chance(0.85)) lbox(b, f, u, u + t, 0.05, r.u(0.22, 0.3), z + 0.02, z + 0.02 + bh);
+          u += t + 0.003;
+        }
+      }
+    }
+  }
+  void cabinet() {
+    double w = r.u(0.6, 1.2), d = r.u(0.4, 0.55), height = r.normal(h.cabinet, h.cabinet_iqr, 0.6, 1.3);
+    Frame f;
+    if (!against_wall(w, d, f)) return;
+    auto o = L.add_object("cabinet", r.jitter(kGreyMetal, 20));
+    lbox(o, f, 0, w, 0, d, 0, height);
+    if (r.chance(0.3)) telephone(f, w / 2, d / 2, height);
+    if (r.chance(0.3)) books(f, w / 3, d / 2, height, r.i(1, 3));
+  }
+  void whiteboard(bool wiper_likely) {
+    double w = r.u(1.2, 2.4);
+    Frame f;
+    if (!against_wall(w, 0.1, f, 40, -1, 0.02)) return;
+    auto o = L.add_object("whiteboard", kWhite);
+    lbox(o, f, 0, w, 0, 0.02, 0.9, 2.0);
+    auto ledge = L.add_object("whiteboard ledge", kSteel);
+    lbox(ledge, f, 0.05, w - 0.05, 0, 0.08, 0.86, 0.88);
+    if (r.chance(wiper_likely ? 0.85 : 0.6)) {
+      auto wp = L.add_object("whiteboard wiper", r.jitter(kBlack, 30));
+      double u = r.u(0.15, w - 0.3);
+      lbox(wp, f, u, u + 0.13, 0.025, 0.075, 0.88, 0.92);
+    }
+  }
+  void sink_and_tap(const Frame& f, double s, double top, double depth) {
+    auto sink = L.add_object("sink", kSteel);
+    lbox(sink, f, s, s + 0.45, 0.12, depth - 0.08, top, top + 0.012);
+    auto tap = L.add_object("tap", kSteel);
+    lcyl(tap, f, s + 0.225, 0.07, top, 0.015, 0.26);
+    lbox(tap, f, s + 0.21, s + 0.24, 0.055, 0.2, top + 0.23, top + 0.26);
+  }
+  void towel_on_wall() {
+    Frame f;
+    if (!against_wall(0.45, 0.05, f, 40, -1, 0.02)) return;
+    auto t = L.add_object("towel", r.jitter(kTowel, 50));
+    double z = r.u(0.9, 1.2);
+    lbox(t, f, 0, 0.45, 0, 0.04, z, z + 0.55);
+  }
+  void table_with_chairs(double length, double width, int max_chairs, double p_chair) {
+    double cx = (room.lo[0] + room.hi[0]) / 2 + r.u(-0.2, 0.2), cy = (room.lo[1] + room.hi[1]) / 2 + r.u(-0.2, 0.2);
+    bool along_x = (room.hi[0] - room.lo[0]) >= (room.hi[1] - room.lo[1]);
+    double lx = along_x ? length : width, ly = along_x ? width : length;
+    Rect q{cx - lx / 2, cy - ly / 2, cx + lx / 2, cy + ly / 2};
+    if (!take({q.x0 - 0.55, q.y0 - 0.55, q.x1 + 0.55, q.y1 + 0.55}, 0.0)) return;
+    double top = r.normal(h.table, h.table_iqr, 0.7, 0.78);
+    auto t = L.add_object("table", r.jitter(kWood));
+    L.box(t, {q.x0, q.y0, top - 0.04}, {q.x1, q.y1, top});
+    for (int i = 0; i < 4; ++i) {
+      double x = (i & 1) ? q.x1 - 0.12 : q.x0 + 0.07, y = (i & 2) ? q.y1 - 0.12 : q.y0 + 0.07;
+      L.box(t, {x, y, 0}, {x + 0.05, y + 0.05, top - 0.04});
+    }
+    int per_side = std::max(1, static_cast<int>(lx / 0.7));
+    int placed = 0;
+    for (int s = 0; s < 2 && placed < max_chairs; ++s)
+      for (int k = 0; k < per_side && placed < max_chairs; ++k) {
+        if (!r.chance(p_chair)) continue;
+        double x = q.x0 + (k + 0.5) * lx / per_side;
+        double y = s == 0 ? q.y0 - 0.3 : q.y1 + 0.3;
+        chair(x, y, s == 0 ? 1 : 0);  // back away from the table
+        ++placed;
+      }
+    Frame tf = centre_frame(cx, cy);
+    return_top = top;
+    table_frame = tf;
+    table_half = {lx / 2, ly / 2};
+  }
+  double return_top = 0;
+  Frame table_frame{0, 0, 1, 0, 0, 1};
+  std::array<double, 2> table_half{{0, 0}};
+  void on_table(const std::string& what, int n) {
+    if (return_top <= 0) return;
+    for (int k = 0; k < n; ++k) {
+      double u = r.u(-table_half[0] + 0.15, table_half[0] - 0.15), v = r.u(-table_half[1] + 0.15, table_half[1] - 0.15);
+      if (what == "mug") mug(table_frame, u, v, return_top);
+      if (what == "telephone") telephone(table_frame, u, v, return_top);
+      if (what == "books") books(table_frame, u, v, return_top, r.i(1, 3));
+    }
+  }
+  void corner_bin() {
+    for (int k = 0; k < 8; ++k) {
+      int c = r.i(0, 3);
+      double x = (c & 1) ? room.hi[0] - 0.25 : room.lo[0] + 0.25, y = (c & 2) ? room.hi[1] - 0.25 : room.lo[1] + 0.25;
+      if (floor_bin(centre_frame(x, y), 0, 0)) return;
+    }
+  }
+  void sofa() {
+    double w = r.u(1.5, 2.1), d = 0.85, height = r.normal(h.sofa, h.sofa_iqr, 0.7, 0.95);
+    Frame f;
+    if (!against_wall(w, d, f)) return;
+    auto o = L.add_object("sofa", r.jitter(kFabric, 40));
+    lbox(o, f, 0, w, 0, d, 0, 0.42);
+    lbox(o, f, 0, w, 0, 0.2, 0.42, height);
+    lbox(o, f, 0, 0.15, 0.2, d, 0.42, 0.62);
+    lbox(o, f, w - 0.15, w, 0.2, d, 0.42, 0.62);
+  }
+};
+
+}  // namespace
+
+int Heights::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return 0;
+  std::string line;
+  std::getline(in, line);  // header
+  int got = 0;
+  while (std::getline(in, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) c.push_back(cell);
+    if (c.size() < 11) continue;
+    double med, iqr;
+    try {
+      med = std::stod(c[9]);
+      iqr = std::stod(c[10]);
+    } catch (...) {
+      continue;
+    }
+    if (!(med > 0.1 && med < 3) || !(iqr >= 0 && iqr < 2)) continue;
+    const std::string& k = c[0];
+    if (k == "table") table = med, table_iqr = iqr, ++got;
+    else if (k == "desk") desk = med, desk_iqr = iqr, ++got;
+    else if (k == "chair") chair = med, chair_iqr = iqr, ++got;
+    else if (k == "counter") counter = med, counter_iqr = iqr, ++got;
+    else if (k == "cabinet") cabinet = med, cabinet_iqr = iqr, ++got;
+    else if (k == "shelf") shelf = med, shelf_iqr = iqr, ++got;
+    else if (k == "sofa") sofa = med, sofa_iqr = iqr, ++got;
+  }
+  return got;
+}
+
+uint32_t Layout::add_object(const std::string& cls, std::array<uint8_t, 3> rgb) {
+  objects.push_back({cls, rgb});
+  return static_cast<uint32_t>(objects.size() - 1);
+}
+void Layout::box(uint32_t obj, V3 lo, V3 hi) {
+  Part p;
+  p.kind = Part::Box;
+  p.lo = lo;
+  p.hi = hi;
+  p.object = obj;
+  parts.push_back(p);
+  auto& o = objects[obj];
+  for (int k = 0; k < 3; ++k) o.lo[k] = std::min(o.lo[k], lo[k]), o.hi[k] = std::max(o.hi[k], hi[k]);
+}
+void Layout::cylinder(uint32_t obj, double cx, double cy, double z0, double r, double h) {
+  box(obj, {cx - r, cy - r, z0}, {cx + r, cy + r, z0 + h});
+  parts.back().kind = Part::Cylinder;
+}
+
+const std::vector<std::string>& place_names() {
+  static const std::vector<std::string> names = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  return names;
+}
+
+void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h) {
+  R r{rng};
+  double W, D;
+  if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
+  else if (place == "kitchen") W = r.u(3.5, 5), D = r.u(3, 4.5);
+  else if (place == "bathroom") W = r.u(2.2, 3.2), D = r.u(1.9, 3);
+  else if (place == "conference_room") W = r.u(5, 7.5), D = r.u(4, 5.5);
+  else if (place == "corridor") W = r.u(6, 9), D = r.u(1.8, 2.4);
+  else throw std::runtime_error("unknown place category '" + place + "'");
+  double H = r.u(2.6, 3.0);
+  Room room;
+  room.place = place;
+  room.lo = {x0, y0, 0};
+  room.hi = {x0 + W, y0 + D, H};
+  L.rooms.push_back(room);
+  Builder b{L, L.rooms.back(), r, h, {}};
+  b.shell(H);
+  int bins = 0;
+  if (place == "office") {
+    int desks = r.i(1, 3);
+    for (int k = 0; k < desks; ++k) b.desk_with_things(bins);
+    if (r.chance(0.7)) b.shelf();
+    if (r.chance(0.6)) b.cabinet();
+    if (r.chance(0.25)) b.whiteboard(false);
+  } else if (place == "kitchen") {
+    double len = std::min(r.u(2, 3.5), std::max(W, D) - 0.4), top = r.normal(h.counter, h.counter_iqr, 0.85, 0.95);
+    Frame f;
+    int side = W >= D ? (r.chance(0.5) ? 0 : 1) : (r.chance(0.5) ? 2 : 3);
+    if (b.against_wall(len, 0.62 + 0.1, f, 40, side)) {
+      auto c = L.add_object("counter", r.jitter(kCounter, 12));
+      b.lbox(c, f, 0, len, 0, 0.6, 0, top - 0.04);
+      b.lbox(c, f, 0, len, 0, 0.62, top - 0.04, top);
+      double s = r.u(0.3, len - 0.8);
+      b.sink_and_tap(f, s, top, 0.62);
+      auto up = L.add_object("cabinet", r.jitter(kCounter, 12));
+      b.lbox(up, f, 0, len, 0, 0.35, 1.45, 2.15);
+      if (r.chance(0.7)) {
+        auto t = L.add_object("towel", r.jitter(kTowel, 50));
+        double u = s + r.u(-0.2, 0.5);
+        b.lbox(t, f, u, u + 0.3, 0.62, 0.64, top - 0.45, top - 0.06);
+      }
+      if (r.chance(0.9)) {
+        bool ok = b.floor_bin(f, r.chance(0.5) ? -0.22 : len + 0.22, 0.3);
+        if (!ok) ok = b.floor_bin(f, len + 0.22, 0.3) || b.floor_bin(f, -0.22, 0.3);
+        bins += ok;
+      }
+      if (r.chance(0.6)) b.mug(f, r.u(0.1, len - 0.1), r.u(0.15, 0.45), top);
+      if (r.chance(0.15)) b.telephone(f, r.u(0.2, len - 0.2), 0.3, top);
+    }
+    if (r.chance(0.8)) {
+      b.table_with_chairs(r.u(1.0, 1.6), r.u(0.7, 0.9), 4, 0.7);
+      if (r.chance(0.6)) b.on_table("mug", r.i(1, 3));
+      if (r.chance(0.2)) b.on_table("books", 1);
+    }
+    if (r.chance(0.4)) b.cabinet();
+  } else if (place == "bathroom") {
+    Frame f;
+    if (b.against_wall(0.5, 0.75, f)) {
+      auto t = L.add_object("toilet", kCeramic);
+      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
+      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+      if (r.chance(0.85)) bins += b.floor_bin(f, r.chance(0.5) ? -0.22 : 0.72, 0.25);
+    }
+    double len = r.u(0.6, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
+    Frame g;
+    if (b.against_wall(len, 0.5 + 0.1, g)) {
+      auto c = L.add_object("counter", kCeramic);
+      b.lbox(c, g, 0, len, 0, 0.5, 0, top);
+      b.sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
+      auto m = L.add_object("mirror", kGlass);
+      b.lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+      if (bins == 0 && r.chance(0.7)) bins += b.floor_bin(g, r.chance(0.5) ? -0.22 : len + 0.22, 0.25);
+    }
+    if (r.chance(0.9)) b.towel_on_wall();
+  } else if (place == "conference_room") {
+    b.table_with_chairs(r.u(2.4, std::min(4.0, std::max(W, D) - 1.6)), r.u(1.0, 1.4), 10, 0.8);
+    if (r.chance(0.8)) b.on_table("telephone", 1);
+    if (r.chance(0.6)) b.on_table("mug", r.i(1, 4));
+    if (r.chance(0.9)) b.whiteboard(true);
+    if (r.chance(0.75)) b.corner_bin();
+    if (r.chance(0.4)) b.cabinet();
+  } else {  // corridor
+    int n = r.chance(0.8) ? r.i(1, 2) : 0;
+    for (int k = 0; k < n; ++k) {
+      Frame f;
+      if (b.against_wall(0.35, 0.35, f, 40, r.chance(0.5) ? 0 : 1)) b.trash_bin(f, 0.175, 0.2);
+    }
+    if (r.chance(0.35)) b.whiteboard(false);
+    if (r.chance(0.5)) b.cabinet();
+    if (r.chance(0.3)) b.sofa();
+  }
+  // Where the scanning person stands: the middle, or along a corridor.
+  auto& rm = L.rooms.back();
+  double cx = (rm.lo[0] + rm.hi[0]) / 2, cy = (rm.lo[1] + rm.hi[1]) / 2;
+  if (place == "corridor") {
+    rm.viewpoints.push_back({rm.lo[0] + W / 3, cy, r.u(1.1, 1.5)});
+    rm.viewpoints.push_back({rm.lo[0] + 2 * W / 3, cy, r.u(1.1, 1.5)});
+  } else {
+    rm.viewpoints.push_back({cx + r.u(-0.2, 0.2), cy + r.u(-0.2, 0.2), r.u(1.1, 1.5)});
+  }
+}
+
+}  // namespace synth

@@ -1,0 +1,113 @@
+// Pictures and the run report: heat-map renders of a synthetic room, the E-curve plot, and
+// `ctx3d report` loaded in headless Chromium (no script errors; the screenshot shows the plot).
+#include <catch2/catch.hpp>
+
+#include <cairo.h>
+
+#include <cstdlib>
+
+#include "ctx3d/artifacts.hpp"
+#include "helpers.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+// Pixels of a PNG close to an RGB colour.
+std::size_t count_colour(const std::string& png, int r, int g, int b, int tol, int* w = nullptr, int* h = nullptr) {
+  cairo_surface_t* s = cairo_image_surface_create_from_png(png.c_str());
+  if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+    cairo_surface_destroy(s);
+    return static_cast<std::size_t>(-1);
+  }
+  int W = cairo_image_surface_get_width(s), H = cairo_image_surface_get_height(s), stride = cairo_image_surface_get_stride(s);
+  if (w) *w = W;
+  if (h) *h = H;
+  const unsigned char* d = cairo_image_surface_get_data(s);
+  std::size_t n = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      uint32_t px = *reinterpret_cast<const uint32_t*>(d + y * stride + x * 4);
+      int pr = (px >> 16) & 0xff, pg = (px >> 8) & 0xff, pb = px & 0xff;
+      n += std::abs(pr - r) <= tol && std::abs(pg - g) <= tol && std::abs(pb - b) <= tol;
+    }
+  cairo_surface_destroy(s);
+  return n;
+}
+
+// A kitchen, its trash-bin candidates, probabilities that know the answer, pictures,
+// an evaluation and its plot.
+const char* kGraph = R"(<graph seed="1">
+  <node id="synth" stage="scene.synthesize"><param name="rooms" value="1"/><param name="places" value="kitchen"/>
+    <param name="write" value="false"/></node>
+  <node id="world" stage="scene.transform"><input port="scene" from="synth.scenes"/></node>
+  <node id="cand" stage="scene.candidates"><param name="object_size" value="0.3"/><param name="object_class" value="trash bin"/>
+    <input port="scene" from="world.scene"/></node>
+  <node id="probs" stage="test.label_probabilities"><param name="object_class" value="trash bin"/>
+    <input port="candidates" from="cand.candidates"/></node>
+  <node id="pictures" stage="render.heatmap"><param name="width" value="600"/><param name="height" value="450"/>
+    <input port="scene" from="world.scene"/><input port="candidates" from="cand.candidates"/>
+    <input port="probabilities" from="probs.probabilities"/></node>
+  <node id="evaluate" stage="evaluate.context"><param name="bootstrap" value="0"/>
+    <input port="probabilities" from="probs.probabilities"/><input port="candidates" from="cand.candidates"/>
+    <input port="scenes" from="world.scene"/></node>
+  <node id="plot" stage="plot.curves"><input port="table" from="evaluate.curves"/></node>
+</graph>)";
+}  // namespace
+
+TEST_CASE("pictures: heat-map renders, the E-curve plot and the HTML report in headless Chromium", "[pictures]") {
+  TempDir t;
+  auto r = run_graph_with(full_registry(), t, kGraph, "pictures.xml");
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  std::string out = r.res.out_dir;
+  // Top-down and perspective renders: sized as asked, with high-probability (turbo red)
+  // candidates and the magenta outline of the annotated bins.
+  for (std::string view : {"top", "perspective"}) {
+    std::string png = out + "/pictures/room_000_kitchen_" + view + ".png";
+    INFO(png);
+    REQUIRE(fs::exists(png));
+    int w = 0, h = 0;
+    std::size_t red = count_colour(png, 0x7a, 0x04, 0x03, 60, &w, &h);
+    CHECK(w == 600);
+    CHECK(h == 450);
+    CHECK(red > 20);
+    CHECK(count_colour(png, 230, 25, 153, 30) > 20);  // the dashed outline
+  }
+  // The kitchen bin is found: every positive got 0.9.
+  auto m = r.get<Metrics>("evaluate", "metrics");
+  REQUIRE(m);
+  CHECK(m->at("model.object_hit_rate") == Approx(1.0));
+  // The plot: SVG and PNG, the model's curve in red.
+  REQUIRE(fs::exists(out + "/plots/e_curve.svg"));
+  CHECK(read_text_file(out + "/plots/e_curve.svg").find("<svg") != std::string::npos);
+  CHECK(count_colour(out + "/plots/e_curve.png", 217, 51, 38, 25) > 200);
+
+  // The report: one self-contained page.
+  std::string cli = std::string(CTX3D_BINARY_DIR) + "/ctx3d";
+  REQUIRE(std::system((cli + " report " + out + " > " + t / "report.log" + " 2>&1").c_str()) == 0);
+  std::string html = read_text_file(out + "/report.html");
+  CHECK(html.find("data:image/png;base64,") != std::string::npos);
+  CHECK(html.find("data:image/svg+xml;base64,") != std::string::npos);
+  CHECK(html.find("model.E(5%)") != std::string::npos);
+  CHECK(html.find("src=\"http") == std::string::npos);  // nothing fetched from elsewhere
+
+  // Headless Chromium: the page's script ran (it marks the body) with no errors, and the
+  // screenshot shows the plot's red model curve.
+  REQUIRE(std::system("command -v chromium > /dev/null") == 0);
+  std::string flags = " --headless --no-sandbox --disable-gpu --hide-scrollbars --window-size=1300,2600 "
+                      "--enable-logging=stderr --v=0 ";
+  std::string url = "file://" + out + "/report.html";
+  int rc = std::system(("chromium" + flags + "--dump-dom " + url + " > " + t / "dom.html" + " 2> " + t / "dom.log").c_str());
+  REQUIRE(rc == 0);
+  std::string dom = read_text_file(t / "dom.html"), log = read_text_file(t / "dom.log");
+  CHECK(dom.find("data-report-ready=\"1\"") != std::string::npos);
+  INFO(log);
+  CHECK(log.find("Uncaught") == std::string::npos);
+  CHECK(log.find(":CONSOLE(") == std::string::npos);
+  rc = std::system(("chromium" + flags + "--screenshot=" + t / "shot.png " + url + " > /dev/null 2>&1").c_str());
+  REQUIRE(rc == 0);
+  REQUIRE(fs::exists(t / "shot.png"));
+  CHECK(count_colour(t / "shot.png", 217, 51, 38, 30) > 200);
+  fs::copy_file(t / "shot.png", fs::path(CTX3D_BINARY_DIR) / "report_screenshot.png", fs::copy_options::overwrite_existing);
+}
