@@ -11,7 +11,7 @@ PACKAGES=(
   libsvm-dev libsvm-tools
   libbenchmark-dev
   libembree-dev libcairo2-dev
-  chromium xvfb pcl-tools
+  chromium xvfb pcl-tools xdotool
 )
 
 missing=()

@@ -111,3 +111,23 @@ TEST_CASE("pictures: heat-map renders, the E-curve plot and the HTML report in h
   CHECK(count_colour(t / "shot.png", 217, 51, 38, 30) > 200);
   fs::copy_file(t / "shot.png", fs::path(CTX3D_BINARY_DIR) / "report_screenshot.png", fs::copy_options::overwrite_existing);
 }
+
+TEST_CASE("pcl_viewer opens a synthesized room under Xvfb and its screenshot shows it", "[pictures][viewer]") {
+  REQUIRE(std::system("command -v pcl_viewer && command -v xvfb-run && command -v xdotool > /dev/null") == 0);
+  TempDir t;
+  auto r = run_graph_with(full_registry(), t, R"(<graph seed="1"><node id="synth" stage="scene.synthesize">
+    <param name="rooms" value="1"/><param name="places" value="kitchen"/></node></graph>)", "viewer.xml");
+  REQUIRE(r.res.ok);
+  std::string pcd = r.res.out_dir + "/scenes/room_000_kitchen.pcd", png = t / "viewer.png";
+  std::string cmd = "xvfb-run -a -s '-screen 0 1280x1024x24' " + std::string(CTX3D_SOURCE_DIR) + "/scripts/viewer_screenshot.sh " +
+                    pcd + " " + png + " > " + t / "viewer.log" + " 2>&1";
+  int rc = std::system(cmd.c_str());
+  INFO(read_text_file(t / "viewer.log"));
+  REQUIRE(rc == 0);
+  int w = 0, h = 0;
+  std::size_t white = count_colour(png, 255, 255, 255, 3, &w, &h);
+  REQUIRE(w > 100);
+  // The background is white; the room's walls, floor and furniture cover a good part of it.
+  CHECK(white < static_cast<std::size_t>(w) * h * 9 / 10);
+  fs::copy_file(png, fs::path(CTX3D_BINARY_DIR) / "viewer_screenshot.png", fs::copy_options::overwrite_existing);
+}

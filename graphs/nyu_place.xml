@@ -1,0 +1,41 @@
+<?xml version="1.0"?>
+<!-- The NYU Depth v2 frames (../shared/data/nyu: a kitchen and an office) through the place
+     classifier: context models for six classes the synthetic rooms and SUN RGB-D share are
+     trained on synthetic rooms, and the weights p(place | object) come from the SUN RGB-D
+     statistics (place.kb, source=sunrgbd). Its lift table covers bedroom, classroom,
+     dining_area, library, living_room and office: it has no kitchen, so the kitchen frame
+     cannot be classified right (see docs/results.md). -->
+<graph name="nyu_place" seed="1">
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="scenes" value="${data}/nyu"/>
+  <var name="glob" value="nyu_*.pcd"/>
+  <var name="train_rooms" value="20"/>
+  <var name="class_1" value="keyboard"/>
+  <var name="class_2" value="monitor"/>
+  <var name="class_3" value="mug"/>
+  <var name="class_4" value="books"/>
+  <var name="class_5" value="counter"/>
+  <var name="class_6" value="desk"/>
+  <node id="synth_train" stage="scene.synthesize">
+    <param name="rooms" value="${train_rooms}"/>
+    <param name="seed" value="3"/>
+    <param name="id_prefix" value="train"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <include file="parts/place_models.xml">
+    <var name="train_source" value="synth_train.scenes"/>
+  </include>
+  <node id="kb" stage="place.kb">
+    <param name="source" value="sunrgbd"/>
+    <param name="sunrgbd" value="${data}/kb"/>
+    <param name="classes" value="keyboard,monitor,mug=cup,books=book,counter,desk"/>
+  </node>
+  <node id="nyu_read" stage="scene.read">
+    <param name="path" value="${scenes}"/>
+    <param name="glob" value="${glob}"/>
+  </node>
+  <include file="parts/place_predict.xml">
+    <var name="test_source" value="nyu_read.scenes"/>
+  </include>
+</graph>

@@ -1,0 +1,69 @@
+<?xml version="1.0"?>
+<!-- Context models for six object classes (slots class_1 ... class_6), trained on the
+     training rooms from ${train_source}. The classes share one object size, so the
+     frames, normals and QPoints of the rooms are computed once; candidates (labels),
+     features, balancing and the SVM are per class. Models: train_1.model ... train_6.model. -->
+<graph name="place_models">
+  <var name="train_source" value=""/>
+  <var name="object_size" value="0.2"/>
+  <var name="normal_radius" value="0.03"/>
+  <var name="max_train_samples" value="3000"/>
+  <var name="gamma" value="0.01"/>
+  <node id="train_world" stage="scene.transform"><input port="scene" from="${train_source}"/></node>
+  <node id="train_normals" stage="scene.normals"><param name="radius" value="${normal_radius}"/><input port="scene" from="train_world.scene"/></node>
+  <node id="train_keypoints" stage="scene.keypoints"><param name="object_size" value="${object_size}"/><input port="scene" from="train_world.scene"/></node>
+  <node id="cand_1" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_1}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_1" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_1.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_1" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_1.samples"/></node>
+  <node id="train_1" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_1.samples"/></node>
+  <node id="cand_2" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_2}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_2" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_2.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_2" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_2.samples"/></node>
+  <node id="train_2" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_2.samples"/></node>
+  <node id="cand_3" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_3}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_3" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_3.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_3" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_3.samples"/></node>
+  <node id="train_3" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_3.samples"/></node>
+  <node id="cand_4" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_4}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_4" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_4.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_4" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_4.samples"/></node>
+  <node id="train_4" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_4.samples"/></node>
+  <node id="cand_5" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_5}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_5" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_5.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_5" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_5.samples"/></node>
+  <node id="train_5" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_5.samples"/></node>
+  <node id="cand_6" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${class_6}"/>
+    <input port="scene" from="train_world.scene"/></node>
+  <node id="features_6" stage="features.context_vfh">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="cand_6.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+  </node>
+  <node id="balance_6" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_6.samples"/></node>
+  <node id="train_6" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_6.samples"/></node>
+</graph>
