@@ -14,6 +14,7 @@
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.1"/>
   <var name="normal_radius" value="0.015"/>
+  <var name="train_negative_share" value="1" doc="tabletop scans are small: keep every training pair"/>
   <node id="train_read" stage="scene.read">
     <param name="path" value="${train}"/>
     <param name="glob" value="${train_glob}"/>

@@ -2,6 +2,8 @@
 // demo (synthetic rooms) reach their recorded metric floors, beside their baselines.
 #include <catch2/catch.hpp>
 
+#include <memory>
+
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
 
@@ -19,20 +21,38 @@ TEST_CASE("every graph in graphs/ validates", "[graphs]") {
   CHECK(n >= 4);
 }
 
-TEST_CASE("tabletop graph: a tabletop context model on real scans beats its baselines", "[graphs][slow]") {
-  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/tabletop.xml", {}, stage_registry());
-  INFO(p.all());
-  REQUIRE(p.ok);
+namespace {
+// Runs one of graphs/ without the cache, keeping every output.
+struct FixedRun {
   TempDir t;
+  RunResult res;
+  std::string log;
+};
+std::unique_ptr<FixedRun> run_fixed(const std::string& name, const std::string& out) {
+  auto r = std::make_unique<FixedRun>();
+  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/" + name, {}, stage_registry());
+  if (!p.ok) {
+    r->res.error = p.all();
+    return r;
+  }
   RunOptions opt;
-  opt.out_dir = t / "demo";
+  opt.out_dir = r->t / out;
   opt.use_cache = false;
   opt.keep_outputs = true;
   opt.progress = 0;
   std::ostringstream log;
   opt.log = &log;
-  auto res = run_plan(p.plan, opt);
-  INFO(res.error << log.str());
+  r->res = run_plan(p.plan, opt);
+  r->log = log.str();
+  return r;
+}
+}  // namespace
+
+TEST_CASE("tabletop graph: a tabletop context model on real scans beats its baselines", "[graphs][slow]") {
+  auto run = run_fixed("tabletop.xml", "demo");
+  auto& res = run->res;
+  auto& t = run->t;
+  INFO(res.error << run->log);
   REQUIRE(res.ok);
   auto m = data_cast<Metrics>(res.outputs["evaluate"]["metrics"][0].second);
   REQUIRE(m);
@@ -49,19 +69,10 @@ TEST_CASE("tabletop graph: a tabletop context model on real scans beats its base
 }
 
 TEST_CASE("demo graph: a trash-bin context model on unseen synthetic rooms, with and without the bins", "[graphs][slow]") {
-  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/demo.xml", {}, stage_registry());
-  INFO(p.all());
-  REQUIRE(p.ok);
-  TempDir t;
-  RunOptions opt;
-  opt.out_dir = t / "demo";
-  opt.use_cache = false;
-  opt.keep_outputs = true;
-  opt.progress = 0;
-  std::ostringstream log;
-  opt.log = &log;
-  auto res = run_plan(p.plan, opt);
-  INFO(res.error << log.str());
+  auto run = run_fixed("demo.xml", "demo");
+  auto& res = run->res;
+  auto& t = run->t;
+  INFO(res.error << run->log);
   REQUIRE(res.ok);
   // Floors below the run recorded in docs/results.md.
   auto m = data_cast<Metrics>(res.outputs["evaluate"]["metrics"][0].second);

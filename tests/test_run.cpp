@@ -16,7 +16,7 @@ struct Ran {
 };
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
-        const std::string& out = "out") {
+        const std::string& out = "out", uint64_t cache_max_bytes = 0) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -25,6 +25,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.jobs = jobs;
   opt.cache_dir = t / "cache";
   opt.use_cache = cache;
+  opt.cache_max_bytes = cache_max_bytes;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -199,6 +200,33 @@ TEST_CASE("after a parameter edit only that node and its dependents re-run", "[r
   CHECK(contains(edited.res.reused, "a"));
   CHECK(contains(edited.res.reused, "c"));
   CHECK(node_of(edited.manifest, "sum_b")["metrics"]["_"]["sum"] == Approx(100));
+}
+
+TEST_CASE("the cache keeps to its size limit: big entries are not stored, old ones are evicted", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chain.xml", kChain);
+  // Every entry here is a few hundred bytes: a 1 KiB limit stores none of them (each is
+  // more than a quarter of it) and says so.
+  auto tiny = run(f, t, 2, true, {}, "out", 1024);
+  REQUIRE(tiny.res.ok);
+  CHECK(tiny.log.find("not cached") != std::string::npos);
+  auto again = run(f, t, 2, true, {}, "out", 1024);
+  CHECK(again.res.reused.empty());
+  // A roomy limit stores them; then a limit of a few entries evicts the oldest first.
+  auto roomy = run(f, t, 2, true, {}, "out", 1ull << 30);
+  REQUIRE(roomy.res.ok);
+  auto reused = run(f, t, 2, true, {}, "out", 1ull << 30);
+  CHECK(reused.res.reused.size() == 6);
+  uint64_t total = 0;
+  for (auto& e : fs::recursive_directory_iterator(t / "cache/objects"))
+    if (e.is_regular_file()) total += e.file_size();
+  auto small = run(f, t, 2, true, {}, "out", total / 2);
+  REQUIRE(small.res.ok);
+  CHECK(small.log.find("evicted") != std::string::npos);
+  uint64_t after = 0;
+  for (auto& e : fs::recursive_directory_iterator(t / "cache/objects"))
+    if (e.is_regular_file()) after += e.file_size();
+  CHECK(after <= total / 2);
 }
 
 TEST_CASE("a changed input file re-runs its reader and what depends on it", "[run][cache]") {

@@ -9,6 +9,7 @@
   <var name="normal_radius" value="0.03"/>
   <var name="max_train_samples" value="3000"/>
   <var name="gamma" value="0.01"/>
+  <var name="train_negative_share" value="0.25"/>
   <node id="train_world" stage="scene.transform"><input port="scene" from="${train_source}"/></node>
   <node id="train_normals" stage="scene.normals"><param name="radius" value="${normal_radius}"/><input port="scene" from="train_world.scene"/></node>
   <node id="train_keypoints" stage="scene.keypoints"><param name="object_size" value="${object_size}"/><input port="scene" from="train_world.scene"/></node>
@@ -16,6 +17,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_1" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_1.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>
@@ -25,6 +27,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_2" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_2.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>
@@ -34,6 +37,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_3" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_3.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>
@@ -43,6 +47,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_4" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_4.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>
@@ -52,6 +57,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_5" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_5.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>
@@ -61,6 +67,7 @@
     <input port="scene" from="train_world.scene"/></node>
   <node id="features_6" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${train_negative_share}"/>
     <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
     <input port="candidates" from="cand_6.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
   </node>

@@ -10,6 +10,7 @@
   <var name="object_size" value="0.3"/>
   <var name="normal_radius" value="0.03"/>
   <var name="features" value="features.context_vfh"/>
+  <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction (training: fewer)"/>
   <node id="world" stage="scene.transform">
     <param name="reference" value="${reference}"/>
     <input port="scene" from="${source}"/>
@@ -29,6 +30,7 @@
   </node>
   <node id="features" stage="${features}">
     <param name="object_size" value="${object_size}"/>
+    <param name="negative_share" value="${negative_share}"/>
     <input port="scene" from="world.scene"/>
     <input port="normals" from="normals.normals"/>
     <input port="candidates" from="candidates.candidates"/>

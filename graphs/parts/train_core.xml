@@ -9,8 +9,10 @@
   <var name="gamma" value="0.01"/>
   <var name="weight_positive" value="1"/>
   <var name="max_train_samples" value="6000" doc="cap on the balanced training set (thesis-sized: about 7,500)"/>
+  <var name="train_negative_share" value="0.25" doc="negatives kept at extraction; balancing keeps k per positive of them"/>
   <include file="preprocess.xml" prefix="train_">
     <var name="source" value="${train_source}"/>
+    <var name="negative_share" value="${train_negative_share}"/>
   </include>
   <node id="balance" stage="samples.balance">
     <param name="max_samples" value="${max_train_samples}"/>

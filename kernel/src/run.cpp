@@ -45,6 +45,17 @@ std::string default_cache_dir() {
   return ".ctx3d-cache";
 }
 
+uint64_t default_cache_max_bytes() {
+  if (const char* g = std::getenv("CTX3D_CACHE_MAX_GB")) {
+    try {
+      double v = std::stod(g);
+      if (v > 0) return static_cast<uint64_t>(v * (1ull << 30));
+    } catch (...) {
+    }
+  }
+  return 20ull << 30;
+}
+
 int default_jobs() {
   unsigned n = std::thread::hardware_concurrency();
   return n ? static_cast<int>(n) : 1;
@@ -418,6 +429,8 @@ struct Runner {
     }
     run.outputs = std::move(outputs);
     run.reads = std::move(reads);
+    std::error_code tec;
+    fs::last_write_time(dir + "/meta.json", fs::file_time_type::clock::now(), tec);  // recently used (eviction)
     run.metrics = meta.value("metrics", json::object());
     run.infos = meta.value("info", json::object());
     run.keys = meta.value("keys", std::vector<std::string>{});
@@ -462,10 +475,61 @@ struct Runner {
       std::ofstream o(tmp + "/meta.json");
       o << meta.dump(1);
     }
+    // One entry may take at most a quarter of the cache: a huge sample set is cheaper to
+    // recompute than to let it push everything else out (or fill the disk).
+    uint64_t bytes = dir_bytes(tmp);
+    if (bytes > cache_max_bytes / 4) {
+      std::error_code rec;
+      fs::remove_all(tmp, rec);
+      log.line("ctx3d: " + label(k) + ": not cached (" + std::to_string(bytes >> 20) + " MiB, more than a quarter of the " +
+               std::to_string(cache_max_bytes >> 20) + " MiB cache limit)");
+      return;
+    }
     fs::create_directories(fs::path(final_dir).parent_path());
     std::error_code ec;
     fs::rename(tmp, final_dir, ec);
     if (ec) fs::remove_all(tmp, ec);  // another process stored it first
+  }
+
+  uint64_t cache_max_bytes = 20ull << 30;
+
+  static uint64_t dir_bytes(const std::string& dir) {
+    uint64_t n = 0;
+    std::error_code ec;
+    for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_regular_file(ec)) n += it->file_size(ec);
+    return n;
+  }
+
+  // Least recently used entries go first until the cache fits its limit.
+  void evict() {
+    std::error_code ec;
+    auto objects = fs::path(cache_dir) / "objects";
+    if (!fs::exists(objects, ec)) return;
+    struct Entry {
+      fs::path dir;
+      fs::file_time_type used;
+      uint64_t bytes;
+    };
+    std::vector<Entry> entries;
+    uint64_t total = 0;
+    for (auto& shard : fs::directory_iterator(objects, ec))
+      for (auto& e : fs::directory_iterator(shard.path(), ec)) {
+        Entry en{e.path(), fs::last_write_time(e.path() / "meta.json", ec), dir_bytes(e.path().string())};
+        total += en.bytes;
+        entries.push_back(en);
+      }
+    if (total <= cache_max_bytes) return;
+    std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
+    std::size_t removed = 0;
+    for (auto& en : entries) {
+      if (total <= cache_max_bytes) break;
+      fs::remove_all(en.dir, ec);
+      total -= en.bytes;
+      ++removed;
+    }
+    log.line("ctx3d: cache: evicted " + std::to_string(removed) + " least recently used entries to stay under " +
+             std::to_string(cache_max_bytes >> 20) + " MiB");
   }
 
   void write_index(std::size_t k) {
@@ -966,6 +1030,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.jobs = opt.jobs > 0 ? opt.jobs : default_jobs();
   r.use_cache = opt.use_cache;
   r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
+  r.cache_max_bytes = opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes();
   for (auto& n : plan.nodes)
     if (!n.stage) {
       result.error = "the plan is not valid (node '" + n.decl.id + "' has no stage)";
@@ -986,6 +1051,13 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
            std::to_string(r.jobs) + " jobs) into " + final_dir);
   r.schedule();
   log.finish();
+  if (r.use_cache) {
+    try {
+      r.evict();
+    } catch (const std::exception& e) {
+      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
+    }
+  }
   bool ok = r.first_error.empty();
   double wall = seconds_since(t0);
   for (auto k : plan.order) {

@@ -43,6 +43,8 @@ void declare(StageSpec& spec) {
       .param(sizes::derived_length("blob_radius", sizes::kBlobRadius, "B: radius of the query blob"))
       .param(sizes::derived_length("search_radius", sizes::kSearchRadius, "S: OPoints within this distance of the QPoint"))
       .param(Param::Int("min_blob_points", 3).range(3, 1000000).describe("smaller blobs are skipped and counted"))
+      .param(Param::Float("negative_share", 1).range(0, 1).describe(
+          "keep each labelled-negative pair with this probability (training sets: balancing keeps few anyway); positives and unlabelled pairs are all kept"))
       .param(Param::List("blocks", "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
                  .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid)"));
 }
@@ -52,6 +54,10 @@ Params read_params(const Context& ctx) {
   p.blob_radius = sizes::length(ctx, "blob_radius", sizes::kBlobRadius);
   p.search_radius = sizes::length(ctx, "search_radius", sizes::kSearchRadius);
   p.min_blob_points = ctx.get<int>("min_blob_points");
+  p.negative_share = ctx.get<double>("negative_share");
+  // From the scene key, not the node's seed: both feature stages keep the same pairs.
+  p.seed = 1469598103934665603ull;
+  for (unsigned char ch : ctx.key()) p.seed = (p.seed ^ ch) * 1099511628211ull;
   p.layout = make_layout(ctx.get<std::vector<std::string>>("blocks"));
   return p;
 }
@@ -116,6 +122,18 @@ std::vector<int> opoints(const Inputs& in, const Index& ix, const Params& p, std
   auto& q = in.keypoints->points[k];
   ix.candidate_tree->radiusSearch(pcl::PointXYZ(q[0], q[1], q[2]), p.search_radius, idx, d2);
   std::sort(idx.begin(), idx.end());
+  if (p.negative_share < 1 && !in.candidates->label.empty()) {
+    // A hash of (seed, QPoint, OPoint) decides, so the sample set is the same on any
+    // number of threads and for both feature stages.
+    const auto& label = in.candidates->label;
+    idx.erase(std::remove_if(idx.begin(), idx.end(), [&](int j) {
+                if (label[j] > 0) return false;
+                uint64_t h = p.seed ^ (static_cast<uint64_t>(k) * 0x9e3779b97f4a7c15ull) ^ (static_cast<uint64_t>(j) * 0xc2b2ae3d27d4eb4full);
+                h ^= h >> 33; h *= 0xff51afd7ed558ccdull; h ^= h >> 33; h *= 0xc4ceb9fe1a85ec53ull; h ^= h >> 33;
+                return static_cast<double>(h >> 11) / 9007199254740992.0 >= p.negative_share;
+              }),
+              idx.end());
+  }
   return idx;
 }
 

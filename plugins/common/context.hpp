@@ -26,6 +26,8 @@ Layout make_layout(const std::vector<std::string>& names);  // throws on unknown
 struct Params {
   double blob_radius = 0, search_radius = 0;
   int min_blob_points = 3;
+  double negative_share = 1;  // keep each negative (QPoint, OPoint) pair with this probability
+  uint64_t seed = 0;
   Layout layout;
 };
 // The parameters both stages declare, and reading them (lengths derive from object_size).

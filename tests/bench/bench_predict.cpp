@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   <var name="object_size" value="0.1"/>
   <var name="normal_radius" value="0.015"/>
   <var name="max_train_samples" value="6000"/>
+  <var name="train_negative_share" value="1"/>
   <node id="train_read" stage="scene.read"><param name="path" value="${data}/mosd"/><param name="glob" value="learn*.pcd"/>
     <param name="labels" value="${labels}"/></node>
   <node id="test_read" stage="scene.read"><param name="path" value="${data}/mosd"/><param name="glob" value="test*.pcd"/>

@@ -2,6 +2,7 @@
 // the run folder and its manifest.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <ostream>
 #include <string>
@@ -22,6 +23,7 @@ struct RunOptions {
   Overrides overrides;          // recorded in the manifest
   bool keep_outputs = false;    // return every node's outputs in RunResult (tests, embedding)
   std::vector<Variant> variants;  // from expand_sweep: written as sweep.csv with the best marked
+  uint64_t cache_max_bytes = 0;   // 0: default ($CTX3D_CACHE_MAX_GB, else 20 GiB); LRU eviction above it
 };
 
 struct RunResult {
@@ -39,6 +41,7 @@ CTX3D_API RunResult run_plan(const Plan& plan, const RunOptions& opt);
 CTX3D_API std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt);
 
 CTX3D_API std::string default_cache_dir();
+CTX3D_API uint64_t default_cache_max_bytes();
 CTX3D_API int default_jobs();
 
 }  // namespace ctx3d
