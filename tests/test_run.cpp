@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include "helpers.hpp"
+#include "ctx3d/kernel/report.hpp"
 
 using namespace ctx3d;
 
@@ -330,4 +331,47 @@ TEST_CASE("a sweep shares upstream nodes, runs its variants and writes one table
   auto m = read_json(t / "out/manifest.json");
   CHECK(m["sweep"]["variants"].size() == 6);
   CHECK(m["sweep"]["variants"][4]["settings"]["a.factor"] == "3");
+  // The run report compares the variants: the sweep table first, the best row marked.
+  auto html = read_text_file(write_report(t / "out"));
+  auto sweep = html.find("<h2>Sweep</h2>");
+  REQUIRE(sweep != std::string::npos);
+  CHECK(sweep < html.find("<h2>Metrics</h2>"));
+  auto best = html.find("<tr class=\"best\"><td>v5</td><td>3</td><td>plain</td><td>9</td>");
+  CHECK(best != std::string::npos);
+  CHECK(html.find("<tr class=\"best\">", best + 1) == std::string::npos);  // only one
+}
+
+TEST_CASE("sweep variants write their files into their own folders", "[run][sweep]") {
+  TempDir t;
+  auto f = t.file("sweep_files.xml", R"(<graph seed="2">
+  <node id="n" stage="example.numbers"><param name="count" value="3"/></node>
+  <node id="a" stage="example.scale"><input port="x" from="n.numbers"/></node>
+  <node id="sum" stage="example.sum"><input port="x" from="a.y"/></node>
+  <sweep objective="sum.sum" goal="max"><axis param="a.factor" values="1,2"/></sweep>
+</graph>)");
+  auto p = plan_file(f, {}, full_registry());
+  INFO(p.all());
+  REQUIRE(p.ok);
+  RunOptions opt;
+  opt.out_dir = t / "out";
+  opt.use_cache = false;
+  opt.progress = 0;
+  std::ostringstream log;
+  opt.log = &log;
+  opt.variants = expand_sweep(p.plan);
+  auto res = run_plan(p.plan, opt);
+  INFO(res.error << log.str());
+  REQUIRE(res.ok);
+  // 1 + 2 + 3 = 6, times the factor.
+  CHECK(trim(read_text_file(t / "out/v1/sum.txt")) == "6");
+  CHECK(trim(read_text_file(t / "out/v2/sum.txt")) == "12");
+  CHECK_FALSE(fs::exists(t / "out/sum.txt"));
+}
+
+TEST_CASE("report: a clear error for a folder that is not a finished run", "[run][report]") {
+  TempDir t;
+  fs::create_directories(t / "empty");
+  CHECK_THROWS_WITH(write_report(t / "empty"), Catch::Contains("no manifest.json"));
+  t.file("bad/manifest.json", "{ not json");
+  CHECK_THROWS_WITH(write_report(t / "bad"), Catch::Contains("not valid JSON"));
 }

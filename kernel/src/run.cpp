@@ -934,6 +934,10 @@ std::string RunContext::output_file(const std::string& relative) {
     throw Error("output_file('" + relative + "'): give a path relative to the run folder");
   for (auto& part : rel)
     if (part == "..") throw Error("output_file('" + relative + "'): '..' is not allowed");
+  // A sweep variant's clone ("evaluate@v03") writes under its variant's folder (v03/...),
+  // so the variants' files never collide and each variant's results stay together.
+  const std::string& id = node_id();
+  if (auto at = id.find('@'); at != std::string::npos) rel = fs::path(id.substr(at + 1)) / rel;
   {
     std::lock_guard<std::mutex> lk(r_.files_m);
     if (!r_.claimed_files.insert(rel.lexically_normal().string()).second)
