@@ -36,3 +36,14 @@ ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConf
 ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
 ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp LIBS ${PCL_STAGE_LIBS} embree)
 ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)
+
+# The interactive annotation tool (`ctx3d annotate SCENE` runs it): an executable beside
+# ctx3d, the only target that links PCL's viewer. A function keeps its find_package local.
+function(ctx3d_add_annotate_tool)
+  find_package(PCL 1.13 REQUIRED COMPONENTS common io visualization)
+  add_executable(ctx3d-annotate annotate/annotate_tool.cpp)
+  set_target_properties(ctx3d-annotate PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  target_link_libraries(ctx3d-annotate PRIVATE ctx3d_plugin_common ${PCL_LIBRARIES})
+  add_dependencies(ctx3d ctx3d-annotate)
+endfunction()
+ctx3d_add_annotate_tool()

@@ -50,8 +50,18 @@ add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.x
 set_tests_properties("cli: dot" PROPERTIES PASS_REGULAR_EXPRESSION "digraph")
 add_test(NAME "cli: run example graph" COMMAND ${CLI} run ${CMAKE_SOURCE_DIR}/graphs/example.xml --out ${CMAKE_BINARY_DIR}/test-runs/example --no-cache)
 set_tests_properties("cli: run example graph" PROPERTIES PASS_REGULAR_EXPRESSION "results: ")
+# ctx3d annotate (ctx3d-annotate beside ctx3d): its errors come before any window opens.
+add_test(NAME "cli: annotate without a scene" COMMAND ${CLI} annotate)
+set_tests_properties("cli: annotate without a scene" PROPERTIES PASS_REGULAR_EXPRESSION "which scene\\?")
+add_test(NAME "cli: annotate a missing scene" COMMAND ${CLI} annotate ${CMAKE_BINARY_DIR}/missing.pcd)
+set_tests_properties("cli: annotate a missing scene" PROPERTIES PASS_REGULAR_EXPRESSION "ctx3d annotate: .*missing.pcd' does not exist")
+add_test(NAME "cli: annotate a bad centres file" COMMAND ${CLI} annotate ${CMAKE_SOURCE_DIR}/../shared/data/mosd/test3.pcd
+  --out ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad.centres.txt)
+set_tests_properties("cli: annotate a bad centres file" PROPERTIES
+  PASS_REGULAR_EXPRESSION "bad.centres.txt:3: expected 'x y z class radius'")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
-  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph" PROPERTY LABELS "fast;cli")
+  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph"
+  "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
 add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp)

@@ -131,3 +131,102 @@ TEST_CASE("pcl_viewer opens a synthesized room under Xvfb and its screenshot sho
   CHECK(white < static_cast<std::size_t>(w) * h * 9 / 10);
   fs::copy_file(png, fs::path(CTX3D_BINARY_DIR) / "viewer_screenshot.png", fs::copy_options::overwrite_existing);
 }
+
+// Pixels that differ by more than tol in any channel between two PNGs of the same size.
+std::size_t changed_pixels(const std::string& a, const std::string& b, int tol) {
+  cairo_surface_t* s[2] = {cairo_image_surface_create_from_png(a.c_str()), cairo_image_surface_create_from_png(b.c_str())};
+  std::size_t n = 0;
+  if (cairo_surface_status(s[0]) == CAIRO_STATUS_SUCCESS && cairo_surface_status(s[1]) == CAIRO_STATUS_SUCCESS &&
+      cairo_image_surface_get_width(s[0]) == cairo_image_surface_get_width(s[1]) &&
+      cairo_image_surface_get_height(s[0]) == cairo_image_surface_get_height(s[1])) {
+    int W = cairo_image_surface_get_width(s[0]), H = cairo_image_surface_get_height(s[0]);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        bool diff = false;
+        for (int c = 0; c < 3; ++c) {
+          auto px = [&](int k) {
+            const unsigned char* d = cairo_image_surface_get_data(s[k]) + y * cairo_image_surface_get_stride(s[k]);
+            return (*reinterpret_cast<const uint32_t*>(d + x * 4) >> (8 * c)) & 0xff;
+          };
+          diff |= std::abs(static_cast<int>(px(0)) - static_cast<int>(px(1))) > tol;
+        }
+        n += diff;
+      }
+  }
+  cairo_surface_destroy(s[0]);
+  cairo_surface_destroy(s[1]);
+  return n;
+}
+
+TEST_CASE("ctx3d annotate: shift+click picks on a real scan under Xvfb write the centres scene.annotate reads",
+          "[pictures][viewer]") {
+  REQUIRE(std::system("command -v xvfb-run && command -v xdotool > /dev/null") == 0);
+  TempDir t;
+  const std::string scene = shared_data("mosd/test3.pcd"), centres = t / "test3.centres.txt";
+  const std::string ctx3d_exe = std::string(CTX3D_BINARY_DIR) + "/ctx3d";
+  auto session = [&](const std::string& mode) {
+    std::string cmd = "xvfb-run -a -s '-screen 0 1280x1024x24' " + std::string(CTX3D_SOURCE_DIR) +
+                      "/tests/annotate_session.sh " + ctx3d_exe + " " + scene + " " + centres + " " + t / "shots" + " " +
+                      mode + " > " + t / (mode + ".log") + " 2>&1";
+    int rc = std::system(cmd.c_str());
+    INFO(read_text_file(t / (mode + ".log")));
+    REQUIRE(rc == 0);
+    return read_text_file(t / (mode + ".log"));
+  };
+  auto log = session("session");
+  // Two mug picks, 'n', two bowl picks, 'd' undoes the last: three centres.
+  REQUIRE(fs::exists(centres));
+  std::ifstream in(centres);
+  std::vector<std::array<double, 3>> xyz;
+  std::vector<std::string> cls;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    std::array<double, 3> p;
+    std::string c;
+    double r;
+    REQUIRE(static_cast<bool>(ss >> p[0] >> p[1] >> p[2] >> c >> r));
+    CHECK(r == Approx(0.05));
+    xyz.push_back(p);
+    cls.push_back(c);
+  }
+  INFO(log);
+  REQUIRE(cls == std::vector<std::string>{"mug", "mug", "bowl"});
+  CHECK(log.find("centre 4:") != std::string::npos);  // the fourth pick happened and was undone
+  // Every pick is a point of the scan (the viewer picks points, in the file's frame).
+  auto g = run_graph(t, R"(<graph>
+    <node id="read" stage="scene.read"><param name="path" value=")" + scene + R"("/></node>
+    <node id="ann" stage="scene.annotate"><param name="centres" value=")" + centres + R"("/>
+      <input port="scene" from="read.scenes"/></node></graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto in_scene = g.get<Scene>("read", "scenes");
+  auto out = g.get<Scene>("ann", "scene");
+  REQUIRE(out);
+  for (auto& p : xyz) {
+    double best = 1e9;
+    for (auto& q : *in_scene->cloud)
+      best = std::min(best, std::hypot(q.x - p[0], q.y - p[1], q.z - p[2]));
+    CHECK(best < 1e-4);
+  }
+  // scene.annotate labels the points within 5 cm of them as mug and bowl.
+  REQUIRE(!out->labels_of("mug").empty());
+  REQUIRE(!out->labels_of("bowl").empty());
+  std::size_t mug = 0, bowl = 0;
+  for (auto& q : *out->cloud) {
+    mug += q.label == out->labels_of("mug")[0];
+    bowl += q.label == out->labels_of("bowl")[0];
+  }
+  CHECK(mug > 100);
+  CHECK(bowl > 100);
+  // The screenshot after the picks shows the spheres: a good part of the view changed.
+  std::size_t changed = changed_pixels(t / "shots/before.png", t / "shots/after.png", 40);
+  CHECK(changed > 5000);
+  fs::copy_file(t / "shots/after.png", fs::path(CTX3D_BINARY_DIR) / "annotate_screenshot.png",
+                fs::copy_options::overwrite_existing);
+  // Opening the file again loads the centres and leaves them as they were.
+  auto before = read_text_file(centres);
+  auto again = session("reopen");
+  CHECK(again.find("loaded 3 centres") != std::string::npos);
+  CHECK(read_text_file(centres) == before);
+}

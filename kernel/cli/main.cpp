@@ -1,6 +1,9 @@
 // ctx3d — the command line: run | validate | inspect | plugins | dot | report.
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <unistd.h>
 #include <tuple>
 #include <fstream>
 #include <iostream>
@@ -30,6 +33,7 @@ const char* kUsage =
     "  dot GRAPH        the graph in Graphviz format\n"
     "  report RUN_DIR   one self-contained HTML page of a run: graph, timings, metrics, pictures\n"
     "  synthesize       synthetic scanned rooms with ground truth (runs graphs/synthesize.xml)\n"
+    "  annotate SCENE   pick object centres in a viewer (shift+click); writes scene.annotate's file\n"
     "\n"
     "'ctx3d COMMAND --help' describes each command.\n";
 
@@ -219,7 +223,29 @@ std::string command_line(int argc, char** argv) {
 
 }  // namespace
 
+// `ctx3d X ...` for a command the kernel does not know runs the program ctx3d-X beside this
+// executable (git's scheme), so a tool that needs a viewer links it, not the kernel.
+int run_tool(const std::string& command, int argc, char** argv) {
+  std::error_code ec;
+  auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return -1;
+  auto tool = self.parent_path() / ("ctx3d-" + command);
+  if (!std::filesystem::exists(tool)) return -1;
+  std::vector<char*> args{const_cast<char*>(tool.c_str())};
+  for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+  args.push_back(nullptr);
+  execv(tool.c_str(), args.data());
+  std::cerr << "ctx3d: cannot run " << tool << ": " << std::strerror(errno) << "\n";
+  return 1;
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::strcmp(argv[1], "annotate") == 0) {
+    int rc = run_tool("annotate", argc, argv);
+    if (rc >= 0) return rc;
+    std::cerr << "ctx3d: annotate needs the program ctx3d-annotate beside ctx3d (built with PCL's viewer)\n";
+    return 1;
+  }
   Args a = parse_args(argc, argv);
   if (a.command.empty() || a.command == "help") {
     std::cout << kUsage;

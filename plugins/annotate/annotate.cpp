@@ -11,6 +11,7 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
+#include "../common/centres.hpp"
 
 using namespace ctx3d;
 
@@ -51,7 +52,7 @@ class Annotate : public Stage {
       ctx.output("scene", in);
       return;
     }
-    std::istream& f = *src;
+    auto list = centres::parse(*src, file);
     auto out = std::make_shared<Scene>(*in);
     out->cloud.reset(new Cloud(*in->cloud));
     pcl::KdTreeFLANN<pcl::PointXYZRGBL> tree;
@@ -59,42 +60,19 @@ class Annotate : public Stage {
     uint32_t next = 1;
     for (auto& kv : out->classes) next = std::max(next, kv.first + 1);
     for (auto& p : *out->cloud) next = std::max(next, p.label + 1);
-    std::string line;
-    int lineno = 0, objects = 0;
+    int objects = 0;
     std::size_t labelled = 0;
-    while (std::getline(f, line)) {
-      ++lineno;
-      if (auto h = line.find('#'); h != std::string::npos) line = line.substr(0, h);
-      std::istringstream ss(line);
-      double x, y, z, r = -1;
-      if (!(ss >> x)) continue;
-      // The class is every word between z and the radius ("trash bin" has a space).
-      std::vector<std::string> words;
-      for (std::string w; ss >> w;) words.push_back(w);
-      bool ok = static_cast<bool>(std::istringstream(line) >> x >> y >> z) && words.size() >= 4;
-      std::string cls;
-      if (ok) {
-        try {
-          std::size_t used = 0;
-          r = std::stod(words.back(), &used);
-          ok = used == words.back().size();
-        } catch (...) {
-          ok = false;
-        }
-        for (std::size_t k = 2; k + 1 < words.size(); ++k) cls += (cls.empty() ? "" : " ") + words[k];
-      }
-      if (!ok || r < 0 || cls.empty())
-        throw Error(file + ":" + std::to_string(lineno) + ": expected 'x y z class radius'");
-      if (ctx.get<double>("radius") > 0) r = ctx.get<double>("radius");
-      auto ids = out->labels_of(cls);
+    for (auto& c : list) {
+      double r = ctx.get<double>("radius") > 0 ? ctx.get<double>("radius") : c.radius;
+      auto ids = out->labels_of(c.cls);
       uint32_t id = ids.empty() ? next++ : ids[0];
-      out->classes[id] = cls;
+      out->classes[id] = c.cls;
       std::vector<int> idx;
       std::vector<float> d2;
       pcl::PointXYZRGBL q;
-      q.x = static_cast<float>(x); q.y = static_cast<float>(y); q.z = static_cast<float>(z);
+      q.x = static_cast<float>(c.x); q.y = static_cast<float>(c.y); q.z = static_cast<float>(c.z);
       tree.radiusSearch(q, r, idx, d2);
-      if (idx.empty()) ctx.warn(file + ":" + std::to_string(lineno) + ": no scene point within " + std::to_string(r) + " m of the centre");
+      if (idx.empty()) ctx.warn(file + ":" + std::to_string(c.line) + ": no scene point within " + std::to_string(r) + " m of the centre");
       for (int i : idx) (*out->cloud)[i].label = id;
       labelled += idx.size();
       ++objects;
