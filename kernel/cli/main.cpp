@@ -240,11 +240,14 @@ int run_tool(const std::string& command, int argc, char** argv) {
 }
 
 int main(int argc, char** argv) {
-  if (argc > 1 && std::strcmp(argv[1], "annotate") == 0) {
-    int rc = run_tool("annotate", argc, argv);
+  if (argc > 1 && argv[1][0] != '-' && !kHelp.count(argv[1]) && std::strcmp(argv[1], "help") != 0 &&
+      std::strcmp(argv[1], "version") != 0) {
+    int rc = run_tool(argv[1], argc, argv);
     if (rc >= 0) return rc;
-    std::cerr << "ctx3d: annotate needs the program ctx3d-annotate beside ctx3d (built with PCL's viewer)\n";
-    return 1;
+    if (std::strcmp(argv[1], "annotate") == 0) {
+      std::cerr << "ctx3d: annotate needs the program ctx3d-annotate beside ctx3d (built with PCL's viewer)\n";
+      return 1;
+    }
   }
   Args a = parse_args(argc, argv);
   if (a.command.empty() || a.command == "help") {
@@ -259,6 +262,7 @@ int main(int argc, char** argv) {
   if (h == kHelp.end()) {
     std::vector<std::string> cmds;
     for (auto& kv : kHelp) cmds.push_back(kv.first);
+    cmds.push_back("annotate");
     std::cerr << "ctx3d: unknown command '" << a.command << "'" << did_you_mean(a.command, cmds) << "\n" << kUsage;
     return 2;
   }
