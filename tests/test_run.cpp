@@ -124,6 +124,23 @@ TEST_CASE("two independent slow branches run concurrently with --jobs 2", "[run]
   CHECK(two.log.find("%") != std::string::npos);
 }
 
+TEST_CASE("mapped items share the cores; the last items of a node get the cores the others freed", "[run]") {
+  TempDir t;
+  auto f = t.file("threads.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="5"/></node>
+  <node id="slow" stage="test.slow"><param name="ms" value="100"/><input port="x" from="src.out"/></node>
+</graph>)");
+  for (int jobs : {1, 2}) {
+    auto r = run(f, t, jobs, false, {}, "out" + std::to_string(jobs));
+    REQUIRE(r.res.ok);
+    auto m = node_of(r.manifest, "slow")["metrics"];
+    // Items start in order: s0..s3 find another item still to start and get one core each
+    // (two workers); s4, the last, gets both.
+    for (int k = 0; k < 5; ++k)
+      CHECK(m["s" + std::to_string(k)]["threads"].get<double>() == (jobs == 2 && k == 4 ? 2 : 1));
+  }
+}
+
 TEST_CASE("an exception in a stage stops the run, naming node, stage and scene", "[run]") {
   TempDir t;
   auto f = t.file("fail.xml", R"(<graph>

@@ -247,6 +247,7 @@ struct NodeRun {
   std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
   std::vector<TaskResult> tasks;
   std::atomic<std::size_t> left{0};
+  std::atomic<std::size_t> started{0};  // items that have begun (threads per item)
   std::mutex m;
   std::vector<double> item_progress;
 };
@@ -869,9 +870,13 @@ RunContext::RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult
     : r_(r), node_(node), item_(item), res_(res) {
   key_ = r.runs[node]->keys[item];
   seed_ = mix_seed(mix_seed(r.plan.doc.seed, r.pn(node).decl.id), key_);
-  // Share the cores between the scenes of this node that run at once.
-  std::size_t n = r.runs[node]->keys.size();
-  threads_ = std::max(1, r.jobs / static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(n, r.jobs))));
+  // Share the cores between the scenes of this node that run at once: with n items still
+  // to start (this one included) each gets jobs / min(n, jobs) threads. The last items of
+  // a node get more, so a worker that runs out of scenes does not sit idle while the
+  // others finish theirs (briefly oversubscribed until they do).
+  auto& run = *r.runs[node];
+  std::size_t remaining = run.keys.size() - std::min(run.keys.size(), run.started.fetch_add(1));
+  threads_ = std::max(1, r.jobs / static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(remaining, r.jobs))));
 }
 const std::string& RunContext::node_id() const { return r_.pn(node_).decl.id; }
 DataPtr RunContext::input_data(const std::string& port) const {

@@ -32,7 +32,10 @@ constexpr int kShapeBins = 45, kVpBins = 128;
 // acosf decides exactly as PCL does.
 inline float dot4(float ax, float ay, float az, float bx, float by, float bz) { return (ax * bx + az * bz) + ay * by; }
 
-inline bool pair_features(const float p1[3], const float n1[3], const float p2[3], const float n2[3], float f[4]) {
+// f[1], f[2], f[3] as pcl::computePairFeatures; f[0] = atan2(*y0, *x0) is left to the
+// caller, which bins it (shape_bin_f0) without calling atan2 for most points.
+inline bool pair_features(const float p1[3], const float n1[3], const float p2[3], const float n2[3], float f[4],
+                          float* y0, float* x0) {
   float dx = p2[0] - p1[0], dy = p2[1] - p1[1], dz = p2[2] - p1[2];
   f[3] = std::sqrt(dot4(dx, dy, dz, dx, dy, dz));
   if (f[3] == 0.0f) return false;
@@ -56,28 +59,85 @@ inline bool pair_features(const float p1[3], const float n1[3], const float p2[3
   vx /= vn; vy /= vn; vz /= vn;
   float wx = u[1] * vz - u[2] * vy, wy = u[2] * vx - u[0] * vz, wz = u[0] * vy - u[1] * vx;
   f[1] = dot4(vx, vy, vz, t[0], t[1], t[2]);
-  f[0] = std::atan2(dot4(wx, wy, wz, t[0], t[1], t[2]), dot4(u[0], u[1], u[2], t[0], t[1], t[2]));
+  *y0 = dot4(wx, wy, wz, t[0], t[1], t[2]);
+  *x0 = dot4(u[0], u[1], u[2], t[0], t[1], t[2]);
   return true;
 }
 
-// The 180 shape bins of VFH for one blob (the fourth 45-bin block, the distance
-// component, stays zero: PCL's default size_component = false).
-void shape_histogram(const Cloud& cloud, const pcl::PointCloud<pcl::Normal>& normals, const std::vector<int>& b,
-                     const Eigen::Vector4f& c, const Eigen::Vector4f& nc, float* out) {
-  std::fill(out, out + 4 * kShapeBins, 0.f);
-  const float incr = 100.0f / static_cast<float>(b.size() - 1);
-  const float d_pi = 1.0f / (2.0f * static_cast<float>(M_PI));
-  const float p1[3] = {c[0], c[1], c[2]}, n1[3] = {nc[0], nc[1], nc[2]};
-  float f[4];
-  for (int i : b) {
-    const float p2[3] = {cloud[i].x, cloud[i].y, cloud[i].z};
-    const float n2[3] = {normals[i].normal_x, normals[i].normal_y, normals[i].normal_z};
-    if (!pair_features(p1, n1, p2, n2, f)) continue;
-    for (int k = 0; k < 3; ++k) {
-      int raw = static_cast<int>(std::floor(kShapeBins * ((f[k] + M_PI) * d_pi)));
-      out[k * kShapeBins + std::max(std::min(raw, kShapeBins - 1), 0)] += incr;
+// PCL's shape bin of a feature value f: floor(45 (f + pi) d_pi), in double, clamped.
+inline int shape_bin(double f, double d_pi) {
+  int raw = static_cast<int>(std::floor(kShapeBins * ((f + M_PI) * d_pi)));
+  return std::max(std::min(raw, kShapeBins - 1), 0);
+}
+
+// atan2 in double to within 1e-7 rad: octant reduction and an odd polynomial of degree 15
+// for atan on [0, 1] (fitted for ctx3d, max error 3.8e-8 there, checked on 1e7 points).
+inline double atan2_close(double y, double x) {
+  double ax = std::fabs(x), ay = std::fabs(y);
+  double mn = std::min(ax, ay), mx = std::max(ax, ay);
+  double a = mn / mx, s = a * a;
+  double r = (((((((-0.0040545670071650093 * s + 0.021862957571515521) * s - 0.05591232719782574) * s +
+                  0.096421974482630721) * s - 0.13908629647741594) * s + 0.1994656568665247) * s -
+               0.33329860789833332) * s + 0.99999933558101894) * a;
+  if (ay > ax) r = M_PI_2 - r;
+  if (x < 0) r = M_PI - r;
+  return y < 0 ? -r : r;
+}
+
+// The bin of f[0] = atan2f(y, x), exactly as PCL bins it. Bin edges are 2 pi / 45 apart
+// (the first and last at -pi and pi); where the close value is more than kEdge (1e-5 rad,
+// over 30x the worst error of atan2_close plus atan2f's own) from every edge, it lies in
+// the same bin as atan2f's value. Nearer an edge, or for zero or non-finite input, atan2f
+// decides, as in PCL.
+constexpr double kEdge = 1e-5;
+inline int shape_bin_f0(float y, float x, double d_pi, std::size_t& exact_calls) {
+  if (std::fabs(x) + std::fabs(y) > 0) {  // false for zero and NaN
+    double a = atan2_close(y, x);
+    double t = kShapeBins * ((a + M_PI) * d_pi);
+    double edge_dist = std::fabs(t - std::nearbyint(t)) * (2 * M_PI / kShapeBins);
+    if (edge_dist > kEdge) return std::max(std::min(static_cast<int>(std::floor(t)), kShapeBins - 1), 0);
+  }
+  ++exact_calls;
+  return shape_bin(std::atan2(y, x), d_pi);
+}
+
+// The blob's points and normals, gathered once in the blob's order (structure of arrays).
+struct BlobPoints {
+  std::vector<float> px, py, pz, nx, ny, nz;
+  void gather(const Cloud& cloud, const pcl::PointCloud<pcl::Normal>& normals, const std::vector<int>& b) {
+    const std::size_t n = b.size();
+    for (auto* v : {&px, &py, &pz, &nx, &ny, &nz}) v->resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& p = cloud[b[i]];
+      const auto& q = normals[b[i]];
+      px[i] = p.x; py[i] = p.y; pz[i] = p.z;
+      nx[i] = q.normal_x; ny[i] = q.normal_y; nz[i] = q.normal_z;
     }
   }
+};
+
+// The 180 shape bins of VFH for one blob (the fourth 45-bin block, the distance
+// component, stays zero: PCL's default size_component = false). Every point adds the
+// same increment, so a bin's value depends only on its count: counted in integers, then
+// looked up in `sums` (the float value after k additions, as PCL accumulates it).
+void shape_histogram(const BlobPoints& bp, const Eigen::Vector4f& c, const Eigen::Vector4f& nc,
+                     const std::vector<float>& sums, float* out, std::size_t& exact_calls) {
+  const float d_pi_f = 1.0f / (2.0f * static_cast<float>(M_PI));
+  const double d_pi = d_pi_f;
+  const float p1[3] = {c[0], c[1], c[2]}, n1[3] = {nc[0], nc[1], nc[2]};
+  uint32_t counts[3 * kShapeBins] = {};
+  float f[4], y0, x0;
+  const std::size_t n = bp.px.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const float p2[3] = {bp.px[i], bp.py[i], bp.pz[i]};
+    const float n2[3] = {bp.nx[i], bp.ny[i], bp.nz[i]};
+    if (!pair_features(p1, n1, p2, n2, f, &y0, &x0)) continue;
+    ++counts[shape_bin_f0(y0, x0, d_pi, exact_calls)];
+    ++counts[kShapeBins + shape_bin(f[1], d_pi)];
+    ++counts[2 * kShapeBins + shape_bin(f[2], d_pi)];
+  }
+  for (int k = 0; k < 3 * kShapeBins; ++k) out[k] = sums[counts[k]];
+  std::fill(out + 3 * kShapeBins, out + 4 * kShapeBins, 0.f);
 }
 
 // PCL adds the same increment to a bin once per point, in float. The value after k
@@ -152,7 +212,8 @@ class ContextVfh : public Stage {
     struct Q {
       std::vector<int> blob, ops;
       context::Counters c;
-      std::size_t first = 0;  // first sample row
+      std::size_t first = 0;        // first sample row
+      std::size_t exact_atan2 = 0;  // shape points near a bin edge of f0 (atan2f decided)
     };
     std::vector<Q> qs(nq);
     parallel_for(ctx, nq, [&](std::size_t k) {
@@ -190,16 +251,16 @@ class ContextVfh : public Stage {
       Eigen::Vector4f nc = Eigen::Vector4f::Zero();
       for (int i : b) nc.noalias() += normals[i].getNormalVector4fMap();
       nc /= static_cast<float>(b.size());
-      float shape[4 * kShapeBins];
-      if (L.shape) shape_histogram(cloud, normals, b, c, nc, shape);
       const std::size_t n = b.size();
-      std::vector<float> nx(n), ny(n), nz(n);
+      BlobPoints bp;  // one gather of the blob for both parts
+      bp.gather(cloud, normals, b);
+      float shape[4 * kShapeBins];
+      if (L.shape)
+        shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), shape, q.exact_atan2);
+      const auto& nx = bp.nx;
+      const auto& ny = bp.ny;
+      const auto& nz = bp.nz;
       std::vector<int> bins(n);
-      for (std::size_t i = 0; i < n; ++i) {
-        nx[i] = normals[b[i]].normal_x;
-        ny[i] = normals[b[i]].normal_y;
-        nz[i] = normals[b[i]].normal_z;
-      }
       const auto sums = repeated_sums(static_cast<float>(100.0 / static_cast<double>(n)), n);
       for (std::size_t s = 0; s < q.ops.size(); ++s) {
         const std::size_t row = q.first + s;
@@ -227,7 +288,12 @@ class ContextVfh : public Stage {
       std::vector<int>().swap(q.blob);
     });
     context::Counters total;
-    for (auto& q : qs) total.add(q.c);
+    std::size_t exact_atan2 = 0;
+    for (auto& q : qs) {
+      total.add(q.c);
+      exact_atan2 += q.exact_atan2;
+    }
+    ctx.metric("shape_points_binned_by_atan2f", static_cast<double>(exact_atan2));
     total.report(ctx);
     ctx.metric("samples", static_cast<double>(rows));
     ctx.output("samples", out);

@@ -4,6 +4,7 @@
 // and 2 threads, as ratios in this run. Upstream nodes come from a cache; only svm.predict
 // is timed (the node's wall time: its items run in parallel). Also reports the training time of that model.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 #include "../helpers.hpp"
@@ -43,8 +44,11 @@ int main(int argc, char** argv) {
     Overrides ov;
     ov.vars["max_train_samples"] = train_samples;
     ov.params.emplace_back("predict.method", method);
-    static int counter = 0;  // a fresh cache key for predict in every timed run
-    ov.params.emplace_back("predict.object_class", "bench" + std::to_string(counter++));
+    // A fresh cache key for predict in every timed run, also across runs of this bench on
+    // the same cache (else a later run would time a cache hit).
+    static int counter = 0;
+    static const auto nonce = std::to_string(std::chrono::system_clock::now().time_since_epoch().count());
+    ov.params.emplace_back("predict.object_class", "bench" + nonce + "_" + std::to_string(counter++));
     auto p = plan_file(graph, ov, stage_registry());
     if (!p.ok) throw std::runtime_error(p.all());
     TempDir t;
@@ -72,16 +76,30 @@ int main(int argc, char** argv) {
                 train["metrics"]["_"]["support_vectors"].dump().c_str(), train["metrics"]["_"]["train_s"].get<double>(),
                 train["peak_rss_mb"].get<double>());
     std::printf("%-8s %12s %12s %9s   (%0.f test samples)\n", "threads", "fast smp/s", "libsvm smp/s", "ratio", total);
-    double f1 = 0, l1 = 0;
-    for (int jobs : {1, 2}) {
-      std::vector<double> fs;
-      for (int rep = 0; rep < 3; ++rep) fs.push_back(total / node_of(run("fast", jobs, n), "predict")["wall_s"].get<double>());
-      std::sort(fs.begin(), fs.end());
-      double ls = total / node_of(run("libsvm", jobs, n), "predict")["wall_s"].get<double>();
-      if (jobs == 1) { f1 = fs[1]; l1 = ls; }
-      std::printf("%-8d %12.0f %12.0f %8.1fx\n", jobs, fs[1], ls, fs[1] / ls);
-      if (jobs == 2) std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread)\n", "", fs[1] / f1, ls / l1);
+    // The VM's speed drifts between minutes (other tenants): 1- and 2-thread runs of the
+    // fast path alternate, five rounds, and the second-thread gain is the median of the
+    // rounds' ratios; LIBSVM (minutes per run) runs once per thread count, between them.
+    std::vector<double> f[3], gain;
+    double ls[3] = {0, 0, 0};
+    for (int round = 0; round < 5; ++round) {
+      for (int jobs : {1, 2}) f[jobs].push_back(total / node_of(run("fast", jobs, n), "predict")["wall_s"].get<double>());
+      gain.push_back(f[2].back() / f[1].back());
+      if (round == 1)
+        for (int jobs : {1, 2}) ls[jobs] = total / node_of(run("libsvm", jobs, n), "predict")["wall_s"].get<double>();
     }
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    for (int jobs : {1, 2}) {
+      auto sorted = f[jobs];
+      std::sort(sorted.begin(), sorted.end());
+      std::printf("%-8d %12.0f %12.0f %8.1fx   (fast runs %.0f..%.0f)\n", jobs, median(f[jobs]), ls[jobs],
+                  median(f[jobs]) / ls[jobs], sorted.front(), sorted.back());
+    }
+    std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread; fast: median of 5 alternating pairs, %.2f..%.2f)\n", "",
+                median(gain), ls[2] / ls[1], *std::min_element(gain.begin(), gain.end()),
+                *std::max_element(gain.begin(), gain.end()));
   }
   return 0;
 }

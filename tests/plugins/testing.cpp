@@ -89,6 +89,7 @@ class Slow : public Stage {
       std::this_thread::sleep_for(std::chrono::milliseconds(ms / 10));
       ctx.progress(k + 1, 10);
     }
+    ctx.metric("threads", ctx.threads());  // what the kernel gave this item
     ctx.output("y", ctx.input_data("x"));
   }
 };
