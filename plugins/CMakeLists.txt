@@ -24,7 +24,10 @@ ctx3d_add_plugin(keypoints SOURCES keypoints/keypoints.cpp LIBS ${PCL_STAGE_LIBS
 ctx3d_add_plugin(candidates SOURCES candidates/candidates.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(annotate SOURCES annotate/annotate.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(writers SOURCES writers/writers.cpp LIBS ${PCL_STAGE_LIBS})
-ctx3d_add_plugin(context_vfh SOURCES context_vfh/context_vfh.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(context_vfh SOURCES context_vfh/context_vfh.cpp context_vfh/shape_avx2.cpp LIBS ${PCL_STAGE_LIBS})
+# AVX2 without FMA (a fused multiply-add would round differently from PCL's baseline build);
+# raw float arrays only, called after a run-time CPU check (context_vfh/shape_avx2.hpp).
+set_source_files_properties(context_vfh/shape_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
 ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
 ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)

@@ -87,6 +87,25 @@ TEST_CASE("context_vfh equals pcl::VFHEstimation bin for bin on real scans", "[f
   }
 }
 
+TEST_CASE("context_vfh: the AVX2 shape bins equal the baseline code's, bit for bit", "[features][data]") {
+  for (std::string scene : {"mosd/test1.pcd", "mosd/learn33.pcd"}) {
+    TempDir t;
+    Overrides ov;
+    ov.params.emplace_back("ref.simd", "false");
+    auto g = run_graph(t, features_graph(shared_data(scene), "features.context_vfh", 0.06), ov);
+    INFO(scene << ": " << g.res.error << g.log);
+    REQUIRE(g.res.ok);
+    auto simd = g.get<Samples>("fast", "samples");
+    auto base = g.get<Samples>("ref", "samples");
+    auto a = compare(*simd, *base);
+    CHECK(a.exact == a.values);
+    // The points the vector code hands back near a bin edge of f0 were binned by atan2f.
+    auto m = read_json(g.res.out_dir + "/manifest.json");
+    auto fast_metrics = node_of(m, "fast")["metrics"].begin().value();
+    CHECK(fast_metrics["shape_points_binned_by_atan2f"].get<double>() > 0);
+  }
+}
+
 TEST_CASE("context_vfh: blocks can be switched off, and the offset block added", "[features][data]") {
   TempDir t;
   auto g = run_graph(t, features_graph(shared_data("mosd/test2.pcd"), "features.context_vfh_pcl", 0.08,

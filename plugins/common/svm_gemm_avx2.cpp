@@ -5,6 +5,7 @@
 // built for baseline x86-64 (docs/architecture.md, "Build flags").
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstddef>
 
 #include "svm_gemm.hpp"
@@ -38,11 +39,12 @@ void block(const float* x, const float* s, std::size_t dp, std::size_t m, float*
     for (int q = 0; q < Q; ++q) g[r * m + q] = hsum(acc[r][q]);
 }
 
+// R rows of x against mj rows of s; g has row stride ldg.
 template <int R>
-void rows(const float* x, const float* s, std::size_t m, std::size_t dp, float* g) {
+void rows(const float* x, const float* s, std::size_t mj, std::size_t dp, std::size_t ldg, float* g) {
   std::size_t j = 0;
-  for (; j + 4 <= m; j += 4) block<R, 4>(x, s + j * dp, dp, m, g + j);
-  for (; j < m; ++j) block<R, 1>(x, s + j * dp, dp, m, g + j);
+  for (; j + 4 <= mj; j += 4) block<R, 4>(x, s + j * dp, dp, ldg, g + j);
+  for (; j < mj; ++j) block<R, 1>(x, s + j * dp, dp, ldg, g + j);
 }
 }  // namespace
 
@@ -50,9 +52,15 @@ void rows(const float* x, const float* s, std::size_t m, std::size_t dp, float* 
 // g: n x m, row-major. 3 x 4 register blocks (12 accumulators, 3 + 1 operands: the 16
 // ymm registers), 8 lanes along the feature axis.
 void gemm_xst_avx2(const float* x, std::size_t n, const float* s, std::size_t m, std::size_t dp, float* g) {
-  std::size_t i = 0;
-  for (; i + 3 <= n; i += 3) rows<3>(x + i * dp, s, m, dp, g + i * m);
-  for (; i < n; ++i) rows<1>(x + i * dp, s, m, dp, g + i * m);
+  // Panels of support vectors small enough to stay in L2 while every row of x passes over
+  // them: s is then read from L3 once per call instead of once per 3 rows.
+  const std::size_t panel = std::max<std::size_t>(4, (96 * 1024 / (dp * sizeof(float))) / 4 * 4);
+  for (std::size_t j0 = 0; j0 < m; j0 += panel) {
+    std::size_t mj = std::min(panel, m - j0);
+    std::size_t i = 0;
+    for (; i + 3 <= n; i += 3) rows<3>(x + i * dp, s + j0 * dp, mj, dp, m, g + i * m + j0);
+    for (; i < n; ++i) rows<1>(x + i * dp, s + j0 * dp, mj, dp, m, g + i * m + j0);
+  }
 }
 
 }  // namespace ctx3d::svm

@@ -16,6 +16,7 @@
 #include <pcl/features/pfh_tools.h>
 
 #include "../common/context.hpp"
+#include "shape_avx2.hpp"
 #include "../common/parallel.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -120,22 +121,42 @@ struct BlobPoints {
 // component, stays zero: PCL's default size_component = false). Every point adds the
 // same increment, so a bin's value depends only on its count: counted in integers, then
 // looked up in `sums` (the float value after k additions, as PCL accumulates it).
+// With simd, shape_avx2.cpp bins 8 points at a time and hands back the few it cannot
+// decide exactly (kScalar), which the scalar code below bins; the result is the same.
 void shape_histogram(const BlobPoints& bp, const Eigen::Vector4f& c, const Eigen::Vector4f& nc,
-                     const std::vector<float>& sums, float* out, std::size_t& exact_calls) {
+                     const std::vector<float>& sums, bool simd, float* out, std::size_t& exact_calls) {
   const float d_pi_f = 1.0f / (2.0f * static_cast<float>(M_PI));
   const double d_pi = d_pi_f;
   const float p1[3] = {c[0], c[1], c[2]}, n1[3] = {nc[0], nc[1], nc[2]};
   uint32_t counts[3 * kShapeBins] = {};
-  float f[4], y0, x0;
   const std::size_t n = bp.px.size();
-  for (std::size_t i = 0; i < n; ++i) {
+  auto scalar = [&](std::size_t i) {
+    float f[4], y0, x0;
     const float p2[3] = {bp.px[i], bp.py[i], bp.pz[i]};
     const float n2[3] = {bp.nx[i], bp.ny[i], bp.nz[i]};
-    if (!pair_features(p1, n1, p2, n2, f, &y0, &x0)) continue;
+    if (!pair_features(p1, n1, p2, n2, f, &y0, &x0)) return;
     ++counts[shape_bin_f0(y0, x0, d_pi, exact_calls)];
     ++counts[kShapeBins + shape_bin(f[1], d_pi)];
     ++counts[2 * kShapeBins + shape_bin(f[2], d_pi)];
+  };
+  std::size_t done = 0;
+  if (simd && n >= 8) {
+    thread_local std::vector<int32_t> b;
+    b.resize(3 * n);
+    done = vfh::shape_bins_avx2(bp.px.data(), bp.py.data(), bp.pz.data(), bp.nx.data(), bp.ny.data(), bp.nz.data(), n,
+                                p1, n1, d_pi, kEdge, b.data(), b.data() + n, b.data() + 2 * n);
+    for (std::size_t i = 0; i < done; ++i) {
+      const int32_t b0 = b[i];
+      if (b0 >= 0) {
+        ++counts[b0];
+        ++counts[kShapeBins + b[n + i]];
+        ++counts[2 * kShapeBins + b[2 * n + i]];
+      } else if (b0 == vfh::kScalar) {
+        scalar(i);
+      }
+    }
   }
+  for (std::size_t i = done; i < n; ++i) scalar(i);
   for (int k = 0; k < 3 * kShapeBins; ++k) out[k] = sums[counts[k]];
   std::fill(out + 3 * kShapeBins, out + 4 * kShapeBins, 0.f);
 }
@@ -197,6 +218,7 @@ class ContextVfh : public Stage {
                 "Context features [h, theta, VFH_308(blob, viewpoint = OPoint)] for every QPoint and every candidate "
                 "OPoint within S; exactly pcl::VFHEstimation's values, with the shape part computed once per blob.");
     context::declare(s);
+    s.param(Param::Bool("simd", true).describe("AVX2 for the shape bins where the CPU has it (false: baseline code; the samples are identical)"));
     return s;
   }
 
@@ -208,6 +230,7 @@ class ContextVfh : public Stage {
     const Cloud& cloud = *in.scene->cloud;
     const auto& normals = *in.normals->normals;
     const std::size_t nq = in.keypoints->index.size();
+    const bool simd = ctx.get<bool>("simd") && vfh::have_avx2();
     // Pass 1: blobs and OPoints of every QPoint, so samples can be written in place.
     struct Q {
       std::vector<int> blob, ops;
@@ -256,7 +279,7 @@ class ContextVfh : public Stage {
       bp.gather(cloud, normals, b);
       float shape[4 * kShapeBins];
       if (L.shape)
-        shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), shape, q.exact_atan2);
+        shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), simd, shape, q.exact_atan2);
       const auto& nx = bp.nx;
       const auto& ny = bp.ny;
       const auto& nz = bp.nz;

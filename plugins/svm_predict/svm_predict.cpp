@@ -58,8 +58,12 @@ class Predict : public Stage {
     if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
     parallel_for(ctx, blocks, [&](std::size_t b) {
       std::size_t r0 = b * block, nb = std::min(block, n - r0);
-      std::vector<double> X(nb * dim), dec(nb);
-      std::vector<float> Xf(fast ? nb * dim : 0);
+      // Per-thread buffers, reused block after block (no allocation in the loop).
+      thread_local std::vector<double> X, dec;
+      thread_local std::vector<float> Xf;
+      X.resize(nb * dim);
+      dec.resize(nb);
+      Xf.resize(fast ? nb * dim : 0);
       std::size_t nonfinite = 0;
       for (std::size_t r = 0; r < nb; ++r) {
         const float* x = s->row(r0 + r);
