@@ -320,6 +320,12 @@ void FastPredictor::decision_values(const float* x, std::size_t n, double* out) 
       for (Eigen::Index r = 0; r < nb; ++r) std::copy(x + (r0 + r) * dim, x + (r0 + r + 1) * dim, Xp.data() + r * impl_->dp);
       G.resize(nb, nsv);
       gemm_xst_avx2(Xp.data(), static_cast<std::size_t>(nb), impl_->Sp.data(), m.nsv(), impl_->dp, G.data());
+      xx = X.rowwise().squaredNorm();
+      d.resize(nb);
+      rbf_sum_avx2(G.data(), static_cast<std::size_t>(nb), m.nsv(), xx.data(), impl_->ss.data(), impl_->coef.data(),
+                   impl_->gamma, d.data());
+      for (Eigen::Index r = 0; r < nb; ++r) out[r0 + r] = static_cast<double>(d[r]) - m.rho;
+      continue;
     } else {
       G.noalias() = X * impl_->S.transpose();
     }

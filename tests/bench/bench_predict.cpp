@@ -63,7 +63,11 @@ int main(int argc, char** argv) {
     if (!res.ok) throw std::runtime_error(res.error);
     return read_json(res.out_dir + "/manifest.json");
   };
-  for (std::string n : {"6000", "7500"}) {
+  // Training-set sizes from the command line (default: the thesis-sized 7500).
+  std::vector<std::string> sizes;
+  for (int a = 2; a < argc; ++a) sizes.push_back(argv[a]);
+  if (sizes.empty()) sizes = {"7500"};
+  for (const auto& n : sizes) {
     // Warm the cache (features, model), then time predict only.
     auto warm = run("fast", 2, n);
     auto train = node_of(warm, "train");
@@ -75,31 +79,40 @@ int main(int argc, char** argv) {
     std::printf("\ntraining set %s samples x 310 features: %s support vectors, train %.1f s, peak RSS %.0f MiB\n", n.c_str(),
                 train["metrics"]["_"]["support_vectors"].dump().c_str(), train["metrics"]["_"]["train_s"].get<double>(),
                 train["peak_rss_mb"].get<double>());
-    std::printf("%-8s %12s %12s %9s   (%0.f test samples)\n", "threads", "fast smp/s", "libsvm smp/s", "ratio", total);
-    // The VM's speed drifts between minutes (other tenants): 1- and 2-thread runs of the
-    // fast path alternate, five rounds, and the second-thread gain is the median of the
-    // rounds' ratios; LIBSVM (minutes per run) runs once per thread count, between them.
-    std::vector<double> f[3], gain;
-    double ls[3] = {0, 0, 0};
-    for (int round = 0; round < 5; ++round) {
-      for (int jobs : {1, 2}) f[jobs].push_back(total / node_of(run("fast", jobs, n), "predict")["wall_s"].get<double>());
-      gain.push_back(f[2].back() / f[1].back());
-      if (round == 1)
-        for (int jobs : {1, 2}) ls[jobs] = total / node_of(run("libsvm", jobs, n), "predict")["wall_s"].get<double>();
-    }
+    std::printf("%-8s %12s %12s %9s   (%0.f test samples; medians of 3 rounds)\n", "threads", "fast smp/s", "libsvm smp/s",
+                "ratio", total);
+    // This VM's speed drifts from minute to minute (other tenants), so every figure is a
+    // ratio of runs made next to each other: in each of 3 rounds, for 1 then 2 threads,
+    // fast, LIBSVM, fast again (the two fast runs averaged around the LIBSVM one). The
+    // reported ratios are the medians over the rounds.
+    auto speed = [&](const std::string& method, int jobs) {
+      return total / node_of(run(method, jobs, n), "predict")["wall_s"].get<double>();
+    };
     auto median = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
       return v[v.size() / 2];
     };
-    for (int jobs : {1, 2}) {
-      auto sorted = f[jobs];
-      std::sort(sorted.begin(), sorted.end());
-      std::printf("%-8d %12.0f %12.0f %8.1fx   (fast runs %.0f..%.0f)\n", jobs, median(f[jobs]), ls[jobs],
-                  median(f[jobs]) / ls[jobs], sorted.front(), sorted.back());
+    std::vector<double> fast[3], lib[3], ratio[3], gain_fast, gain_lib;
+    for (int round = 0; round < 3; ++round) {
+      for (int jobs : {1, 2}) {
+        double a = speed("fast", jobs), l = speed("libsvm", jobs), b = speed("fast", jobs);
+        fast[jobs].push_back((a + b) / 2);
+        lib[jobs].push_back(l);
+        ratio[jobs].push_back((a + b) / 2 / l);
+      }
+      gain_fast.push_back(fast[2].back() / fast[1].back());
+      gain_lib.push_back(lib[2].back() / lib[1].back());
     }
-    std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread; fast: median of 5 alternating pairs, %.2f..%.2f)\n", "",
-                median(gain), ls[2] / ls[1], *std::min_element(gain.begin(), gain.end()),
-                *std::max_element(gain.begin(), gain.end()));
+    for (int jobs : {1, 2}) {
+      auto r = ratio[jobs];
+      std::sort(r.begin(), r.end());
+      std::printf("%-8d %12.0f %12.0f %8.1fx   (rounds %.1f..%.1f)\n", jobs, median(fast[jobs]), median(lib[jobs]),
+                  median(ratio[jobs]), r.front(), r.back());
+    }
+    auto g = gain_fast;
+    std::sort(g.begin(), g.end());
+    std::printf("%-8s %11.2fx %11.2fx  (2 threads / 1 thread; fast rounds %.2f..%.2f)\n", "", median(gain_fast),
+                median(gain_lib), g.front(), g.back());
   }
   return 0;
 }
