@@ -5,26 +5,14 @@
 #          'd' (undo the last), screenshot (after.png), 'q'.
 # reopen:  open and quit at once (the tool must load CENTRES and leave it as it was).
 set -euo pipefail
+source "$(dirname "$(readlink -f "$0")")/../scripts/vtk_window.sh"
 ctx3d=$1 scene=$2 centres=$3 out=$(readlink -f "$4") mode=${5:-session}
 mkdir -p "$out"
 cd "$out"
 "$ctx3d" annotate "$scene" --out "$centres" --classes mug,bowl --radius 0.05 > tool.log 2>&1 &
 pid=$!
-wid=""
-for _ in $(seq 1 60); do
-  wid=$(xdotool search --class vtk 2>/dev/null | tail -1 || true)
-  [ -n "$wid" ] && break
-  sleep 0.5
-done
-[ -n "$wid" ] || { echo "no viewer window" >&2; cat tool.log >&2; kill "$pid" 2>/dev/null; exit 1; }
-sleep 3  # let it draw
-shot() {  # PCL's viewer saves screenshot-<time>.png on 'j'
-  rm -f screenshot-*.png
-  xdotool key --window "$wid" j
-  for _ in $(seq 1 20); do ls screenshot-*.png > /dev/null 2>&1 && break; sleep 0.5; done
-  mv screenshot-*.png "$1"
-  rm -f screenshot-*.cam
-}
+wid=$(wait_for_vtk_window "$pid" tool.log)
+shot() { take_screenshot "$wid" "$1"; }
 pick() {
   xdotool mousemove --window "$wid" "$1" "$2"
   xdotool keydown shift click 1 keyup shift
