@@ -59,17 +59,6 @@ std::string json_cell(const json& v) {
   return esc(v.dump());
 }
 
-std::vector<std::string> csv_cells(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool q = false;
-  for (char c : line) {
-    if (c == '"') q = !q;
-    else if (c == ',' && !q) out.emplace_back();
-    else if (c != '\r') out.back() += c;
-  }
-  return out;
-}
-
 // A CSV file as a sortable table; rows marked "best" are highlighted.
 std::string csv_table(const std::string& path, std::size_t max_rows) {
   std::ifstream in(path);
@@ -79,7 +68,7 @@ std::string csv_table(const std::string& path, std::size_t max_rows) {
   int best_col = -1;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
-    auto cells = csv_cells(line);
+    auto cells = split_csv_line(line);
     if (header) {
       html += "<thead><tr>";
       for (std::size_t k = 0; k < cells.size(); ++k) {

@@ -8,17 +8,13 @@
 #include <vector>
 
 #include "ctx3d/data.hpp"
+#include "ctx3d/kernel/util.hpp"
 
 namespace ctx3d::csv {
 
+// The kernel's CSV split, each cell trimmed of blanks.
 inline std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool quoted = false;
-  for (char c : line) {
-    if (c == '"') quoted = !quoted;
-    else if (c == ',' && !quoted) out.emplace_back();
-    else if (c != '\r') out.back() += c;
-  }
+  auto out = split_csv_line(line);
   for (auto& s : out) {
     auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
     s = b == std::string::npos ? "" : s.substr(b, e - b + 1);

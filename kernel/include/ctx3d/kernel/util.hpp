@@ -49,5 +49,7 @@ CTX3D_API std::mutex& named_mutex(const std::string& name);
 CTX3D_API std::string join(const std::vector<std::string>& v, const std::string& sep);
 CTX3D_API std::vector<std::string> split(const std::string& s, char sep);
 CTX3D_API std::string trim(const std::string& s);
+// One CSV line's cells: commas inside "..." do not split, quotes and '\r' are dropped.
+CTX3D_API std::vector<std::string> split_csv_line(const std::string& line);
 
 }  // namespace ctx3d
