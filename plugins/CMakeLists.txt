@@ -32,13 +32,18 @@ ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIB
 ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
 ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)
 ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_common)
-ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp LIBS nlohmann_json::nlohmann_json)
+ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp evaluate/competitors.cpp LIBS nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 ctx3d_add_plugin(place_kb SOURCES place_kb/place_kb.cpp)
 ctx3d_add_plugin(place_score SOURCES place_score/place_score.cpp LIBS nlohmann_json::nlohmann_json)
 ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConfig::CAIRO)
 ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
 ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp LIBS ${PCL_STAGE_LIBS} embree)
 ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)
+foreach(p remove_objects geometry proposals)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${p}/${p}.cpp)
+    ctx3d_add_plugin(${p} SOURCES ${p}/${p}.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
+  endif()
+endforeach()
 
 # The interactive annotation tool (`ctx3d annotate SCENE` runs it): an executable beside
 # ctx3d, the only target that links PCL's viewer. A function keeps its find_package local.

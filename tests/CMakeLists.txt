@@ -6,6 +6,8 @@ set(TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/plugins)
 foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint)
   ctx3d_add_plugin(test_${p} SOURCES plugins/${p}.cpp OUTPUT_DIR ${TEST_PLUGIN_DIR}/${p})
 endforeach()
+# Worlds whose answer is known, for evaluate.context's competitor tests.
+ctx3d_add_plugin(test_evaluation SOURCES plugins/evaluation.cpp OUTPUT_DIR ${TEST_PLUGIN_DIR}/evaluation)
 add_library(ctx3d_test_bad_nomanifest MODULE plugins/bad_nomanifest.cpp)
 set_target_properties(ctx3d_test_bad_nomanifest PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${TEST_PLUGIN_DIR}/bad_nomanifest)
 
@@ -63,12 +65,26 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
   "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph"
   "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 
+# One executable per area added in the evidence work (removal, geometry, search), each
+# with the stage tests' set-up.
+foreach(area remove geometry proposals)
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
+    continue()
+  endif()
+  add_executable(${area}_tests main.cpp test_${area}.cpp)
+  target_link_libraries(${area}_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
+  target_compile_definitions(${area}_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+  add_dependencies(${area}_tests ctx3d ctx3d_test_testing)
+  catch_discover_tests(${area}_tests TEST_PREFIX "${area}: " PROPERTIES LABELS "stages")
+endforeach()
+
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
 add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp)
 target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
-add_dependencies(learning_tests ctx3d ctx3d_test_testing)
+add_dependencies(learning_tests ctx3d ctx3d_test_testing ctx3d_test_evaluation)
 catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "learning")
 
 # Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
@@ -85,3 +101,15 @@ add_executable(bench_predict bench/bench_predict.cpp)
 target_link_libraries(bench_predict PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_predict PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_predict ctx3d)
+
+# ---- scripts/compare_results.py: scripts/results.sh's check against docs/results.json ----
+# On two tiny hand-made tables (identical: exit 0; one value changed: exit 1 naming it)
+# and a hand-made run folder; standard-library Python only.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME "results: identical tables compare equal"
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/compare_results.py compare
+      ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json)
+  add_test(NAME "results: compare_results.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_compare_results.py)
+  set_tests_properties("results: identical tables compare equal" "results: compare_results.py" PROPERTIES LABELS "fast;scripts")
+endif()

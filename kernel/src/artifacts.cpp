@@ -39,11 +39,29 @@ struct PackedPoint {
   float x, y, z;
   uint32_t rgba, label;
 };
+std::vector<PackedPoint> pack(const Cloud& c) {
+  std::vector<PackedPoint> pts(c.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const auto& p = c[k];
+    pts[k] = {p.x, p.y, p.z, p.rgba, p.label};
+  }
+  return pts;
+}
+void unpack(const std::vector<PackedPoint>& pts, Cloud& c) {
+  c.resize(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    auto& p = c[k];
+    p.x = pts[k].x; p.y = pts[k].y; p.z = pts[k].z;
+    p.rgba = pts[k].rgba;
+    p.label = pts[k].label;
+  }
+  c.is_dense = false;
+}
 }  // namespace
 
 // ---- Scene ---------------------------------------------------------------------------
 void Scene::save(std::ostream& o) const {
-  put_tag(o, kType, 1);
+  put_tag(o, kType, 2);
   put_str(o, id);
   put_str(o, source);
   put_str(o, room_type);
@@ -54,15 +72,13 @@ void Scene::save(std::ostream& o) const {
   put_map(o, info);
   put<uint32_t>(o, cloud->width);
   put<uint32_t>(o, cloud->height);
-  std::vector<PackedPoint> pts(cloud->size());
-  for (std::size_t k = 0; k < pts.size(); ++k) {
-    const auto& p = (*cloud)[k];
-    pts[k] = {p.x, p.y, p.z, p.rgba, p.label};
-  }
-  put_vec(o, pts);
+  put_vec(o, pack(*cloud));
+  put_vec(o, instance);
+  put_vec(o, pack(*removed));
+  put_vec(o, removed_instance);
 }
 std::shared_ptr<Scene> Scene::load(std::istream& i) {
-  expect_tag(i, kType);
+  if (expect_tag(i, kType) != 2) throw Error("saved scene of an older format");
   auto s = std::make_shared<Scene>();
   s->id = get_str(i);
   s->source = get_str(i);
@@ -73,19 +89,17 @@ std::shared_ptr<Scene> Scene::load(std::istream& i) {
   s->classes = get_map<uint32_t>(i);
   s->info = get_map<std::string>(i);
   auto w = get<uint32_t>(i), h = get<uint32_t>(i);
-  auto pts = get_vec<PackedPoint>(i);
-  s->cloud->resize(pts.size());
-  for (std::size_t k = 0; k < pts.size(); ++k) {
-    auto& p = (*s->cloud)[k];
-    p.x = pts[k].x; p.y = pts[k].y; p.z = pts[k].z;
-    p.rgba = pts[k].rgba;
-    p.label = pts[k].label;
-  }
-  if (static_cast<std::size_t>(w) * h == pts.size()) {
+  unpack(get_vec<PackedPoint>(i), *s->cloud);
+  if (static_cast<std::size_t>(w) * h == s->cloud->size()) {
     s->cloud->width = w;
     s->cloud->height = h;
   }
-  s->cloud->is_dense = false;
+  s->instance = get_vec<uint32_t>(i);
+  unpack(get_vec<PackedPoint>(i), *s->removed);
+  s->removed_instance = get_vec<uint32_t>(i);
+  if (!s->instance.empty() && s->instance.size() != s->cloud->size()) throw Error("corrupt scene (instance ids)");
+  if (!s->removed_instance.empty() && s->removed_instance.size() != s->removed->size())
+    throw Error("corrupt scene (removed instance ids)");
   return s;
 }
 std::string Scene::summary() const {
@@ -93,6 +107,7 @@ std::string Scene::summary() const {
   ss << "scene '" << id << "': " << cloud->size() << " points";
   if (!room_type.empty()) ss << ", room type " << room_type;
   if (world_frame) ss << ", world frame";
+  if (!removed->empty()) ss << ", " << removed->size() << " points removed";
   return ss.str();
 }
 std::vector<uint32_t> Scene::labels_of(const std::string& name) const {
@@ -237,19 +252,21 @@ std::string Model::summary() const { return "model " + format + ", " + std::to_s
 
 // ---- Probabilities -------------------------------------------------------------------
 void Probabilities::save(std::ostream& o) const {
-  put_tag(o, kType, 1);
+  put_tag(o, kType, 2);
   put_str(o, scene_id);
   put_str(o, object_class);
   put_vec(o, p);
   put_vec(o, label);
+  put_vec(o, reached);
 }
 std::shared_ptr<Probabilities> Probabilities::load(std::istream& i) {
-  expect_tag(i, kType);
+  if (expect_tag(i, kType) != 2) throw Error("saved probabilities of an older format");
   auto r = std::make_shared<Probabilities>();
   r->scene_id = get_str(i);
   r->object_class = get_str(i);
   r->p = get_vec<float>(i);
   r->label = get_vec<int8_t>(i);
+  r->reached = get_vec<uint8_t>(i);
   return r;
 }
 std::string Probabilities::summary() const {

@@ -40,10 +40,14 @@ class Candidates_ : public Stage {
     double clearance = ctx.get<double>("clearance") > 0 ? ctx.get<double>("clearance") : step / 2;
     double max_surf = ctx.get<double>("max_surface_distance");
     float lo[3] = {cloud[0].x, cloud[0].y, cloud[0].z}, hi[3] = {lo[0], lo[1], lo[2]};
-    for (auto& p : cloud) {
-      const float v[3] = {p.x, p.y, p.z};
-      for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], v[k]); hi[k] = std::max(hi[k], v[k]); }
-    }
+    // Removed objects (scene.remove_objects) still span the box: the lattice is the one the
+    // scene had with them, so the cells where they stood exist (on a tabletop scan the objects
+    // are the highest points, and without them no cell would lie above the table).
+    for (const Cloud* c : {scene->cloud.get(), scene->removed.get()})
+      for (auto& p : *c) {
+        const float v[3] = {p.x, p.y, p.z};
+        for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], v[k]); hi[k] = std::max(hi[k], v[k]); }
+      }
     long long first[3], count[3], total = 1;
     for (int k = 0; k < 3; ++k) {
       first[k] = static_cast<long long>(std::ceil(lo[k] / step));
@@ -86,12 +90,17 @@ class Candidates_ : public Stage {
 
   static void label(Context& ctx, const Scene& s, const std::string& cls, double r, Candidates& c) {
     auto ids = s.labels_of(cls);
+    // The object is its points in the scan and those scene.remove_objects took out: a
+    // removed object's context is labelled by where it stood, exactly as in training.
     pcl::PointCloud<pcl::PointXYZ>::Ptr obj(new pcl::PointCloud<pcl::PointXYZ>);
-    for (auto& p : *s.cloud)
-      if (std::find(ids.begin(), ids.end(), p.label) != ids.end()) obj->push_back({p.x, p.y, p.z});
+    const Cloud* sources[] = {s.cloud.get(), s.removed.get()};
+    for (const Cloud* src : sources)
+      if (src)
+        for (auto& p : *src)
+          if (std::find(ids.begin(), ids.end(), p.label) != ids.end()) obj->push_back({p.x, p.y, p.z});
     c.label.assign(c.points.size(), -1);
     if (obj->empty()) {
-      ctx.warn("scene '" + s.id + "' has no points of class '" + cls + "': every candidate is negative");
+      ctx.warn("scene '" + s.id + "' has no points of class '" + cls + "' (in the scan or removed): every candidate is negative");
       ctx.metric("positives", 0);
       return;
     }

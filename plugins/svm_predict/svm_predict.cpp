@@ -117,6 +117,8 @@ class Predict : public Stage {
       if (mean && hits[c]) out->p[c] /= static_cast<float>(hits[c]);
       unseen += hits[c] == 0;
     }
+    out->reached.resize(hits.size());
+    for (std::size_t c = 0; c < hits.size(); ++c) out->reached[c] = hits[c] > 0;
     ctx.metric("samples", static_cast<double>(n));
     ctx.metric("candidates_without_samples", static_cast<double>(unseen));
     ctx.output("probabilities", out);

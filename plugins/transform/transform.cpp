@@ -102,10 +102,13 @@ class Transform : public Stage {
       source = "none (identity)";
     }
     // The VIEWPOINT translation is the sensor origin in the file's frame; points are in that frame.
-    for (auto& p : *out->cloud) {
-      auto q = geom::apply(world_from_sensor, {p.x, p.y, p.z});
-      p.x = q[0]; p.y = q[1]; p.z = q[2];
-    }
+    // Removed object points (scene.remove_objects) travel with the scene, in the same frame.
+    out->removed.reset(new Cloud(*in->removed));
+    for (auto* c : {out->cloud.get(), out->removed.get()})
+      for (auto& p : *c) {
+        auto q = geom::apply(world_from_sensor, {p.x, p.y, p.z});
+        p.x = q[0]; p.y = q[1]; p.z = q[2];
+      }
     if (mode == "estimate" || mode == "none") out->sensor_origin = geom::apply(world_from_sensor, in->sensor_origin);
     else out->sensor_origin = geom::apply(world_from_sensor, {0, 0, 0});
     out->pose = geom::mul(in->pose, geom::inverse_rigid(world_from_sensor));

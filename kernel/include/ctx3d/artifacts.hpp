@@ -35,6 +35,16 @@ struct CTX3D_API Scene : Data {
   std::array<float, 3> sensor_origin{{0, 0, 0}};  // sensor position in the current frame
   std::map<uint32_t, std::string> classes;        // label id -> class name
   std::map<std::string, std::string> info;        // free-form provenance (pose source, ...)
+  // Per-point object instance ids (0 = none), index-aligned with cloud, when the scan has
+  // them (a dataset's instance field); empty otherwise. A stage that drops or reorders
+  // points must filter it too or clear it.
+  std::vector<uint32_t> instance;
+  // Points taken out of the scan (scene.remove_objects), with their labels and instances:
+  // no stage that looks at the scene sees them, but they still define where the object
+  // was, so candidates near them are the positives (the thesis's "context without the
+  // object"). Kept in the same frame as cloud.
+  Cloud::Ptr removed{new Cloud};
+  std::vector<uint32_t> removed_instance;  // index-aligned with removed, or empty
 
   const char* type_name() const override { return kType; }
   void save(std::ostream& out) const override;
@@ -118,6 +128,9 @@ struct CTX3D_API Probabilities : Data {
   std::string object_class;
   std::vector<float> p;        // one per candidate
   std::vector<int8_t> label;   // copied from the candidates when known
+  // 1 where at least one sample reached the candidate (its p is a prediction), 0 where
+  // none did (p is a fill value); empty when unknown (every candidate counts as reached).
+  std::vector<uint8_t> reached;
 
   const char* type_name() const override { return kType; }
   void save(std::ostream& out) const override;
