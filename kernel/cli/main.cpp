@@ -33,6 +33,7 @@ const char* kUsage =
     "  dot GRAPH        the graph in Graphviz format\n"
     "  report RUN_DIR   one self-contained HTML page of a run: graph, timings, metrics, pictures\n"
     "  synthesize       synthetic scanned rooms with ground truth (runs graphs/synthesize.xml)\n"
+    "  query SCENE      where should I look first? ranked places for an object (runs graphs/query.xml)\n"
     "  annotate SCENE   pick object centres in a viewer (shift+click); writes scene.annotate's file\n"
     "\n"
     "'ctx3d COMMAND --help' describes each command.\n";
@@ -63,6 +64,15 @@ const std::map<std::string, std::string> kHelp = {
      "  Runs graphs/synthesize.xml: DIR/scenes/*.pcd (sensor frame, pose in VIEWPOINT), sidecars\n"
      "  with the label legend and place, object tables, and DIR/scenes.txt, a scene list for\n"
      "  scene.read. Default DIR: synthetic. The same seed gives the same files.\n"},
+    {"query",
+     "usage: ctx3d query SCENE --model M [--top K] [--out DIR] [--object-class C] [--object-size D]\n"
+     "                   [--reference floor|support] [run options]\n"
+     "  Runs graphs/query.xml on one scan (.pcd/.ply) with a model from graphs/train_context.xml:\n"
+     "  the K best distinct places to look for the object, best first, in DIR/proposals/<scene>.json\n"
+     "  (position, probability, height of the surface below), and pictures with the places\n"
+     "  numbered in DIR/pictures/. Give the object class, size and reference the model was\n"
+     "  trained with (defaults: 'trash bin', 0.3, floor; graphs/demo.xml's). --top: 10.\n"
+     "  Default DIR: runs/query.\n"},
     {"report",
      "usage: ctx3d report RUN_DIR [-o FILE]\n"
      "  Writes RUN_DIR/report.html (or FILE): the graph, its parameters, per-stage timings, the\n"
@@ -71,6 +81,7 @@ const std::map<std::string, std::string> kHelp = {
 
 struct Args {
   std::string command, target, out, cache, dot_out;
+  std::map<std::string, std::string> query;  // query's own flags, by graph variable
   Overrides ov;
   std::vector<std::string> plugin_paths;
   int jobs = 0;
@@ -100,6 +111,14 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--progress") a.progress = 1;
     else if (s == "--no-progress") a.progress = 0;
     else if (s == "--plugin-path") a.plugin_paths.push_back(value("a path"));
+    else if (a.command == "query" && (s == "--model" || s == "--top" || s == "--object-class" || s == "--object-size" ||
+                                      s == "--reference")) {
+      // --object-class -> the graph variable object_class
+      std::string var = s.substr(2);
+      std::replace(var.begin(), var.end(), '-', '_');
+      a.query[var] = value(s == "--model" ? "a model file" : s == "--top" ? "a number" : s == "--reference" ? "floor or support"
+                                                                                    : "a value");
+    }
     else if (s == "--jobs" || s == "-j") {
       auto v = value("a number");
       try { a.jobs = std::stoi(v); } catch (...) { a.errors.push_back("--jobs needs a number, got '" + v + "'"); }
@@ -118,9 +137,11 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      a.errors.push_back("unknown option '" + s + "'" +
-                         did_you_mean(s, {"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain",
-                                          "--plugin-path", "--progress", "--no-progress", "--help"}));
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain",
+                                     "--plugin-path", "--progress", "--no-progress", "--help"};
+      if (a.command == "query")
+        known.insert(known.end(), {"--model", "--top", "--object-class", "--object-size", "--reference"});
+      a.errors.push_back("unknown option '" + s + "'" + did_you_mean(s, known));
     } else if (a.command.empty()) {
       a.command = s;
     } else {
@@ -284,6 +305,60 @@ int main(int argc, char** argv) {
     if (a.out.empty()) a.out = "synthetic";
     a.command = "run";
   }
+  bool query = a.command == "query";
+  if (query) {  // a fixed graph; its flags become graph variables
+    std::error_code ec;
+    if (a.target.empty()) {
+      std::cerr << "ctx3d: query needs a scene file (.pcd or .ply)\n" << h->second;
+      return 2;
+    }
+    if (!std::filesystem::exists(a.target, ec)) {
+      std::cerr << "ctx3d: query: scene file '" << a.target << "' does not exist\n";
+      return 1;
+    }
+    if (std::filesystem::is_directory(a.target, ec)) {
+      std::cerr << "ctx3d: query: '" << a.target << "' is a folder; give one scene file\n";
+      return 1;
+    }
+    if (!a.query.count("model") || a.query["model"].empty()) {
+      std::cerr << "ctx3d: query needs --model FILE (a model.ctx3d written by graphs/train_context.xml)\n" << h->second;
+      return 2;
+    }
+    if (!std::filesystem::is_regular_file(a.query["model"], ec)) {
+      std::cerr << "ctx3d: query: model file '" << a.query["model"] << "' does not exist\n";
+      return 1;
+    }
+    if (a.query.count("top")) {
+      auto& v = a.query["top"];
+      std::size_t used = 0;
+      long long k = 0;
+      try { k = std::stoll(v, &used); } catch (...) { used = 0; }
+      if (used != v.size() || k < 1) {
+        std::cerr << "ctx3d: query: --top needs a whole number of at least 1, got '" << v << "'\n";
+        return 2;
+      }
+    }
+    if (a.query.count("object_size")) {
+      auto& v = a.query["object_size"];
+      std::size_t used = 0;
+      double d = 0;
+      try { d = std::stod(v, &used); } catch (...) { used = 0; }
+      if (used != v.size() || !(d > 0)) {
+        std::cerr << "ctx3d: query: --object-size needs a length in metres above 0, got '" << v << "'\n";
+        return 2;
+      }
+    }
+    if (a.query.count("reference") && a.query["reference"] != "floor" && a.query["reference"] != "support") {
+      std::cerr << "ctx3d: query: --reference is floor or support, got '" << a.query["reference"] << "'\n";
+      return 2;
+    }
+    // Absolute paths: the graph's relative paths would be read against its own folder.
+    a.query["scene"] = std::filesystem::absolute(a.target).lexically_normal().string();
+    a.query["model"] = std::filesystem::absolute(a.query["model"]).lexically_normal().string();
+    for (auto& [var, val] : a.query) a.ov.vars[var] = val;
+    a.target = std::string(CTX3D_GRAPH_DIR) + "/query.xml";
+    a.command = "run";
+  }
   if (a.command == "report") {
     if (a.target.empty()) {
       std::cerr << h->second;
@@ -342,6 +417,16 @@ int main(int argc, char** argv) {
   if (!res.ok) {
     std::cerr << "ctx3d: run failed: " << res.error << "\n";
     return 1;
+  }
+  if (query) {  // the files a robot (or a person) wants, found rather than guessed from the scene id
+    namespace fs = std::filesystem;
+    for (auto folder : {"proposals", "pictures"}) {
+      std::error_code ec;
+      std::vector<std::string> files;
+      for (auto& e : fs::directory_iterator(fs::path(res.out_dir) / folder, ec)) files.push_back(e.path().string());
+      std::sort(files.begin(), files.end());
+      for (auto& f : files) std::cout << (folder == std::string("proposals") ? "proposals: " : "picture: ") << f << "\n";
+    }
   }
   std::cout << "results: " << res.out_dir << "\n";
   return 0;

@@ -2,8 +2,10 @@
 // view and a perspective view. Scene points are drawn in grey with a z-buffer; candidates
 // are drawn over them coloured by probability (turbo), highest probability last, so the
 // most likely context is never hidden (by default only the top 10% of the scene's
-// candidates, so the scene stays visible); the annotated objects of the class are outlined
-// (convex hull of their projected points). cairo draws the overlays and encodes the PNG.
+// candidates, so the scene stays visible); each instance of the class is outlined (convex
+// hull of its projected points; plugins/common/instances.hpp, so three bins are three
+// outlines), the removed ones too in another colour; search.proposals' places are numbered
+// markers. cairo draws the overlays and encodes the PNG.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -13,6 +15,7 @@
 #include <cairo.h>
 
 #include "../common/cloud_io.hpp"
+#include "../common/instances.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -140,6 +143,68 @@ void colour_bar(cairo_t* cr, int x, int y, int w, int h, const std::string& titl
   cairo_restore(cr);
 }
 
+// One proposal of search.proposals' table.
+struct Marker {
+  int rank;
+  Vec3 at;
+};
+
+std::vector<Marker> markers_of(const Table& t) {
+  auto col = [&](const std::string& name) {
+    auto it = std::find(t.columns.begin(), t.columns.end(), name);
+    if (it == t.columns.end())
+      throw Error("input 'proposals' has no column '" + name + "' (expected search.proposals' table)");
+    return static_cast<std::size_t>(it - t.columns.begin());
+  };
+  std::size_t cr = col("rank"), cx = col("x"), cy = col("y"), cz = col("z");
+  std::vector<Marker> out;
+  for (auto& row : t.rows) {
+    try {
+      out.push_back({std::stoi(row.at(cr)), {std::stod(row.at(cx)), std::stod(row.at(cy)), std::stod(row.at(cz))}});
+    } catch (const std::exception&) {
+      throw Error("input 'proposals': a row is not a rank and a position");
+    }
+  }
+  return out;
+}
+
+// A numbered disc, dark ring on white so it reads over every turbo colour and over grey.
+void draw_marker(cairo_t* cr, double u, double v, int rank) {
+  const double r = 11;
+  cairo_set_dash(cr, nullptr, 0, 0);
+  cairo_new_path(cr);  // no line from the last text's end to the disc
+  cairo_arc(cr, u, v, r, 0, 2 * M_PI);
+  cairo_set_source_rgb(cr, 1, 1, 1);
+  cairo_fill_preserve(cr);
+  cairo_set_line_width(cr, 2.5);
+  cairo_set_source_rgb(cr, 0.05, 0.05, 0.05);
+  cairo_stroke(cr);
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+  cairo_set_font_size(cr, rank >= 10 ? 11 : 13);
+  std::string txt = std::to_string(rank);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, txt.c_str(), &e);
+  cairo_move_to(cr, u - e.width / 2 - e.x_bearing, v - e.height / 2 - e.y_bearing);
+  cairo_show_text(cr, txt.c_str());
+  cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+}
+
+// An outline's look: present objects dashed magenta on white, removed ones dashed cyan on black.
+void outline_style(cairo_t* cr, bool removed, bool under) {
+  static const double dash[] = {5, 4}, long_dash[] = {9, 5};
+  if (under) {
+    cairo_set_dash(cr, nullptr, 0, 0);
+    if (removed) cairo_set_source_rgb(cr, 0, 0, 0);
+    else cairo_set_source_rgb(cr, 1, 1, 1);
+  } else if (removed) {
+    cairo_set_source_rgb(cr, 0.1, 0.85, 1.0);
+    cairo_set_dash(cr, long_dash, 2, 0);
+  } else {
+    cairo_set_source_rgb(cr, 0.9, 0.1, 0.6);
+    cairo_set_dash(cr, dash, 2, 0);
+  }
+}
+
 std::string expand(std::string pattern, const std::string& scene, const std::string& view) {
   for (std::size_t p; (p = pattern.find("{scene}")) != std::string::npos;) pattern.replace(p, 7, scene);
   for (std::size_t p; (p = pattern.find("{view}")) != std::string::npos;) pattern.replace(p, 6, view);
@@ -149,19 +214,24 @@ std::string expand(std::string pattern, const std::string& scene, const std::str
 class RenderHeatmap : public Stage {
  public:
   static StageSpec spec() {
-    return StageSpec("render.heatmap",
+    auto s = StageSpec("render.heatmap",
                      "PNG heat maps of context probability over the scene (top-down and perspective), with a colour "
-                     "bar and the annotated objects outlined. Headless (cairo).")
+                     "bar, each annotated object instance outlined (removed ones too) and, when given, the search "
+                     "proposals as numbered markers. Headless (cairo).")
         .input("scene", "scene", "the scene in the world frame (z up)")
         .input("candidates", "candidates", "candidate positions")
         .input("probabilities", "probabilities", "per-candidate probability")
+        .input("proposals", "table", "optional: search.proposals' table, drawn as numbered markers")
         .param(Param::String("file", "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
         .param(Param::List("views", "top,perspective").describe("views to render: top, perspective"))
         .param(Param::Int("width", 900).range(64, 8192).with_unit("px").describe("picture width"))
         .param(Param::Int("height", 700).range(64, 8192).with_unit("px").describe("picture height"))
         .param(Param::Float("min_probability", 0.02).range(0, 1).describe("candidates below this are not drawn"))
         .param(Param::Float("top_fraction", 0.1).range(0, 1).describe("draw only the scene's most likely candidates (this share; 1: all)"))
-        .param(Param::String("outline_class", "").describe("class whose objects are outlined (default: the probabilities' class)"));
+        .param(Param::String("outline_class", "").describe("class whose objects are outlined (default: the probabilities' class)"))
+        .with_version("2");
+    s.inputs[3].optional = true;
+    return s;
   }
 
   void run(Context& ctx) override {
@@ -177,9 +247,24 @@ class RenderHeatmap : public Stage {
       if (std::isfinite(p.x)) b.add({p.x, p.y, p.z});
     auto outline = ctx.get<std::string>("outline_class");
     if (outline.empty()) outline = prob->object_class;
-    auto object_labels = scene->labels_of(outline);
+    // One outline per object instance, not per label (a label may span several objects).
+    auto objects = instances::of_class(*scene, outline);
+    std::size_t n_removed = 0;
+    for (auto& in : objects) n_removed += in.removed;
+    ctx.metric("instances", static_cast<double>(objects.size()));
+    ctx.metric("instances_removed", static_cast<double>(n_removed));
+    std::vector<Marker> markers;
+    if (auto t = ctx.input<Table>("proposals")) markers = markers_of(*t);
+    // Removed objects are part of the picture's extent: they are where the object stood.
+    for (auto& in : objects)
+      if (in.removed) {
+        b.add({in.lo[0], in.lo[1], in.lo[2]});
+        b.add({in.hi[0], in.hi[1], in.hi[2]});
+      }
     int W = ctx.get<int>("width"), H = ctx.get<int>("height");
     int plot_w = W - 90;  // room for the colour bar
+    // A band at the top for the title and legend, so they never cover the scene or a marker.
+    const int header = std::min(50, H / 4), plot_h = H - header;
     for (auto& view : ctx.get<std::vector<std::string>>("views")) {
       if (view != "top" && view != "perspective") throw Error("unknown view '" + view + "' (top, perspective)");
       Camera cam;
@@ -192,9 +277,11 @@ class RenderHeatmap : public Stage {
         cam.right = {1, 0, 0};
         cam.up = {0, 1, 0};
         cam.fwd = {0, 0, -1};
-        cam.scale = 0.94 * std::min(plot_w / std::max(ex, 1e-3), H / std::max(ey, 1e-3));
+        // and a band at the bottom for the scale bar
+        const int footer = std::min(26, H / 8), top_h = plot_h - footer;
+        cam.scale = 0.94 * std::min(plot_w / std::max(ex, 1e-3), top_h / std::max(ey, 1e-3));
         cam.cu = plot_w / 2.0;
-        cam.cv = H / 2.0;
+        cam.cv = header + top_h / 2.0;
         metres_per_px = 1 / cam.scale;
       } else {
         // From a raised corner, looking at the centre: 45 degrees around, 35 down.
@@ -206,9 +293,9 @@ class RenderHeatmap : public Stage {
         cam.fwd = unit(sub(c, cam.eye));
         cam.right = unit(cross(cam.fwd, {0, 0, 1}));
         cam.up = cross(cam.right, cam.fwd);
-        cam.scale = 0.5 * std::min(plot_w, H) / std::tan(0.5 * 50 * M_PI / 180);
+        cam.scale = 0.5 * std::min(plot_w, plot_h) / std::tan(0.5 * 50 * M_PI / 180);
         cam.cu = plot_w / 2.0;
-        cam.cv = H / 2.0;
+        cam.cv = header + plot_h / 2.0;
         metres_per_px = dist / cam.scale;
       }
       Picture pic(W, H);
@@ -217,7 +304,7 @@ class RenderHeatmap : public Stage {
       for (auto& p : *scene->cloud) {
         if (!std::isfinite(p.x)) continue;
         double u, v, d;
-        if (!cam.project({p.x, p.y, p.z}, u, v, d) || u >= plot_w) continue;
+        if (!cam.project({p.x, p.y, p.z}, u, v, d) || u >= plot_w || v < header) continue;
         double shade = 0.55 + 0.45 * (ez > 0 ? (p.z - b.lo.z) / ez : 1);
         pic.splat(u, v, r_scene, grey_of(p.rgba & 0xffffff, shade), d, true);
       }
@@ -239,7 +326,7 @@ class RenderHeatmap : public Stage {
         if (p < pmin) continue;
         auto& q = cand->points[k];
         double u, v, d;
-        if (!cam.project({q[0], q[1], q[2]}, u, v, d) || u >= plot_w) continue;
+        if (!cam.project({q[0], q[1], q[2]}, u, v, d) || u >= plot_w || v < header) continue;
         double mpp = cam.ortho ? metres_per_px : d / cam.scale;
         int r = std::clamp(static_cast<int>(std::lround(0.25 * step / mpp)), 0, 10);
         pic.splat(u, v, r, cloudio::turbo(p), d, false);
@@ -248,38 +335,85 @@ class RenderHeatmap : public Stage {
       cairo_surface_t* surf = cairo_image_surface_create_for_data(reinterpret_cast<unsigned char*>(pic.px.data()),
                                                                   CAIRO_FORMAT_ARGB32, W, H, W * 4);
       cairo_t* cr = cairo_create(surf);
-      // Outlines of the annotated objects of the class.
-      std::map<uint32_t, std::vector<std::pair<double, double>>> obj;
-      for (auto& p : *scene->cloud)
-        if (std::find(object_labels.begin(), object_labels.end(), p.label) != object_labels.end()) {
-          double u, v, d;
-          if (cam.project({p.x, p.y, p.z}, u, v, d)) obj[p.label].emplace_back(u, v);
-        }
+      // Outlines of the object instances of the class.
       cairo_set_line_width(cr, 2);
-      for (auto& [label, pts] : obj) {
+      std::size_t outlined = 0;
+      for (auto& in : objects) {
+        // Each point as a small square: the outline clears the object's edge, and an object
+        // seen edge-on (its points on one line) still gets one.
+        std::vector<std::pair<double, double>> pts;
+        const double pad = 3;
+        for (auto& p : in.points) {
+          double u, v, d;
+          if (!cam.project({p[0], p[1], p[2]}, u, v, d)) continue;
+          for (double du : {-pad, pad})
+            for (double dv : {-pad, pad}) pts.emplace_back(u + du, v + dv);
+        }
         auto hl = hull(pts);
         if (hl.size() < 3) continue;
+        ++outlined;
         cairo_move_to(cr, hl[0].first, hl[0].second);
         for (auto& q : hl) cairo_line_to(cr, q.first, q.second);
         cairo_close_path(cr);
-        cairo_set_source_rgb(cr, 1, 1, 1);
-        cairo_set_dash(cr, nullptr, 0, 0);
+        outline_style(cr, in.removed, true);
         cairo_stroke_preserve(cr);
-        double dash[] = {5, 4};
-        cairo_set_source_rgb(cr, 0.9, 0.1, 0.6);
-        cairo_set_dash(cr, dash, 2, 0);
+        outline_style(cr, in.removed, false);
         cairo_stroke(cr);
       }
       cairo_set_dash(cr, nullptr, 0, 0);
+      // Proposals, rank 1 drawn last so it is never covered by a neighbour.
+      std::size_t marked = 0;
+      for (auto it = markers.rbegin(); it != markers.rend(); ++it) {
+        double u, v, d;
+        if (!cam.project(it->at, u, v, d) || u >= plot_w) continue;
+        draw_marker(cr, u, v, it->rank);
+        ++marked;
+      }
       colour_bar(cr, W - 70, 40, 18, H - 80, "p(context of " + prob->object_class + ")");
       cairo_set_source_rgb(cr, 1, 1, 1);
       cairo_set_font_size(cr, 15);
       cairo_move_to(cr, 10, 22);
       char share[32];
       std::snprintf(share, sizeof share, "%.0f%%", 100 * std::min(1.0, top));
-      std::string title = scene->id + " - " + view + " - top " + share + " of candidates - " + std::to_string(obj.size()) + " '" +
-                          outline + "' object(s) outlined";
+      std::string title = scene->id + " - " + view + " - top " + share + " of candidates - " + std::to_string(objects.size()) +
+                          " '" + outline + "' instance(s) outlined";
+      if (n_removed) title += " (" + std::to_string(n_removed) + " removed)";
+      {  // shrink the title to fit beside the colour bar
+        cairo_text_extents_t e;
+        cairo_text_extents(cr, title.c_str(), &e);
+        if (e.x_advance > plot_w - 20) cairo_set_font_size(cr, std::max(9.0, 15 * (plot_w - 20) / e.x_advance));
+      }
       cairo_show_text(cr, title.c_str());
+      // Legend of what the outlines and markers mean, only for what the picture shows.
+      double lx = 10;
+      auto legend_line = [&](bool removed, const std::string& text) {
+        cairo_set_line_width(cr, 2);
+        cairo_new_path(cr);
+        cairo_move_to(cr, lx, 38);
+        cairo_line_to(cr, lx + 26, 38);
+        outline_style(cr, removed, true);
+        cairo_stroke_preserve(cr);
+        outline_style(cr, removed, false);
+        cairo_stroke(cr);
+        cairo_set_dash(cr, nullptr, 0, 0);
+        cairo_set_source_rgb(cr, 1, 1, 1);
+        cairo_set_font_size(cr, 13);
+        cairo_move_to(cr, lx + 32, 42);
+        cairo_show_text(cr, text.c_str());
+        cairo_text_extents_t e;
+        cairo_text_extents(cr, text.c_str(), &e);
+        lx += 32 + e.x_advance + 18;
+      };
+      if (objects.size() > n_removed) legend_line(false, "'" + outline + "'");
+      if (n_removed) legend_line(true, "'" + outline + "' removed");
+      if (!markers.empty()) {
+        draw_marker(cr, lx + 11, 38, 1);
+        cairo_set_source_rgb(cr, 1, 1, 1);
+        cairo_set_font_size(cr, 13);
+        cairo_move_to(cr, lx + 28, 42);
+        cairo_show_text(cr, "proposal, by rank");
+      }
+      cairo_set_font_size(cr, 15);
       if (view == "top") {  // a 1 m scale bar
         double px = 1.0 / metres_per_px;
         cairo_set_line_width(cr, 3);
@@ -297,6 +431,8 @@ class RenderHeatmap : public Stage {
       if (status != CAIRO_STATUS_SUCCESS)
         throw Error("scene '" + scene->id + "': writing " + path + ": " + cairo_status_to_string(status));
       ctx.metric("candidates_drawn." + view, static_cast<double>(drawn));
+      ctx.metric("instances_outlined." + view, static_cast<double>(outlined));
+      if (!markers.empty()) ctx.metric("proposals_drawn." + view, static_cast<double>(marked));
     }
   }
 };

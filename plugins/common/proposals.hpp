@@ -1,0 +1,87 @@
+// The robot's question — where should I look first? — answered from candidate scores:
+// greedy non-maximum suppression, best first, with the object size as the radius, so each
+// proposal is a distinct place rather than the next lattice cell of the same blob.
+// Equal scores are ordered by a seeded hash of the candidate index (not by index, which
+// would favour one corner of the lattice). Header-only; the evaluator's success@k and the
+// query stage use this one function.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <unordered_map>
+#include <vector>
+
+namespace ctx3d::proposals {
+
+struct Proposal {
+  std::size_t candidate = 0;  // index into the scene's candidates
+  float score = 0;
+  std::array<float, 3> at{{0, 0, 0}};
+};
+
+inline uint64_t mix(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+// At most k proposals; candidates with reached[c] == 0 (no sample saw them) are skipped
+// when `reached` is given and non-empty.
+inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score,
+                                 double radius, std::size_t k, uint64_t seed = 0,
+                                 const std::vector<uint8_t>* reached = nullptr) {
+  std::vector<std::size_t> order(pts.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::vector<uint64_t> tie(pts.size());
+  for (std::size_t c = 0; c < tie.size(); ++c) tie[c] = mix(seed ^ mix(c));
+  // A NaN score would break the sort's strict weak ordering (undefined behaviour): order
+  // non-finite scores last; the loop below skips them.
+  auto key_of = [&](std::size_t c) { return std::isfinite(score[c]) ? score[c] : -std::numeric_limits<float>::infinity(); };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    float sa = key_of(a), sb = key_of(b);
+    return sa != sb ? sa > sb : tie[a] < tie[b];
+  });
+  struct KeyHash {
+    std::size_t operator()(const std::array<long long, 3>& q) const {
+      return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
+    }
+  };
+  double cell = std::max(radius, 1e-6);
+  auto key = [&](const std::array<float, 3>& p) {
+    return std::array<long long, 3>{static_cast<long long>(std::floor(p[0] / cell)),
+                                    static_cast<long long>(std::floor(p[1] / cell)),
+                                    static_cast<long long>(std::floor(p[2] / cell))};
+  };
+  std::unordered_map<std::array<long long, 3>, std::vector<std::size_t>, KeyHash> kept_at;
+  std::vector<Proposal> out;
+  double r2 = radius * radius;
+  for (std::size_t c : order) {
+    if (out.size() >= k) break;
+    if (reached && !reached->empty() && !(*reached)[c]) continue;
+    if (!std::isfinite(score[c])) continue;
+    auto kc = key(pts[c]);
+    bool suppressed = false;
+    for (long long dx = -1; dx <= 1 && !suppressed; ++dx)
+      for (long long dy = -1; dy <= 1 && !suppressed; ++dy)
+        for (long long dz = -1; dz <= 1 && !suppressed; ++dz) {
+          auto it = kept_at.find({kc[0] + dx, kc[1] + dy, kc[2] + dz});
+          if (it == kept_at.end()) continue;
+          for (std::size_t j : it->second) {
+            const auto& q = out[j].at;
+            double ex = q[0] - pts[c][0], ey = q[1] - pts[c][1], ez = q[2] - pts[c][2];
+            if (ex * ex + ey * ey + ez * ez < r2) { suppressed = true; break; }
+          }
+        }
+    if (suppressed) continue;
+    kept_at[kc].push_back(out.size());
+    out.push_back({c, score[c], pts[c]});
+  }
+  return out;
+}
+
+}  // namespace ctx3d::proposals
