@@ -1,10 +1,11 @@
 <?xml version="1.0"?>
 <!-- The README's main job: synthesise scanned rooms of five place categories, train a
-     trash-bin context model on some, evaluate it on rooms it has never seen beside the
-     random and height-only baselines - and on unseen rooms from which every trash bin was
-     removed (the context is there, the object is not: the thesis's central case) - and
-     write the heat maps, the E-curve plots and the metrics into the run folder
-     (scripts/demo.sh adds report.html). -->
+     trash-bin context model on some, evaluate it on rooms it has never seen beside its
+     geometric competitors (proximity, height, height_wall, geometry; paired differences)
+     - and on unseen rooms from which every trash bin was removed (the context is there,
+     the object is not: the thesis's central case) - and write the heat maps, the E-curve
+     and reliability plots and the metrics into the run folder (scripts/demo.sh adds
+     report.html). -->
 <graph name="demo" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
   <var name="object_class" value="trash bin"/>
@@ -36,20 +37,19 @@
     <param name="seed" value="1"/>
     <param name="first" value="2000"/>
     <param name="id_prefix" value="removed"/>
-    <param name="remove" value="${object_class}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
-  </node>
-  <!-- Label the points around each removed object, so its context's candidates are the positives. -->
-  <node id="annotate_removed" stage="scene.annotate">
-    <input port="scene" from="synth_removed.scenes"/>
   </node>
   <include file="parts/evaluate_core.xml">
     <var name="train_source" value="synth_train.scenes"/>
     <var name="test_source" value="synth_test.scenes"/>
   </include>
+  <!-- The bins are scanned, then their points are taken out (scene.remove_objects, in the
+       shared preprocessing): positives are the candidates within r of the removed points,
+       the rule training uses; the scan keeps the bin's shadow, as a real scan would. -->
   <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="annotate_removed.scene"/>
+    <var name="test_source" value="synth_removed.scenes"/>
+    <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
   </include>

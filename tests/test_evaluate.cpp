@@ -4,6 +4,7 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "../plugins/evaluate/ranking.hpp"
 
 using namespace ctx3d;
 
@@ -98,4 +99,181 @@ TEST_CASE("evaluate: a scene without positives is reported, never a NaN; pooling
   std::string err2;
   evaluate(u, {{"0.3,0.2", "-1,-1"}}, &err2);
   CHECK(err2.find("none of the 1 scenes has a labelled-positive candidate") != std::string::npos);
+}
+
+// ---- competitors, paired differences, instances, success@k, calibration ----------------
+namespace {
+ctx3d::Registry& evaluation_registry() {
+  static ctx3d::Registry reg;
+  static bool loaded = false;
+  if (!loaded) {
+    reg.load_path(ctx3d::default_plugin_dir());
+    reg.load_path(test_plugin("evaluation"));
+    loaded = true;
+  }
+  return reg;
+}
+
+// Train scenes (seeds 1..n_train) and test scenes (seeds 100..) of one rule; evaluate with
+// every competitor fitted on the training scenes.
+GraphRun known_world(const TempDir& t, const std::string& rule, int n_train = 4, int n_test = 6,
+                     const std::string& extra = "", int jobs = 2) {
+  std::string g = "<graph seed=\"3\">\n";
+  std::string tr, probs, cands, geo;
+  for (int k = 0; k < n_train; ++k) {
+    std::string id = "train" + std::to_string(k);
+    g += "  <node id=\"" + id + "\" stage=\"test.known_world\"><param name=\"rule\" value=\"" + rule + "\"/><param name=\"seed\" value=\"" +
+         std::to_string(k + 1) + "\"/><param name=\"scene\" value=\"" + id + "\"/></node>\n";
+    tr += id + ".geometry ";
+  }
+  for (int k = 0; k < n_test; ++k) {
+    std::string id = "test" + std::to_string(k);
+    g += "  <node id=\"" + id + "\" stage=\"test.known_world\"><param name=\"rule\" value=\"" + rule + "\"/><param name=\"seed\" value=\"" +
+         std::to_string(k + 100) + "\"/><param name=\"scene\" value=\"" + id + "\"/>" + extra + "</node>\n";
+    probs += id + ".probabilities ";
+    cands += id + ".candidates ";
+    geo += id + ".geometry ";
+  }
+  g += "  <node id=\"eval\" stage=\"evaluate.context\"><param name=\"bootstrap\" value=\"300\"/>"
+       "<input port=\"probabilities\" from=\"" + probs + "\"/><input port=\"candidates\" from=\"" + cands +
+       "\"/><input port=\"geometry\" from=\"" + geo + "\"/><input port=\"train_geometry\" from=\"" + tr + "\"/></node>\n</graph>\n";
+  return run_graph_on(evaluation_registry(), t, g, rule + ".xml", {}, jobs);
+}
+double metric(const GraphRun& r, const std::string& k) {
+  auto m = r.get<Metrics>("eval", "metrics");
+  REQUIRE(m);
+  return m->at(k);
+}
+}  // namespace
+
+TEST_CASE("evaluate: a bin beside a wall — height_wall wins and the paired difference says the model loses", "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "wall");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // Positives are low and within 0.3 m of a wall: height alone cannot tell the low
+  // candidates apart, height x wall distance can; the model's scores are noise.
+  CHECK(metric(r, "height_wall.E(5%)") > 0.9);
+  CHECK(metric(r, "height_wall.E(5%)") > metric(r, "height.E(5%)") + 0.2);
+  CHECK(metric(r, "geometry.AUROC") > 0.9);  // the squared terms learn the two bands
+  CHECK(metric(r, "model.AUROC") == Approx(0.5).margin(0.08));
+  CHECK(metric(r, "paired.height_wall.E(5%)") < -0.7);
+  CHECK(metric(r, "paired.height_wall.E(5%).ci_high") < 0);
+  CHECK(metric(r, "paired.strongest.E(5%).ci_high") < 0);
+  auto j = read_json(t / "wall.xml.out/metrics.json");
+  CHECK(j["verdict"].get<std::string>().find("the model loses to it") != std::string::npos);
+  // The first table of the report: model vs competitors.
+  std::ifstream comp(t / "wall.xml.out/competitors.csv");
+  std::string head;
+  std::getline(comp, head);
+  CHECK(head.find("paired 95% CI") != std::string::npos);
+}
+
+TEST_CASE("evaluate: a world where only context can find the object — the model must win", "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "context");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // The descriptors are independent of the labels: every competitor is near random.
+  for (std::string c : {"proximity", "height", "height_wall", "geometry"}) {
+    INFO(c);
+    CHECK(metric(r, c + ".AUROC") == Approx(0.5).margin(0.1));
+    CHECK(metric(r, "paired." + c + ".E(5%).ci_low") > 0.5);
+  }
+  CHECK(metric(r, "model.E(5%)") > 0.9);
+  CHECK(metric(r, "paired.strongest.E(5%).ci_low") > 0.5);
+}
+
+TEST_CASE("evaluate: with the object present, proximity finds it without training", "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "proximity");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  CHECK(metric(r, "proximity.E(5%)") == Approx(1.0).margin(0.02));
+  CHECK(metric(r, "proximity.AUROC") > 0.99);
+  CHECK(metric(r, "paired.proximity.E(5%).ci_high") < 0);
+}
+
+TEST_CASE("evaluate: bootstrap intervals and paired differences do not depend on the thread count", "[evaluate][competitors]") {
+  TempDir a, b;
+  auto r1 = known_world(a, "wall", 4, 6, "", 1), r2 = known_world(b, "wall", 4, 6, "", 2);
+  REQUIRE(r1.res.ok);
+  REQUIRE(r2.res.ok);
+  for (std::string k : {"model.E(5%).ci_low", "paired.height_wall.E(5%).ci_high", "geometry.AP", "paired.geometry.AUROC.ci_low"})
+    CHECK(metric(r1, k) == metric(r2, k));
+}
+
+TEST_CASE("evaluate: unreached candidates leave the ranking and are counted apart", "[evaluate]") {
+  TempDir t;
+  auto r = known_world(t, "proximity", 2, 3, "<param name=\"unreached\" value=\"1000\"/>");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  CHECK(metric(r, "candidates") == 3 * 3000);
+  CHECK(metric(r, "unreached_candidates") == 3 * 1000);
+  CHECK(metric(r, "unreached_positives") > 0);
+}
+
+TEST_CASE("evaluate: objects are instances; hit rate and success@k count every instance", "[evaluate][instances]") {
+  TempDir t;
+  // Scene 1: two bins of one class 2 m apart (one label, two instances), the model's best
+  // scores at the first; scene 2: one bin the model misses. Grid candidates 0.2 m apart.
+  auto score_at = [](std::vector<int> hot) {
+    std::string s;
+    for (int k = 0; k < 400; ++k) {
+      double v = 0.01 * ((k * 37) % 11);  // low background, few ties
+      for (int h : hot)
+        if (k == h) v = 1.0;
+      s += (k ? "," : "") + std::to_string(v);
+    }
+    return s;
+  };
+  // Centres on the grid at z = 0.1: (0.4, 0.4), (2.4, 0.4); grid index = y/0.2 * 20 + x/0.2.
+  std::string g = "<graph seed=\"1\">\n"
+                  "  <node id=\"a\" stage=\"test.known_world\"><param name=\"rule\" value=\"objects\"/><param name=\"scene\" value=\"a\"/>"
+                  "<param name=\"objects\" value=\"0.4,0.4,0.1,2.4,0.4,0.1\"/><param name=\"scores\" value=\"" + score_at({42}) + "\"/></node>\n"
+                  "  <node id=\"b\" stage=\"test.known_world\"><param name=\"rule\" value=\"objects\"/><param name=\"scene\" value=\"b\"/>"
+                  "<param name=\"objects\" value=\"3.0,3.0,0.1\"/><param name=\"scores\" value=\"" + score_at({0}) + "\"/></node>\n"
+                  "  <node id=\"eval\" stage=\"evaluate.context\"><param name=\"bootstrap\" value=\"0\"/><param name=\"object_size\" value=\"0.3\"/>"
+                  "<input port=\"probabilities\" from=\"a.probabilities b.probabilities\"/><input port=\"candidates\" from=\"a.candidates b.candidates\"/>"
+                  "<input port=\"scenes\" from=\"a.scene b.scene\"/></node>\n</graph>\n";
+  auto r = run_graph_on(evaluation_registry(), t, g, "objects.xml", {}, 2);
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  CHECK(metric(r, "instances") == 3);
+  // The first bin is found by the first proposal; the other two are not among the top 1.
+  CHECK(metric(r, "model.success@1") == Approx(1.0 / 3));
+  auto ci = ctx3d::eval::wilson(1, 3);
+  CHECK(metric(r, "model.success@1.ci_low") == Approx(ci.first));
+  CHECK(metric(r, "model.success@1.ci_high") == Approx(ci.second));
+  // Hit rate: the top 5% (20 of 400) of scene a holds the first bin's positives only.
+  CHECK(metric(r, "model.object_hit_rate") <= 2.0 / 3 + 1e-9);
+  CHECK(metric(r, "model.object_hit_rate") >= 1.0 / 3 - 1e-9);
+  auto j = read_json(t / "objects.xml.out/metrics.json");
+  CHECK(j["scenes"]["a"]["instances"] == 2);
+  CHECK(j["scenes"]["a"]["model_proposal_rank"][0] == 1);
+  CHECK(j["scenes"]["b"]["instances"] == 1);
+}
+
+TEST_CASE("evaluate: Brier score and reliability table of the model's probabilities", "[evaluate][calibration]") {
+  TempDir t;
+  // Probabilities 0.9 on the two positives, 0.1 on 8 negatives: Brier = (2*0.01 + 8*0.01)/10.
+  auto m = evaluate(t, {{"0.9,0.9,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1", "1,1,-1,-1,-1,-1,-1,-1,-1,-1"}});
+  REQUIRE(m);
+  CHECK(m->at("model.brier") == Approx(0.01));
+  std::ifstream rel(t / "eval1.xml.out/reliability.csv");
+  std::string line;
+  std::vector<std::string> top, low;
+  while (std::getline(rel, line)) {
+    auto cells = ctx3d::split_csv_line(line);
+    if (cells[0] == "0.9") top = cells;
+    if (cells[0] == "0.1") low = cells;
+  }
+  // The top bin: 2 candidates at 0.9, all positive; the 0.1 bin: 8 candidates, none positive.
+  REQUIRE(top.size() == 5);
+  CHECK(top[2] == "2");
+  CHECK(std::stod(top[3]) == Approx(0.9));
+  CHECK(std::stod(top[4]) == 1);
+  REQUIRE(low.size() == 5);
+  CHECK(low[2] == "8");
+  CHECK(std::stod(low[4]) == 0);
 }

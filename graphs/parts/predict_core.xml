@@ -17,10 +17,10 @@
   <node id="heatmaps" stage="write.heatmap">
     <input port="candidates" from="test_candidates.candidates"/>
     <input port="probabilities" from="predict.probabilities"/>
-    <input port="scene" from="test_world.scene"/>
+    <input port="scene" from="test_remove.scene"/>
   </node>
   <node id="pictures" stage="render.heatmap">
-    <input port="scene" from="test_world.scene"/>
+    <input port="scene" from="test_remove.scene"/>
     <input port="candidates" from="test_candidates.candidates"/>
     <input port="probabilities" from="predict.probabilities"/>
   </node>

@@ -1,8 +1,11 @@
 <?xml version="1.0"?>
-<!-- Shared preprocessing: bring scenes to the world frame, normals, QPoints, labelled
-     candidates, context features. Included by the training and test graphs with a prefix
-     (train_, test_), so both sides are computed the same way. The scenes come from a node
-     of the including graph: a scene.read (real scans) or a scene.synthesize. -->
+<!-- Shared preprocessing: bring scenes to the world frame, optionally take a class's
+     objects out (remove_class: the context stays, the object is gone; candidates near the
+     removed points stay positive), normals, QPoints, labelled candidates and context
+     features. Included by
+     the training and test graphs with a prefix (train_, test_), so both sides are computed
+     the same way. The scenes come from a node of the including graph: a scene.read (real
+     scans) or a scene.synthesize. -->
 <graph name="preprocess">
   <var name="source" value="" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
@@ -11,27 +14,34 @@
   <var name="normal_radius" value="0.03"/>
   <var name="features" value="features.context_vfh"/>
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction (training: fewer)"/>
+  <var name="remove_class" value="" doc="class whose objects are taken out of the scans before anything looks at them ('': none)"/>
+  <var name="fill_holes" value="false" doc="fill the support surface under each removed object"/>
   <node id="world" stage="scene.transform">
     <param name="reference" value="${reference}"/>
     <input port="scene" from="${source}"/>
   </node>
+  <node id="remove" stage="scene.remove_objects">
+    <param name="object_class" value="${remove_class}"/>
+    <param name="fill" value="${fill_holes}"/>
+    <input port="scene" from="world.scene"/>
+  </node>
   <node id="normals" stage="scene.normals">
     <param name="radius" value="${normal_radius}"/>
-    <input port="scene" from="world.scene"/>
+    <input port="scene" from="remove.scene"/>
   </node>
   <node id="keypoints" stage="scene.keypoints">
     <param name="object_size" value="${object_size}"/>
-    <input port="scene" from="world.scene"/>
+    <input port="scene" from="remove.scene"/>
   </node>
   <node id="candidates" stage="scene.candidates">
     <param name="object_size" value="${object_size}"/>
     <param name="object_class" value="${object_class}"/>
-    <input port="scene" from="world.scene"/>
+    <input port="scene" from="remove.scene"/>
   </node>
   <node id="features" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>
-    <input port="scene" from="world.scene"/>
+    <input port="scene" from="remove.scene"/>
     <input port="normals" from="normals.normals"/>
     <input port="candidates" from="candidates.candidates"/>
     <input port="keypoints" from="keypoints.keypoints"/>

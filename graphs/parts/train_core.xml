@@ -10,9 +10,13 @@
   <var name="weight_positive" value="1"/>
   <var name="max_train_samples" value="6000" doc="cap on the balanced training set (thesis-sized: about 7,500)"/>
   <var name="train_negative_share" value="0.25" doc="negatives kept at extraction; balancing keeps k per positive of them"/>
+  <var name="train_remove_class" value="" doc="train on the surroundings: take this class out of the training scans first ('': train with the objects present)"/>
+  <var name="train_fill_holes" value="false" doc="fill the support surface under the objects taken out of the training scans"/>
   <include file="preprocess.xml" prefix="train_">
     <var name="source" value="${train_source}"/>
     <var name="negative_share" value="${train_negative_share}"/>
+    <var name="remove_class" value="${train_remove_class}"/>
+    <var name="fill_holes" value="${train_fill_holes}"/>
   </include>
   <node id="balance" stage="samples.balance">
     <param name="max_samples" value="${max_train_samples}"/>
@@ -24,6 +28,13 @@
     <param name="gamma" value="${gamma}"/>
     <param name="weight_positive" value="${weight_positive}"/>
     <input port="samples" from="balance.samples"/>
+  </node>
+  <!-- The candidates' geometric descriptors, for the evaluator's competitors. -->
+  <node id="train_geometry" stage="features.geometry">
+    <param name="object_size" value="${object_size}"/>
+    <input port="scene" from="train_remove.scene"/>
+    <input port="normals" from="train_normals.normals"/>
+    <input port="candidates" from="train_candidates.candidates"/>
   </node>
   <node id="save_model" stage="model.write">
     <input port="model" from="train.model"/>

@@ -175,6 +175,36 @@ std::string write_report(const std::string& run_dir, const std::string& out_file
     h << csv_table((dir / "sweep.csv").string(), 1000);
   }
 
+  // Then the evidence: every "*competitors.csv" an evaluator wrote (the model beside the
+  // rankings that need no context, with paired differences), with the verdict and any
+  // calibration note of its metrics file. A claim counts only beside this table.
+  {
+    std::vector<fs::path> comp;
+    for (auto& e : fs::directory_iterator(dir)) {
+      auto f = e.path().filename().string();
+      if (e.is_regular_file() && f.size() >= 15 && f.compare(f.size() - 15, 15, "competitors.csv") == 0) comp.push_back(e.path());
+    }
+    std::sort(comp.begin(), comp.end());
+    if (!comp.empty())
+      h << "<h2>Model vs competitors</h2><p class=\"note\">Each row ranks the same candidates; 'model - it' is the paired "
+           "difference over bootstrap resamples of scenes (95% interval). The random row is an expected value, not a run.</p>";
+    for (auto& c : comp) {
+      std::string prefix = c.filename().string().substr(0, c.filename().string().size() - 15);
+      h << "<h3>" << esc(prefix.empty() ? "held-out scenes" : prefix) << "</h3>";
+      auto mj = dir / (prefix + "metrics.json");
+      if (fs::exists(mj)) {
+        try {
+          auto j = json::parse(read_text_file(mj.string()));
+          if (j.contains("verdict")) h << "<p><b>" << esc(j["verdict"].get<std::string>()) << "</b></p>";
+          if (j.contains("calibration") && j["calibration"].contains("note"))
+            h << "<p class=\"failed\">" << esc(j["calibration"]["note"].get<std::string>()) << "</p>";
+        } catch (const json::exception&) {
+        }
+      }
+      h << csv_table(c.string(), 100);
+    }
+  }
+
   // Metrics: gathered results (one value set per node) first, open; per-scene and long
   // tables folded away.
   const json& nodes = m["nodes"];
@@ -216,7 +246,9 @@ std::string write_report(const std::string& run_dir, const std::string& out_file
     auto ext = e.path().extension().string();
     bool plot = fs::relative(e.path(), dir).string().rfind("plots", 0) == 0;
     if (ext == ".png" || ext == ".svg") (plot ? plots : pictures).push_back(e.path());
-    if (ext == ".csv" && e.path().filename() != "sweep.csv") tables.push_back(e.path());
+    auto fname = e.path().filename().string();
+    bool competitors = fname.size() >= 15 && fname.compare(fname.size() - 15, 15, "competitors.csv") == 0;
+    if (ext == ".csv" && fname != "sweep.csv" && !(competitors && e.path().parent_path() == dir)) tables.push_back(e.path());
   }
   std::sort(plots.begin(), plots.end());
   std::sort(pictures.begin(), pictures.end());

@@ -1,12 +1,19 @@
 // evaluate.context — the thesis's E curve (eq. 3.3): rank a scene's candidates by
-// probability; E(f) = |top f ∩ Lp| / |Lp|. Reported per scene and pooled over scenes,
-// with AUROC, average precision and lift, 95% bootstrap intervals over scenes, and always
-// beside two baselines from the same run: random ranking (E(f) = f) and a height-only prior
-// (the height distribution of the positive training candidates). Ties in the ranking get
-// their expected value under random tie-breaking, so no order of equal scores is favoured.
-// With the scenes connected, also the object-level hit rate: the share of annotated objects
-// of the class that have a labelled-positive candidate in their scene's top 5% (each
-// positive candidate belongs to the object whose point is nearest to it).
+// probability; E(f) = |top f ∩ Lp| / |Lp|. A context claim is checkable only beside the
+// competitors that need no context, so every metric is computed in the same run for the
+// model and for each competitor (competitors.hpp: proximity, height, height_wall,
+// geometry), with bootstrap intervals over scenes and PAIRED differences model − competitor
+// (the same resampled scenes for both, so the interval is of the difference itself).
+//
+// Only candidates some sample reached are ranked (a cell no QPoint's search radius covers
+// has no prediction); the unreached are counted separately. Metrics are pooled over scenes
+// (every candidate of every scene in one ranking) and, as the thesis ranks per cloud, also
+// the mean of the per-scene values. With the scenes connected, objects are instances
+// (instances.hpp: connected points of the class, removed ones included) and the robot's
+// question is asked: greedy non-maximum suppression of each ranking gives proposals
+// (proposals.hpp); success@k is the share of instances with a proposal within the object
+// size among the first k, with Wilson intervals; every instance counts, also those no
+// candidate reaches. The model's probabilities get a Brier score and a reliability table.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -17,116 +24,82 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../common/instances.hpp"
+#include "../common/proposals.hpp"
+#include "../common/sizes.hpp"
+#include "competitors.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
+#include "ranking.hpp"
 
 using namespace ctx3d;
+using namespace ctx3d::eval;
 using json = nlohmann::json;
 
 namespace {
-
-struct Ranked {
-  std::vector<double> score;
-  std::vector<int8_t> pos;  // 1 positive, 0 negative
-};
-
-// Expected positives among the top k of a ranking with ties broken at random.
-double positives_in_top(const std::vector<std::pair<double, int8_t>>& sorted, double k) {
-  double got = 0;
-  std::size_t i = 0, n = sorted.size();
-  while (i < n && k > 0) {
-    std::size_t j = i;
-    double p = 0;
-    while (j < n && sorted[j].first == sorted[i].first) p += sorted[j++].second;
-    double g = static_cast<double>(j - i);
-    double take = std::min(k, g);
-    got += p * take / g;
-    k -= take;
-    i = j;
-  }
-  return got;
-}
-
-struct Curve {
-  double positives = 0, n = 0;
-  std::vector<std::pair<double, int8_t>> sorted;  // by score, descending
-};
-
-Curve make_curve(const Ranked& r) {
-  Curve c;
-  for (std::size_t k = 0; k < r.score.size(); ++k) {
-    c.sorted.emplace_back(r.score[k], r.pos[k]);
-    c.positives += r.pos[k];
-  }
-  std::sort(c.sorted.begin(), c.sorted.end(), [](auto& a, auto& b) { return a.first > b.first; });
-  c.n = static_cast<double>(c.sorted.size());
-  return c;
-}
-
-double E(const Curve& c, double f) { return c.positives > 0 ? positives_in_top(c.sorted, f * c.n) / c.positives : NAN; }
-
-double auroc(const Curve& c) {
-  double neg = c.n - c.positives;
-  if (c.positives == 0 || neg == 0) return NAN;
-  // Mann-Whitney: negatives ranked below each positive, ties counting one half.
-  double below = 0, neg_seen = 0;
-  std::size_t i = 0;
-  const auto& s = c.sorted;
-  // walk from the lowest score up
-  std::vector<std::pair<double, int8_t>> asc(s.rbegin(), s.rend());
-  while (i < asc.size()) {
-    std::size_t j = i;
-    double p = 0, q = 0;
-    while (j < asc.size() && asc[j].first == asc[i].first) (asc[j++].second ? p : q) += 1;
-    below += p * (neg_seen + 0.5 * q);
-    neg_seen += q;
-    i = j;
-  }
-  return below / (c.positives * neg);
-}
-
-double average_precision(const Curve& c) {
-  if (c.positives == 0) return NAN;
-  double ap = 0, tp = 0, seen = 0;
-  std::size_t i = 0;
-  while (i < c.sorted.size()) {
-    std::size_t j = i;
-    double p = 0;
-    while (j < c.sorted.size() && c.sorted[j].first == c.sorted[i].first) p += c.sorted[j++].second;
-    tp += p;
-    seen += static_cast<double>(j - i);
-    ap += (p / c.positives) * (tp / seen);
-    i = j;
-  }
-  return ap;
-}
-
-const std::vector<double> kFractions = {0.01, 0.05, 0.10, 0.20};
 
 std::string pct(double f) {
   std::ostringstream s;
   s << "E(" << static_cast<int>(std::lround(f * 100)) << "%)";
   return s.str();
 }
+std::string fmt(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "geometry"};
+const std::vector<int> kSuccessAt = {1, 3, 5, 10};
+// Bootstrapped per ranking, and as paired differences model − competitor.
+const std::vector<std::string> kBoot = {"E(5%)", "E(10%)", "AUROC", "AP", "scene_mean.E(5%)", "success@5", "object_hit_rate"};
+
+struct SceneEval {
+  std::string id;
+  std::vector<uint32_t> cand;               // reached candidates (indices into the scene's candidates)
+  std::vector<uint8_t> pos;                 // their labels
+  std::vector<std::vector<float>> score;    // per ranking, per reached candidate
+  double positives = 0, unreached = 0, unreached_positives = 0;
+  std::vector<double> E5;                   // per ranking: this scene's E(5%) (NaN without positives)
+  // Instances (with the scenes connected).
+  std::size_t instances = 0, instances_unreached = 0;
+  std::vector<std::vector<int>> found_rank; // per ranking, per instance: 1-based proposal rank, 0 = not found
+  std::vector<std::vector<uint8_t>> hit;    // per ranking, per instance: a positive in the top hit_fraction
+};
 
 class Evaluate : public Stage {
  public:
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
-                     "E curve, E(1/5/10/20%), lift, AUROC and AP per scene and pooled, with 95% bootstrap intervals over "
-                     "scenes, beside random ranking and a height-only prior learned from the training candidates.")
-        .gather_input("probabilities", "probabilities", "the held-out scenes' candidate probabilities (with labels)")
-        .gather_input("candidates", "candidates", "the same scenes' candidates (heights for the prior)")
-        .gather_input("train_candidates", "candidates", "optional: labelled training candidates, for the height prior")
-        .gather_input("scenes", "scene", "optional: the held-out scenes (world frame), for the object-level hit rate")
-        .output("metrics", "metrics", "pooled metrics of the model and the baselines")
-        .output("curves", "table", "E curves: f, model, random, height prior")
-        .param(Param::Int("bootstrap", 1000).range(0, 100000).describe("bootstrap resamples over scenes for the intervals"))
-        .param(Param::Float("height_bin", 0.05).with_unit("m").range(0.001, 10).describe("bin of the height prior"))
-        .param(Param::String("prefix", "").describe("prefix of the written files (metrics.json, e_curve.csv)"))
-        .param(Param::Float("hit_fraction", 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"));
-    s.inputs[2].optional = true;
-    s.inputs[3].optional = true;
+                       "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
+                       "(proximity, height, height_wall, geometry), pooled and per scene, with bootstrap intervals and "
+                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.")
+                 .gather_input("probabilities", "probabilities", "the held-out scenes' candidate probabilities (with labels)")
+                 .gather_input("candidates", "candidates", "the same scenes' candidates")
+                 .gather_input("train_candidates", "candidates", "optional: labelled training candidates (height competitor)")
+                 .gather_input("scenes", "scene", "optional: the held-out scenes (world frame): instances, success@k")
+                 .gather_input("geometry", "samples", "optional: features.geometry of the held-out candidates")
+                 .gather_input("train_geometry", "samples", "optional: features.geometry of the labelled training candidates")
+                 .output("metrics", "metrics", "pooled metrics of the model and the competitors, paired differences")
+                 .output("curves", "table", "E curves: f, model, random, and each competitor")
+                 .output("competitors", "table", "model vs competitors: E(5%) with intervals, paired differences, success@5")
+                 .output("reliability", "table", "the model's reliability diagram: bins of predicted probability")
+                 .param(Param::Int("bootstrap", 1000).range(0, 100000).describe("bootstrap resamples over scenes for the intervals"))
+                 .param(Param::Float("height_bin", 0.05).with_unit("m").range(0.001, 10).describe("height bin of the height competitors"))
+                 .param(Param::Float("wall_bin", 0.1).with_unit("m").range(0.001, 10).describe("wall-distance bin of height_wall"))
+                 .param(Param::Float("l2", 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
+                 .param(Param::String("prefix", "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
+                 .param(Param::Float("hit_fraction", 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
+                 .param(sizes::object_size_param())
+                 .param(Param::Int("max_proposals", 100).range(1, 100000).describe("proposals per scene and ranking for success@k"))
+                 .param(Param::Float("instance_tolerance", 0.05).with_unit("m").range(0.001, 10)
+                            .describe("object points closer than this are one instance"))
+                 .param(Param::Int("calibration_bins", 10).range(2, 1000).describe("bins of the reliability diagram"));
+    for (int k = 2; k <= 5; ++k) s.inputs[k].optional = true;
     return s;
   }
 
@@ -135,219 +108,546 @@ class Evaluate : public Stage {
     auto cands = ctx.gather<Candidates>("candidates");
     if (probs.empty()) throw Error("no probabilities to evaluate");
     if (cands.size() != probs.size()) throw Error("probabilities and candidates come from different numbers of scenes");
-    // Height prior from the training candidates, when given.
-    std::map<long, double> prior;
-    bool have_prior = false;
-    double bin = ctx.get<double>("height_bin");
-    double total = 0;
-    for (auto& kv : ctx.gather<Candidates>("train_candidates")) {
-      const auto& tc = *kv.second;
-      for (std::size_t k = 0; k < tc.points.size(); ++k)
-        if (!tc.label.empty() && tc.label[k] > 0) {
-          prior[std::lround(std::floor(tc.points[k][2] / bin))] += 1;
-          total += 1;
+    // Geometry rows belong to a scene by the scene's own id (gather keys need not be unique
+    // when single-scene nodes are listed side by side).
+    std::map<std::string, std::shared_ptr<const Samples>> geo_by_id;
+    for (auto& kv : ctx.gather<Samples>("geometry")) {
+      std::string id = kv.second->scene_ids.size() == 1 ? kv.second->scene_ids[0] : kv.first;
+      if (!geo_by_id.emplace(id, kv.second).second) throw Error("two geometry inputs for scene '" + id + "'");
+    }
+    bool have_geo = !geo_by_id.empty();
+
+    // ---- fit the competitors on the training candidates only -------------------------
+    HeightModel height;
+    HeightWallModel height_wall;
+    GeometryModel geometry;
+    double hbin = ctx.get<double>("height_bin");
+    {
+      std::vector<float> h, wall;
+      std::vector<uint8_t> pos;
+      std::vector<std::vector<float>> rows;
+      auto train_geo = ctx.gather<Samples>("train_geometry");
+      for (auto& kv : train_geo) {
+        auto col = columns(*kv.second, kv.first);
+        for (std::size_t r = 0; r < kv.second->rows(); ++r) {
+          int8_t y = kv.second->y[r];
+          if (y == 0) continue;
+          const float* x = kv.second->row(r);
+          h.push_back(x[col.height]);
+          wall.push_back(x[col.vertical]);
+          rows.push_back({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]});
+          pos.push_back(y > 0);
         }
+      }
+      if (train_geo.empty())  // candidates alone: the height competitor from their heights
+        for (auto& kv : ctx.gather<Candidates>("train_candidates"))
+          for (std::size_t k = 0; k < kv.second->points.size() && k < kv.second->label.size(); ++k) {
+            h.push_back(kv.second->points[k][2]);
+            pos.push_back(kv.second->label[k] > 0);
+          }
+      height.fit(h, pos, hbin);
+      if (!height.fitted() && !pos.empty()) ctx.warn("the training candidates hold no positives: no fitted competitor");
+      if (!rows.empty() && height.fitted()) {
+        height_wall.fit(h, wall, pos, hbin, ctx.get<double>("wall_bin"));
+        geometry.fit(rows, pos, ctx.get<double>("l2"));
+        ctx.metric("geometry_fit_iterations", geometry.iterations());
+      }
+      if (train_geo.empty() && ctx.connected("train_candidates") && have_geo)
+        ctx.warn("train_geometry is not connected: height_wall and geometry are not fitted");
     }
-    if (total > 0) {
-      for (auto& kv : prior) kv.second /= total;
-      have_prior = true;
-    } else if (ctx.connected("train_candidates")) {
-      ctx.warn("the training candidates hold no positives: no height-only baseline");
-    }
-    struct SceneData {
-      std::string id;
-      Ranked model, height;
-      double positives = 0;
-    };
-    std::vector<SceneData> scenes;
+    std::vector<bool> present = {true, have_geo, height.fitted(), height_wall.fitted() && have_geo, geometry.fitted() && have_geo};
+    const std::size_t R = kRankings.size();
+
+    // ---- per scene: reached candidates, labels, every ranking's scores -----------------
+    std::vector<SceneEval> scenes;
     for (std::size_t s = 0; s < probs.size(); ++s) {
       const auto& p = *probs[s].second;
       const auto& c = *cands[s].second;
-      if (p.p.size() != c.points.size())
-        throw Error("scene '" + (p.scene_id.empty() ? probs[s].first : p.scene_id) + "': " + std::to_string(p.p.size()) + " probabilities for " +
-                    std::to_string(c.points.size()) + " candidates");
-      if (p.label.size() != p.p.size())
-        throw Error("scene '" + probs[s].first + "' has no candidate labels: set object_class on its candidates stage");
-      SceneData d;
+      SceneEval d;
       d.id = p.scene_id.empty() ? probs[s].first : p.scene_id;  // the data's own id over the map key
-      std::mt19937_64 tie(ctx.seed() + s);
+      if (p.p.size() != c.points.size())
+        throw Error("scene '" + d.id + "': " + std::to_string(p.p.size()) + " probabilities for " + std::to_string(c.points.size()) +
+                    " candidates");
+      if (p.label.size() != p.p.size())
+        throw Error("scene '" + d.id + "' has no candidate labels: set object_class on its candidates stage");
+      if (!p.reached.empty() && p.reached.size() != p.p.size())
+        throw Error("scene '" + d.id + "': reached flags for " + std::to_string(p.reached.size()) + " of " + std::to_string(p.p.size()) +
+                    " candidates");
+      const Samples* g = nullptr;
+      GeometryColumns col;
+      if (have_geo) {
+        auto it = geo_by_id.find(d.id);
+        if (it == geo_by_id.end()) throw Error("scene '" + d.id + "' has no geometry (features.geometry) among the inputs");
+        g = it->second.get();
+        col = columns(*g, d.id);
+        if (g->rows() != c.points.size())
+          throw Error("scene '" + d.id + "': geometry has " + std::to_string(g->rows()) + " rows for " + std::to_string(c.points.size()) +
+                      " candidates");
+      }
+      d.score.assign(R, {});
       for (std::size_t k = 0; k < p.p.size(); ++k) {
         if (!std::isfinite(p.p[k])) throw Error("scene '" + d.id + "': probability " + std::to_string(k) + " is not finite");
-        int8_t y = p.label[k] > 0;
-        d.model.score.push_back(p.p[k]);
-        d.model.pos.push_back(y);
-        double h = 0;
-        if (have_prior) {
-          auto it = prior.find(std::lround(std::floor(c.points[k][2] / bin)));
-          h = it == prior.end() ? 0 : it->second;
+        uint8_t y = p.label[k] > 0;
+        if (!p.reached.empty() && !p.reached[k]) {
+          d.unreached += 1;
+          d.unreached_positives += y;
+          continue;
         }
-        d.height.score.push_back(h);
-        d.height.pos.push_back(y);
+        d.cand.push_back(static_cast<uint32_t>(k));
+        d.pos.push_back(y);
         d.positives += y;
+        d.score[0].push_back(p.p[k]);
+        if (g) {
+          const float* x = g->row(k);
+          d.score[1].push_back(-x[col.proximity]);
+          d.score[2].push_back(static_cast<float>(height(x[col.height])));
+          if (present[3]) d.score[3].push_back(static_cast<float>(height_wall(x[col.height], x[col.vertical])));
+          if (present[4]) d.score[4].push_back(static_cast<float>(geometry({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]})));
+        } else if (present[2]) {
+          d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
+        }
       }
       if (d.positives == 0) ctx.warn("scene '" + d.id + "' has no labelled-positive candidates: it has no E curve of its own");
       scenes.push_back(std::move(d));
     }
-    auto pooled = [&](const std::vector<std::size_t>& pick, bool height) {
-      Ranked r;
-      for (auto i : pick) {
-        const auto& src = height ? scenes[i].height : scenes[i].model;
-        r.score.insert(r.score.end(), src.score.begin(), src.score.end());
-        r.pos.insert(r.pos.end(), src.pos.begin(), src.pos.end());
+    const std::size_t S = scenes.size();
+    double total_pos = 0;
+    for (auto& d : scenes) total_pos += d.positives;
+    if (total_pos == 0) {
+      double unreached = 0;
+      for (auto& d : scenes) unreached += d.unreached_positives;
+      throw Error("none of the " + std::to_string(S) + " scenes has a labelled-positive candidate" +
+                  (unreached > 0 ? " that a sample reaches (" + fmt(unreached, 0) + " positives are unreached)" : std::string()) +
+                  ": nothing to evaluate");
+    }
+
+    // ---- pooled and per-scene rankings ---------------------------------------------------
+    std::vector<std::unique_ptr<Ranking>> pooled(R);
+    std::vector<std::vector<std::unique_ptr<Ranking>>> per_scene(R);
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!present[r]) continue;
+      std::vector<float> sc;
+      std::vector<uint8_t> pos;
+      std::vector<uint32_t> sid;
+      for (std::size_t s = 0; s < S; ++s) {
+        sc.insert(sc.end(), scenes[s].score[r].begin(), scenes[s].score[r].end());
+        pos.insert(pos.end(), scenes[s].pos.begin(), scenes[s].pos.end());
+        sid.insert(sid.end(), scenes[s].pos.size(), static_cast<uint32_t>(s));
       }
-      return make_curve(r);
+      pooled[r] = std::make_unique<Ranking>(sc, pos, sid);
+      for (std::size_t s = 0; s < S; ++s) {
+        std::vector<uint32_t> zero(scenes[s].pos.size(), 0);
+        per_scene[r].push_back(std::make_unique<Ranking>(scenes[s].score[r], scenes[s].pos, zero));
+      }
+    }
+    std::vector<double> ones(S, 1.0);
+    std::vector<Summary> whole(R);
+    std::vector<std::vector<Summary>> scene_sum(R, std::vector<Summary>(S));
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!present[r]) continue;
+      whole[r] = pooled[r]->summary(ones);
+      for (std::size_t s = 0; s < S; ++s) scene_sum[r][s] = per_scene[r][s]->summary({1.0});
+    }
+    for (auto& d : scenes) d.E5.assign(R, NAN);
+    for (std::size_t r = 0; r < R; ++r)
+      if (present[r])
+        for (std::size_t s = 0; s < S; ++s) scenes[s].E5[r] = scene_sum[r][s].E[1];
+
+    // ---- instances, hits and proposals ---------------------------------------------------
+    auto scene_inputs = ctx.gather<Scene>("scenes");
+    bool have_instances = !scene_inputs.empty();
+    double object_size = ctx.get<double>("object_size");
+    std::size_t total_instances = 0;
+    if (have_instances) {
+      std::map<std::string, const Scene*> by_id;
+      for (auto& kv : scene_inputs) by_id[kv.second->id] = kv.second.get();
+      instances::Options io;
+      io.tolerance = ctx.get<double>("instance_tolerance");
+      double hit_fraction = ctx.get<double>("hit_fraction");
+      auto max_prop = static_cast<std::size_t>(ctx.get<int>("max_proposals"));
+#pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
+      for (std::size_t s = 0; s < S; ++s) {
+        auto& d = scenes[s];
+        auto it = by_id.find(d.id);
+        if (it == by_id.end()) continue;  // reported below, outside the parallel loop
+        const auto& c = *cands[s].second;
+        const auto& cls = probs[s].second->object_class;
+        auto inst = instances::of_class(*it->second, cls, io);
+        d.instances = inst.size();
+        // Each reached positive belongs to the instance whose point is nearest to it.
+        std::vector<int> owner(d.cand.size(), -1);
+        std::vector<uint8_t> reached_inst(inst.size(), 0);
+        for (std::size_t k = 0; k < d.cand.size(); ++k) {
+          if (!d.pos[k] || inst.empty()) continue;
+          double best = 1e300;
+          for (std::size_t i = 0; i < inst.size(); ++i) {
+            double dist = instances::distance(inst[i], c.points[d.cand[k]]);
+            if (dist < best) best = dist, owner[k] = static_cast<int>(i);
+          }
+          reached_inst[owner[k]] = 1;
+        }
+        for (auto v : reached_inst) d.instances_unreached += !v;
+        d.found_rank.assign(R, std::vector<int>(inst.size(), 0));
+        d.hit.assign(R, std::vector<uint8_t>(inst.size(), 0));
+        for (std::size_t r = 0; r < R; ++r) {
+          if (!present[r] || inst.empty()) continue;
+          // Hits: a positive of the instance among the scene's top hit_fraction (equal
+          // scores in the seeded order the proposals use).
+          std::vector<float> full(c.points.size(), NAN);
+          for (std::size_t k = 0; k < d.cand.size(); ++k) full[d.cand[k]] = d.score[r][k];
+          std::size_t top = static_cast<std::size_t>(std::ceil(hit_fraction * static_cast<double>(d.cand.size())));
+          auto ranked = proposals::nms(c.points, full, 0.0, top, ctx.seed());
+          for (auto& pr : ranked) {
+            auto pos_at = std::lower_bound(d.cand.begin(), d.cand.end(), static_cast<uint32_t>(pr.candidate)) - d.cand.begin();
+            if (owner[pos_at] >= 0) d.hit[r][owner[pos_at]] = 1;
+          }
+          auto props = proposals::nms(c.points, full, object_size, max_prop, ctx.seed());
+          for (std::size_t i = 0; i < inst.size(); ++i)
+            for (std::size_t j = 0; j < props.size(); ++j)
+              if (instances::distance(inst[i], props[j].at) <= object_size) {
+                d.found_rank[r][i] = static_cast<int>(j + 1);
+                break;
+              }
+        }
+      }
+      for (auto& d : scenes) {
+        if (!by_id.count(d.id)) throw Error("scene '" + d.id + "' is not among the scenes given for the instances");
+        total_instances += d.instances;
+      }
+      if (total_instances == 0) ctx.warn("no instance of the class in any scene: no hit rate, no success@k");
+    }
+    auto success = [&](std::size_t r, int k, const std::vector<double>& w, double* n_out = nullptr) {
+      double x = 0, n = 0;
+      for (std::size_t s = 0; s < S; ++s) {
+        n += w[s] * static_cast<double>(scenes[s].instances);
+        if (scenes[s].found_rank.empty()) continue;
+        for (int rank : scenes[s].found_rank[r]) x += w[s] * (rank > 0 && rank <= k);
+      }
+      if (n_out) *n_out = n;
+      return n > 0 ? x / n : NAN;
     };
-    std::vector<std::size_t> all(scenes.size());
-    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
-    auto model = pooled(all, false), height = pooled(all, true);
-    if (model.positives == 0) throw Error("none of the " + std::to_string(scenes.size()) + " scenes has a labelled-positive candidate: nothing to evaluate");
+    auto hit_rate = [&](std::size_t r, const std::vector<double>& w) {
+      double x = 0, n = 0;
+      for (std::size_t s = 0; s < S; ++s) {
+        n += w[s] * static_cast<double>(scenes[s].instances);
+        if (scenes[s].hit.empty()) continue;
+        for (auto h : scenes[s].hit[r]) x += w[s] * h;
+      }
+      return n > 0 ? x / n : NAN;
+    };
+    auto scene_mean = [&](std::size_t r, const std::vector<double>& w) {
+      double x = 0, n = 0;
+      for (std::size_t s = 0; s < S; ++s)
+        if (std::isfinite(scenes[s].E5[r])) x += w[s] * scenes[s].E5[r], n += w[s];
+      return n > 0 ? x / n : NAN;
+    };
+
+    // ---- bootstrap over scenes: intervals and paired differences ---------------------------
+    int B = ctx.get<int>("bootstrap");
+    const std::size_t M = kBoot.size();
+    // draws[r][m][b]
+    std::vector<std::vector<std::vector<double>>> draws(R, std::vector<std::vector<double>>(M, std::vector<double>(B > 0 ? B : 0, NAN)));
+    if (B > 0 && S > 1) {
+      uint64_t seed = ctx.seed();
+#pragma omp parallel for schedule(dynamic, 8) num_threads(ctx.threads())
+      for (int b = 0; b < B; ++b) {
+        // One generator per resample: the same draws for any number of threads.
+        std::mt19937_64 rng(proposals::mix(seed ^ proposals::mix(static_cast<uint64_t>(b) + 1)));
+        std::uniform_int_distribution<std::size_t> u(0, S - 1);
+        std::vector<double> w(S, 0.0);
+        for (std::size_t k = 0; k < S; ++k) w[u(rng)] += 1;
+        for (std::size_t r = 0; r < R; ++r) {
+          if (!present[r]) continue;
+          auto sm = pooled[r]->summary(w, {0.05, 0.10});
+          if (sm.positives <= 0) continue;
+          double v[] = {sm.E[0], sm.E[1], sm.auroc, sm.ap, scene_mean(r, w),
+                        have_instances ? success(r, 5, w) : NAN, have_instances ? hit_rate(r, w) : NAN};
+          for (std::size_t m = 0; m < M; ++m) draws[r][m][static_cast<std::size_t>(b)] = v[m];
+        }
+      }
+    }
+
+    // ---- metrics -------------------------------------------------------------------------
     auto metrics = std::make_shared<Metrics>();
     json j;
-    auto summarise = [&](const Curve& c, const std::string& name, json& out) {
-      for (double f : kFractions) {
-        double e = E(c, f);
-        metrics->set(name + "." + pct(f), e);
-        metrics->set(name + ".lift" + pct(f).substr(1), e / f);
-        out[pct(f)] = e;
+    std::vector<std::map<std::string, double>> point(R);  // the whole-sample values of kBoot
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!present[r]) continue;
+      const auto& name = kRankings[r];
+      json& out = j["pooled"][name];
+      const auto& sm = whole[r];
+      for (std::size_t i = 0; i < fractions().size(); ++i) {
+        double f = fractions()[i];
+        metrics->set(name + "." + pct(f), sm.E[i]);
+        metrics->set(name + ".lift" + pct(f).substr(1), sm.E[i] / f);
+        out[pct(f)] = num(sm.E[i]);
       }
-      double a = auroc(c), ap = average_precision(c);
-      metrics->set(name + ".AUROC", a);
-      metrics->set(name + ".AP", ap);
-      out["AUROC"] = a;
-      out["AP"] = ap;
-    };
-    summarise(model, "model", j["pooled"]["model"]);
-    if (have_prior) summarise(height, "height_prior", j["pooled"]["height_prior"]);
-    for (double f : kFractions) {
+      metrics->set(name + ".AUROC", sm.auroc);
+      metrics->set(name + ".AP", sm.ap);
+      out["AUROC"] = num(sm.auroc);
+      out["AP"] = num(sm.ap);
+      double mean5 = scene_mean(r, ones);
+      metrics->set(name + ".scene_mean.E(5%)", mean5);
+      out["scene_mean"]["E(5%)"] = num(mean5);
+      point[r] = {{"E(5%)", sm.E[1]}, {"E(10%)", sm.E[2]}, {"AUROC", sm.auroc}, {"AP", sm.ap}, {"scene_mean.E(5%)", mean5}};
+      if (have_instances && total_instances > 0) {
+        double n = 0;
+        for (int k : kSuccessAt) {
+          double v = success(r, k, ones, &n);
+          auto ci = wilson(v * n, n);
+          std::string key = name + ".success@" + std::to_string(k);
+          metrics->set(key, v);
+          metrics->set(key + ".ci_low", ci.first);
+          metrics->set(key + ".ci_high", ci.second);
+          out["success@" + std::to_string(k)] = {{"value", num(v)}, {"wilson95", {num(ci.first), num(ci.second)}}};
+          if (k == 5) point[r]["success@5"] = v;
+        }
+        double hr = hit_rate(r, ones);
+        auto hci = wilson(hr * n, n);
+        metrics->set(name + ".object_hit_rate", hr);
+        metrics->set(name + ".object_hit_rate.ci_low", hci.first);
+        metrics->set(name + ".object_hit_rate.ci_high", hci.second);
+        out["object_hit_rate"] = {{"value", num(hr)}, {"wilson95", {num(hci.first), num(hci.second)}}};
+        point[r]["object_hit_rate"] = hr;
+        // Proposals visited before the object: unfound instances count max_proposals + 1,
+        // so this is a lower bound when some are unfound.
+        double visits = 0, unfound = 0;
+        int max_prop = ctx.get<int>("max_proposals");
+        for (auto& d : scenes)
+          for (int rank : d.found_rank[r]) {
+            visits += rank > 0 ? rank : max_prop + 1;
+            unfound += rank == 0;
+          }
+        metrics->set(name + ".proposals_visited", visits / static_cast<double>(total_instances));
+        metrics->set(name + ".unfound_within_max", unfound / static_cast<double>(total_instances));
+        out["proposals_visited"] = visits / static_cast<double>(total_instances);
+        out["unfound_within_" + std::to_string(max_prop)] = unfound / static_cast<double>(total_instances);
+      }
+      for (std::size_t m = 0; m < M; ++m) {
+        auto ci = percentile95(draws[r][m]);
+        if (!std::isfinite(ci.first)) continue;
+        metrics->set(name + "." + kBoot[m] + ".ci_low", ci.first);
+        metrics->set(name + "." + kBoot[m] + ".ci_high", ci.second);
+        out["ci95"][kBoot[m]] = {ci.first, ci.second};
+      }
+    }
+    // Random ranking: its expected value, not a measured run.
+    for (double f : fractions()) {
       metrics->set("random." + pct(f), f);
       j["pooled"]["random"][pct(f)] = f;
     }
     metrics->set("random.AUROC", 0.5);
-    metrics->set("random.AP", model.positives / model.n);
+    metrics->set("random.AP", whole[0].positives / whole[0].n);
     j["pooled"]["random"]["AUROC"] = 0.5;
-    j["pooled"]["random"]["AP"] = model.positives / model.n;
-    // Bootstrap over scenes.
-    int B = ctx.get<int>("bootstrap");
-    if (B > 0 && scenes.size() > 1) {
-      std::mt19937_64 rng(ctx.seed());
-      std::uniform_int_distribution<std::size_t> u(0, scenes.size() - 1);
-      std::map<std::string, std::vector<double>> draws;
-      for (int b = 0; b < B; ++b) {
-        std::vector<std::size_t> pick(scenes.size());
-        for (auto& p : pick) p = u(rng);
-        auto m = pooled(pick, false);
-        if (m.positives == 0) continue;
-        draws["E(5%)"].push_back(E(m, 0.05));
-        draws["E(10%)"].push_back(E(m, 0.10));
-        draws["AUROC"].push_back(auroc(m));
-        draws["AP"].push_back(average_precision(m));
-      }
-      for (auto& [k, v] : draws) {
-        v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-        if (v.empty()) continue;
-        std::sort(v.begin(), v.end());
-        double lo = v[static_cast<std::size_t>(0.025 * (v.size() - 1))], hi = v[static_cast<std::size_t>(0.975 * (v.size() - 1))];
-        metrics->set("model." + k + ".ci_low", lo);
-        metrics->set("model." + k + ".ci_high", hi);
-        j["pooled"]["model_ci95"][k] = {lo, hi};
+    j["pooled"]["random"]["AP"] = whole[0].positives / whole[0].n;
+    j["pooled"]["random"]["note"] = "expected value of a random ranking, not a measured run";
+    // Paired differences model − competitor, and the strongest competitor by E(5%).
+    int strongest = -1;
+    for (std::size_t r = 1; r < R; ++r)
+      if (present[r] && (strongest < 0 || whole[r].E[1] > whole[static_cast<std::size_t>(strongest)].E[1])) strongest = static_cast<int>(r);
+    std::vector<std::map<std::string, std::pair<double, double>>> diff_ci(R);
+    for (std::size_t r = 1; r < R; ++r) {
+      if (!present[r]) continue;
+      const auto& name = kRankings[r];
+      for (std::size_t m = 0; m < M; ++m) {
+        if (!point[0].count(kBoot[m]) || !point[r].count(kBoot[m])) continue;
+        double dv = point[0][kBoot[m]] - point[r][kBoot[m]];
+        std::vector<double> dd;
+        for (std::size_t b = 0; b < draws[0][m].size(); ++b) dd.push_back(draws[0][m][b] - draws[r][m][b]);
+        auto ci = percentile95(dd);
+        diff_ci[r][kBoot[m]] = ci;
+        std::vector<std::string> keys = {"paired." + name + "." + kBoot[m]};
+        if (static_cast<int>(r) == strongest) keys.push_back("paired.strongest." + kBoot[m]);
+        for (auto& key : keys) {
+          metrics->set(key, dv);
+          if (std::isfinite(ci.first)) {
+            metrics->set(key + ".ci_low", ci.first);
+            metrics->set(key + ".ci_high", ci.second);
+          }
+        }
+        j["paired"][name][kBoot[m]] = {{"model_minus", dv}, {"ci95", {num(ci.first), num(ci.second)}}};
       }
     }
-    // Per scene.
-    for (auto& s : scenes) {
+    if (strongest > 0) {
+      j["strongest_competitor"] = kRankings[static_cast<std::size_t>(strongest)];
+      auto ci = diff_ci[static_cast<std::size_t>(strongest)]["E(5%)"];
+      double dv = whole[0].E[1] - whole[static_cast<std::size_t>(strongest)].E[1];
+      std::string verdict = !std::isfinite(ci.first) ? "no interval (one scene)"
+                            : ci.first > 0           ? "the model beats it (interval above 0)"
+                            : ci.second < 0          ? "the model loses to it (interval below 0)"
+                                                     : "no significant difference (interval spans 0)";
+      j["verdict"] = "E(5%) model " + fmt(whole[0].E[1]) + " vs " + kRankings[static_cast<std::size_t>(strongest)] + " " +
+                     fmt(whole[static_cast<std::size_t>(strongest)].E[1]) + ": difference " + fmt(dv) + ", " + verdict;
+      ctx.log(j["verdict"].get<std::string>());
+    }
+
+    // ---- calibration of the model's probabilities -------------------------------------------
+    int bins = ctx.get<int>("calibration_bins");
+    std::vector<double> bn(bins, 0), bp(bins, 0), by(bins, 0);
+    double brier = 0, n_all = 0;
+    std::vector<float> all_p;
+    for (auto& d : scenes)
+      for (std::size_t k = 0; k < d.pos.size(); ++k) {
+        double p = d.score[0][k], y = d.pos[k];
+        brier += (p - y) * (p - y);
+        n_all += 1;
+        // (+1e-6: a float 0.9 is 0.89999998 and belongs in the 0.9 bin)
+        int b = std::min(bins - 1, std::max(0, static_cast<int>(std::floor(p * bins + 1e-6))));
+        bn[b] += 1, bp[b] += p, by[b] += y;
+        all_p.push_back(d.score[0][k]);
+      }
+    brier /= n_all;
+    std::sort(all_p.begin(), all_p.end(), std::greater<float>());
+    std::size_t top10 = std::max<std::size_t>(1, all_p.size() / 10);
+    double saturated = 0;
+    for (std::size_t k = 0; k < top10; ++k) saturated += all_p[k] >= 0.9f;
+    saturated /= static_cast<double>(top10);
+    metrics->set("model.brier", brier);
+    metrics->set("model.saturated_top10", saturated);
+    j["calibration"]["brier"] = brier;
+    j["calibration"]["base_rate"] = whole[0].positives / whole[0].n;
+    j["calibration"]["top10_share_p_ge_0.9"] = saturated;
+    j["calibration"]["top10_lowest_p"] = all_p[top10 - 1];
+    if (saturated > 0.5) {
+      std::string note = fmt(100 * saturated, 0) + "% of the top 10% of candidates have p >= 0.9 while " +
+                         fmt(100 * whole[0].positives / whole[0].n, 2) +
+                         "% of candidates are positive: the probabilities saturate (a heat map of them is red almost everywhere)";
+      j["calibration"]["note"] = note;
+      ctx.warn(note);
+    }
+    auto reliability = std::make_shared<Table>();
+    reliability->columns = {"bin_low", "bin_high", "candidates", "mean_probability", "observed_rate"};
+    for (int b = 0; b < bins; ++b) {
+      reliability->rows.push_back({Param::format_number(static_cast<double>(b) / bins), Param::format_number(static_cast<double>(b + 1) / bins),
+                                   Param::format_number(bn[b]), bn[b] > 0 ? Param::format_number(bp[b] / bn[b]) : "",
+                                   bn[b] > 0 ? Param::format_number(by[b] / bn[b]) : ""});
+    }
+
+    // ---- per scene, counts ---------------------------------------------------------------------
+    double unreached = 0, unreached_pos = 0;
+    for (std::size_t s = 0; s < S; ++s) {
+      auto& d = scenes[s];
       json js;
-      js["candidates"] = s.model.score.size();
-      js["positives"] = s.positives;
-      if (s.positives > 0) {
-        auto c = make_curve(s.model);
-        js["E(5%)"] = E(c, 0.05);
-        js["E(10%)"] = E(c, 0.10);
-        js["AUROC"] = std::isfinite(auroc(c)) ? json(auroc(c)) : json(nullptr);
-        js["AP"] = average_precision(c);
+      js["candidates"] = d.cand.size();
+      js["positives"] = d.positives;
+      js["unreached_candidates"] = d.unreached;
+      js["unreached_positives"] = d.unreached_positives;
+      unreached += d.unreached;
+      unreached_pos += d.unreached_positives;
+      if (d.positives > 0) {
+        const auto& sm = scene_sum[0][s];
+        js["E(5%)"] = num(sm.E[1]);
+        js["E(10%)"] = num(sm.E[2]);
+        js["AUROC"] = num(sm.auroc);
+        js["AP"] = num(sm.ap);
+        for (std::size_t r = 1; r < R; ++r)
+          if (present[r]) js[kRankings[r]] = {{"E(5%)", num(scene_sum[r][s].E[1])}, {"AUROC", num(scene_sum[r][s].auroc)}};
       } else {
         js["note"] = "no labelled-positive candidates";
       }
-      j["scenes"][s.id] = js;
-    }
-    j["scenes_evaluated"] = scenes.size();
-    j["candidates"] = model.n;
-    j["positives"] = model.positives;
-    metrics->set("scenes", static_cast<double>(scenes.size()));
-    metrics->set("candidates", model.n);
-    metrics->set("positives", model.positives);
-    // Object-level hit rate.
-    auto scene_inputs = ctx.gather<Scene>("scenes");
-    if (!scene_inputs.empty()) {
-      std::map<std::string, const Scene*> by_id;
-      for (auto& kv : scene_inputs) by_id[kv.second->id] = kv.second.get();
-      double f = ctx.get<double>("hit_fraction");
-      std::size_t objects = 0, hit = 0;
-      for (std::size_t s = 0; s < probs.size(); ++s) {
-        const auto& p = *probs[s].second;
-        const auto& c = *cands[s].second;
-        auto it = by_id.find(scenes[s].id);
-        if (it == by_id.end()) throw Error("scene '" + scenes[s].id + "' is not among the scenes given for the hit rate");
-        const Scene& sc = *it->second;
-        auto labels = sc.labels_of(p.object_class);
-        std::vector<std::array<float, 3>> opts;
-        std::vector<uint32_t> olab;
-        for (auto& q : *sc.cloud)
-          if (std::find(labels.begin(), labels.end(), q.label) != labels.end()) {
-            opts.push_back({q.x, q.y, q.z});
-            olab.push_back(q.label);
-          }
-        std::set<uint32_t> reachable, got;
-        std::vector<std::size_t> order(p.p.size());
-        for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-        std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return p.p[a] > p.p[b]; });
-        std::size_t top = static_cast<std::size_t>(std::ceil(f * static_cast<double>(order.size())));
-        std::vector<char> in_top(order.size(), 0);
-        for (std::size_t k = 0; k < top && k < order.size(); ++k) in_top[order[k]] = 1;
-        for (std::size_t k = 0; k < p.p.size(); ++k) {
-          if (p.label[k] <= 0 || opts.empty()) continue;
-          std::size_t best = 0;
-          double bd = 1e300;
-          for (std::size_t j = 0; j < opts.size(); ++j) {
-            double dx = opts[j][0] - c.points[k][0], dy = opts[j][1] - c.points[k][1], dz = opts[j][2] - c.points[k][2];
-            double d = dx * dx + dy * dy + dz * dz;
-            if (d < bd) bd = d, best = j;
-          }
-          reachable.insert(olab[best]);
-          if (in_top[k]) got.insert(olab[best]);
+      if (have_instances) {
+        js["instances"] = d.instances;
+        js["instances_unreached"] = d.instances_unreached;
+        if (!d.found_rank.empty()) {
+          js["model_proposal_rank"] = d.found_rank[0];
+          std::size_t hits = 0;
+          for (auto h : d.hit[0]) hits += h;
+          js["instances_hit"] = hits;
         }
-        // Objects are those with a labelled-positive candidate (an object no candidate can
-        // reach is outside what any ranking can find).
-        objects += reachable.size();
-        hit += got.size();
-        j["scenes"][scenes[s].id]["objects"] = reachable.size();
-        j["scenes"][scenes[s].id]["objects_hit"] = got.size();
       }
-      if (objects > 0) {
-        metrics->set("model.object_hit_rate", static_cast<double>(hit) / objects);
-        j["pooled"]["model"]["object_hit_rate"] = static_cast<double>(hit) / objects;
-      }
-      metrics->set("objects", static_cast<double>(objects));
-      j["objects"] = objects;
+      j["scenes"][d.id] = js;
     }
-    // Curves.
+    j["scenes_evaluated"] = S;
+    j["candidates"] = whole[0].n;
+    j["positives"] = whole[0].positives;
+    j["unreached_candidates"] = unreached;
+    j["unreached_positives"] = unreached_pos;
+    metrics->set("scenes", static_cast<double>(S));
+    metrics->set("candidates", whole[0].n);
+    metrics->set("positives", whole[0].positives);
+    metrics->set("unreached_candidates", unreached);
+    metrics->set("unreached_positives", unreached_pos);
+    if (have_instances) {
+      std::size_t iu = 0;
+      for (auto& d : scenes) iu += d.instances_unreached;
+      metrics->set("instances", static_cast<double>(total_instances));
+      metrics->set("instances_unreached", static_cast<double>(iu));
+      j["instances"] = total_instances;
+      j["instances_unreached"] = iu;
+    }
+    if (!present[1] || !present[3] || !present[4])
+      j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
+                                 "height_wall and geometry";
+
+    // ---- tables and files ------------------------------------------------------------------------
     auto curves = std::make_shared<Table>();
     curves->columns = {"f", "model", "random"};
-    if (have_prior) curves->columns.push_back("height_prior");
-    for (int k = 0; k <= 100; ++k) {
-      double f = k / 100.0;
-      std::vector<std::string> row = {Param::format_number(f), Param::format_number(E(model, f)), Param::format_number(f)};
-      if (have_prior) row.push_back(Param::format_number(E(height, f)));
+    for (std::size_t r = 1; r < R; ++r)
+      if (present[r]) curves->columns.push_back(kRankings[r]);
+    std::vector<double> grid;
+    for (int k = 0; k <= 100; ++k) grid.push_back(k / 100.0);
+    std::vector<std::vector<double>> curve(R);
+    for (std::size_t r = 0; r < R; ++r)
+      if (present[r]) curve[r] = pooled[r]->summary(ones, grid).E;
+    for (std::size_t k = 0; k < grid.size(); ++k) {
+      std::vector<std::string> row = {Param::format_number(grid[k]), Param::format_number(curve[0][k]), Param::format_number(grid[k])};
+      for (std::size_t r = 1; r < R; ++r)
+        if (present[r]) row.push_back(Param::format_number(curve[r][k]));
       curves->rows.push_back(row);
     }
+    auto comp = std::make_shared<Table>();
+    comp->columns = {"ranking", "E(5%)", "E(5%) 95% CI", "model - it, E(5%)", "paired 95% CI", "scene-mean E(5%)", "E(10%)", "AUROC", "AP",
+                     "success@5", "success@5 95% CI", "object hit rate"};
+    auto ci_text = [](double lo, double hi) { return std::isfinite(lo) ? "[" + fmt(lo) + ", " + fmt(hi) + "]" : std::string(); };
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!present[r]) continue;
+      const auto& name = kRankings[r];
+      auto get = [&](const std::string& k) {
+        for (auto& kv : metrics->values)
+          if (kv.first == k) return kv.second;
+        return static_cast<double>(NAN);
+      };
+      std::string dname = r == 0 ? "" : fmt(point[0]["E(5%)"] - point[r]["E(5%)"]);
+      std::string dci = r == 0 ? "" : ci_text(diff_ci[r]["E(5%)"].first, diff_ci[r]["E(5%)"].second);
+      comp->rows.push_back({name + (static_cast<int>(r) == strongest ? " (strongest competitor)" : ""), fmt(whole[r].E[1]),
+                            ci_text(get(name + ".E(5%).ci_low"), get(name + ".E(5%).ci_high")), dname, dci,
+                            fmt(get(name + ".scene_mean.E(5%)")), fmt(whole[r].E[2]), fmt(whole[r].auroc), fmt(whole[r].ap),
+                            fmt(get(name + ".success@5")), ci_text(get(name + ".success@5.ci_low"), get(name + ".success@5.ci_high")),
+                            fmt(get(name + ".object_hit_rate"))});
+    }
+    comp->rows.push_back({"random (expected value)", fmt(0.05), "", fmt(whole[0].E[1] - 0.05), "", fmt(0.05), fmt(0.10), fmt(0.5),
+                          fmt(whole[0].positives / whole[0].n), "", "", ""});
     auto prefix = ctx.get<std::string>("prefix");
     std::ofstream(ctx.output_file(prefix + "metrics.json")) << j.dump(2) << "\n";
     std::ofstream(ctx.output_file(prefix + "e_curve.csv")) << curves->to_csv();
+    std::ofstream(ctx.output_file(prefix + "competitors.csv")) << comp->to_csv();
+    std::ofstream(ctx.output_file(prefix + "reliability.csv")) << reliability->to_csv();
     for (auto& kv : metrics->values)
       if (std::isfinite(kv.second)) ctx.metric(kv.first, kv.second);
     ctx.output("metrics", metrics);
     ctx.output("curves", curves);
+    ctx.output("competitors", comp);
+    ctx.output("reliability", reliability);
+  }
+
+  static GeometryColumns columns(const Samples& g, const std::string& id) {
+    GeometryColumns c;
+    for (auto& b : g.blocks) {
+      int o = static_cast<int>(b.offset);
+      if (b.name == "height") c.height = o;
+      else if (b.name == "proximity") c.proximity = o;
+      else if (b.name == "vertical") c.vertical = o;
+      else if (b.name == "horizontal") c.horizontal = o;
+      else if (b.name == "free") c.free = o;
+      else if (b.name == "count") c.count = o;
+    }
+    for (int v : {c.height, c.proximity, c.vertical, c.horizontal, c.free, c.count})
+      if (v < 0) throw Error("scene '" + id + "': the geometry samples lack a column (height, proximity, vertical, horizontal, free, count): "
+                             "connect features.geometry");
+    return c;
   }
 };
 
 }  // namespace
 
-CTX3D_PLUGIN("evaluate", "1.0", Evaluate)
+CTX3D_PLUGIN("evaluate", "2.0", Evaluate)

@@ -1,6 +1,7 @@
 // plot.curves — line plots of a table's columns against its first column, as SVG and PNG
 // (cairo renders both). Made for evaluate.context's E curves: the model beside the random
-// and height-only baselines, with E(5%) of each in the legend.
+// baseline and the geometric competitors, with E(5%) of each in the legend; and the
+// reliability diagram of the model's probabilities.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -20,7 +21,10 @@ struct Series {
   std::vector<double> x, y;
 };
 
-const double kColours[][3] = {{0.85, 0.20, 0.15}, {0.45, 0.45, 0.45}, {0.15, 0.40, 0.80}, {0.20, 0.65, 0.25}, {0.60, 0.30, 0.70}};
+// model, random, then the competitors (proximity, height, height_wall, geometry, ...).
+const double kColours[][3] = {{0.85, 0.20, 0.15}, {0.45, 0.45, 0.45}, {0.15, 0.40, 0.80}, {0.20, 0.65, 0.25},
+                              {0.60, 0.30, 0.70}, {0.95, 0.60, 0.10}, {0.10, 0.70, 0.75}};
+constexpr std::size_t kNColours = sizeof(kColours) / sizeof(kColours[0]);
 
 double value_at(const Series& s, double x) {  // linear interpolation, for the legend
   for (std::size_t k = 1; k < s.x.size(); ++k)
@@ -75,7 +79,7 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   cairo_stroke(cr);
   // Series.
   for (std::size_t s = 0; s < series.size(); ++s) {
-    auto& c = kColours[s % 5];
+    auto& c = kColours[s % kNColours];
     cairo_set_source_rgb(cr, c[0], c[1], c[2]);
     cairo_set_line_width(cr, s == 0 ? 2.5 : 1.8);
     if (s == 1) {
@@ -98,7 +102,7 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   // Legend, bottom right.
   cairo_set_font_size(cr, 13);
   for (std::size_t s = 0; s < series.size(); ++s) {
-    auto& c = kColours[s % 5];
+    auto& c = kColours[s % kNColours];
     double ly = T + ph - 18.0 * (series.size() - s) - 4;
     cairo_set_source_rgb(cr, c[0], c[1], c[2]);
     cairo_set_line_width(cr, 2.5);
@@ -123,6 +127,34 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   cairo_rotate(cr, -M_PI / 2);
   cairo_show_text(cr, ylabel.c_str());
   cairo_restore(cr);
+}
+
+// Both files, SVG and PNG, from the stage's file/title/axis parameters.
+void write_plot(Context& ctx, const std::vector<Series>& series, double mark) {
+  int W = ctx.get<int>("width"), H = ctx.get<int>("height");
+  auto base = ctx.get<std::string>("file");
+  auto title = ctx.get<std::string>("title"), xl = ctx.get<std::string>("xlabel"), yl = ctx.get<std::string>("ylabel");
+  {
+    auto path = ctx.output_file(base + ".svg");
+    cairo_surface_t* s = cairo_svg_surface_create(path.c_str(), W, H);
+    cairo_t* cr = cairo_create(s);
+    draw(cr, W, H, series, title, xl, yl, mark);
+    cairo_destroy(cr);
+    cairo_surface_finish(s);
+    auto st = cairo_surface_status(s);
+    cairo_surface_destroy(s);
+    if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
+  }
+  {
+    auto path = ctx.output_file(base + ".png");
+    cairo_surface_t* s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
+    cairo_t* cr = cairo_create(s);
+    draw(cr, W, H, series, title, xl, yl, mark);
+    auto st = cairo_surface_write_to_png(s, path.c_str());
+    cairo_destroy(cr);
+    cairo_surface_destroy(s);
+    if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
+  }
 }
 
 class PlotCurves : public Stage {
@@ -153,34 +185,45 @@ class PlotCurves : public Stage {
         series[c - 1].y.push_back(row[c] == "nan" ? NAN : std::strtod(row[c].c_str(), nullptr));
       }
     }
-    int W = ctx.get<int>("width"), H = ctx.get<int>("height");
-    auto base = ctx.get<std::string>("file");
-    auto args = std::make_tuple(ctx.get<std::string>("title"), ctx.get<std::string>("xlabel"), ctx.get<std::string>("ylabel"),
-                                ctx.get<double>("mark"));
-    {
-      auto path = ctx.output_file(base + ".svg");
-      cairo_surface_t* s = cairo_svg_surface_create(path.c_str(), W, H);
-      cairo_t* cr = cairo_create(s);
-      draw(cr, W, H, series, std::get<0>(args), std::get<1>(args), std::get<2>(args), std::get<3>(args));
-      cairo_destroy(cr);
-      cairo_surface_finish(s);
-      auto st = cairo_surface_status(s);
-      cairo_surface_destroy(s);
-      if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
+    write_plot(ctx, series, ctx.get<double>("mark"));
+  }
+};
+
+// Observed positive rate against mean predicted probability per bin, beside the diagonal
+// of perfect calibration: evaluate.context's reliability table.
+class PlotReliability : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("plot.reliability",
+                     "Reliability diagram (observed positive rate per bin of predicted probability, and the diagonal) "
+                     "as SVG and PNG, from evaluate.context's reliability table.")
+        .input("table", "table", "columns bin_low, bin_high, candidates, mean_probability, observed_rate")
+        .param(Param::String("file", "plots/reliability").describe("path in the run folder without extension"))
+        .param(Param::String("title", "Reliability of the context probabilities").describe("plot title"))
+        .param(Param::String("xlabel", "mean predicted probability").describe("x-axis label"))
+        .param(Param::String("ylabel", "observed share of positives").describe("y-axis label"))
+        .param(Param::Int("width", 720).range(100, 8192).with_unit("px").describe("width"))
+        .param(Param::Int("height", 540).range(100, 8192).with_unit("px").describe("height"));
+  }
+  void run(Context& ctx) override {
+    auto t = ctx.input<Table>("table");
+    auto col = [&](const std::string& name) {
+      for (std::size_t c = 0; c < t->columns.size(); ++c)
+        if (t->columns[c] == name) return c;
+      throw Error("the reliability table has no column '" + name + "'");
+    };
+    auto cp = col("mean_probability"), co = col("observed_rate");
+    Series model{"model (bins with candidates)", {}, {}}, diagonal{"perfect calibration", {0, 1}, {0, 1}};
+    for (auto& row : t->rows) {
+      if (row.size() != t->columns.size()) throw Error("a table row has " + std::to_string(row.size()) + " cells for " + std::to_string(t->columns.size()) + " columns");
+      if (row[cp].empty() || row[co].empty()) continue;  // an empty bin
+      model.x.push_back(std::strtod(row[cp].c_str(), nullptr));
+      model.y.push_back(std::strtod(row[co].c_str(), nullptr));
     }
-    {
-      auto path = ctx.output_file(base + ".png");
-      cairo_surface_t* s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
-      cairo_t* cr = cairo_create(s);
-      draw(cr, W, H, series, std::get<0>(args), std::get<1>(args), std::get<2>(args), std::get<3>(args));
-      auto st = cairo_surface_write_to_png(s, path.c_str());
-      cairo_destroy(cr);
-      cairo_surface_destroy(s);
-      if (st != CAIRO_STATUS_SUCCESS) throw Error("writing " + path + ": " + cairo_status_to_string(st));
-    }
+    write_plot(ctx, {model, diagonal}, 0);
   }
 };
 
 }  // namespace
 
-CTX3D_PLUGIN("plot", "1.0", PlotCurves)
+CTX3D_PLUGIN("plot", "1.1", PlotCurves, PlotReliability)

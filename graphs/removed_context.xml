@@ -1,0 +1,53 @@
+<?xml version="1.0"?>
+<!-- The thesis's central case on any labelled scans: train a context model on the training
+     scenes, then evaluate it on the test scenes three ways, each beside the geometric
+     competitors with paired differences:
+       metrics.json          the objects present (what a detector answers: see proximity);
+       removed_metrics.json  the objects' points taken out (scene.remove_objects), positives
+                             are the candidates within r of the removed points;
+       filled_metrics.json   the same, with the support surface under each removed object
+                             filled at the scan's local density (no hole gives it away).
+     Defaults: the mOSD tabletop scans (objects on a table). Any labelled scans work:
+       ctx3d run graphs/removed_context.xml --set train=DIR --set test=DIR \
+         --set object_class="trash bin" --set object_size=0.3 --set reference=floor -->
+<graph name="removed_context" seed="1">
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="train" value="${data}/mosd"/>
+  <var name="train_glob" value="learn1*.pcd"/>
+  <var name="test" value="${data}/mosd"/>
+  <var name="test_glob" value="test1?.pcd"/>
+  <var name="labels" value="mosd"/>
+  <var name="reference" value="support"/>
+  <var name="object_class" value="object"/>
+  <var name="object_size" value="0.1"/>
+  <var name="normal_radius" value="0.015"/>
+  <var name="max_train_samples" value="4000"/>
+  <var name="train_negative_share" value="1"/>
+  <node id="train_read" stage="scene.read">
+    <param name="path" value="${train}"/>
+    <param name="glob" value="${train_glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <node id="test_read" stage="scene.read">
+    <param name="path" value="${test}"/>
+    <param name="glob" value="${test_glob}"/>
+    <param name="labels" value="${labels}"/>
+  </node>
+  <include file="parts/evaluate_core.xml">
+    <var name="train_source" value="train_read.scenes"/>
+    <var name="test_source" value="test_read.scenes"/>
+  </include>
+  <include file="parts/heldout.xml" prefix="removed_">
+    <var name="test_source" value="test_read.scenes"/>
+    <var name="remove_class" value="${object_class}"/>
+    <var name="files_prefix" value="removed_"/>
+    <var name="title" value="objects removed"/>
+  </include>
+  <include file="parts/heldout.xml" prefix="filled_">
+    <var name="test_source" value="test_read.scenes"/>
+    <var name="remove_class" value="${object_class}"/>
+    <var name="fill_holes" value="true"/>
+    <var name="files_prefix" value="filled_"/>
+    <var name="title" value="objects removed, support filled"/>
+  </include>
+</graph>

@@ -1,0 +1,46 @@
+<?xml version="1.0"?>
+<!-- Context without the object, at scale, on synthetic rooms: train a context model of one
+     class on train_rooms rooms, then scan test_rooms unseen rooms WITH the objects and take
+     the class's points out (scene.remove_objects; fill_holes=true also fills the support
+     surface under them) and evaluate beside the geometric competitors with paired
+     differences, instances and success@k (removed_metrics.json, removed_competitors.csv).
+     Restrict `places` to the categories where the class occurs, so every test room has one.
+       ctx3d run graphs/synthetic_removed.xml --set object_class="computer mouse" \
+         --set object_size=0.2 --set places=office --set test_rooms=30 -->
+<graph name="synthetic_removed" seed="1">
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="object_class" value="trash bin"/>
+  <var name="object_size" value="0.3"/>
+  <var name="train_rooms" value="10"/>
+  <var name="test_rooms" value="30"/>
+  <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
+  <var name="train_places" value="${places}" doc="categories of the training rooms"/>
+  <var name="max_train_samples" value="4000"/>
+  <var name="fill_holes" value="false"/>
+  <node id="synth_train" stage="scene.synthesize">
+    <param name="rooms" value="${train_rooms}"/>
+    <param name="places" value="${train_places}"/>
+    <param name="seed" value="1"/>
+    <param name="id_prefix" value="train"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <node id="synth_removed" stage="scene.synthesize">
+    <param name="rooms" value="${test_rooms}"/>
+    <param name="places" value="${places}"/>
+    <param name="seed" value="1"/>
+    <param name="first" value="3000"/>
+    <param name="id_prefix" value="removed"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <include file="parts/train_core.xml">
+    <var name="train_source" value="synth_train.scenes"/>
+  </include>
+  <include file="parts/heldout.xml" prefix="removed_">
+    <var name="test_source" value="synth_removed.scenes"/>
+    <var name="remove_class" value="${object_class}"/>
+    <var name="files_prefix" value="removed_"/>
+    <var name="title" value="rooms with the object removed"/>
+  </include>
+</graph>

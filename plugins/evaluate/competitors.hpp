@@ -1,0 +1,78 @@
+// The geometric competitors of the context model, each fitted on the training candidates
+// only (their labels and their features.geometry descriptors) and scored on the test
+// candidates. A context claim counts only when the model beats the strongest of them:
+//  - proximity:   minus the distance to the nearest off-surface scene point. No training;
+//                 with the object present this is the detector's answer.
+//  - height:      p(positive | height bin), counted on the training candidates.
+//  - height_wall: p(positive | height bin, distance-to-vertical-surface bin), shrunk to
+//                 the height estimate where a cell has few training candidates.
+//  - geometry:    a logistic regression on height, distances to the nearest vertical and
+//                 horizontal surfaces, free-space radius and local point count, with their
+//                 squares and the height x wall-distance product (so a height band or a
+//                 distance band can be learned), balanced classes, a small L2 penalty.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace ctx3d::eval {
+
+// Columns of features.geometry's samples (their block names).
+struct GeometryColumns {
+  int height = -1, proximity = -1, vertical = -1, horizontal = -1, free = -1, count = -1;
+};
+
+// Training material: one row of descriptors per training candidate, and its label.
+struct TrainSet {
+  std::vector<std::vector<float>> rows;  // height, vertical, horizontal, free, count
+  std::vector<uint8_t> pos;
+  std::vector<float> height;             // when only candidates (no descriptors) are given
+  std::vector<uint8_t> height_pos;
+};
+
+class HeightModel {
+ public:
+  void fit(const std::vector<float>& h, const std::vector<uint8_t>& pos, double bin);
+  double operator()(float h) const;
+  bool fitted() const { return fitted_; }
+  double base_rate() const { return p0_; }
+
+ private:
+  std::map<long, std::pair<double, double>> cells_;  // bin -> (positives, count)
+  double bin_ = 0.05, p0_ = 0;
+  bool fitted_ = false;
+};
+
+class HeightWallModel {
+ public:
+  void fit(const std::vector<float>& h, const std::vector<float>& wall, const std::vector<uint8_t>& pos, double hbin,
+           double wbin);
+  double operator()(float h, float wall) const;
+  bool fitted() const { return height_.fitted(); }
+
+ private:
+  HeightModel height_;
+  std::map<std::pair<long, long>, std::pair<double, double>> cells_;
+  double hbin_ = 0.05, wbin_ = 0.1;
+};
+
+class GeometryModel {
+ public:
+  // rows: height, vertical, horizontal, free, count (5 values each).
+  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2);
+  double operator()(const std::vector<float>& row) const;
+  bool fitted() const { return !beta_.empty(); }
+  const std::vector<double>& coefficients() const { return beta_; }
+  int iterations() const { return iterations_; }
+
+ private:
+  std::vector<double> expand(const std::vector<float>& row) const;
+  std::vector<double> mean_, sd_, beta_;
+  int iterations_ = 0;
+};
+
+}  // namespace ctx3d::eval

@@ -1,0 +1,122 @@
+// Test-only stage for evaluate.context: worlds whose answer is known. Each node emits
+// one scene's candidates, the model's probabilities and the features.geometry-style
+// descriptors, drawn from a seeded generator under a rule that decides the labels:
+//  - wall:      positives are low AND near a wall (a bin beside a wall); the model's
+//               scores carry no information, so height_wall must win;
+//  - context:   positives depend on a latent "context" variable that no descriptor sees;
+//               the model's score is that variable plus noise, so only the model finds them;
+//  - proximity: positives have an object surface within 3 cm (the object is present);
+//               the model is uninformative, so proximity must find them all.
+// With `objects`, the scene carries one small cluster of class points per listed centre,
+// and positives are the candidates within `radius` of a centre (for instances and
+// success@k); candidates then sit on a regular grid.
+#include <cmath>
+#include <random>
+
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+class KnownWorld : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.known_world", "Candidates, probabilities and geometry descriptors of a world whose answer is known.")
+        .output("candidates", "candidates", "labelled candidates")
+        .output("probabilities", "probabilities", "the model's scores")
+        .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count per candidate")
+        .output("scene", "scene", "the scene with the objects' points (class 'bin')")
+        .param(Param::Enum("rule", "wall", {"wall", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
+        .param(Param::Int("seed", 1).range(0, 1000000).describe("generator seed"))
+        .param(Param::String("scene", "s").describe("scene id"))
+        .param(Param::List("objects", "", ParamType::Float).describe("x,y,z of each object centre (rule objects)"))
+        .param(Param::List("scores", "", ParamType::Float).describe("rule objects: the model's score per grid candidate (else 0)"))
+        .param(Param::Int("unreached", 0).range(0, 10000000).describe("mark the last N candidates as reached by no sample"))
+        .param(Param::Float("radius", 0.15).describe("rule objects: positive within this distance of a centre"));
+  }
+  void run(Context& ctx) override {
+    std::mt19937_64 rng(static_cast<uint64_t>(ctx.get<int>("seed")));
+    std::uniform_real_distribution<double> u(0, 1);
+    auto rule = ctx.get<std::string>("rule");
+    auto id = ctx.get<std::string>("scene");
+    auto cand = std::make_shared<Candidates>();
+    auto prob = std::make_shared<Probabilities>();
+    auto geo = std::make_shared<Samples>();
+    auto scene = std::make_shared<Scene>();
+    cand->scene_id = prob->scene_id = scene->id = id;
+    scene->world_frame = true;
+    scene->classes[1] = "bin";
+    prob->object_class = "bin";
+    geo->dim = 6;
+    geo->scene_ids = {id};
+    const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count"};
+    for (uint32_t k = 0; k < 6; ++k) geo->blocks.push_back({names[k], k, 1});
+    auto centres = ctx.get<std::vector<double>>("objects");
+    auto scores = ctx.get<std::vector<double>>("scores");
+    std::size_t n = rule == "objects" ? 400 : static_cast<std::size_t>(ctx.get<int>("candidates"));
+    for (std::size_t i = 0; i + 2 < centres.size(); i += 3)
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b)
+          for (int c = -1; c <= 1; ++c) {
+            pcl::PointXYZRGBL q;
+            q.x = static_cast<float>(centres[i] + 0.02 * a);
+            q.y = static_cast<float>(centres[i + 1] + 0.02 * b);
+            q.z = static_cast<float>(centres[i + 2] + 0.02 * c);
+            q.label = 1;
+            scene->cloud->push_back(q);
+          }
+    for (std::size_t k = 0; k < n; ++k) {
+      double h = 2.5 * u(rng), prox = 0.05 + 1.5 * u(rng), wall = 3 * u(rng), horiz = h, free = 0.05 + 0.5 * u(rng),
+             count = 5 * u(rng), model = u(rng);
+      std::array<float, 3> at{{static_cast<float>(4 * u(rng)), static_cast<float>(4 * u(rng)), static_cast<float>(h)}};
+      bool pos = false;
+      if (rule == "wall") {
+        pos = h < 0.3 && wall < 0.3;
+      } else if (rule == "context") {
+        double latent = u(rng);
+        pos = latent > 0.95;
+        model = latent + 0.02 * u(rng);
+      } else if (rule == "proximity") {
+        pos = u(rng) < 0.03;
+        if (pos) prox = 0.03 * u(rng);
+      } else {  // objects: a 20 x 20 grid at z = 0.1, 0.2 m apart
+        at = {{static_cast<float>(0.2 * (k % 20)), static_cast<float>(0.2 * (k / 20)), 0.1f}};
+        h = 0.1;
+        model = k < scores.size() ? scores[k] : 0;
+        for (std::size_t i = 0; i + 2 < centres.size(); i += 3) {
+          double dx = at[0] - centres[i], dy = at[1] - centres[i + 1], dz = at[2] - centres[i + 2];
+          pos = pos || std::sqrt(dx * dx + dy * dy + dz * dz) <= ctx.get<double>("radius");
+        }
+      }
+      cand->points.push_back(at);
+      cand->label.push_back(pos ? 1 : -1);
+      prob->p.push_back(static_cast<float>(model));
+      prob->label.push_back(pos ? 1 : -1);
+      float row[6] = {static_cast<float>(h), static_cast<float>(prox), static_cast<float>(wall), static_cast<float>(horiz),
+                      static_cast<float>(free), static_cast<float>(count)};
+      std::size_t at_row = geo->x.size();
+      geo->x.resize(at_row + 6);
+      for (int j = 0; j < 6; ++j) geo->x[at_row + j] = row[j];
+      geo->y.push_back(pos ? 1 : -1);
+      geo->scene.push_back(0);
+      geo->qpoint.push_back(0);
+      geo->candidate.push_back(static_cast<uint32_t>(k));
+    }
+    auto unreached = static_cast<std::size_t>(ctx.get<int>("unreached"));
+    if (unreached > 0) {
+      prob->reached.assign(n, 1);
+      for (std::size_t k = n - std::min(n, unreached); k < n; ++k) prob->reached[k] = 0;
+    }
+    ctx.output("candidates", cand);
+    ctx.output("probabilities", prob);
+    ctx.output("geometry", geo);
+    ctx.output("scene", scene);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("test_evaluation", "0.1", KnownWorld)
