@@ -167,3 +167,99 @@ TEST_CASE("did-you-mean suggests near names only", "[util]") {
   CHECK(nearest_name("normals", {"features.normals", "reader"}) == "features.normals");
   CHECK(nearest_name("zzzzzz", {"factor", "mode"}).empty());
 }
+
+// ---- sweep selection: every mistake found before anything runs, with file and line ----------
+namespace {
+// Lines: 1 <graph>, 2 src, 3 fit, 4 train, 5 val, 6 test, 7 <sweep>, 8 axis, 9 select.
+std::string selecting(const std::string& objective, const std::string& select_from, const std::string& test_input,
+                      const std::string& goal = "max", const std::string& extra = "") {
+  return R"(<graph>
+  <node id="src" stage="test.source"/>
+  <node id="fit" stage="test.scale"><input port="x" from="src.out"/></node>
+  <node id="train" stage="test.sum"><input port="x" from="fit.y"/></node>
+  <node id="val" stage="test.closeness"><input port="x" from="train.sum"/></node>
+  <node id="test" stage="test.scale">)" + test_input + R"(</node>
+  <sweep objective=")" + objective + R"(" goal=")" + goal + R"(">
+    <axis param="fit.factor" values="1,2"/>
+    <select name="model" from=")" + select_from + R"("/>)" + extra + R"(
+  </sweep>
+</graph>)";
+}
+const std::string kTestInput = R"(<input port="x" from="sweep.model"/>)";
+}  // namespace
+
+TEST_CASE("a selecting sweep validates, and the selection feeds nodes that are not cloned", "[graph][sweep]") {
+  TempDir t;
+  auto p = plan_file(t.file("ok.xml", selecting("val.closeness", "train.sum", kTestInput)));
+  INFO(p.all());
+  REQUIRE(p.ok);
+  auto sel = p.plan.index_of("sweep");
+  REQUIRE(sel != std::string::npos);
+  CHECK(is_sweep_select(p.plan.nodes[sel]));
+  CHECK(p.plan.nodes[sel].stage->spec.outputs.at(0).type == "scalar");  // typed like train.sum
+  auto variants = expand_sweep(p.plan);
+  REQUIRE(variants.size() == 2);
+  // src, sweep and test once; fit, train and val per variant.
+  CHECK(p.plan.nodes.size() == 3 + 2 * 3);
+  CHECK(p.plan.index_of("test") != std::string::npos);
+  CHECK(p.plan.index_of("test@v1") == std::string::npos);
+  auto& s = p.plan.nodes[p.plan.index_of("sweep")];
+  REQUIRE(s.inputs.at("model").size() == 2);
+  CHECK(p.plan.nodes[s.inputs.at("model")[1].node].decl.id == "train@v2");
+  CHECK(p.plan.nodes[s.inputs.at("objective")[0].node].decl.id == "val@v1");
+  CHECK(s.params.at("variants").text() == "v1,v2");
+  // The selection comes after every variant and before the test side.
+  auto pos = [&](const std::string& id) {
+    return std::find(p.plan.order.begin(), p.plan.order.end(), p.plan.index_of(id)) - p.plan.order.begin();
+  };
+  CHECK(pos("val@v2") < pos("sweep"));
+  CHECK(pos("sweep") < pos("test"));
+  CHECK(to_dot(p.plan).find("\"sweep\" -> \"test\"") != std::string::npos);
+}
+
+TEST_CASE("sweep objective and selection errors name the line and suggest", "[graph][sweep]") {
+  TempDir t;
+  auto check = [&](const std::string& name, const std::string& text, const std::string& needle, int line) {
+    auto p = plan_file(t.file(name, text));
+    INFO(name << ":\n" << p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has(needle, line));
+  };
+  check("obj_node.xml", selecting("vall.closeness", "train.sum", kTestInput),
+        "sweep objective 'vall.closeness': no node 'vall' (did you mean 'val'?)", 7);
+  check("obj_form.xml", selecting("val", "train.sum", kTestInput),
+        "sweep objective must be 'node.metric' (a metric the node reports), got 'val'", 7);
+  check("obj_shared.xml", selecting("src.count", "train.sum", kTestInput),
+        "sweep objective 'src.count': node 'src' is not reached by any swept parameter", 7);
+  check("goal.xml", selecting("val.closeness", "train.sum", kTestInput, "mx"),
+        "sweep goal must be 'max' or 'min', got 'mx' (did you mean 'max'?)", 7);
+  check("sel_node.xml", selecting("val.closeness", "trian.sum", kTestInput),
+        "sweep select 'model': no node 'trian' (did you mean 'train'?)", 9);
+  check("sel_port.xml", selecting("val.closeness", "train.summ", kTestInput),
+        "sweep select 'model': node 'train' (stage test.sum) has no output port 'summ' (did you mean 'sum'?)", 9);
+  check("sel_shared.xml", selecting("val.closeness", "src.out", kTestInput),
+        "sweep select 'model': node 'src' is not reached by any swept parameter", 9);
+  check("sel_twice.xml", selecting("val.closeness", "train.sum", kTestInput, "max", R"(<select name="model" from="val.y"/>)"),
+        "sweep select 'model' is defined twice (also at sel_twice.xml:9)", 9);
+  check("no_obj.xml", selecting("", "train.sum", kTestInput),
+        "<sweep> selects outputs but has no objective to choose by", 7);
+  check("use_port.xml", selecting("val.closeness", "train.sum", R"(<input port="x" from="sweep.modl"/>)"),
+        "node 'sweep' (stage sweep.select) has no output port 'modl' (did you mean 'model'?)", 6);
+  check("use_variant.xml", selecting("val.closeness", "train.sum", kTestInput + R"(<input port="b" from="train.sum"/>)"),
+        "node 'test' takes the sweep's selected output (input 'x') but also depends on the variants (input 'b' from 'train')",
+        6);
+  check("unknown_child.xml", selecting("val.closeness", "train.sum", kTestInput, "max", R"(<selcet name="m" from="train.sum"/>)"),
+        "unknown element <selcet> in <sweep> (<axis> or <select>) (did you mean 'select'?)", 9);
+  auto reserved = selecting("val.closeness", "train.sum", kTestInput);
+  reserved.replace(reserved.find("<node id=\"test\""), 0, "<node id=\"sweep\" stage=\"test.constant\"/>\n  ");
+  check("reserved.xml", reserved, "node id 'sweep' is reserved", 6);
+  auto two = selecting("val.closeness", "train.sum", kTestInput);
+  two.replace(two.find("</graph>"), 0, "  <sweep><axis param=\"fit.mode\" values=\"plain\"/></sweep>\n");
+  check("two.xml", two, "a graph has at most one <sweep> (the first is at two.xml:7)", 11);
+  // A cycle through the selection (the objective takes the selected model) is a cycle.
+  auto cyc = selecting("val.closeness", "train.sum", kTestInput);
+  cyc.replace(cyc.find("from=\"train.sum\"/></node>"), 16, "from=\"sweep.model\"");
+  auto p = plan_file(t.file("cycle.xml", cyc));
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+}

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include "helpers.hpp"
+#include "ctx3d/artifacts.hpp"
 #include "ctx3d/kernel/report.hpp"
 
 using namespace ctx3d;
@@ -383,6 +384,176 @@ TEST_CASE("sweep variants write their files into their own folders", "[run][swee
   CHECK(trim(read_text_file(t / "out/v1/sum.txt")) == "6");
   CHECK(trim(read_text_file(t / "out/v2/sum.txt")) == "12");
   CHECK_FALSE(fs::exists(t / "out/sum.txt"));
+}
+
+// ---- selection on validation, test once ------------------------------------------------
+namespace {
+// A "training pool" 0, 1, 2; fit scales it (swept); train sums it into one "model" value
+// m = +-3 * factor; val scores m against 6.5 (the validation objective); after the choice,
+// test scores the selected m against 9 (a test set that would have chosen another variant)
+// and test_scale adds it to two test scenes.
+const char* kSelect = R"(<graph name="select" seed="5">
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="fit" stage="test.scale"><input port="x" from="src.out"/></node>
+  <node id="train" stage="test.sum"><input port="x" from="fit.y"/></node>
+  <node id="val" stage="test.closeness"><param name="target" value="6.5"/><input port="x" from="train.sum"/></node>
+  <node id="test_src" stage="test.source"><param name="count" value="2"/><param name="base" value="10"/></node>
+  <node id="test" stage="test.closeness"><param name="target" value="9"/><input port="x" from="sweep.model"/></node>
+  <node id="test_scale" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="test_src.out"/><input port="b" from="sweep.model"/></node>
+  <sweep objective="val.closeness" goal="GOAL">
+    <axis param="fit.factor" values="1,2,3"/>
+    <axis param="fit.mode" values="plain,negate"/>
+    <select name="model" from="train.sum"/>
+  </sweep>
+</graph>)";
+
+std::string select_graph(const std::string& goal) {
+  std::string g = kSelect;
+  g.replace(g.find("GOAL"), 4, goal);
+  return g;
+}
+
+struct SweepRan {
+  RunResult res;
+  nlohmann::json manifest;
+  std::string log, csv;
+  std::vector<Variant> variants;
+  std::size_t nodes = 0;
+};
+
+SweepRan run_sweep(const std::string& graph, const TempDir& t, int jobs, const std::string& out, bool cache = false) {
+  auto p = plan_file(graph);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  SweepRan r;
+  r.variants = expand_sweep(p.plan);
+  r.nodes = p.plan.nodes.size();
+  RunOptions opt;
+  opt.out_dir = t / out;
+  opt.jobs = jobs;
+  opt.cache_dir = t / "cache";
+  opt.use_cache = cache;
+  opt.variants = r.variants;
+  opt.progress = 0;
+  opt.keep_outputs = true;
+  std::ostringstream log;
+  opt.log = &log;
+  r.res = run_plan(p.plan, opt);
+  r.log = log.str();
+  if (fs::exists(r.res.out_dir + "/manifest.json")) r.manifest = read_json(r.res.out_dir + "/manifest.json");
+  if (fs::exists(r.res.out_dir + "/sweep.csv")) r.csv = read_text_file(r.res.out_dir + "/sweep.csv");
+  return r;
+}
+
+std::size_t nodes_named(const nlohmann::json& manifest, const std::string& base) {
+  std::size_t n = 0;
+  for (auto& node : manifest["nodes"]) {
+    auto id = node["id"].get<std::string>();
+    n += id.substr(0, id.find('@')) == base;
+  }
+  return n;
+}
+}  // namespace
+
+TEST_CASE("a sweep selects its variant on the validation objective; the test side runs once on it", "[run][sweep]") {
+  TempDir t;
+  auto r = run_sweep(t.file("select.xml", select_graph("max")), t, 2, "out");
+  INFO(r.res.error << "\n" << r.log);
+  REQUIRE(r.res.ok);
+  // m per variant: v1 3, v2 -3, v3 6, v4 -6, v5 9, v6 -9; closeness to 6.5: -3.5 -9.5 -0.5
+  // -12.5 -2.5 -15.5.
+  REQUIRE(r.variants.size() == 6);
+  // Shared: src, test_src, the selection and the test side; per variant: fit, train, val.
+  CHECK(r.nodes == 5 + 6 * 3);
+  auto lines = split(trim(r.csv), '\n');
+  INFO(r.csv);
+  REQUIRE(lines.size() == 7);
+  CHECK(lines[0] == "variant,fit.factor,fit.mode,val.closeness,train.sum,best");  // the objective first
+  CHECK(lines[3] == "v3,2,plain,-0.5,6,best");
+  CHECK(std::count(r.csv.begin(), r.csv.end(), 'b') == 2);  // the header's and one row's "best"
+  CHECK(r.csv.find("test.") == std::string::npos);           // no test number in the table that chose
+  auto& sw = r.manifest["sweep"];
+  CHECK(sw["objective"] == "val.closeness");
+  CHECK(sw["goal"] == "max");
+  CHECK(sw["best"] == "v3");
+  CHECK(sw["selected"]["variant"] == "v3");
+  CHECK(sw["selected"]["objective"].get<double>() == -0.5);
+  CHECK(sw["selected"]["settings"]["fit.factor"] == "2");
+  CHECK(sw["selected"]["outputs"]["model"] == "train@v3.sum");
+  CHECK(sw["variants"][4]["objective"].get<double>() == -2.5);
+  auto sel = node_of(r.manifest, "sweep");
+  CHECK(sel["stage"] == "sweep.select");
+  CHECK(sel["metrics"]["_"]["variant"].get<double>() == 3);
+  CHECK(sel["info"]["_"]["variant"] == "v3");
+  CHECK(sel["info"]["_"]["model.from"] == "train@v3.sum");
+  CHECK(sel["info"]["_"]["fit.mode"] == "plain");
+  CHECK(sel["inputs"]["objective"].size() == 6);
+  // The test side ran once, on the selected model (6), though its own target (9) would
+  // have picked v5.
+  CHECK(nodes_named(r.manifest, "test") == 1);
+  CHECK(nodes_named(r.manifest, "test_scale") == 1);
+  CHECK(std::count(r.res.ran.begin(), r.res.ran.end(), "test") == 1);
+  CHECK(node_of(r.manifest, "test")["metrics"]["_"]["closeness"].get<double>() == -3);
+  auto ts = node_of(r.manifest, "test_scale");
+  CHECK(ts["items"] == 2);
+  CHECK(ts["metrics"]["s0"]["y"].get<double>() == 16);
+  CHECK(ts["metrics"]["s1"]["y"].get<double>() == 17);
+  REQUIRE(r.res.outputs.count("sweep"));
+  CHECK(data_cast<Scalar>(r.res.outputs["sweep"]["model"].at(0).second)->value == 6);
+  CHECK(r.log.find("ctx3d: sweep: selected v3 of 6 (val.closeness = -0.5, max)") != std::string::npos);
+}
+
+TEST_CASE("goal=min selects the least objective", "[run][sweep]") {
+  TempDir t;
+  auto r = run_sweep(t.file("select.xml", select_graph("min")), t, 2, "out");
+  INFO(r.res.error << "\n" << r.log);
+  REQUIRE(r.res.ok);
+  CHECK(r.manifest["sweep"]["selected"]["variant"] == "v6");
+  CHECK(node_of(r.manifest, "test")["metrics"]["_"]["closeness"].get<double>() == -18);  // |-9 - 9|
+  CHECK(split(trim(r.csv), '\n')[6] == "v6,3,negate,-15.5,-9,best");
+}
+
+TEST_CASE("a selecting sweep gives the same results for --jobs 1 and 2, and is reused from the cache", "[run][sweep]") {
+  TempDir t;
+  auto f = t.file("select.xml", select_graph("max"));
+  auto one = run_sweep(f, t, 1, "one", true);
+  auto two = run_sweep(f, t, 2, "two");
+  REQUIRE(one.res.ok);
+  REQUIRE(two.res.ok);
+  CHECK(one.csv == two.csv);
+  CHECK(one.manifest["sweep"] == two.manifest["sweep"]);
+  for (auto id : {"sweep", "test", "test_scale"})
+    CHECK(node_of(one.manifest, id)["metrics"] == node_of(two.manifest, id)["metrics"]);
+  // Again with the cache: every variant is reused, the same one is chosen, and what comes
+  // after the selection is reused because it was given the same model.
+  auto again = run_sweep(f, t, 2, "again", true);
+  INFO(again.log);
+  REQUIRE(again.res.ok);
+  CHECK(again.res.ran == std::vector<std::string>{"sweep"});
+  CHECK(contains(again.res.reused, "test"));
+  CHECK(again.csv == one.csv);
+  auto p = plan_file(f);
+  expand_sweep(p.plan);
+  RunOptions opt;
+  opt.cache_dir = t / "cache";
+  auto all = join(explain_plan(p.plan, opt), "\n");
+  INFO(all);
+  CHECK(all.find("sweep (sweep.select): select: v3 by val.closeness (every variant reused)") != std::string::npos);
+  CHECK(all.find("test (test.closeness): reuse: cache entry") != std::string::npos);
+}
+
+TEST_CASE("a misspelt objective metric stops a selecting sweep with the sweep's line and a suggestion", "[run][sweep]") {
+  TempDir t;
+  auto g = select_graph("max");
+  g.replace(g.find("val.closeness"), 13, "val.closenes");
+  auto f = t.file("select.xml", g);
+  auto r = run_sweep(f, t, 2, "out");
+  CHECK_FALSE(r.res.ok);
+  INFO(r.res.error);
+  CHECK(r.res.error.find(f + ":10: sweep objective 'val.closenes': node 'val@v") == 0);
+  CHECK(r.res.error.find("reported no metric 'closenes' (did you mean 'closeness'?)") != std::string::npos);
+  CHECK(node_of(r.manifest, "test")["status"] == "not run");
 }
 
 TEST_CASE("report: a clear error for a folder that is not a finished run", "[run][report]") {

@@ -207,36 +207,68 @@ struct Parser {
       } else if (kind == "node") {
         parse_node(e, scope, prefix, loc);
       } else if (kind == "sweep") {
-        check_attrs(e, {"objective", "goal"}, loc);
-        doc.sweep_objective = subst(attr(e, "objective"), scope, loc);
-        doc.sweep_maximize = attr(e, "goal") != "min";
-        for (auto* a = e->FirstChildElement(); a; a = a->NextSiblingElement()) {
-          SrcLoc al{path, a->GetLineNum()};
-          if (std::string(a->Name()) != "axis") {
-            error(al, std::string("unknown element <") + a->Name() + "> in <sweep> (only <axis>)");
-            continue;
-          }
-          check_attrs(a, {"param", "values"}, al);
-          auto target = subst(attr(a, "param"), scope, al);
-          auto dot = target.rfind('.');
-          if (dot == std::string::npos) {
-            error(al, "sweep axis param must be 'node.param', got '" + target + "'");
-            continue;
-          }
-          SweepAxis ax;
-          ax.node = prefix + target.substr(0, dot);
-          ax.param = target.substr(dot + 1);
-          for (auto& v : split(subst(attr(a, "values"), scope, al), ','))
-            if (!trim(v).empty()) ax.values.push_back(trim(v));
-          if (ax.values.empty()) error(al, "sweep axis '" + target + "' has no values");
-          ax.loc = al;
-          doc.sweep.push_back(ax);
-        }
+        parse_sweep(e, scope, prefix, loc);
       } else {
         error(loc, "unknown element <" + kind + ">" + did_you_mean(kind, kinds));
       }
     }
     stack.pop_back();
+  }
+
+  // <sweep objective goal> with <axis> and <select> children. Node names get the file's
+  // include prefix, like node ids; the built-in node "sweep" does not.
+  void parse_sweep(const tinyxml2::XMLElement* e, const Scope& scope, const std::string& prefix, const SrcLoc& loc) {
+    check_attrs(e, {"objective", "goal"}, loc);
+    if (!doc.sweep_loc.file.empty()) {
+      // One sweep per graph: two would multiply into one product with one objective anyway.
+      error(loc, "a graph has at most one <sweep> (the first is at " + fs::path(doc.sweep_loc.file).filename().string() +
+                     ":" + std::to_string(doc.sweep_loc.line) + ")");
+      return;
+    }
+    doc.sweep_loc = loc;
+    auto objective = subst(attr(e, "objective"), scope, loc);
+    doc.sweep_objective = objective.empty() ? "" : prefix + objective;
+    doc.sweep_goal = subst(attr(e, "goal"), scope, loc);
+    doc.sweep_maximize = doc.sweep_goal != "min";
+    for (auto* a = e->FirstChildElement(); a; a = a->NextSiblingElement()) {
+      SrcLoc al{loc.file, a->GetLineNum()};
+      std::string kind = a->Name();
+      if (kind == "select") {
+        check_attrs(a, {"name", "from"}, al);
+        SweepSelect sel;
+        sel.loc = al;
+        sel.name = subst(attr(a, "name"), scope, al);
+        auto from = subst(attr(a, "from"), scope, al);
+        auto dot = from.rfind('.');
+        if (dot == std::string::npos || dot == 0 || dot + 1 == from.size()) {
+          error(al, "sweep select '" + sel.name + "': from must be 'node.port', got '" + from + "'");
+          continue;
+        }
+        sel.node = prefix + from.substr(0, dot);
+        sel.port = from.substr(dot + 1);
+        doc.sweep_select.push_back(sel);
+        continue;
+      }
+      if (kind != "axis") {
+        error(al, "unknown element <" + kind + "> in <sweep> (<axis> or <select>)" + did_you_mean(kind, {"axis", "select"}));
+        continue;
+      }
+      check_attrs(a, {"param", "values"}, al);
+      auto target = subst(attr(a, "param"), scope, al);
+      auto dot = target.rfind('.');
+      if (dot == std::string::npos) {
+        error(al, "sweep axis param must be 'node.param', got '" + target + "'");
+        continue;
+      }
+      SweepAxis ax;
+      ax.node = prefix + target.substr(0, dot);
+      ax.param = target.substr(dot + 1);
+      for (auto& v : split(subst(attr(a, "values"), scope, al), ','))
+        if (!trim(v).empty()) ax.values.push_back(trim(v));
+      if (ax.values.empty()) error(al, "sweep axis '" + target + "' has no values");
+      ax.loc = al;
+      doc.sweep.push_back(ax);
+    }
   }
 
   void parse_node(const tinyxml2::XMLElement* e, const Scope& scope, const std::string& prefix, const SrcLoc& loc) {
@@ -424,6 +456,143 @@ std::vector<std::string> param_names(const StageSpec& s) {
   return v;
 }
 std::string where(const SrcLoc& l) { return fs::path(l.file).filename().string() + ":" + std::to_string(l.line); }
+
+// The kernel as the "plugin" of its built-in stages: manifests and cache keys name it.
+std::shared_ptr<LoadedPlugin> kernel_plugin() {
+  static const auto p = [] {
+    auto k = std::make_shared<LoadedPlugin>();
+    k->name = "kernel";
+    k->version = CTX3D_VERSION;
+    k->fingerprint = kernel_fingerprint();
+    return k;
+  }();
+  return p;
+}
+
+StageSpec select_spec() {
+  auto s = StageSpec(kSweepSelectStage,
+                     "Built in: waits for every sweep variant, picks the best by the sweep's objective and offers that "
+                     "variant's selected outputs, once, as sweep.NAME.")
+               .not_cacheable()
+               .param(Param::String("objective", "").describe("node.metric ranking the variants"))
+               .param(Param::Enum("goal", "max", {"max", "min"}).describe("the best variant maximises or minimises it"))
+               .param(Param::List("variants", "").describe("the variants' names, in the order of the wires"));
+  s.gather_input("objective", "any", "every variant's objective node (waited for; its metric is read)");
+  s.inputs.back().optional = true;
+  return s;
+}
+}  // namespace
+
+bool is_sweep_select(const PlanNode& node) {
+  return node.stage && !node.stage->entry && node.stage->spec.name == kSweepSelectStage;
+}
+
+namespace {
+// The objective and the selection of a sweep; wires the built-in node "sweep" (select_k)
+// to the objective node and the selected outputs. Variants are cloned later (expand_sweep).
+void check_sweep(const GraphDoc& doc, Plan& plan, const std::map<std::string, std::size_t>& ids, std::size_t select_k,
+                 const std::vector<bool>& select_ok, bool axes_ok,
+                 const std::function<void(const SrcLoc&, const std::string&)>& error) {
+  const std::size_t npos = std::string::npos, n = plan.nodes.size();
+  std::vector<std::string> node_ids;  // did-you-mean candidates: the graph's own nodes
+  for (auto& pn : plan.nodes)
+    if (!is_sweep_select(pn)) node_ids.push_back(pn.decl.id);
+  if (doc.sweep.empty()) error(doc.sweep_loc, "<sweep> has no <axis>");
+  if (!doc.sweep_goal.empty() && doc.sweep_goal != "max" && doc.sweep_goal != "min")
+    error(doc.sweep_loc, "sweep goal must be 'max' or 'min', got '" + doc.sweep_goal + "'" +
+                             did_you_mean(doc.sweep_goal, {"max", "min"}));
+  // What the swept parameters reach: the swept nodes and everything downstream, but not
+  // through the selection (what comes after it runs once).
+  std::vector<std::vector<std::size_t>> users(n);
+  for (std::size_t k = 0; k < n; ++k)
+    for (auto& kv : plan.nodes[k].inputs)
+      for (auto& w : kv.second) users[w.node].push_back(k);
+  std::vector<bool> reached(n, false);
+  std::function<void(std::size_t)> mark = [&](std::size_t k) {
+    if (reached[k] || k == select_k) return;
+    reached[k] = true;
+    for (auto u : users[k]) mark(u);
+  };
+  for (auto& ax : doc.sweep)
+    if (auto it = ids.find(ax.node); it != ids.end()) mark(it->second);
+
+  std::size_t obj_k = npos;
+  const std::string& obj = doc.sweep_objective;
+  if (!obj.empty()) {
+    // Node ids have no '.', metric names may ("model.E(5%)"): the node ends at the first.
+    auto dot = obj.find('.');
+    if (dot == npos || dot == 0 || dot + 1 == obj.size()) {
+      error(doc.sweep_loc, "sweep objective must be 'node.metric' (a metric the node reports), got '" + obj + "'");
+    } else {
+      auto node = obj.substr(0, dot);
+      auto it = ids.find(node);
+      if (it == ids.end() || it->second == select_k)
+        error(doc.sweep_loc, "sweep objective '" + obj + "': no node '" + node + "'" + did_you_mean(node, node_ids));
+      else if (axes_ok && !doc.sweep.empty() && !reached[it->second])
+        error(doc.sweep_loc, "sweep objective '" + obj + "': node '" + node +
+                                 "' is not reached by any swept parameter, so every variant would score the same");
+      else
+        obj_k = it->second;
+    }
+  }
+  if (select_k == npos) return;
+  auto& sn = plan.nodes[select_k];
+  if (obj.empty())
+    error(doc.sweep_loc, "<sweep> selects outputs but has no objective to choose by (objective=\"node.metric\")");
+  if (obj_k != npos) sn.inputs["objective"].push_back({obj_k, ""});
+  std::string perr;
+  for (auto& ps : sn.stage->spec.params) {
+    if (ps.name == "objective") sn.params["objective"] = parse_param_value(ps, obj, perr);
+    if (ps.name == "goal") sn.params["goal"] = parse_param_value(ps, doc.sweep_maximize ? "max" : "min", perr);
+  }
+  for (std::size_t i = 0; i < doc.sweep_select.size(); ++i) {
+    if (!select_ok[i]) continue;
+    auto& sel = doc.sweep_select[i];
+    const std::string what = "sweep select '" + sel.name + "'";
+    auto it = ids.find(sel.node);
+    if (it == ids.end() || it->second == select_k) {
+      error(sel.loc, what + ": no node '" + sel.node + "'" + did_you_mean(sel.node, node_ids));
+      continue;
+    }
+    auto& src = plan.nodes[it->second];
+    if (!src.stage) continue;
+    bool has_port = false;
+    std::vector<std::string> ports;
+    for (auto& o : src.stage->spec.outputs) {
+      ports.push_back(o.name);
+      has_port = has_port || o.name == sel.port;
+    }
+    if (!has_port) {
+      error(sel.loc, what + ": node '" + sel.node + "' (stage " + src.stage->spec.name + ") has no output port '" + sel.port +
+                         "'" + did_you_mean(sel.port, ports));
+      continue;
+    }
+    if (axes_ok && !reached[it->second]) {
+      error(sel.loc, what + ": node '" + sel.node + "' is not reached by any swept parameter (every variant shares it); wire " +
+                         sel.node + "." + sel.port + " directly");
+      continue;
+    }
+    sn.inputs[sel.name].push_back({it->second, sel.port});
+  }
+  // A node after the selection must not also depend on a variant: it would be cloned per
+  // variant, and the selection would mean nothing.
+  if (!axes_ok) return;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!reached[k]) continue;
+    std::string via_select, via_variant;
+    for (auto& kv : plan.nodes[k].inputs)
+      for (auto& w : kv.second) {
+        if (w.node == select_k) via_select = kv.first;
+        else if (reached[w.node] && via_variant.empty()) via_variant = kv.first + "' from '" + plan.nodes[w.node].decl.id;
+      }
+    if (via_select.empty()) continue;
+    error(plan.nodes[k].decl.loc, "node '" + plan.nodes[k].decl.id + "' takes the sweep's selected output (input '" + via_select +
+                                      "') but also depends on the variants (" +
+                                      (via_variant.empty() ? std::string("it is swept itself")
+                                                           : "input '" + via_variant + "'") +
+                                      "); take every variant's output through the selection");
+  }
+}
 }  // namespace
 
 bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, Plan& plan,
@@ -456,6 +625,56 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     }
     ids[n.id] = plan.nodes.size();
     plan.nodes.push_back(std::move(pn));
+  }
+
+  // A sweep that selects outputs gets the built-in node "sweep": one output per <select>,
+  // typed like the variants' output it takes, so nodes wire to sweep.NAME as to any node.
+  const std::size_t npos = std::string::npos;
+  std::size_t select_k = npos;
+  std::vector<bool> select_ok(doc.sweep_select.size(), false);
+  if (!doc.sweep_select.empty()) {
+    auto taken = ids.find(kSweepNode);
+    if (taken != ids.end()) {
+      error(plan.nodes[taken->second].decl.loc, std::string("node id '") + kSweepNode + "' is reserved: the <sweep> at " +
+                                                    where(doc.sweep_loc) + " offers its selected outputs as " + kSweepNode +
+                                                    ".NAME");
+    } else {
+      auto info = std::make_shared<StageInfo>();
+      info->spec = select_spec();
+      info->plugin = kernel_plugin();
+      std::map<std::string, SrcLoc> names;
+      for (std::size_t i = 0; i < doc.sweep_select.size(); ++i) {
+        auto& sel = doc.sweep_select[i];
+        if (sel.name.empty() || sel.name.find_first_of(". ") != npos || sel.name == "objective") {
+          error(sel.loc, "sweep select needs a name without '.' or spaces (and not 'objective'), got '" + sel.name + "'");
+          continue;
+        }
+        if (names.count(sel.name)) {
+          error(sel.loc, "sweep select '" + sel.name + "' is defined twice (also at " + where(names[sel.name]) + ")");
+          continue;
+        }
+        names[sel.name] = sel.loc;
+        select_ok[i] = true;
+        std::string type;  // empty when the source is wrong: that has its own error below
+        auto it = ids.find(sel.node);
+        if (it != ids.end() && plan.nodes[it->second].stage)
+          for (auto& o : plan.nodes[it->second].stage->spec.outputs)
+            if (o.name == sel.port) type = o.type;
+        info->spec.output(sel.name, type, "the selected variant's " + sel.node + "." + sel.port);
+        info->spec.gather_input(sel.name, "any", "every variant's " + sel.node + "." + sel.port);
+        info->spec.inputs.back().optional = true;
+      }
+      PlanNode pn;
+      pn.decl.id = kSweepNode;
+      pn.decl.stage = kSweepSelectStage;
+      pn.decl.loc = doc.sweep_loc;
+      pn.stage = info.get();
+      plan.builtin.push_back(info);
+      select_k = plan.nodes.size();
+      ids[kSweepNode] = select_k;
+      all_ids.push_back(kSweepNode);
+      plan.nodes.push_back(std::move(pn));
+    }
   }
 
   // Parameters: every setting checked, then defaults filled and required ones demanded.
@@ -496,6 +715,10 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     }
     auto& pn = plan.nodes[it->second];
     if (!pn.stage) continue;
+    if (is_sweep_select(pn)) {
+      error(loc, "--set " + kv.first + ": '" + nid + "' is the sweep's built-in node; edit the <sweep> at " + where(doc.sweep_loc));
+      continue;
+    }
     const ParamSpec* ps = find_param(pn.stage->spec, pname);
     if (!ps) {
       error(loc, "--set " + kv.first + ": stage " + pn.stage->spec.name + " has no parameter '" + pname + "'" +
@@ -556,7 +779,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
                          did_you_mean(w.from_port, port_names(src.stage->spec.outputs)));
         continue;
       }
-      if (in->type != "any" && in->type != out->type) {
+      if (in->type != "any" && !out->type.empty() && in->type != out->type) {
         error(w.loc, "type mismatch: '" + w.from_node + "." + w.from_port + "' (stage " + src.stage->spec.name +
                          ", defined at " + where(src.decl.loc) + ") gives '" + out->type + "', but input '" +
                          pn.decl.id + "." + w.port + "' (stage " + spec.name + ") takes '" + in->type + "'");
@@ -579,14 +802,19 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
   }
 
   // Sweep axes name real parameters with valid values.
+  bool axes_ok = true;
   for (auto& ax : doc.sweep) {
     auto it = ids.find(ax.node);
-    if (it == ids.end()) {
+    if (it == ids.end() || it->second == select_k) {
       error(ax.loc, "sweep: no node '" + ax.node + "'" + did_you_mean(ax.node, all_ids));
+      axes_ok = false;
       continue;
     }
     auto& pn = plan.nodes[it->second];
-    if (!pn.stage) continue;
+    if (!pn.stage) {
+      axes_ok = false;
+      continue;
+    }
     const ParamSpec* ps = find_param(pn.stage->spec, ax.param);
     if (!ps) {
       error(ax.loc, "sweep: stage " + pn.stage->spec.name + " has no parameter '" + ax.param + "'" +
@@ -599,6 +827,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
       if (!err.empty()) error(ax.loc, "sweep: " + ax.node + "." + ax.param + ": " + err);
     }
   }
+  if (!doc.sweep_loc.file.empty()) check_sweep(doc, plan, ids, select_k, select_ok, axes_ok, error);
 
   // Order and cycles, with Boost.Graph.
   using G = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS>;
@@ -644,7 +873,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     plan.order.assign(rev.rbegin(), rev.rend());
   }
   for (auto& pn : plan.nodes)
-    if (pn.stage)
+    if (pn.stage && !is_sweep_select(pn))
       for (auto* ports : {&pn.stage->spec.inputs, &pn.stage->spec.outputs})
         for (auto& p : *ports)
           if (p.type != "any" && !is_known_type(p.type))
@@ -672,7 +901,7 @@ std::string to_dot(const Plan& plan) {
           for (auto& o : st->spec.outputs)
             if (o.name == w.port) type = o.type;
         ss << "  " << q(plan.nodes[w.node].decl.id) << " -> " << q(n.decl.id) << " [label="
-           << q(w.port + " -> " + kv.first + (type.empty() ? "" : "\n(" + type + ")")) << "];\n";
+           << q((w.port.empty() ? "" : w.port + " -> ") + kv.first + (type.empty() ? "" : "\n(" + type + ")")) << "];\n";
       }
   ss << "}\n";
   return ss.str();
@@ -704,7 +933,8 @@ std::vector<Variant> sweep_variants(const GraphDoc& doc) {
 std::vector<Variant> expand_sweep(Plan& plan) {
   auto variants = sweep_variants(plan.doc);
   if (plan.doc.sweep.empty()) return variants;
-  // The nodes a swept parameter reaches: the swept nodes and everything downstream.
+  // The nodes a swept parameter reaches: the swept nodes and everything downstream, but
+  // not the selection node (nor, through it, what comes after the choice).
   const std::size_t n = plan.nodes.size();
   std::vector<std::vector<std::size_t>> users(n);
   for (std::size_t k = 0; k < n; ++k)
@@ -712,7 +942,7 @@ std::vector<Variant> expand_sweep(Plan& plan) {
       for (auto& w : kv.second) users[w.node].push_back(k);
   std::vector<bool> cloned(n, false);
   std::function<void(std::size_t)> mark = [&](std::size_t k) {
-    if (cloned[k]) return;
+    if (cloned[k] || is_sweep_select(plan.nodes[k])) return;
     cloned[k] = true;
     for (auto u : users[k]) mark(u);
   };
@@ -727,8 +957,11 @@ std::vector<Variant> expand_sweep(Plan& plan) {
   for (auto& o : out)
     for (auto& kv : o.inputs)
       for (auto& w : kv.second) w.node = shared_index[w.node];
-  for (auto& v : variants) {
-    std::vector<std::size_t> clone_index(n, std::string::npos);
+  std::vector<std::vector<std::size_t>> clone_of(variants.size());  // per variant: original -> clone
+  for (std::size_t vi = 0; vi < variants.size(); ++vi) {
+    auto& v = variants[vi];
+    std::vector<std::size_t>& clone_index = clone_of[vi];
+    clone_index.assign(n, std::string::npos);
     for (std::size_t k = 0; k < n; ++k)
       if (cloned[k]) {
         clone_index[k] = out.size();
@@ -756,6 +989,25 @@ std::vector<Variant> expand_sweep(Plan& plan) {
           }
     for (std::size_t k = 0; k < n; ++k)
       if (cloned[k]) v.nodes.push_back(out[clone_index[k]].decl.id);
+  }
+  // The selection takes each of its inputs from every variant, wire v from variant v.
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!is_sweep_select(plan.nodes[k])) continue;
+    auto& sel = out[shared_index[k]];
+    for (auto& [port, wires] : sel.inputs) {
+      std::vector<PlanWire> per_variant;
+      for (auto& w0 : plan.nodes[k].inputs.at(port))
+        for (std::size_t vi = 0; vi < variants.size(); ++vi)
+          per_variant.push_back({cloned[w0.node] ? clone_of[vi][w0.node] : shared_index[w0.node], w0.port});
+      wires = per_variant;
+    }
+    std::vector<std::string> names;
+    for (auto& v : variants) names.push_back(v.name);
+    for (auto& ps : sel.stage->spec.params)
+      if (ps.name == "variants") {
+        std::string err;
+        sel.params["variants"] = parse_param_value(ps, join(names, ","), err);
+      }
   }
   plan.nodes = std::move(out);
   // A new topological order over the expanded nodes.

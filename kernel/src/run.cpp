@@ -320,6 +320,148 @@ struct Runner {
     cancel = true;
   }
 
+  // ---- sweep selection ------------------------------------------------------------------
+  // The built-in sweep.select node (npos when the graph selects nothing) and, once it has
+  // run, the variant it chose (index into its wires, which follow the variants' order).
+  std::size_t select_k = std::string::npos;
+  std::set<std::size_t> objective_nodes;  // the variants' objective nodes (wired to select_k)
+  std::size_t selected = std::string::npos;
+  double selected_value = 0;
+  std::string selected_name;
+
+  std::string sweep_where() const {
+    const auto& l = plan.doc.sweep_loc;
+    return l.file + (l.line > 0 ? ":" + std::to_string(l.line) : "") + ": ";
+  }
+  static std::string objective_metric(const std::string& objective) {
+    auto dot = objective.find('.');
+    return dot == std::string::npos ? "" : objective.substr(dot + 1);
+  }
+
+  // Node j's value of the objective metric; "" when it has one, else what is wrong.
+  std::string objective_value(std::size_t j, const std::string& metric, double& value) const {
+    const auto& m = runs[j]->metrics;
+    if (!m.contains("_"))
+      return "node '" + label(j) + "' reported no metric of its own (a node mapped over scenes reports one per scene; "
+             "the objective needs a node that runs once, such as an evaluation)";
+    auto it = m["_"].find(metric);
+    if (it == m["_"].end() || !(it->is_number() || it->is_null())) {
+      std::vector<std::string> names;
+      for (auto& kv : m["_"].items()) names.push_back(kv.key());
+      return "node '" + label(j) + "' reported no metric '" + metric + "'" + did_you_mean(metric, names);
+    }
+    value = it->is_number() ? it->get<double>() : std::nan("");
+    return "";
+  }
+
+  // The best variant by the objective: the greatest (goal max) or least finite value, the
+  // first on ties, so the choice never depends on completion order.
+  std::size_t choose(std::size_t k, double& best_value) const {
+    const auto& node = pn(k);
+    const std::string objective = node.params.at("objective").text();
+    const std::string metric = objective_metric(objective);
+    const bool maximize = node.params.at("goal").text() != "min";
+    auto it = node.inputs.find("objective");
+    if (it == node.inputs.end() || it->second.empty()) throw Error(sweep_where() + "the sweep has no objective node");
+    std::size_t best = std::string::npos;
+    for (std::size_t v = 0; v < it->second.size(); ++v) {
+      double x = 0;
+      auto problem = objective_value(it->second[v].node, metric, x);
+      if (!problem.empty()) throw Error(sweep_where() + "sweep objective '" + objective + "': " + problem);
+      if (!std::isfinite(x)) continue;
+      if (best == std::string::npos || (maximize ? x > best_value : x < best_value)) {
+        best = v;
+        best_value = x;
+      }
+    }
+    if (best == std::string::npos)
+      throw Error(sweep_where() + "sweep objective '" + objective + "': no variant has a finite value");
+    return best;
+  }
+
+  // Run the selection: its outputs are the chosen variant's outputs, its digest theirs, so
+  // what comes after is cached by the model it was given, not by the variant's name.
+  void run_select(std::size_t k) {
+    auto& run = *runs[k];
+    double value = 0;
+    std::size_t best = choose(k, value);
+    auto names = pn(k).params.at("variants").as<std::vector<std::string>>();
+    std::string name = best < names.size() ? names[best] : "";
+    Hasher h;
+    h.add(std::string(kSweepSelectStage));
+    run.outputs.clear();
+    for (auto& [port, wires] : pn(k).inputs) {
+      if (port == "objective") continue;
+      const auto& w = wires.at(best);
+      run.outputs[port] = runs[w.node]->outputs[w.port];
+      h.add(port).add(runs[w.node]->digest).add(w.port);
+      run.infos["_"][port + ".from"] = label(w.node) + "." + w.port;  // '.' never clashes with "variant"
+    }
+    run.keys = {""};
+    run.digest = h.hex();
+    run.metrics["_"]["variant"] = static_cast<double>(best + 1);
+    run.metrics["_"]["objective"] = value;
+    run.infos["_"]["variant"] = name;
+    for (auto& v : opt.variants)
+      if (v.name == name)
+        for (auto& st : v.settings) run.infos["_"][st.first] = st.second;
+    selected = best;
+    selected_value = value;
+    selected_name = name;
+    std::ostringstream ss;
+    ss.precision(10);
+    ss << "ctx3d: sweep: selected " << (name.empty() ? "the only variant" : name) << " of "
+       << pn(k).inputs.at("objective").size() << " (" << pn(k).params.at("objective").text() << " = " << value << ", "
+       << pn(k).params.at("goal").text() << ")";
+    log.line(ss.str());
+  }
+
+  void find_select() {
+    for (std::size_t k = 0; k < plan.nodes.size(); ++k)
+      if (is_sweep_select(pn(k))) {
+        select_k = k;
+        if (auto it = pn(k).inputs.find("objective"); it != pn(k).inputs.end())
+          for (auto& w : it->second) objective_nodes.insert(w.node);
+      }
+  }
+
+  // Per variant, its objective value (NaN when it has none) read from its clone of the
+  // objective node; and the best variant: the selection's choice when the graph selects,
+  // else the same rule (best finite value, first on ties). npos when there is none.
+  std::size_t best_variant(const std::vector<Variant>& variants, std::vector<double>& values) const {
+    const std::string& obj = plan.doc.sweep_objective;
+    const std::string node = obj.substr(0, obj.find('.')), metric = objective_metric(obj);
+    values.assign(variants.size(), std::nan(""));
+    for (std::size_t v = 0; v < variants.size(); ++v)
+      for (auto& id : variants[v].nodes)
+        if (id.substr(0, id.find('@')) == node) {
+          std::size_t j = plan.index_of(id);
+          double x = 0;
+          if (j != std::string::npos && objective_value(j, metric, x).empty()) values[v] = x;
+        }
+    if (select_k != std::string::npos) {
+      for (std::size_t v = 0; v < variants.size(); ++v)
+        if (!selected_name.empty() && variants[v].name == selected_name) return v;
+      return std::string::npos;
+    }
+    std::size_t best = std::string::npos;
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      if (!std::isfinite(values[v])) continue;
+      if (best == std::string::npos || (plan.doc.sweep_maximize ? values[v] > values[best] : values[v] < values[best]))
+        best = v;
+    }
+    return best;
+  }
+
+  // The first failure wins; a message that already says where it comes from.
+  void fail_with(const std::string& msg) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      if (first_error.empty()) first_error = msg;
+    }
+    cancel = true;
+  }
+
   // Inputs of node k as batches: port -> items (gather inputs concatenated).
   std::map<std::string, Batch> input_batches(std::size_t k) {
     std::map<std::string, Batch> in;
@@ -338,7 +480,7 @@ struct Runner {
     const auto& node = pn(k);
     const auto& st = *node.stage;
     Hasher h;
-    h.add(std::string("ctx3d-cache-1")).add(st.spec.name).add(st.spec.version);
+    h.add(std::string("ctx3d-cache-2")).add(st.spec.name).add(st.spec.version);
     h.add(st.plugin->name).add(st.plugin->version).add(st.plugin->fingerprint).add(st.plugin->file_sha1);
     h.add(std::to_string(plan.doc.seed)).add(node.decl.id);
     for (auto& kv : node.params) h.add(kv.first).add(kv.second.text());
@@ -559,6 +701,18 @@ struct Runner {
     run.start = Clock::now();
     run.status = Status::Running;
     run.active = true;
+    if (k == select_k) {
+      try {
+        run_select(k);
+        run.status = Status::Ran;
+      } catch (const std::exception& e) {
+        fail_with(e.what());
+        run.status = Status::Failed;
+      }
+      run.wall = seconds_since(run.start);
+      run.active = false;
+      return node_done(k);
+    }
     try {
       run.key = compute_key(k);
       bool cacheable = use_cache && pn(k).stage->spec.cacheable;
@@ -704,6 +858,13 @@ struct Runner {
       run.status = Status::Ran;
       run.wall = seconds_since(run.start);
       run.active = false;
+      if (objective_nodes.count(k)) {
+        // A misspelt objective shows in the first variant, not after the last.
+        double x = 0;
+        const auto& objective = plan.doc.sweep_objective;
+        auto problem = objective_value(k, objective_metric(objective), x);
+        if (!problem.empty()) fail_with(sweep_where() + "sweep objective '" + objective + "': " + problem);
+      }
       std::ostringstream ss;
       ss << "ctx3d: " << label(k) << ": ran";
       if (!(run.keys.size() == 1 && run.keys[0].empty())) ss << " on " << run.keys.size() << " items";
@@ -805,20 +966,40 @@ struct Runner {
     for (auto& kv : opt.overrides.params) ovp[kv.first] = kv.second;
     j["overrides"] = ovp;
     j["kernel_fingerprint"] = kernel_fingerprint();
-    if (opt.variants.size() > 1) {
+    if (opt.variants.size() > 1 || select_k != std::string::npos) {
+      std::vector<double> values;
+      std::size_t best = best_variant(opt.variants, values);
       j["sweep"]["objective"] = plan.doc.sweep_objective;
-      for (auto& v : opt.variants) {
+      j["sweep"]["goal"] = plan.doc.sweep_maximize ? "max" : "min";
+      j["sweep"]["variants"] = json::array();
+      for (std::size_t v = 0; v < opt.variants.size(); ++v) {
+        auto& var = opt.variants[v];
         json jv;
-        jv["name"] = v.name;
-        for (auto& st : v.settings) jv["settings"][st.first] = st.second;
-        jv["nodes"] = v.nodes;
+        jv["name"] = var.name;
+        for (auto& st : var.settings) jv["settings"][st.first] = st.second;
+        jv["nodes"] = var.nodes;
+        if (std::isfinite(values[v])) jv["objective"] = values[v];
         j["sweep"]["variants"].push_back(jv);
+      }
+      if (best != std::string::npos) j["sweep"]["best"] = opt.variants[best].name;
+      // The choice the nodes after the selection were given: which variant, by what value,
+      // and which of its outputs (so a reader can tell the test numbers chose nothing).
+      if (select_k != std::string::npos && selected != std::string::npos) {
+        json js;
+        js["node"] = label(select_k);
+        js["variant"] = selected_name;
+        js["objective"] = selected_value;
+        if (best != std::string::npos)
+          for (auto& st : opt.variants[best].settings) js["settings"][st.first] = st.second;
+        for (auto& [port, wires] : pn(select_k).inputs)
+          if (port != "objective") js["outputs"][port] = label(wires.at(selected).node) + "." + wires.at(selected).port;
+        j["sweep"]["selected"] = js;
       }
     }
     std::set<std::string> seen_plugins;
     j["plugins"] = json::array();
     for (auto& n : plan.nodes)
-      if (n.stage && seen_plugins.insert(n.stage->plugin->file).second)
+      if (n.stage && !is_sweep_select(n) && seen_plugins.insert(n.stage->plugin->file).second)
         j["plugins"].push_back({{"file", n.stage->plugin->file},
                                 {"name", n.stage->plugin->name},
                                 {"version", n.stage->plugin->version},
@@ -833,12 +1014,13 @@ struct Runner {
       jn["id"] = n.decl.id;
       jn["stage"] = n.decl.stage;
       jn["stage_version"] = n.stage->spec.version;
-      jn["plugin"] = n.stage->plugin->file;
+      jn["plugin"] = is_sweep_select(n) ? std::string("(kernel)") : n.stage->plugin->file;
       jn["defined_at"] = n.decl.loc.file + ":" + std::to_string(n.decl.loc.line);
       jn["status"] = status_name(r.status);
       for (auto& kv : n.params) jn["params"][kv.first] = kv.second.text();
       for (auto& kv : n.inputs)
-        for (auto& w : kv.second) jn["inputs"][kv.first].push_back(pn(w.node).decl.id + "." + w.port);
+        for (auto& w : kv.second)
+          jn["inputs"][kv.first].push_back(pn(w.node).decl.id + (w.port.empty() ? "" : "." + w.port));
       jn["seed_base"] = mix_seed(plan.doc.seed, n.decl.id);
       if (!r.key.empty()) jn["cache_key"] = r.key;
       jn["items"] = r.keys.size();
@@ -982,7 +1164,9 @@ void RunContext::info(const std::string& name, const std::string& value) { res_.
 bool stderr_is_tty() { return ::isatty(2) != 0; }
 
 // One row per sweep variant: its parameter values and every metric its cloned nodes
-// reported (unmapped nodes: their "_" metrics), as "node.metric"; the best is marked.
+// reported (unmapped nodes: their "_" metrics), as "node.metric"; the best is marked (the
+// variant the selection chose, when the sweep selects). Nodes after the selection are not
+// variants' nodes, so no test number appears here.
 std::string sweep_table(const Plan& plan, Runner& r, const std::vector<Variant>& variants) {
   std::vector<std::string> params, metrics;
   for (auto& s : variants[0].settings) params.push_back(s.first);
@@ -1000,13 +1184,10 @@ std::string sweep_table(const Plan& plan, Runner& r, const std::vector<Variant>&
       }
     }
   const std::string& obj = plan.doc.sweep_objective;
-  std::size_t best = std::string::npos;
-  for (std::size_t v = 0; v < variants.size(); ++v) {
-    auto it = values[v].find(obj);
-    if (it == values[v].end() || !std::isfinite(it->second)) continue;
-    if (best == std::string::npos || (plan.doc.sweep_maximize ? it->second > values[best][obj] : it->second < values[best][obj]))
-      best = v;
-  }
+  std::vector<double> objective;
+  std::size_t best = r.best_variant(variants, objective);
+  // The objective first: it is the column the variants were ranked by.
+  if (auto it = std::find(metrics.begin(), metrics.end(), obj); it != metrics.end()) std::rotate(metrics.begin(), it, it + 1);
   std::ostringstream o;
   o << "variant";
   for (auto& p : params) o << "," << p;
@@ -1040,6 +1221,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.use_cache = opt.use_cache;
   r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
   r.cache_max_bytes = opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes();
+  r.find_select();
   for (auto& n : plan.nodes)
     if (!n.stage) {
       result.error = "the plan is not valid (node '" + n.decl.id + "' has no stage)";
@@ -1076,7 +1258,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
   }
-  if (ok && opt.variants.size() > 1) {
+  if (ok && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
     try {
       write_file_atomic(r.tmp_dir + "/sweep.csv", sweep_table(plan, r, opt.variants));
     } catch (const std::exception& e) {
@@ -1128,6 +1310,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
   r.tmp_dir = (fs::temp_directory_path() / ("ctx3d-explain-" + std::to_string(::getpid()))).string();
   fs::create_directories(r.tmp_dir);
   for (std::size_t k = 0; k < plan.nodes.size(); ++k) r.runs.emplace_back(new NodeRun);
+  r.find_select();
   std::vector<std::string> lines;
   std::vector<bool> will_run(plan.nodes.size(), false);
   for (auto k : plan.order) {
@@ -1137,6 +1320,25 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
     for (auto& kv : n.inputs)
       for (auto& w : kv.second)
         if (will_run[w.node]) running_up.push_back(plan.nodes[w.node].decl.id);
+    if (k == r.select_k) {
+      // Cheap and never cached: chosen again from the variants' (restored) metrics, so
+      // what comes after it is reused when the same variant wins.
+      const std::string obj = n.params.at("objective").text();
+      if (!running_up.empty()) {
+        why = "run: selects the best variant by " + obj + " once the variants have run";
+        will_run[k] = true;
+      } else {
+        try {
+          r.run_select(k);
+          why = "select: " + r.selected_name + " by " + obj + " (every variant reused)";
+        } catch (const std::exception& e) {
+          why = std::string("run: ") + e.what();
+          will_run[k] = true;
+        }
+      }
+      lines.push_back(n.decl.id + " (" + n.decl.stage + "): " + why);
+      continue;
+    }
     if (!opt.use_cache) {
       why = "run: the cache is off (--no-cache)";
     } else if (!n.stage->spec.cacheable) {

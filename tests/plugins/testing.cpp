@@ -270,7 +270,24 @@ class LabelProbabilities : public Stage {
   }
 };
 
+// A score that peaks at a target (sweep selection tests: the best variant is not at an
+// end of the swept range, and a validation target and a test target can disagree).
+class Closeness : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.closeness", "Metric closeness = -|x - target|; passes x through.")
+        .input("x", "scalar", "input")
+        .output("y", "scalar", "x unchanged")
+        .param(Param::Float("target", 0).describe("where the score peaks"));
+  }
+  void run(Context& ctx) override {
+    auto x = ctx.input<Scalar>("x");
+    ctx.metric("closeness", 0.0 - std::fabs(x->value - ctx.get<double>("target")));
+    ctx.output("y", x);
+  }
+};
+
 }  // namespace
 
 CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
-             GivenProbabilities, LabelProbabilities)
+             GivenProbabilities, LabelProbabilities, Closeness)

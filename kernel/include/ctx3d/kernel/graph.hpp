@@ -46,6 +46,19 @@ struct SweepAxis {
   SrcLoc loc;
 };
 
+// <select name="model" from="train.model"/> in a <sweep>: after the variants have run, the
+// output of the variant best by the objective is offered, once, as "sweep.model" to nodes
+// that are not cloned per variant (a test set seen only by the chosen variant).
+struct SweepSelect {
+  std::string name;        // the output of the built-in node "sweep"
+  std::string node, port;  // the variants' output it takes
+  SrcLoc loc;
+};
+
+// The built-in node that holds a sweep's selected outputs.
+inline constexpr const char* kSweepNode = "sweep";
+inline constexpr const char* kSweepSelectStage = "sweep.select";
+
 struct GraphDoc {
   std::string file;  // the top-level graph file
   std::string name;
@@ -55,6 +68,9 @@ struct GraphDoc {
   std::vector<SweepAxis> sweep;
   std::string sweep_objective;   // "node.metric" to rank variants by (e.g. evaluate.model.E(5%))
   bool sweep_maximize = true;
+  std::string sweep_goal;        // as written ("" when absent); checked by build_plan
+  std::vector<SweepSelect> sweep_select;
+  SrcLoc sweep_loc;              // the <sweep> element (file empty when there is none)
   std::vector<std::pair<std::string, std::string>> sources;  // every file read: path, text
 };
 
@@ -82,6 +98,7 @@ struct PlanNode {
 struct CTX3D_API Plan {
   GraphDoc doc;
   std::vector<PlanNode> nodes;
+  std::vector<std::shared_ptr<StageInfo>> builtin;  // kernel stages (sweep.select) the nodes point to
   std::vector<std::size_t> order;  // a topological order
   std::size_t index_of(const std::string& id) const;  // npos when absent
 };
@@ -105,6 +122,12 @@ CTX3D_API std::vector<Variant> sweep_variants(const GraphDoc& doc);
 // Expand a sweep in place: nodes that no swept parameter reaches stay single and shared
 // (computed once); the swept nodes and everything downstream are cloned per variant as
 // "id@vNN" with the variant's values. Returns the variants (one unnamed when no sweep).
+// The built-in sweep.select node is shared too: it waits for every variant's objective
+// node, and its outputs are the best variant's selected outputs (so nodes that take
+// sweep.NAME run once, after the choice).
 CTX3D_API std::vector<Variant> expand_sweep(Plan& plan);
+
+// The kernel's sweep.select node (no plugin behind it; run.cpp runs it itself).
+CTX3D_API bool is_sweep_select(const PlanNode& node);
 
 }  // namespace ctx3d
