@@ -39,11 +39,9 @@ ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConf
 ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
 ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp LIBS ${PCL_STAGE_LIBS} embree)
 ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)
-foreach(p remove_objects geometry proposals)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${p}/${p}.cpp)
-    ctx3d_add_plugin(${p} SOURCES ${p}/${p}.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
-  endif()
-endforeach()
+ctx3d_add_plugin(remove_objects SOURCES remove_objects/remove_objects.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(geometry SOURCES geometry/geometry.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(proposals SOURCES proposals/proposals.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
 
 # The interactive annotation tool (`ctx3d annotate SCENE` runs it): an executable beside
 # ctx3d, the only target that links PCL's viewer. A function keeps its find_package local.

@@ -41,6 +41,13 @@ def _flatten(prefix, value, out):
         out[prefix] = value
 
 
+def _is_timing(name):
+    # Times a stage measures itself (synthesis seconds, training seconds) vary from run to
+    # run on the same inputs; they are measurements of the machine, not results.
+    last = name.rsplit(".", 1)[-1]
+    return last in ("seconds", "time") or last.endswith("_s") or last.endswith("_seconds")
+
+
 def run_metrics(run_dir):
     """Every metric of one finished run folder, as {name: value}."""
     manifest_path = os.path.join(run_dir, "manifest.json")
@@ -55,7 +62,7 @@ def run_metrics(run_dir):
     for node in manifest.get("nodes", []):
         for key, metrics in sorted((node.get("metrics") or {}).items()):
             for name, v in sorted(metrics.items()):
-                if _is_value(v):
+                if _is_value(v) and not _is_timing(name):
                     out[f"{node['id']}.{name}" if key == "_" else f"{node['id']}[{key}].{name}"] = v
     files = []
     for root, _, names in os.walk(run_dir):

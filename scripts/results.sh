@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Re-runs every measurement of docs/results.md into runs/results/ (one run folder each,
-# with report.html). About 25 minutes on 2 cores; peak RSS about 14 GiB.
+# with report.html). About 60 minutes on 2 cores; peak RSS about 14 GiB.
 #
 # Then checks them: every metric the runs report (their manifests' node metrics and their
 # *metrics.json files; see scripts/compare_results.py) is compared with the recorded table
@@ -26,11 +26,19 @@ RUNS=()  # the run folders this script made: only these are compared
 run() { local out=$1; shift; ./build/ctx3d run "$@" --out "$R/$out" --no-progress; ./build/ctx3d report "$R/$out"; RUNS+=("$out"); }
 run tabletop graphs/tabletop.xml
 run eval_mosd graphs/evaluate_context.xml --set train_glob='learn1*.pcd'
+run removed_mosd graphs/removed_context.xml
 run demo graphs/demo.xml
-for spec in "trash bin:0.3" "telephone:0.2" "computer mouse:0.2" "whiteboard wiper:0.2"; do
-  cls=${spec%%:*}; size=${spec##*:}
-  run "c15_${cls// /_}" graphs/demo.xml --set object_class="$cls" --set object_size="$size" --set test_rooms=15
+# The thesis's four classes with the objects removed, on rooms of the categories where each
+# occurs (more rooms than 30 where some hide the object from the sensor).
+for spec in "trash bin:0.3:office,kitchen,bathroom,conference_room,corridor:50" "telephone:0.2:office,conference_room:40" \
+            "computer mouse:0.2:office:35" "whiteboard wiper:0.2:conference_room:35"; do
+  IFS=: read -r cls size places rooms <<< "$spec"
+  run "removed_${cls// /_}" graphs/synthetic_removed.xml --set object_class="$cls" --set object_size="$size" \
+    --set places="$places" --set test_rooms="$rooms"
 done
+# Trained on the surroundings (the bins taken out of the training rooms too).
+run removed_trash_bin_surroundings graphs/synthetic_removed.xml --set object_class="trash bin" --set object_size=0.3 \
+  --set test_rooms=50 --set train_remove_class="trash bin"
 run place graphs/place_classify.xml --no-cache
 run nyu graphs/nyu_place.xml --no-cache
 ./build/ctx3d synthesize --out "$R/floor28" --no-progress --set rooms=1 --set rooms_per_scene=28

@@ -68,9 +68,6 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
 # One executable per area added in the evidence work (removal, geometry, search), each
 # with the stage tests' set-up.
 foreach(area remove geometry proposals)
-  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
-    continue()
-  endif()
   add_executable(${area}_tests main.cpp test_${area}.cpp)
   target_link_libraries(${area}_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
   target_compile_definitions(${area}_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"

@@ -66,8 +66,10 @@ TEST_CASE("tabletop graph: a tabletop context model on real scans beats its base
   CHECK(m->at("model.E(5%).ci_low") < m->at("model.E(5%)"));
   // With the objects present, the no-training detector rule finds them: present-object
   // numbers measure detection, not context (docs/evaluation.md).
-  CHECK(m->at("proximity.E(5%)") >= 0.95);
-  CHECK(m->at("paired.proximity.E(5%)") < 0);
+  // (Positives are 6% of the reached candidates, so E(5%) cannot exceed about 0.8.)
+  CHECK(m->at("proximity.AUROC") >= 0.99);
+  CHECK(m->at("proximity.E(10%)") >= 0.95);
+  CHECK(m->at("paired.proximity.E(5%).ci_high") < 0);
   CHECK(fs::exists(t / "demo/metrics.json"));
   CHECK(fs::exists(t / "demo/e_curve.csv"));
   CHECK(fs::exists(t / "demo/heatmaps/test10.ply"));

@@ -90,6 +90,11 @@ TEST_CASE("pictures: heat-map renders, the E-curve plot and the HTML report in h
   CHECK(html.find("data:image/png;base64,") != std::string::npos);
   CHECK(html.find("data:image/svg+xml;base64,") != std::string::npos);
   CHECK(html.find("model.E(5%)") != std::string::npos);
+  // The evidence comes first: the model-vs-competitors table before any other metric table.
+  auto vs = html.find("Model vs competitors");
+  CHECK(vs != std::string::npos);
+  CHECK(vs < html.find("model.E(5%)"));
+  CHECK(html.find("random (expected value)") != std::string::npos);
   CHECK(html.find("src=\"http") == std::string::npos);  // nothing fetched from elsewhere
 
   // Headless Chromium: the page's script ran (it marks the body) with no errors, and the

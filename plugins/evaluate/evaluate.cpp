@@ -431,6 +431,13 @@ class Evaluate : public Stage {
         out["ci95"][kBoot[m]] = {ci.first, ci.second};
       }
     }
+    // The best any ranking can do: the top f holds at most f·n candidates, so E(f) <=
+    // min(1, f·n / positives) — below 1 wherever positives exceed f of the candidates.
+    for (double f : fractions()) {
+      double cap = std::min(1.0, f * whole[0].n / whole[0].positives);
+      metrics->set("attainable." + pct(f), cap);
+      j["pooled"]["attainable"][pct(f)] = cap;
+    }
     // Random ranking: its expected value, not a measured run.
     for (double f : fractions()) {
       metrics->set("random." + pct(f), f);
@@ -615,6 +622,8 @@ class Evaluate : public Stage {
                             fmt(get(name + ".success@5")), ci_text(get(name + ".success@5.ci_low"), get(name + ".success@5.ci_high")),
                             fmt(get(name + ".object_hit_rate"))});
     }
+    comp->rows.push_back({"attainable (a perfect ranking)", fmt(std::min(1.0, 0.05 * whole[0].n / whole[0].positives)), "", "", "", "",
+                          fmt(std::min(1.0, 0.10 * whole[0].n / whole[0].positives)), fmt(1.0), fmt(1.0), "", "", ""});
     comp->rows.push_back({"random (expected value)", fmt(0.05), "", fmt(whole[0].E[1] - 0.05), "", fmt(0.05), fmt(0.10), fmt(0.5),
                           fmt(whole[0].positives / whole[0].n), "", "", ""});
     auto prefix = ctx.get<std::string>("prefix");
