@@ -41,6 +41,7 @@
     <var name="test_source" value="test_read.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
+    <var name="pictures_prefix" value="removed_"/>
     <var name="title" value="objects removed"/>
   </include>
   <include file="parts/heldout.xml" prefix="filled_">
@@ -48,6 +49,7 @@
     <var name="remove_class" value="${object_class}"/>
     <var name="fill_holes" value="true"/>
     <var name="files_prefix" value="filled_"/>
+    <var name="pictures_prefix" value="filled_"/>
     <var name="title" value="objects removed, support filled"/>
   </include>
 </graph>

@@ -12,6 +12,7 @@ PACKAGES=(
   libbenchmark-dev
   libembree-dev libcairo2-dev
   chromium xvfb pcl-tools xdotool
+  python3
 )
 
 missing=()

@@ -102,11 +102,9 @@ add_dependencies(bench_predict ctx3d)
 # ---- scripts/compare_results.py: scripts/results.sh's check against docs/results.json ----
 # On two tiny hand-made tables (identical: exit 0; one value changed: exit 1 naming it)
 # and a hand-made run folder; standard-library Python only.
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_Interpreter_FOUND)
-  add_test(NAME "results: identical tables compare equal"
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/compare_results.py compare
-      ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json)
-  add_test(NAME "results: compare_results.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_compare_results.py)
-  set_tests_properties("results: identical tables compare equal" "results: compare_results.py" PROPERTIES LABELS "fast;scripts")
-endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter)  # scripts/setup.sh installs python3
+add_test(NAME "results: identical tables compare equal"
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/compare_results.py compare
+    ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json)
+add_test(NAME "results: compare_results.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_compare_results.py)
+set_tests_properties("results: identical tables compare equal" "results: compare_results.py" PROPERTIES LABELS "fast;scripts")

@@ -29,9 +29,9 @@ struct FixedRun {
   RunResult res;
   std::string log;
 };
-std::unique_ptr<FixedRun> run_fixed(const std::string& name, const std::string& out) {
+std::unique_ptr<FixedRun> run_fixed(const std::string& name, const std::string& out, const Overrides& ov = {}) {
   auto r = std::make_unique<FixedRun>();
-  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/" + name, {}, stage_registry());
+  auto p = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/" + name, ov, stage_registry());
   if (!p.ok) {
     r->res.error = p.all();
     return r;
@@ -110,5 +110,34 @@ TEST_CASE("demo graph: a trash-bin context model on unseen synthetic rooms, with
                         "pictures/test_1000_office_top.png", "pictures/removed_2002_bathroom_perspective.png", "heatmaps/test_1001_kitchen.ply"}) {
     INFO(f);
     CHECK(fs::exists(t / ("demo/" + f)));
+  }
+}
+
+TEST_CASE("removed_context graph: present, removed and filled objects on real labelled scans in one run", "[graphs][slow]") {
+  // Small: 3 training scans, 2 test scans evaluated three times (the same scenes: their
+  // files must not collide).
+  Overrides ov;
+  ov.vars = {{"train_glob", "learn1[0-2].pcd"}, {"test_glob", "test1[01].pcd"}, {"max_train_samples", "1500"}};
+  auto run = run_fixed("removed_context.xml", "removed", ov);
+  auto& res = run->res;
+  INFO(res.error << run->log);
+  REQUIRE(res.ok);
+  auto present = data_cast<Metrics>(res.outputs["evaluate"]["metrics"][0].second);
+  auto removed = data_cast<Metrics>(res.outputs["removed_evaluate"]["metrics"][0].second);
+  auto filled = data_cast<Metrics>(res.outputs["filled_evaluate"]["metrics"][0].second);
+  REQUIRE(present);
+  REQUIRE(removed);
+  REQUIRE(filled);
+  // The same objects in all three: their instances, and positives from the removed points.
+  CHECK(removed->at("instances") == present->at("instances"));
+  CHECK(filled->at("instances") == present->at("instances"));
+  CHECK(removed->at("positives") > 0);
+  // With the objects present the detector rule finds them; with them removed it cannot.
+  CHECK(present->at("proximity.AUROC") > 0.95);
+  CHECK(removed->at("proximity.AUROC") < present->at("proximity.AUROC") - 0.2);
+  for (std::string f : {"metrics.json", "removed_metrics.json", "filled_metrics.json", "filled_competitors.csv",
+                        "pictures/removed_test10_top.png", "pictures/filled_test11_perspective.png"}) {
+    INFO(f);
+    CHECK(fs::exists(run->t / ("removed/" + f)));
   }
 }

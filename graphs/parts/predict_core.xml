@@ -5,6 +5,7 @@
 <graph name="predict_core">
   <var name="test_source" value="" doc="scenes to predict on: an output of the including graph"/>
   <var name="model_source" value="" doc="the model: an output of the including graph (train.model, load_model.model)"/>
+  <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files (two test sets of the same scenes must not collide)"/>
   <include file="preprocess.xml" prefix="test_">
     <var name="source" value="${test_source}"/>
   </include>
@@ -15,11 +16,13 @@
     <input port="candidates" from="test_candidates.candidates"/>
   </node>
   <node id="heatmaps" stage="write.heatmap">
+    <param name="file" value="heatmaps/${pictures_prefix}{scene}.ply"/>
     <input port="candidates" from="test_candidates.candidates"/>
     <input port="probabilities" from="predict.probabilities"/>
     <input port="scene" from="test_remove.scene"/>
   </node>
   <node id="pictures" stage="render.heatmap">
+    <param name="file" value="pictures/${pictures_prefix}{scene}_{view}.png"/>
     <input port="scene" from="test_remove.scene"/>
     <input port="candidates" from="test_candidates.candidates"/>
     <input port="probabilities" from="predict.probabilities"/>

@@ -426,9 +426,12 @@ class Evaluate : public Stage {
       for (std::size_t m = 0; m < M; ++m) {
         auto ci = percentile95(draws[r][m]);
         if (!std::isfinite(ci.first)) continue;
+        out["ci95"][kBoot[m]] = {ci.first, ci.second};
+        // Shares of instances keep their Wilson interval as the metric; the scene
+        // bootstrap's is in metrics.json (ci95) and drives the paired differences.
+        if (kBoot[m] == "success@5" || kBoot[m] == "object_hit_rate") continue;
         metrics->set(name + "." + kBoot[m] + ".ci_low", ci.first);
         metrics->set(name + "." + kBoot[m] + ".ci_high", ci.second);
-        out["ci95"][kBoot[m]] = {ci.first, ci.second};
       }
     }
     // The best any ranking can do: the top f holds at most f·n candidates, so E(f) <=
@@ -604,7 +607,7 @@ class Evaluate : public Stage {
     }
     auto comp = std::make_shared<Table>();
     comp->columns = {"ranking", "E(5%)", "E(5%) 95% CI", "model - it, E(5%)", "paired 95% CI", "scene-mean E(5%)", "E(10%)", "AUROC", "AP",
-                     "success@5", "success@5 95% CI", "object hit rate"};
+                     "success@5", "success@5 Wilson 95%", "object hit rate"};
     auto ci_text = [](double lo, double hi) { return std::isfinite(lo) ? "[" + fmt(lo) + ", " + fmt(hi) + "]" : std::string(); };
     for (std::size_t r = 0; r < R; ++r) {
       if (!present[r]) continue;
