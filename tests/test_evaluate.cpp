@@ -90,6 +90,10 @@ TEST_CASE("evaluate: a scene without positives is reported, never a NaN; pooling
   CHECK(log.find("scene 'p1' has no labelled-positive candidates") != std::string::npos);
   // Pooled: 8 candidates, one positive with the top score.
   CHECK(m->at("model.E(10%)") == Approx(0.8));  // top 0.8 candidates: 0.8 of the positive
+  // Pooled, the top 5% is 0.4 of a candidate; in scene p0 alone (the only one with a
+  // positive) 0.2 of one: the per-scene mean is the thesis's per-cloud ranking.
+  CHECK(m->at("model.E(5%)") == Approx(0.4));
+  CHECK(m->at("model.scene_mean.E(5%)") == Approx(0.2));
   CHECK(m->at("model.AUROC") == Approx(1.0));
   auto metrics = read_json(t / "eval2.xml.out/metrics.json");
   CHECK(metrics["scenes"]["p1"]["note"] == "no labelled-positive candidates");
