@@ -116,8 +116,12 @@ TEST_CASE("demo graph: a trash-bin context model on unseen synthetic rooms, with
 TEST_CASE("removed_context graph: present, removed and filled objects on real labelled scans in one run", "[graphs][slow]") {
   // Small: 3 training scans, 2 test scans evaluated three times (the same scenes: their
   // files must not collide).
+  TempDir lists;
+  auto mosd = shared_data("mosd/");
+  auto train = lists.file("train.txt", mosd + "learn10.pcd\n" + mosd + "learn11.pcd\n" + mosd + "learn12.pcd\n");
+  auto test = lists.file("test.txt", mosd + "test10.pcd\n" + mosd + "test11.pcd\n");
   Overrides ov;
-  ov.vars = {{"train_glob", "learn1[0-2].pcd"}, {"test_glob", "test1[01].pcd"}, {"max_train_samples", "1500"}};
+  ov.vars = {{"train", train}, {"test", test}, {"max_train_samples", "1500"}};
   auto run = run_fixed("removed_context.xml", "removed", ov);
   auto& res = run->res;
   INFO(res.error << run->log);
