@@ -30,22 +30,28 @@ inline uint64_t mix(uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// Candidate indices best first; equal scores in the seeded hash order, non-finite scores
+// last (a NaN would break the sort's strict weak ordering). The proposals below and the
+// evaluator's "top fraction" both rank with this one order.
+inline std::vector<std::size_t> order(const std::vector<float>& score, uint64_t seed = 0) {
+  std::vector<std::size_t> idx(score.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::vector<uint64_t> tie(score.size());
+  for (std::size_t c = 0; c < tie.size(); ++c) tie[c] = mix(seed ^ mix(c));
+  auto key_of = [&](std::size_t c) { return std::isfinite(score[c]) ? score[c] : -std::numeric_limits<float>::infinity(); };
+  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
+    float sa = key_of(a), sb = key_of(b);
+    return sa != sb ? sa > sb : tie[a] < tie[b];
+  });
+  return idx;
+}
+
 // At most k proposals; candidates with reached[c] == 0 (no sample saw them) are skipped
 // when `reached` is given and non-empty.
 inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score,
                                  double radius, std::size_t k, uint64_t seed = 0,
                                  const std::vector<uint8_t>* reached = nullptr) {
-  std::vector<std::size_t> order(pts.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::vector<uint64_t> tie(pts.size());
-  for (std::size_t c = 0; c < tie.size(); ++c) tie[c] = mix(seed ^ mix(c));
-  // A NaN score would break the sort's strict weak ordering (undefined behaviour): order
-  // non-finite scores last; the loop below skips them.
-  auto key_of = [&](std::size_t c) { return std::isfinite(score[c]) ? score[c] : -std::numeric_limits<float>::infinity(); };
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    float sa = key_of(a), sb = key_of(b);
-    return sa != sb ? sa > sb : tie[a] < tie[b];
-  });
+  auto ranked = order(score, seed);
   struct KeyHash {
     std::size_t operator()(const std::array<long long, 3>& q) const {
       return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
@@ -60,7 +66,7 @@ inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, c
   std::unordered_map<std::array<long long, 3>, std::vector<std::size_t>, KeyHash> kept_at;
   std::vector<Proposal> out;
   double r2 = radius * radius;
-  for (std::size_t c : order) {
+  for (std::size_t c : ranked) {
     if (out.size() >= k) break;
     if (reached && !reached->empty() && !(*reached)[c]) continue;
     if (!std::isfinite(score[c])) continue;

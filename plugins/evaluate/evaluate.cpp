@@ -296,9 +296,9 @@ class Evaluate : public Stage {
           std::vector<float> full(c.points.size(), NAN);
           for (std::size_t k = 0; k < d.cand.size(); ++k) full[d.cand[k]] = d.score[r][k];
           std::size_t top = static_cast<std::size_t>(std::ceil(hit_fraction * static_cast<double>(d.cand.size())));
-          auto ranked = proposals::nms(c.points, full, 0.0, top, ctx.seed());
-          for (auto& pr : ranked) {
-            auto pos_at = std::lower_bound(d.cand.begin(), d.cand.end(), static_cast<uint32_t>(pr.candidate)) - d.cand.begin();
+          auto ranked = proposals::order(full, ctx.seed());  // unreached (NaN) last, never in the top
+          for (std::size_t j = 0; j < top && j < ranked.size(); ++j) {
+            auto pos_at = std::lower_bound(d.cand.begin(), d.cand.end(), static_cast<uint32_t>(ranked[j])) - d.cand.begin();
             if (owner[pos_at] >= 0) d.hit[r][owner[pos_at]] = 1;
           }
           auto props = proposals::nms(c.points, full, object_size, max_prop, ctx.seed());
