@@ -168,10 +168,13 @@ class Pool {
     cv_.notify_all();
     for (auto& t : threads_) t.join();
   }
-  void submit(std::function<void()> f) {
+  // Higher priority first; equal priorities in submission order. The scheduler gives a
+  // node's tasks its depth in the graph, so work moves down a chain (features -> balance ->
+  // train) before it widens, and a node's outputs are released early.
+  void submit(std::function<void()> f, std::size_t priority = 0) {
     {
       std::lock_guard<std::mutex> lk(m_);
-      q_.push_back(std::move(f));
+      q_.emplace(Key{priority, seq_++}, std::move(f));
       ++pending_;
     }
     cv_.notify_one();
@@ -189,8 +192,9 @@ class Pool {
         std::unique_lock<std::mutex> lk(m_);
         cv_.wait(lk, [this] { return stop_ || !q_.empty(); });
         if (q_.empty()) return;
-        f = std::move(q_.front());
-        q_.pop_front();
+        auto it = q_.begin();
+        f = std::move(it->second);
+        q_.erase(it);
       }
       f();  // tasks catch their own exceptions
       {
@@ -199,8 +203,13 @@ class Pool {
       }
     }
   }
+  struct Key {
+    std::size_t priority, seq;
+    bool operator<(const Key& o) const { return priority != o.priority ? priority > o.priority : seq < o.seq; }
+  };
   std::vector<std::thread> threads_;
-  std::deque<std::function<void()>> q_;
+  std::map<Key, std::function<void()>> q_;
+  std::size_t seq_ = 0;
   std::mutex m_;
   std::condition_variable cv_, idle_;
   std::size_t pending_ = 0;
@@ -233,6 +242,10 @@ const char* status_name(Status s) {
 struct NodeRun {
   Status status = Status::Pending;
   std::map<std::string, Batch> outputs;
+  // Once every user of the node has finished, its outputs are dropped (unless the run keeps
+  // them); what the manifest says of them is kept here.
+  bool released = false;
+  json output_summary = json::object();
   std::string key, digest;
   Clock::time_point start;
   double wall = 0;
@@ -323,6 +336,7 @@ struct Runner {
   // ---- sweep selection ------------------------------------------------------------------
   // The built-in sweep.select node (npos when the graph selects nothing) and, once it has
   // run, the variant it chose (index into its wires, which follow the variants' order).
+  std::vector<std::size_t> depth;  // per node, its scheduling priority (see Pool::submit)
   std::size_t select_k = std::string::npos;
   std::set<std::size_t> objective_nodes;  // the variants' objective nodes (wired to select_k)
   std::size_t selected = std::string::npos;
@@ -480,7 +494,7 @@ struct Runner {
     const auto& node = pn(k);
     const auto& st = *node.stage;
     Hasher h;
-    h.add(std::string("ctx3d-cache-2")).add(st.spec.name).add(st.spec.version);
+    h.add(std::string("ctx3d-cache-3")).add(st.spec.name).add(st.spec.version);
     h.add(st.plugin->name).add(st.plugin->version).add(st.plugin->fingerprint).add(st.plugin->file_sha1);
     h.add(std::to_string(plan.doc.seed)).add(node.decl.id);
     for (auto& kv : node.params) h.add(kv.first).add(kv.second.text());
@@ -683,6 +697,17 @@ struct Runner {
     write_file_atomic(f, j.dump(1));
   }
 
+  // The node's values leave memory: no user will read them again.
+  void release(std::size_t k) {
+    auto& run = *runs[k];
+    if (run.released) return;
+    for (auto& [port, b] : run.outputs)
+      for (auto& it : b)
+        run.output_summary[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+    run.outputs.clear();
+    run.released = true;
+  }
+
   void node_done(std::size_t k) {
     {
       std::lock_guard<std::mutex> lk(m);
@@ -736,7 +761,7 @@ struct Runner {
     run.tasks.resize(run.keys.size());
     run.item_progress.assign(run.keys.size(), 0.0);
     run.left = run.keys.size();
-    for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); });
+    for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); }, depth[k]);
   }
 
   // Decide the map: one run per scene key of the per-scene inputs, or a single run.
@@ -837,6 +862,7 @@ struct Runner {
           auto& b = run.outputs[port];
           for (auto& it : items) b.push_back(it);
         }
+        t.out.clear();  // run.outputs holds them now; release() must be able to drop the last reference
         for (auto& p : t.reads) read_paths.insert(p);
         for (auto& f : t.files) run.files_written.push_back(f.first);
         for (auto& m : t.metrics) run.metrics[key.empty() ? "_" : key][m.first] = m.second;
@@ -884,14 +910,26 @@ struct Runner {
     runs.clear();
     for (std::size_t k = 0; k < n; ++k) runs.emplace_back(new NodeRun);
     std::vector<std::size_t> deps(n, 0);
-    std::vector<std::vector<std::size_t>> users(n);
+    std::vector<std::vector<std::size_t>> users(n), sources(n);
     for (std::size_t k = 0; k < n; ++k) {
       std::set<std::size_t> srcs;
       for (auto& kv : pn(k).inputs)
         for (auto& w : kv.second) srcs.insert(w.node);
       deps[k] = srcs.size();
-      for (auto s : srcs) users[s].push_back(k);
+      for (auto s : srcs) users[s].push_back(k), sources[k].push_back(s);
     }
+    // Users still to finish per node: at zero its outputs are released (peak memory is
+    // then what the running frontier holds, not everything the run ever made).
+    // Depth: the longest path from a source (plan.order is topological).
+    depth.assign(n, 0);
+    for (auto k : plan.order)
+      for (auto s : sources[k]) depth[k] = std::max(depth[k], depth[s] + 1);
+    std::vector<std::size_t> users_left(n);
+    for (std::size_t k = 0; k < n; ++k) users_left[k] = users[k].size();
+    auto user_finished = [&](std::size_t u) {
+      for (auto s : sources[u])
+        if (--users_left[s] == 0 && !opt.keep_outputs) release(s);
+    };
     // Peak memory: sample the process RSS while nodes run and charge it to each of them.
     std::atomic<bool> sampling{true};
     std::thread sampler([&] {
@@ -906,7 +944,7 @@ struct Runner {
       Pool pool(jobs);
       std::size_t done = 0;
       for (auto k : plan.order)
-        if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); });
+        if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); }, depth[k]);
       std::unique_lock<std::mutex> lk(m);
       while (done < n) {
         cv.wait(lk, [this] { return !finished.empty(); });
@@ -914,15 +952,17 @@ struct Runner {
           auto k = finished.front();
           finished.pop_front();
           ++done;
+          user_finished(k);
           for (auto u : users[k])
             if (--deps[u] == 0) {
               if (runs[k]->status == Status::Ran || runs[k]->status == Status::Reused) {
-                pool.submit([this, &pool, u] { prepare(pool, u); });
+                pool.submit([this, &pool, u] { prepare(pool, u); }, depth[u]);
               } else {
                 // An upstream node failed: everything below it is not run.
                 std::function<void(std::size_t)> skip = [&](std::size_t v) {
                   runs[v]->status = Status::NotRun;
                   ++done;
+                  user_finished(v);
                   for (auto w : users[v])
                     if (--deps[w] == 0) skip(w);
                 };
@@ -1027,9 +1067,13 @@ struct Runner {
       jn["wall_s"] = r.wall;
       jn["run_s"] = r.run_s.load();
       jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
-      for (auto& [port, b] : r.outputs)
-        for (auto& it : b)
-          jn["outputs"][port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+      if (r.released) {
+        if (!r.output_summary.empty()) jn["outputs"] = r.output_summary;
+      } else {
+        for (auto& [port, b] : r.outputs)
+          for (auto& it : b)
+            jn["outputs"][port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+      }
       jn["files_read"] = json::array();
       for (auto& f : r.reads) {
         jn["files_read"].push_back({{"path", f.path}, {"sha1", f.sha1}});
