@@ -13,17 +13,22 @@
   <var name="reference" value="support"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.1"/>
+  <var name="spacing" value="0" doc="point spacing both sides are resampled to, m (0: keep: the mOSD scans are all about 1.4 mm apart); e.g. 0.005 for tabletop scans of several sensors, 0.02 for rooms"/>
   <var name="normal_radius" value="0.015"/>
   <var name="train_negative_share" value="1" doc="tabletop scans are small: keep every training pair"/>
   <node id="train_read" stage="scene.read">
     <param name="path" value="${train}"/>
     <param name="glob" value="${train_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="test_read" stage="scene.read">
     <param name="path" value="${test}"/>
     <param name="glob" value="${test_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <include file="parts/evaluate_core.xml">
     <var name="train_source" value="train_read.scenes"/>

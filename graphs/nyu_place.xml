@@ -34,6 +34,8 @@
   <node id="nyu_read" stage="scene.read">
     <param name="path" value="${scenes}"/>
     <param name="glob" value="${glob}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <include file="parts/place_predict.xml">
     <var name="test_source" value="nyu_read.scenes"/>

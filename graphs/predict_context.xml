@@ -11,10 +11,13 @@
   <var name="reference" value="floor"/>
   <var name="object_class" value="trash bin"/>
   <var name="object_size" value="0.3"/>
+  <var name="spacing" value="0" doc="point spacing, m (0: keep); must be the one the model was trained with (svm.predict refuses another)"/>
   <node id="test_read" stage="scene.read">
     <param name="path" value="${scenes}"/>
     <param name="glob" value="${glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="load_model" stage="model.read">
     <param name="path" value="${model}"/>

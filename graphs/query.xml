@@ -15,9 +15,12 @@
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="object_class" value="trash bin"/>
   <var name="object_size" value="0.3"/>
+  <var name="spacing" value="0" doc="point spacing, m (0: keep); must be the one the model was trained with (svm.predict refuses another)"/>
   <node id="test_read" stage="scene.read">
     <param name="path" value="${scene}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <include file="parts/preprocess.xml" prefix="test_">
     <var name="source" value="test_read.scenes"/>

@@ -27,11 +27,15 @@
     <param name="path" value="${train}"/>
     <param name="glob" value="${train_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="test_read" stage="scene.read">
     <param name="path" value="${test}"/>
     <param name="glob" value="${test_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <include file="parts/evaluate_core.xml">
     <var name="train_source" value="train_read.scenes"/>

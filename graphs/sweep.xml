@@ -33,16 +33,22 @@
     <param name="path" value="${pool}"/>
     <param name="glob" value="${train_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="val_read" stage="scene.read">
     <param name="path" value="${pool}"/>
     <param name="glob" value="${val_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="test_read" stage="scene.read">
     <param name="path" value="${test}"/>
     <param name="glob" value="${test_glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
 
   <!-- Training (per variant from balancing on: train, save_model). -->

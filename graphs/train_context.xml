@@ -9,10 +9,13 @@
   <var name="reference" value="floor"/>
   <var name="object_class" value="trash bin"/>
   <var name="object_size" value="0.3"/>
+  <var name="spacing" value="0" doc="point spacing the scans are resampled to before normals and features, m (0: keep each scan as it is); the model records it, and predict_context.xml / query.xml must use the same"/>
   <node id="train_read" stage="scene.read">
     <param name="path" value="${scenes}"/>
     <param name="glob" value="${glob}"/>
     <param name="labels" value="${labels}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
   <node id="train_annotate" stage="scene.annotate">
     <input port="scene" from="train_read.scenes"/>

@@ -17,7 +17,7 @@ set_target_properties(ctx3d_plugin_common PROPERTIES CXX_VISIBILITY_PRESET hidde
 
 set(PCL_STAGE_LIBS ctx3d_plugin_common ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 ctx3d_add_plugin(example SOURCES example/example.cpp)
-ctx3d_add_plugin(reader SOURCES reader/reader.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(reader SOURCES reader/reader.cpp reader/datasets.cpp reader/mesh.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
 ctx3d_add_plugin(transform SOURCES transform/transform.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(normals SOURCES normals/normals.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(keypoints SOURCES keypoints/keypoints.cpp LIBS ${PCL_STAGE_LIBS})
@@ -37,10 +37,11 @@ ctx3d_add_plugin(place_kb SOURCES place_kb/place_kb.cpp)
 ctx3d_add_plugin(place_score SOURCES place_score/place_score.cpp LIBS nlohmann_json::nlohmann_json)
 ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConfig::CAIRO)
 ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
-ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp LIBS ${PCL_STAGE_LIBS} embree)
+ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp synthesize/export.cpp LIBS ${PCL_STAGE_LIBS} embree)
 ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)
 ctx3d_add_plugin(remove_objects SOURCES remove_objects/remove_objects.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(geometry SOURCES geometry/geometry.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(resample SOURCES resample/resample.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(proposals SOURCES proposals/proposals.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
 
 # The interactive annotation tool (`ctx3d annotate SCENE` runs it): an executable beside

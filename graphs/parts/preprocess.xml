@@ -1,5 +1,6 @@
 <?xml version="1.0"?>
-<!-- Shared preprocessing: bring scenes to the world frame, optionally take a class's
+<!-- Shared preprocessing: bring scenes to the world frame, resample them to one point
+     spacing (spacing: the same density for every sensor), optionally take a class's
      objects out (remove_class: the context stays, the object is gone; candidates near the
      removed points stay positive), normals, QPoints, labelled candidates and context
      features. Included by
@@ -11,7 +12,8 @@
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
-  <var name="normal_radius" value="0.03"/>
+  <var name="spacing" value="0" doc="voxel-grid resampling to this point spacing before normals and features, m (0: keep each scan's own density); training and test scenes must use the same (svm.predict refuses a model trained otherwise)"/>
+  <var name="normal_radius" value="0.03" doc="normal neighbourhood radius, m (0: 1.5 x spacing, at least 0.01)"/>
   <var name="features" value="features.context_vfh"/>
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction (training: fewer)"/>
   <var name="remove_class" value="" doc="class whose objects are taken out of the scans before anything looks at them ('': none)"/>
@@ -20,10 +22,14 @@
     <param name="reference" value="${reference}"/>
     <input port="scene" from="${source}"/>
   </node>
+  <node id="resample" stage="scene.resample">
+    <param name="spacing" value="${spacing}"/>
+    <input port="scene" from="world.scene"/>
+  </node>
   <node id="remove" stage="scene.remove_objects">
     <param name="object_class" value="${remove_class}"/>
     <param name="fill" value="${fill_holes}"/>
-    <input port="scene" from="world.scene"/>
+    <input port="scene" from="resample.scene"/>
   </node>
   <node id="normals" stage="scene.normals">
     <param name="radius" value="${normal_radius}"/>

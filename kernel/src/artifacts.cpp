@@ -119,9 +119,10 @@ std::vector<uint32_t> Scene::labels_of(const std::string& name) const {
 
 // ---- Normals -------------------------------------------------------------------------
 void Normals::save(std::ostream& o) const {
-  put_tag(o, kType, 1);
+  put_tag(o, kType, 2);
   put_str(o, scene_id);
   put<uint64_t>(o, invalid);
+  put(o, radius);
   std::vector<std::array<float, 4>> v(normals->size());
   for (std::size_t k = 0; k < v.size(); ++k) {
     const auto& n = (*normals)[k];
@@ -130,10 +131,11 @@ void Normals::save(std::ostream& o) const {
   put_vec(o, v);
 }
 std::shared_ptr<Normals> Normals::load(std::istream& i) {
-  expect_tag(i, kType);
+  auto version = expect_tag(i, kType);
   auto n = std::make_shared<Normals>();
   n->scene_id = get_str(i);
   n->invalid = get<uint64_t>(i);
+  if (version >= 2) n->radius = get<float>(i);
   auto v = get_vec<std::array<float, 4>>(i);
   n->normals->resize(v.size());
   for (std::size_t k = 0; k < v.size(); ++k) {
@@ -190,7 +192,7 @@ std::string Keypoints::summary() const { return std::to_string(index.size()) + "
 
 // ---- Samples -------------------------------------------------------------------------
 void Samples::save(std::ostream& o) const {
-  put_tag(o, kType, 1);
+  put_tag(o, kType, 2);
   put(o, dim);
   put_vec(o, x);
   put_vec(o, y);
@@ -205,9 +207,14 @@ void Samples::save(std::ostream& o) const {
   }
   put<uint64_t>(o, scene_ids.size());
   for (auto& s : scene_ids) put_str(o, s);
+  put<uint64_t>(o, provenance.size());
+  for (auto& kv : provenance) {
+    put_str(o, kv.first);
+    put_str(o, kv.second);
+  }
 }
 std::shared_ptr<Samples> Samples::load(std::istream& i) {
-  expect_tag(i, kType);
+  auto version = expect_tag(i, kType);
   auto s = std::make_shared<Samples>();
   s->dim = get<uint32_t>(i);
   s->x = get_vec<float, BufferAllocator<float>>(i);
@@ -225,6 +232,14 @@ std::shared_ptr<Samples> Samples::load(std::istream& i) {
   }
   auto ns = get<uint64_t>(i);
   for (uint64_t k = 0; k < ns; ++k) s->scene_ids.push_back(get_str(i));
+  if (version >= 2) {
+    auto np = get<uint64_t>(i);
+    if (np > 4096) throw Error("corrupt samples (provenance size)");
+    for (uint64_t k = 0; k < np; ++k) {
+      auto key = get_str(i);
+      s->provenance[key] = get_str(i);
+    }
+  }
   return s;
 }
 std::string Samples::summary() const {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <random>
 
+#include "../resample/provenance.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -17,11 +18,14 @@ class Balance : public Stage {
     return StageSpec("samples.balance",
                      "All positives plus k x as many random negatives (or a given positive share), from every scene.")
         .gather_input("samples", "samples", "labelled samples of the training scenes")
-        .output("samples", "samples", "the training set, scene provenance kept")
+        .output("samples", "samples",
+                "the training set, scene provenance kept; the preprocessing record (Samples::provenance) of every "
+                "scene, which must agree (differing values are an error naming them)")
         .param(Param::Enum("mode", "ratio", {"ratio", "share"}).describe("ratio: k negatives per positive; share: positive share"))
         .param(Param::Float("k", 2).range(0, 1e6).describe("negatives per positive (mode=ratio)"))
         .param(Param::Float("positive_share", 0.1).range(0.0001, 1).describe("share of positives in the set (mode=share)"))
-        .param(Param::Int("max_samples", 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"));
+        .param(Param::Int("max_samples", 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"))
+        .with_version("2");  // 2: the preprocessing record is kept
   }
 
   void run(Context& ctx) override {
@@ -36,6 +40,14 @@ class Balance : public Stage {
         else if (s.y[r] < 0) neg.emplace_back(i, r);
       }
     }
+    // One preprocessing for all scenes (spacing, normal radius, object size, blocks, ...).
+    std::vector<std::pair<std::string, const provenance::Map*>> records;
+    for (auto& it : items) records.emplace_back(it.first, &it.second->provenance);
+    std::size_t unrecorded = 0;
+    auto merged = provenance::merge(records, &unrecorded);
+    if (unrecorded && unrecorded < items.size())
+      ctx.warn(std::to_string(unrecorded) + " of " + std::to_string(items.size()) +
+               " scenes' samples record no preprocessing; the model records that of the others");
     if (pos.empty()) throw Error("no positive samples in " + std::to_string(items.size()) + " scenes: is object_class right?");
     if (neg.empty()) throw Error("no negative samples in " + std::to_string(items.size()) + " scenes");
     std::size_t want_neg;
@@ -69,6 +81,7 @@ class Balance : public Stage {
     auto out = std::make_shared<Samples>();
     out->dim = items[0].second->dim;
     out->blocks = items[0].second->blocks;
+    out->provenance = std::move(merged);
     std::vector<uint32_t> scene_index(items.size(), 0);
     for (std::size_t i = 0; i < items.size(); ++i) {
       scene_index[i] = static_cast<uint32_t>(out->scene_ids.size());

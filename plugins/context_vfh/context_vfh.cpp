@@ -18,6 +18,7 @@
 #include "../common/context.hpp"
 #include "shape_avx2.hpp"
 #include "../common/parallel.hpp"
+#include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
@@ -218,6 +219,7 @@ class ContextVfh : public Stage {
                 "Context features [h, theta, VFH_308(blob, viewpoint = OPoint)] for every QPoint and every candidate "
                 "OPoint within S; exactly pcl::VFHEstimation's values, with the shape part computed once per blob.");
     context::declare(s);
+    s.with_version("2");  // 2: samples carry their provenance
     s.param(Param::Bool("simd", true).describe("AVX2 for the shape bins where the CPU has it (false: baseline code; the samples are identical)"));
     return s;
   }
@@ -257,6 +259,8 @@ class ContextVfh : public Stage {
     out->dim = L.dim;
     out->blocks = L.blocks;
     out->scene_ids = {in.scene->id};
+    provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get<double>("object_size"),
+                                p.blob_radius, p.search_radius, L.blocks);
     out->x.resize(rows * L.dim);  // every element is written below
     out->y.resize(rows);
     out->scene.assign(rows, 0);

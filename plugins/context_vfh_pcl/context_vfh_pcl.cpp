@@ -6,6 +6,7 @@
 
 #include "../common/context.hpp"
 #include "../common/parallel.hpp"
+#include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
@@ -19,6 +20,7 @@ class ContextVfhPcl : public Stage {
                 "Reference context features: [h, theta, VFH(blob, viewpoint = OPoint)] with one pcl::VFHEstimation per "
                 "(QPoint, OPoint) pair. Slow; for checking features.context_vfh and for benchmarks.");
     context::declare(s);
+    s.with_version("2");  // 2: samples carry their provenance
     return s;
   }
 
@@ -72,6 +74,8 @@ class ContextVfhPcl : public Stage {
     s->dim = L.dim;
     s->blocks = L.blocks;
     s->scene_ids = {in.scene->id};
+    provenance::add_context_vfh(s->provenance, *in.scene, *in.normals, "features.context_vfh_pcl",
+                                ctx.get<double>("object_size"), p.blob_radius, p.search_radius, L.blocks);
     context::Counters total;
     for (std::size_t k = 0; k < nq; ++k) {
       total.add(parts[k].c);

@@ -12,6 +12,7 @@
 #include <pcl/kdtree/kdtree_flann.h>
 
 #include "../common/sizes.hpp"
+#include "../resample/provenance.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -182,7 +183,7 @@ class Geometry : public Stage {
         .param(sizes::derived_length("max_distance", kMaxDistance, "cap of every distance, and its value when no point qualifies"))
         .param(Param::Float("chunk", 0.5).with_unit("m").range(0.01, 1000)
                    .describe("edge of the cubes the search trees are split into (speed only: results do not depend on it)"))
-        .with_version("1");
+        .with_version("2");  // 2: samples carry their provenance
   }
 
   void run(Context& ctx) override {
@@ -248,6 +249,14 @@ class Geometry : public Stage {
     out->dim = kDim;
     for (uint32_t k = 0; k < kDim; ++k) out->blocks.push_back({kColumns[k], k, 1});
     out->scene_ids = {cand->scene_id.empty() ? scene->id : cand->scene_id};
+    // How the rows were made (the competitors are fitted on training rows, used on test rows).
+    provenance::add_preprocessing(out->provenance, *scene, *normals);
+    provenance::add_features(out->provenance, "geometry", "features.geometry", ctx.get<double>("object_size"), out->blocks);
+    out->provenance["off_surface"] = provenance::num(off);
+    out->provenance["vertical_max_nz"] = provenance::num(vmax);
+    out->provenance["horizontal_min_nz"] = provenance::num(hmin);
+    out->provenance["count_radius"] = provenance::num(radius);
+    out->provenance["max_distance"] = provenance::num(cap);
     out->x.resize(rows * kDim);  // every element is written below
     out->y.resize(rows);
     out->scene.assign(rows, 0);

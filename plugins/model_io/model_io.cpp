@@ -1,6 +1,8 @@
 // model.write / model.read — a trained model as a file, so training and prediction can be
 // separate graphs (train_context.xml writes model.ctx3d, predict_context.xml reads it).
-// The file is the kernel's own Model serialisation; svm.predict checks the layout on use.
+// The file is the kernel's own Model serialisation (payload and meta, including the
+// preprocessing svm.train records as pre.*); svm.predict checks the layout and the
+// preprocessing on use.
 #include <fstream>
 
 #include "ctx3d/artifacts.hpp"
@@ -44,6 +46,11 @@ class ReadModel : public Stage {
       throw Error("model file '" + path + "': " + e.what());
     }
     ctx.info("format", m->format);
+    // The preprocessing the model was trained with (svm.train's meta pre.*), for the manifest.
+    std::string pre;
+    for (auto& kv : m->meta)
+      if (kv.first.rfind("pre.", 0) == 0) pre += (pre.empty() ? "" : ", ") + kv.first.substr(4) + "=" + kv.second;
+    ctx.info("preprocessing", pre.empty() ? "not recorded (a model from before ctx3d recorded it)" : pre);
     ctx.output("model", m);
   }
 };

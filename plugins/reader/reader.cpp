@@ -6,6 +6,9 @@
 #include <sstream>
 
 #include "../common/cloud_io.hpp"
+#include "datasets.hpp"
+#include "mesh.hpp"
+#include "names.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -16,39 +19,18 @@ namespace {
 
 struct Entry {
   std::string path, id, room, annotations, pose, labels;
+  datasets::Layout layout = datasets::Layout::None;  // a dataset folder, or a cloud file
 };
 
-bool glob_match(const std::string& pat, const std::string& s) {
-  // '*' any run, '?' one character.
-  std::size_t p = 0, i = 0, star = std::string::npos, mark = 0;
-  while (i < s.size()) {
-    if (p < pat.size() && (pat[p] == '?' || pat[p] == s[i])) { ++p; ++i; }
-    else if (p < pat.size() && pat[p] == '*') { star = p++; mark = i; }
-    else if (star != std::string::npos) { p = star + 1; i = ++mark; }
-    else return false;
-  }
-  while (p < pat.size() && pat[p] == '*') ++p;
-  return p == pat.size();
+Entry entry(const std::string& p, datasets::Layout l = datasets::Layout::None) {
+  Entry e;
+  e.path = p;
+  e.layout = l;
+  return e;
 }
 
-// "learn10" after "learn9": numbers inside names sort by value.
-bool natural_less(const std::string& a, const std::string& b) {
-  std::size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (std::isdigit(a[i]) && std::isdigit(b[j])) {
-      std::size_t i2 = i, j2 = j;
-      while (i2 < a.size() && std::isdigit(a[i2])) ++i2;
-      while (j2 < b.size() && std::isdigit(b[j2])) ++j2;
-      auto na = std::stoull(a.substr(i, i2 - i)), nb = std::stoull(b.substr(j, j2 - j));
-      if (na != nb) return na < nb;
-      i = i2; j = j2;
-    } else {
-      if (a[i] != b[j]) return a[i] < b[j];
-      ++i; ++j;
-    }
-  }
-  return a.size() - i < b.size() - j;
-}
+using names::glob_match;
+using names::natural_less;
 
 bool is_cloud(const fs::path& p) {
   auto e = p.extension().string();
@@ -56,21 +38,46 @@ bool is_cloud(const fs::path& p) {
   return e == ".pcd" || e == ".ply";
 }
 
-std::vector<Entry> list_entries(Context& ctx, const std::string& path, const std::string& glob) {
+// A folder that is a dataset scan/room, or holds them (ScanNet's scans/, S3DIS areas).
+std::vector<Entry> dataset_entries(const std::string& path, const std::string& select, const std::string& format) {
+  std::vector<Entry> out;
+  auto want = [&](datasets::Layout l) { return format == "auto" || format == datasets::layout_name(l); };
+  auto l = datasets::detect(path);
+  if (l != datasets::Layout::None) {
+    if (want(l)) out.push_back(entry(path, l));
+    return out;
+  }
+  for (auto& d : datasets::expand(path, select)) {
+    auto k = datasets::detect(d);
+    if (want(k)) out.push_back(entry(d.string(), k));
+  }
+  return out;
+}
+
+std::vector<Entry> list_entries(Context& ctx, const std::string& path, const std::string& glob,
+                                const std::string& select, const std::string& format) {
   std::vector<Entry> out;
   std::error_code ec;
+  if (fs::is_directory(path, ec) && format != "cloud") {
+    out = dataset_entries(path, select, format);
+    if (!out.empty()) return out;
+    if (format != "auto")
+      throw Error("folder '" + path + "' holds no " + format + " " + (format == "scannet" ? "scan" : "room") +
+                  (select == "*" ? "" : " matching '" + select + "'"));
+  }
   if (fs::is_directory(path, ec)) {
     std::vector<std::string> files;
     for (auto& e : fs::directory_iterator(path))
       if (e.is_regular_file() && is_cloud(e.path()) && glob_match(glob, e.path().filename().string()))
         files.push_back(e.path().string());
     std::sort(files.begin(), files.end(), [](auto& a, auto& b) { return natural_less(a, b); });
-    for (auto& f : files) out.push_back({f});
-    if (out.empty()) throw Error("folder '" + path + "' holds no file matching '" + glob + "'");
+    for (auto& f : files) out.push_back(entry(f));
+    if (out.empty())
+      throw Error("folder '" + path + "' holds no file matching '" + glob + "', and no ScanNet scan or S3DIS room");
     return out;
   }
   if (!fs::exists(path, ec)) throw Error("'" + path + "' does not exist");
-  if (is_cloud(path)) return {{path}};
+  if (is_cloud(path)) return {entry(path)};
   // A scene list: "path [room=..] [annotations=..] [pose=..] [id=..] [labels=..]" per line.
   ctx.read_file(path);
   std::ifstream in(path);
@@ -87,7 +94,11 @@ std::vector<Entry> list_entries(Context& ctx, const std::string& path, const std
     Entry e;
     while (ss >> tok) {
       auto eq = tok.find('=');
-      if (e.path.empty() && eq == std::string::npos) { e.path = rel(tok); continue; }
+      if (e.path.empty() && eq == std::string::npos) {
+        e.path = rel(tok);
+        e.layout = datasets::detect(e.path);
+        continue;
+      }
       if (eq == std::string::npos) throw Error(path + ":" + std::to_string(lineno) + ": expected key=value, got '" + tok + "'");
       auto k = tok.substr(0, eq), v = tok.substr(eq + 1);
       if (k == "room") e.room = v;
@@ -103,8 +114,10 @@ std::vector<Entry> list_entries(Context& ctx, const std::string& path, const std
   return out;
 }
 
-// The NYU sidecar beside a cloud: "scene_type T" and "label N name" lines.
-bool read_sidecar(const std::string& cloud, std::map<uint32_t, std::string>& names, std::string& room) {
+// The NYU sidecar beside a cloud: "scene_type T", "label N name" and optionally
+// "dataset D" (whose class names the legend uses, for the synonym map) lines.
+bool read_sidecar(const std::string& cloud, std::map<uint32_t, std::string>& names, std::string& room,
+                  std::string& dataset) {
   auto side = fs::path(cloud).replace_extension(".txt");
   std::ifstream in(side);
   if (!in) return false;
@@ -114,7 +127,11 @@ bool read_sidecar(const std::string& cloud, std::map<uint32_t, std::string>& nam
     std::istringstream ss(line);
     std::string key;
     ss >> key;
-    if (key == "scene_type") ss >> room;
+    if (key == "scene_type") {
+      std::getline(ss >> std::ws, room);
+      while (!room.empty() && std::isspace(static_cast<unsigned char>(room.back()))) room.pop_back();
+    }
+    if (key == "dataset") ss >> dataset;
     if (key == "label") {
       uint32_t id;
       std::string name;
@@ -141,15 +158,39 @@ class Read : public Stage {
                              "none (drop labels), auto (sidecar if present, else raw)"))
         .param(Param::String("room_type", "").describe("room type for scenes whose list line or sidecar gives none"))
         .param(Param::Int("max_scenes", 0).range(0, 1000000).describe("read at most this many (0: all)"))
-        .param(Param::Int("min_points", 100).range(1, 1000000000).describe("fewer valid points than this is an error"));
+        .param(Param::Int("min_points", 100).range(1, 1000000000).describe("fewer valid points than this is an error"))
+        .param(Param::Enum("format", "auto", {"auto", "cloud", "scannet", "s3dis"})
+                   .describe("auto: a ScanNet scan folder (sceneXXXX_YY/), an S3DIS room (Area_N/ROOM/), a folder of "
+                             "either, or PCD/PLY files; cloud: files only"))
+        .param(Param::String("select", "*").describe("pattern on scan/room folder names inside a dataset folder ('*', '?')"))
+        .param(Param::Enum("mesh", "sample", {"sample", "vertices"})
+                   .describe("a PLY mesh (faces): sample its surface at sample_spacing, or take its vertices"))
+        .param(Param::Float("sample_spacing", 0.01).with_unit("m").range(0.001, 1)
+                   .describe("spacing of the points sampled on a mesh surface"))
+        .param(Param::Int("max_points", 50000000).range(1000, 2000000000).describe("more points in one scene is an error"))
+        .param(Param::Path("label_map", "").describe("class synonyms CSV (dataset,dataset_class,ctx3d_class), e.g. graphs/labels/classes.csv"))
+        .param(Param::Path("place_map", "").describe("room-type synonyms CSV (dataset,dataset_place,ctx3d_place), e.g. graphs/labels/places.csv"));
   }
 
   void run(Context& ctx) override {
-    auto entries = list_entries(ctx, ctx.get<std::string>("path"), ctx.get<std::string>("glob"));
+    auto entries = list_entries(ctx, ctx.get<std::string>("path"), ctx.get<std::string>("glob"),
+                                ctx.get<std::string>("select"), ctx.get<std::string>("format"));
+    classes_ = LabelMap();
+    places_ = LabelMap();
+    if (auto p = ctx.get<std::string>("label_map"); !p.empty()) {
+      ctx.read_file(p);
+      classes_.read(p, "dataset_class", "ctx3d_class");
+    }
+    if (auto p = ctx.get<std::string>("place_map"); !p.empty()) {
+      ctx.read_file(p);
+      places_.read(p, "dataset_place", "ctx3d_place");
+    }
+    files_.assign(entries.size(), {});
     if (int m = ctx.get<int>("max_scenes"); m > 0 && static_cast<int>(entries.size()) > m) entries.resize(m);
     std::map<std::string, int> used;
     for (auto& e : entries) {
-      if (e.id.empty()) e.id = fs::path(e.path).stem().string();
+      if (e.id.empty())
+        e.id = e.layout != datasets::Layout::None ? datasets::default_id(e.layout, e.path) : fs::path(e.path).stem().string();
       if (used[e.id]++) e.id += "_" + std::to_string(used[e.id]);
     }
     std::vector<std::shared_ptr<Scene>> scenes(entries.size());
@@ -157,7 +198,7 @@ class Read : public Stage {
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
     for (std::size_t k = 0; k < entries.size(); ++k) {
       try {
-        scenes[k] = load(ctx, entries[k]);
+        scenes[k] = load(ctx, entries[k], files_[k]);
       } catch (const std::exception& ex) {
         errors[k] = "scene '" + entries[k].id + "' (" + entries[k].path + "): " + ex.what();
       }
@@ -165,8 +206,15 @@ class Read : public Stage {
     for (auto& e : errors)
       if (!e.empty()) throw Error(e);
     std::size_t dropped = 0;
+    std::map<std::string, std::size_t> renamed;
     for (std::size_t k = 0; k < entries.size(); ++k) {
-      ctx.read_file(entries[k].path);
+      if (files_[k].empty()) ctx.read_file(entries[k].path);
+      for (auto& f : files_[k]) ctx.read_file(f);
+      if (scenes[k]->info.count("class_synonyms") && scenes[k]->info["class_synonyms"] != "none applied") {
+        std::istringstream ss(scenes[k]->info["class_synonyms"]);
+        std::string pair;
+        while (std::getline(ss, pair, ';')) ++renamed[pair.substr(pair.find_first_not_of(' '))];
+      }
       if (!entries[k].annotations.empty()) ctx.read_file(entries[k].annotations);
       if (!entries[k].pose.empty()) ctx.read_file(entries[k].pose);
       auto side = fs::path(entries[k].path).replace_extension(".txt");
@@ -175,13 +223,50 @@ class Read : public Stage {
       ctx.metric(entries[k].id + ".points", static_cast<double>(scenes[k]->cloud->size()));
       ctx.emit("scenes", entries[k].id, scenes[k]);
     }
+    if (!renamed.empty()) {
+      std::string all;
+      for (auto& kv : renamed) all += (all.empty() ? "" : "; ") + kv.first + " (" + std::to_string(kv.second) + (kv.second == 1 ? " scene)" : " scenes)");
+      ctx.info("class_synonyms", all);
+    }
     ctx.metric("scenes", static_cast<double>(entries.size()));
     ctx.metric("nan_dropped", static_cast<double>(dropped));
     ctx.log("read " + std::to_string(entries.size()) + " scenes; dropped " + std::to_string(dropped) + " NaN points");
   }
 
  private:
-  static std::shared_ptr<Scene> load(Context& ctx, const Entry& e) {
+  LabelMap classes_, places_;
+  std::vector<std::vector<std::string>> files_;  // per entry: the files a dataset reader read
+
+  std::shared_ptr<Scene> finish(Context& ctx, std::shared_ptr<Scene> s, const Entry& e) const {
+    if (static_cast<long long>(s->cloud->size()) < ctx.get<int>("min_points"))
+      throw Error("only " + std::to_string(s->cloud->size()) + " points (min_points " +
+                  std::to_string(ctx.get<int>("min_points")) + ")");
+    if (static_cast<long long>(s->cloud->size()) > ctx.get<int>("max_points"))
+      throw Error(std::to_string(s->cloud->size()) + " points, more than max_points " + std::to_string(ctx.get<int>("max_points")));
+    if (!e.id.empty()) s->id = e.id;
+    if (!e.room.empty()) s->room_type = e.room;
+    if (s->room_type.empty()) s->room_type = ctx.get<std::string>("room_type");
+    if (!e.annotations.empty()) s->info["annotations"] = e.annotations;
+    if (!e.pose.empty()) s->info["pose_file"] = e.pose;
+    return s;
+  }
+
+  std::shared_ptr<Scene> load(Context& ctx, const Entry& e, std::vector<std::string>& files) const {
+    datasets::Options o;
+    o.sample_mesh = ctx.get<std::string>("mesh") == "sample";
+    o.sample_spacing = ctx.get<double>("sample_spacing");
+    o.max_points = static_cast<std::size_t>(ctx.get<int>("max_points"));
+    o.classes = &classes_;
+    o.places = &places_;
+    if (e.layout != datasets::Layout::None) {
+      auto l = datasets::load(e.layout, e.path, o);
+      files = l.files;
+      return finish(ctx, l.scene, e);
+    }
+    auto ext = fs::path(e.path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (ext == ".ply" && o.sample_mesh && fs::exists(e.path) && mesh::ply_face_count(e.path) > 0)
+      return finish(ctx, load_mesh(e, o), e);
     auto r = cloudio::read_cloud(e.path);
     if (r.cloud->empty())
       throw Error(r.total == 0 ? "the cloud is empty" : "all " + std::to_string(r.total) + " points are NaN");
@@ -214,8 +299,8 @@ class Read : public Stage {
 
     std::string scheme = e.labels.empty() ? ctx.get<std::string>("labels") : e.labels;
     std::map<uint32_t, std::string> legend;
-    std::string side_room;
-    bool has_side = read_sidecar(e.path, legend, side_room);
+    std::string side_room, side_dataset;
+    bool has_side = read_sidecar(e.path, legend, side_room, side_dataset);
     if (scheme == "auto") scheme = has_side ? "nyu" : "raw";
     if (!r.has_label && scheme != "none") scheme = "none";
     if (scheme == "none") {
@@ -241,7 +326,44 @@ class Read : public Stage {
       }
     }
     s->info["label_scheme"] = scheme;
-    s->room_type = !e.room.empty() ? e.room : !side_room.empty() ? side_room : ctx.get<std::string>("room_type");
+    // NYU sidecars name NYU40 classes; a sidecar's "dataset" line may say otherwise.
+    std::string dataset = scheme == "nyu" ? (side_dataset.empty() ? "nyu40" : side_dataset) : scheme;
+    s->info["dataset"] = dataset;
+    datasets::apply_class_map(*s, dataset, &classes_);
+    s->room_type = !e.room.empty() ? e.room
+                   : !side_room.empty() ? datasets::map_place(dataset, side_room, &places_)
+                                        : ctx.get<std::string>("room_type");
+    return s;
+  }
+
+  // Any PLY with faces (a reconstructed room): its surface sampled; a per-vertex "label"
+  // property is not read (PCL drops it from meshes), so such a scene is unlabelled.
+  std::shared_ptr<Scene> load_mesh(const Entry& e, const datasets::Options& o) const {
+    auto m = mesh::read_ply(e.path);
+    uint64_t seed = 1469598103934665603ull;
+    for (unsigned char c : e.path) seed = (seed ^ c) * 1099511628211ull;
+    auto pts = mesh::sample_surface(m, o.sample_spacing, seed, o.max_points);
+    auto s = std::make_shared<Scene>();
+    s->id = e.id.empty() ? fs::path(e.path).stem().string() : e.id;
+    s->source = fs::absolute(e.path).lexically_normal().string();
+    s->cloud->reserve(pts.size());
+    for (auto& p : pts) {
+      pcl::PointXYZRGBL q;
+      q.x = p.x; q.y = p.y; q.z = p.z;
+      q.rgba = p.rgb;
+      q.a = 255;
+      q.label = 0;
+      s->cloud->push_back(q);
+    }
+    s->cloud->width = static_cast<uint32_t>(s->cloud->size());
+    s->cloud->height = 1;
+    s->cloud->is_dense = true;
+    s->info["mesh"] = std::to_string(m.vertex.size()) + " vertices, " + std::to_string(m.face.size()) + " triangles";
+    s->info["mesh_sampled"] = std::to_string(pts.size()) + " points at " + std::to_string(o.sample_spacing) + " m";
+    s->info["label_scheme"] = "none";
+    s->info["nan_dropped"] = "0";
+    s->info["points_in_file"] = std::to_string(m.vertex.size());
+    datasets::set_virtual_sensor(*s);  // a mesh has no sensor position either
     return s;
   }
 };

@@ -11,11 +11,14 @@
 
 #include "../common/parallel.hpp"
 #include "../common/svm_model.hpp"
+#include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
 
 namespace {
+
+constexpr double kDensityRatio = 3;
 
 class Predict : public Stage {
  public:
@@ -29,7 +32,44 @@ class Predict : public Stage {
         .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
         .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
                    .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
-        .param(Param::String("object_class", "").describe("name recorded with the probabilities"));
+        .param(Param::String("object_class", "").describe("name recorded with the probabilities"))
+        .with_version("2");  // 2: refuses samples made with another preprocessing than the model's
+  }
+
+  // The model records the preprocessing of its training samples (svm.train: meta pre.*);
+  // samples made otherwise (another object size, spacing, normal radius, blocks, ...) are
+  // refused with one error naming every differing value. A model or samples without the
+  // record (older files) only warn. spacing_measured is compared as a ratio (a warning):
+  // 3x, since one sensor's scans already spread (synthetic rooms: 4 to 14 mm median
+  // nearest-neighbour distance; mOSD Kinect scans 1.4 mm).
+  static void check_preprocessing(Context& ctx, const Model& model, const Samples& s, const std::string& id) {
+    const auto pre = provenance::from_meta(model.meta);
+    if (pre.empty()) {
+      ctx.warn("the model records no preprocessing (a model from before ctx3d recorded it): cannot check that scene '" + id +
+               "' was preprocessed as its training scenes were (spacing, normal_radius, object_size)");
+      return;
+    }
+    if (s.provenance.empty()) {
+      ctx.warn("the samples of scene '" + id + "' record no preprocessing: cannot check them against the model's");
+      return;
+    }
+    std::string missing;
+    const std::string diff = provenance::mismatch(pre, s.provenance, &missing);
+    if (!diff.empty())
+      throw Error(diff +
+                  ". Preprocess the scenes as the training scenes were (the graph variables of the same names), or retrain");
+    if (!missing.empty())
+      ctx.warn("scene '" + id + "': recorded by only one of the model and the samples, so not compared: " + missing);
+    auto a = pre.find("spacing_measured");
+    auto b = s.provenance.find("spacing_measured");
+    if (a != pre.end() && b != s.provenance.end()) {
+      bool ok_a = false, ok_b = false;
+      double va = provenance::to_number(a->second, ok_a), vb = provenance::to_number(b->second, ok_b);
+      if (ok_a && ok_b && va > 0 && vb > 0 && std::max(va, vb) > kDensityRatio * std::min(va, vb))
+        ctx.warn("scene '" + id + "' has a point spacing of " + b->second + " m, the model's training scenes " + a->second +
+                 " m (median nearest-neighbour distances): features of scans this different in density are not "
+                 "comparable; resample both to one spacing (scene.resample, graph variable spacing)");
+    }
   }
 
   void run(Context& ctx) override {
@@ -41,6 +81,7 @@ class Predict : public Stage {
     auto m = svm::ModelData::deserialize(model->payload);
     const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
     m.check_layout(*s, "scene '" + id + "'");
+    check_preprocessing(ctx, *model, *s, id);
     if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
     const std::size_t n = s->rows(), dim = m.dim;
     for (auto c : s->candidate)

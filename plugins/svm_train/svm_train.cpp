@@ -16,6 +16,7 @@
 
 #include "../common/parallel.hpp"
 #include "../common/svm_model.hpp"
+#include "../resample/provenance.hpp"
 #include "ctx3d/kernel/util.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -34,7 +35,9 @@ class Train : public Stage {
                      "Trains a LIBSVM C-SVC context model with per-class weights and Platt probabilities; kernels "
                      "linear, rbf, chi2 (exp(-gamma chi^2)) and two_part (one kernel on [h, theta], one on the histograms).")
         .gather_input("samples", "samples", "training samples (every item is used)")
-        .output("model", "model", "the self-contained model: LIBSVM decision function, scaling, layout, kernel")
+        .output("model", "model",
+                "the self-contained model: LIBSVM decision function, scaling, layout, kernel, and the preprocessing "
+                "its samples were made with (meta pre.spacing, pre.normal_radius, pre.object_size, ...)")
         .param(Param::Enum("kernel", "rbf", {"linear", "rbf", "chi2", "two_part"}).describe("kernel"))
         .param(Param::Float("C", 1).range(1e-6, 1e9).describe("misclassification cost"))
         .param(Param::Float("gamma", 0.01).range(1e-9, 1e6).describe("gamma of rbf / chi2"))
@@ -54,7 +57,8 @@ class Train : public Stage {
         .param(Param::Float("cache_mb", 500).with_unit("MiB").range(1, 100000).describe("LIBSVM kernel cache"))
         .param(Param::Float("eps", 0.001).range(1e-12, 1).describe("LIBSVM stopping tolerance"))
         .param(Param::Bool("shrinking", true).describe("LIBSVM shrinking heuristics"))
-        .param(Param::Int("libsvm_seed", 1).describe("srand() seed for LIBSVM's probability cross-validation (1 = svm-train's)"));
+        .param(Param::Int("libsvm_seed", 1).describe("srand() seed for LIBSVM's probability cross-validation (1 = svm-train's)"))
+        .with_version("2");  // 2: the model records the preprocessing (meta pre.*)
   }
 
   void run(Context& ctx) override {
@@ -70,6 +74,14 @@ class Train : public Stage {
       l += it.second->rows();
     }
     if (l == 0) throw Error("the training set is empty");
+    // The preprocessing the samples were made with goes into the model (meta "pre.<key>"),
+    // so svm.predict can refuse samples made otherwise.
+    std::vector<std::pair<std::string, const provenance::Map*>> records;
+    for (auto& it : items) records.emplace_back(it.first, &it.second->provenance);
+    std::size_t unrecorded = 0;
+    const auto pre = provenance::merge(records, &unrecorded);
+    if (pre.empty())
+      ctx.warn("the training samples record no preprocessing: svm.predict cannot check that it is given samples made the same way");
     std::vector<const float*> rows;
     std::vector<double> y;
     rows.reserve(l);
@@ -215,6 +227,7 @@ class Train : public Stage {
     out->meta["support_vectors"] = std::to_string(nsv);
     out->meta["training_samples"] = std::to_string(l);
     out->meta["scaling"] = mode;
+    for (auto& kv : pre) out->meta["pre." + kv.first] = kv.second;
     ctx.metric("training_samples", static_cast<double>(l));
     ctx.metric("positives", static_cast<double>(pos));
     ctx.metric("support_vectors", nsv);

@@ -25,6 +25,7 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
+#include "export.hpp"
 #include "layout.hpp"
 
 using namespace ctx3d;
@@ -314,7 +315,10 @@ class Synthesize : public Stage {
         .param(Param::Path("kb", "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
         .param(Param::String("id_prefix", "room").describe("scene ids are <prefix>_<index>_<place>"))
         .param(Param::Bool("write", true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
-        .param(Param::String("list_file", "scenes.txt").describe("name of the scene list in the run folder"));
+        .param(Param::String("list_file", "scenes.txt").describe("name of the scene list in the run folder"))
+        .param(Param::Enum("export", "none", {"none", "scannet", "s3dis"})
+                   .describe("also write each room in a dataset's layout under export/ (scannet: a mesh of the room's "
+                             "parts, scene%04d_00/; s3dis: the scan, Area_1/ROOM_N/), with the dataset's own names"));
   }
 
   void run(Context& ctx) override {
@@ -466,6 +470,28 @@ class Synthesize : public Stage {
         list << "\n";
       }
       if (n_removed) scene->info["annotations_text"] = removed.str();
+      if (auto ex = ctx.get<std::string>("export"); ex != "none") {
+        std::string dir = "export";
+        auto path_for = [&](const std::string& rel) { return ctx.output_file(rel); };
+        std::vector<std::string> written;
+        if (ex == "scannet") {
+          // A pose off the room's axes, undone by the files' axisAlignment (as in ScanNet).
+          std::mt19937_64 erng(splitmix(seed ^ (0x5ca77e7ull + static_cast<uint64_t>(index))));
+          std::uniform_real_distribution<double> U(-1, 1);
+          char name[32];
+          std::snprintf(name, sizeof name, "scene%04d_00", index);
+          written = synth::export_scannet(path_for, dir, name, L, place, M_PI * U(erng), 3 * U(erng), 3 * U(erng));
+          scene->info["exported"] = std::string("scannet ") + name;
+        } else {
+          std::vector<synth::ExportPoint> ep;
+          ep.reserve(pts.size());
+          for (auto& h : pts) ep.push_back({h.x, h.y, h.z, h.r, h.g, h.b, h.label});
+          std::string room = synth::s3dis_room(place) + "_" + std::to_string(index + 1);
+          written = synth::export_s3dis(path_for, dir + "/Area_1", room, L, ep, 0.8);
+          scene->info["exported"] = "s3dis Area_1/" + room;
+        }
+        ctx.log(scene->id + ": exported " + std::to_string(written.size()) + " files (" + ex + ")");
+      }
       double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       ctx.metric(scene->id + ".points", static_cast<double>(scene->cloud->size()));
       ctx.metric(scene->id + ".returns", static_cast<double>(returns));

@@ -60,6 +60,7 @@ struct CTX3D_API Normals : Data {
   std::string scene_id;
   pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
   std::size_t invalid = 0;  // points whose normal could not be estimated (NaN kept here only)
+  float radius = 0;         // neighbourhood radius they were estimated with, metres (0: unknown)
 
   const char* type_name() const override { return kType; }
   void save(std::ostream& out) const override;
@@ -99,6 +100,9 @@ struct CTX3D_API Samples : Data {
   std::vector<uint32_t> candidate;   // OPoint (candidate) index within its scene
   std::vector<FeatureBlock> blocks;
   std::vector<std::string> scene_ids;
+  // How the rows were made (spacing, normal radius, object size, feature stage, ...), so a
+  // model can record its preprocessing and prediction can refuse samples made otherwise.
+  std::map<std::string, std::string> provenance;
 
   std::size_t rows() const { return dim ? x.size() / dim : 0; }
   const float* row(std::size_t i) const { return x.data() + i * dim; }

@@ -1,0 +1,51 @@
+<?xml version="1.0"?>
+<!-- Train on synthetic rooms, evaluate on labelled rooms a user brings - a ScanNet scans/
+     folder or one scan, an S3DIS root, area or room, PCD/PLY clouds with sidecars, or a
+     scene list - with the object present and with it taken out (the context is there,
+     the object is not), beside the geometric competitors. The reader maps the dataset's
+     class and room names (graphs/labels/*.csv: "trash can", "garbagebin" are "trash bin"),
+     samples meshes, and says which frame the scan is in; both sides are resampled to one
+     spacing, so the sensor's density does not matter. Default: the two NYU Depth v2 frames
+     in ../shared/data/nyu and the class they share with the synthetic rooms, chair.
+       ctx3d run graphs/transfer_rooms.xml --set test=/data/scannet/scans --set select='scene00*'
+         --set object_class='trash bin' --set object_size=0.3 -->
+<graph name="transfer_rooms" seed="1">
+  <var name="data" value="${graph_dir}/../../shared/data"/>
+  <var name="test" value="${data}/nyu" doc="labelled rooms: a dataset folder, a cloud file or folder, or a scene list"/>
+  <var name="select" value="*" doc="pattern on scan/room folder names inside a dataset folder"/>
+  <var name="glob" value="*.pcd" doc="pattern on file names inside a folder of clouds"/>
+  <var name="object_class" value="chair"/>
+  <var name="object_size" value="0.5"/>
+  <var name="spacing" value="0.02" doc="both sides enter normals and features at this spacing (the synthetic rooms' own)"/>
+  <var name="sample_spacing" value="0.01" doc="mesh surfaces are sampled this finely, then resampled to spacing"/>
+  <var name="train_rooms" value="10"/>
+  <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
+  <var name="max_train_samples" value="4000"/>
+  <node id="synth_train" stage="scene.synthesize">
+    <param name="rooms" value="${train_rooms}"/>
+    <param name="places" value="${places}"/>
+    <param name="seed" value="1"/>
+    <param name="id_prefix" value="train"/>
+    <param name="kb" value="${data}/kb"/>
+    <param name="write" value="false"/>
+  </node>
+  <node id="test_read" stage="scene.read">
+    <param name="path" value="${test}"/>
+    <param name="select" value="${select}"/>
+    <param name="glob" value="${glob}"/>
+    <param name="sample_spacing" value="${sample_spacing}"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
+  </node>
+  <include file="parts/evaluate_core.xml">
+    <var name="train_source" value="synth_train.scenes"/>
+    <var name="test_source" value="test_read.scenes"/>
+  </include>
+  <include file="parts/heldout.xml" prefix="removed_">
+    <var name="test_source" value="test_read.scenes"/>
+    <var name="remove_class" value="${object_class}"/>
+    <var name="files_prefix" value="removed_"/>
+    <var name="pictures_prefix" value="removed_"/>
+    <var name="title" value="rooms with the object removed"/>
+  </include>
+</graph>
