@@ -219,6 +219,15 @@ TEST_CASE("after a parameter edit only that node and its dependents re-run", "[r
   CHECK(contains(edited.res.reused, "a"));
   CHECK(contains(edited.res.reused, "c"));
   CHECK(node_of(edited.manifest, "sum_b")["metrics"]["_"]["sum"] == Approx(100));
+  // Lazy restore: a hit's values are read only for a node that runs. a feeds b (which
+  // runs); src, c and sum_c feed only hits, so nothing of theirs was read.
+  CHECK(node_of(edited.manifest, "a")["cache_loaded"] == true);
+  for (const char* id : {"src", "c", "sum_c"}) {
+    INFO(id);
+    CHECK(node_of(edited.manifest, id)["cache_loaded"] == false);
+    CHECK(node_of(edited.manifest, id)["outputs"].size() == 1);  // still described
+  }
+  for (const char* id : {"src", "a", "b", "c", "sum_b", "sum_c"}) CHECK(node_of(again.manifest, id)["cache_loaded"] == false);
 }
 
 TEST_CASE("the cache keeps to its size limit: big entries are not stored, old ones are evicted", "[run][cache]") {

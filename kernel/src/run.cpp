@@ -246,6 +246,12 @@ struct NodeRun {
   // them); what the manifest says of them is kept here.
   bool released = false;
   json output_summary = json::object();
+  // A cache hit is restored lazily: its values are read from lazy_dir only when a node that
+  // runs needs them, so a hit whose users are all hits costs no memory and no reading.
+  bool lazy = false, loaded = false;  // loaded: a cache hit's values were read
+  std::string lazy_dir;
+  json lazy_outputs;
+  std::mutex load_m;
   std::string key, digest;
   Clock::time_point start;
   double wall = 0;
@@ -407,6 +413,7 @@ struct Runner {
     for (auto& [port, wires] : pn(k).inputs) {
       if (port == "objective") continue;
       const auto& w = wires.at(best);
+      ensure_loaded(w.node);
       run.outputs[port] = runs[w.node]->outputs[w.port];
       h.add(port).add(runs[w.node]->digest).add(w.port);
       run.infos["_"][port + ".from"] = label(w.node) + "." + w.port;  // '.' never clashes with "variant"
@@ -476,12 +483,38 @@ struct Runner {
     cancel = true;
   }
 
+  // Reads a lazily restored cache hit's values (once; callers may race).
+  void ensure_loaded(std::size_t k) {
+    auto& run = *runs[k];
+    std::lock_guard<std::mutex> lk(run.load_m);
+    if (!run.lazy) return;
+    std::map<std::string, Batch> outputs;
+    for (auto& [port, items] : run.lazy_outputs.items()) {
+      Batch b;
+      for (auto& it : items) {
+        auto file = run.lazy_dir + "/" + it["file"].get<std::string>();
+        std::ifstream in(file, std::ios::binary);
+        if (!in) throw Error("cache entry of node '" + label(k) + "' lost its file " + file + " (run again, or with --no-cache)");
+        try {
+          b.push_back({it["key"], load_data(it["type"], in)});
+        } catch (const std::exception& e) {
+          throw Error("cache entry of node '" + label(k) + "' is unreadable (" + e.what() + "); run again with --no-cache");
+        }
+      }
+      outputs[port] = std::move(b);
+    }
+    run.outputs = std::move(outputs);
+    run.lazy = false;
+    run.loaded = true;
+  }
+
   // Inputs of node k as batches: port -> items (gather inputs concatenated).
   std::map<std::string, Batch> input_batches(std::size_t k) {
     std::map<std::string, Batch> in;
     for (auto& kv : pn(k).inputs) {
       Batch b;
       for (auto& w : kv.second) {
+        ensure_loaded(w.node);
         auto& src = runs[w.node]->outputs[w.port];
         b.insert(b.end(), src.begin(), src.end());
       }
@@ -561,17 +594,10 @@ struct Runner {
       }
       reads.push_back(fr);
     }
-    std::map<std::string, Batch> outputs;
     try {
-      for (auto& [port, items] : meta["outputs"].items()) {
-        Batch b;
-        for (auto& it : items) {
-          std::ifstream in(dir + "/" + it["file"].get<std::string>(), std::ios::binary);
-          if (!in) return false;
-          b.push_back({it["key"], load_data(it["type"], in)});
-        }
-        outputs[port] = std::move(b);
-      }
+      for (auto& [port, items] : meta["outputs"].items())
+        for (auto& it : items)
+          if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) return false;
       for (auto& rel : meta["files"]) {
         auto dst = fs::path(tmp_dir) / rel.get<std::string>();
         fs::create_directories(dst.parent_path());
@@ -584,7 +610,10 @@ struct Runner {
       run.files_written.clear();
       return false;
     }
-    run.outputs = std::move(outputs);
+    run.outputs.clear();
+    run.lazy = true;
+    run.lazy_dir = dir;
+    run.lazy_outputs = meta["outputs"];
     run.reads = std::move(reads);
     std::error_code tec;
     fs::last_write_time(dir + "/meta.json", fs::file_time_type::clock::now(), tec);  // recently used (eviction)
@@ -615,7 +644,8 @@ struct Runner {
         std::ofstream o(tmp + "/" + file, std::ios::binary);
         batch[i].data->save(o);
         if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
-        items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file}});
+        items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
+                         {"summary", batch[i].data->summary()}});
       }
       meta["outputs"][port] = items;
     }
@@ -697,10 +727,23 @@ struct Runner {
     write_file_atomic(f, j.dump(1));
   }
 
+  static json lazy_summary(const NodeRun& run) {
+    json o = json::object();
+    for (auto& [port, items] : run.lazy_outputs.items())
+      for (auto& it : items) o[port].push_back({{"key", it["key"]}, {"type", it["type"]}, {"summary", it.value("summary", "")}});
+    return o;
+  }
+
   // The node's values leave memory: no user will read them again.
   void release(std::size_t k) {
     auto& run = *runs[k];
     if (run.released) return;
+    if (run.lazy) {
+      run.output_summary = lazy_summary(run);
+      run.lazy = false;
+      run.released = true;
+      return;
+    }
     for (auto& [port, b] : run.outputs)
       for (auto& it : b)
         run.output_summary[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
@@ -1067,8 +1110,10 @@ struct Runner {
       jn["wall_s"] = r.wall;
       jn["run_s"] = r.run_s.load();
       jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
-      if (r.released) {
-        if (!r.output_summary.empty()) jn["outputs"] = r.output_summary;
+      if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
+      if (r.released || r.lazy) {
+        auto o = r.lazy ? Runner::lazy_summary(r) : r.output_summary;
+        if (!o.empty()) jn["outputs"] = o;
       } else {
         for (auto& [port, b] : r.outputs)
           for (auto& it : b)
@@ -1296,6 +1341,13 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   bool ok = r.first_error.empty();
   double wall = seconds_since(t0);
   for (auto k : plan.order) {
+    if (opt.keep_outputs && r.runs[k]->lazy) {
+      try {
+        r.ensure_loaded(k);
+      } catch (const std::exception& e) {
+        if (result.error.empty()) result.error = e.what();
+      }
+    }
     if (opt.keep_outputs)
       for (auto& [port, batch] : r.runs[k]->outputs)
         for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
