@@ -1,10 +1,9 @@
 <?xml version="1.0"?>
 <!-- The NYU Depth v2 frames (../shared/data/nyu: a kitchen and an office) through the place
      classifier: context models for six classes the synthetic rooms and SUN RGB-D share are
-     trained on synthetic rooms, and the weights p(place | object) come from the SUN RGB-D
-     statistics (place.kb, source=sunrgbd). Its lift table covers bedroom, classroom,
-     dining_area, library, living_room and office: it has no kitchen, so the kitchen frame
-     cannot be classified right (see docs/results.md). -->
+     trained on synthetic rooms, and the weights p(place | object) come from the NYU40
+     presence statistics merged with SUN RGB-D's (place.kb source=nyu40,sunrgbd; SUN
+     RGB-D alone has no kitchen). -->
 <graph name="nyu_place" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
   <var name="scenes" value="${data}/nyu"/>
@@ -16,6 +15,7 @@
   <var name="class_4" value="books"/>
   <var name="class_5" value="counter"/>
   <var name="class_6" value="desk"/>
+  <var name="kb_places" value="bathroom,bedroom,classroom,dining_room,kitchen,living_room,office" doc="places the knowledge base may answer"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
     <param name="seed" value="3"/>
@@ -26,10 +26,17 @@
   <include file="parts/place_models.xml">
     <var name="train_source" value="synth_train.scenes"/>
   </include>
+  <!-- p(place | object) from NYU40 presence (646 labelled frames, 16 scene types, kitchens
+       included) merged with SUN RGB-D's lift table, class and scene names through the
+       synonym maps, restricted to the indoor places both frames could be. -->
   <node id="kb" stage="place.kb">
-    <param name="source" value="sunrgbd"/>
+    <param name="source" value="nyu40,sunrgbd"/>
+    <param name="nyu40" value="${data}/kb"/>
     <param name="sunrgbd" value="${data}/kb"/>
-    <param name="classes" value="keyboard,monitor,mug=cup,books=book,counter,desk"/>
+    <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
+    <param name="place_map" value="${graph_dir}/labels/places.csv"/>
+    <param name="classes" value="keyboard,monitor,mug,books,counter,desk"/>
+    <param name="places" value="${kb_places}"/>
   </node>
   <node id="nyu_read" stage="scene.read">
     <param name="path" value="${scenes}"/>

@@ -1,47 +1,116 @@
 <?xml version="1.0"?>
-<!-- Place classification (thesis chapter 4) on synthetic rooms: context models for six
-     object classes are trained on training rooms, predicted on held-out rooms, and
-     place.score turns the predictions into place scores (eqs. 4.3, 4.4) with weights
-     p(place | object) estimated from the training rooms' annotations (place.kb,
-     source=rooms): accuracy and confusion matrix over the five place categories.
-     The classes are variables: --set class_1="trash bin" ... class_6. -->
+<!-- Place classification (thesis chapter 4) on synthetic rooms, every method beside its
+     competitors in one run. Context models for six classes (one included part per class,
+     parts/place_class.xml) are trained on training rooms and predict on three disjoint sets:
+     validation rooms (to fit the learned combination and standardise the calibrated
+     scores), held-out test rooms, and the first removed_rooms of those test rooms again
+     (the generator makes a room from its index, so they are the same rooms) with every
+     object of the six classes taken out (context present, objects absent; thesis 4.3).
+     Methods:
+       thesis      place.score, eqs. 4.3-4.4, weights p(place | object) from the training
+                   rooms' annotations (place.kb source=rooms), with pairs (eq. 4.2);
+       calibrated  place.score: prior-corrected probabilities, class scores standardised
+                   over the validation rooms;
+       learned     place.train/place.classify: multinomial logistic regression on per-room
+                   context features (score, coverage, top-k means per class), fitted with
+                   cross-validation on the validation rooms only.
+     combined    the same classifier on context and geometry features together.
+     Competitors: room geometry alone (floor area, footprint, ceiling height, free floor;
+     the same classifier), and the knowledge base applied to the ground-truth presence of
+     the objects (what perfect context would give). Files: <method>_places.csv,
+     <method>_confusion.csv, metrics in the manifest. -->
 <graph name="place_classify" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
   <var name="train_rooms" value="20"/>
-  <var name="test_rooms" value="10"/>
+  <var name="val_rooms" value="15"/>
+  <var name="test_rooms" value="50"/>
+  <var name="removed_rooms" value="25" doc="the first of the test rooms, again, with the objects taken out"/>
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
+  <var name="object_size" value="0.2"/>
+  <var name="normal_radius" value="0.03"/>
   <var name="class_1" value="trash bin"/>
   <var name="class_2" value="telephone"/>
-  <var name="class_3" value="computer mouse"/>
-  <var name="class_4" value="whiteboard wiper"/>
-  <var name="class_5" value="tap"/>
-  <var name="class_6" value="towel"/>
+  <var name="class_3" value="monitor"/>
+  <var name="class_4" value="whiteboard"/>
+  <var name="class_5" value="sink"/>
+  <var name="class_6" value="toilet"/>
   <node id="synth_train" stage="scene.synthesize">
-    <param name="rooms" value="${train_rooms}"/>
-    <param name="places" value="${places}"/>
-    <param name="seed" value="2"/>
-    <param name="id_prefix" value="train"/>
-    <param name="kb" value="${data}/kb"/>
-    <param name="write" value="false"/>
+    <param name="rooms" value="${train_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
+    <param name="id_prefix" value="train"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/>
+  </node>
+  <node id="synth_val" stage="scene.synthesize">
+    <param name="rooms" value="${val_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
+    <param name="first" value="500"/><param name="id_prefix" value="val"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/>
   </node>
   <node id="synth_test" stage="scene.synthesize">
-    <param name="rooms" value="${test_rooms}"/>
-    <param name="places" value="${places}"/>
-    <param name="seed" value="2"/>
-    <param name="first" value="1000"/>
-    <param name="id_prefix" value="test"/>
-    <param name="kb" value="${data}/kb"/>
-    <param name="write" value="false"/>
+    <param name="rooms" value="${test_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
+    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/>
   </node>
-  <include file="parts/place_models.xml">
-    <var name="train_source" value="synth_train.scenes"/>
-  </include>
+  <node id="synth_removed" stage="scene.synthesize">
+    <param name="rooms" value="${removed_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
+    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/>
+  </node>
+  <node id="train_world" stage="scene.transform"><input port="scene" from="synth_train.scenes"/></node>
+  <node id="train_normals" stage="scene.normals"><param name="radius" value="${normal_radius}"/><input port="scene" from="train_world.scene"/></node>
+  <node id="train_keypoints" stage="scene.keypoints"><param name="object_size" value="${object_size}"/><input port="scene" from="train_world.scene"/></node>
+  <node id="val_world" stage="scene.transform"><input port="scene" from="synth_val.scenes"/></node>
+  <node id="test_world" stage="scene.transform"><input port="scene" from="synth_test.scenes"/></node>
+  <node id="removed_world" stage="scene.transform"><input port="scene" from="synth_removed.scenes"/></node>
+  <include file="parts/place_set.xml" prefix="val_"><var name="source" value="val_world.scene"/></include>
+  <include file="parts/place_set.xml" prefix="test_"><var name="source" value="test_world.scene"/></include>
+  <include file="parts/place_set.xml" prefix="removed_"><var name="source" value="c6_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c1_"><var name="cls" value="${class_1}"/><var name="remove_source" value="removed_world.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c2_"><var name="cls" value="${class_2}"/><var name="remove_source" value="c1_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c3_"><var name="cls" value="${class_3}"/><var name="remove_source" value="c2_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c4_"><var name="cls" value="${class_4}"/><var name="remove_source" value="c3_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c5_"><var name="cls" value="${class_5}"/><var name="remove_source" value="c4_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c6_"><var name="cls" value="${class_6}"/><var name="remove_source" value="c5_remove.scene"/></include>
+  <!-- Per-room feature vectors: context features per class, room geometry, ground-truth presence. -->
+  <node id="val_rooms_table" stage="place.features"><param name="prefix" value="val_"/>
+    <input port="probabilities" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="scenes" from="val_world.scene"/></node>
+  <node id="test_rooms_table" stage="place.features"><param name="prefix" value="test_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="scenes" from="test_world.scene"/></node>
+  <node id="removed_rooms_table" stage="place.features"><param name="prefix" value="removed_"/>
+    <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
+    <input port="scenes" from="c6_remove.scene"/></node>
+  <!-- learned: context features only; geometry: the competitor. -->
+  <node id="learned_fit" stage="place.train"><param name="prefix" value="learned_"/><param name="columns" value="ctx.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="geometry_fit" stage="place.train"><param name="prefix" value="geometry_"/><param name="columns" value="geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="combined_fit" stage="place.train"><param name="prefix" value="combined_"/><param name="columns" value="ctx.*,geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="combined" stage="place.classify"><param name="prefix" value="combined_"/>
+    <input port="model" from="combined_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
+  <node id="combined_removed" stage="place.classify"><param name="prefix" value="combined_removed_"/>
+    <input port="model" from="combined_fit.model"/><input port="features" from="removed_rooms_table.features"/></node>
+  <node id="learned" stage="place.classify"><param name="prefix" value="learned_"/>
+    <input port="model" from="learned_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
+  <node id="learned_removed" stage="place.classify"><param name="prefix" value="learned_removed_"/>
+    <input port="model" from="learned_fit.model"/><input port="features" from="removed_rooms_table.features"/></node>
+  <node id="geometry" stage="place.classify"><param name="prefix" value="geometry_"/>
+    <input port="model" from="geometry_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
+  <!-- The thesis's scorer and the calibrated one, with the training rooms' knowledge base. -->
   <node id="kb" stage="place.kb">
     <param name="source" value="rooms"/>
     <param name="classes" value="${class_1},${class_2},${class_3},${class_4},${class_5},${class_6}"/>
+    <param name="pairs" value="auto"/>
     <input port="scenes" from="train_world.scene"/>
   </node>
-  <include file="parts/place_predict.xml">
-    <var name="test_source" value="synth_test.scenes"/>
-  </include>
+  <node id="thesis" stage="place.score"><param name="method" value="thesis"/><param name="prefix" value="thesis_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
+  <node id="calibrated" stage="place.score"><param name="method" value="calibrated"/><param name="prefix" value="calibrated_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
+  <node id="calibrated_removed" stage="place.score"><param name="method" value="calibrated"/><param name="prefix" value="calibrated_removed_"/>
+    <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
+    <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="scenes" from="c6_remove.scene"/><input port="kb" from="kb.kb"/></node>
+  <node id="thesis_removed" stage="place.score"><param name="method" value="thesis"/><param name="prefix" value="thesis_removed_"/>
+    <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
+    <input port="scenes" from="c6_remove.scene"/><input port="kb" from="kb.kb"/></node>
+  <node id="presence" stage="place.score"><param name="method" value="presence"/><param name="prefix" value="presence_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
 </graph>

@@ -35,6 +35,7 @@ ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_
 ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp evaluate/competitors.cpp LIBS nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 ctx3d_add_plugin(place_kb SOURCES place_kb/place_kb.cpp)
 ctx3d_add_plugin(place_score SOURCES place_score/place_score.cpp LIBS nlohmann_json::nlohmann_json)
+ctx3d_add_plugin(place_learn SOURCES place_learn/plugin.cpp place_learn/features.cpp place_learn/train.cpp place_learn/classify.cpp LIBS nlohmann_json::nlohmann_json)
 ctx3d_add_plugin(render SOURCES render/render.cpp LIBS ${PCL_STAGE_LIBS} PkgConfig::CAIRO)
 ctx3d_add_plugin(plot SOURCES plot/plot.cpp LIBS PkgConfig::CAIRO)
 ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.cpp synthesize/export.cpp LIBS ${PCL_STAGE_LIBS} embree)

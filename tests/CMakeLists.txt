@@ -68,7 +68,7 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
 # One executable per area added in the evidence work (removal, geometry, search) and the
 # real-scan work (dataset readers, fuzzed readers, resampling, world frames), each
 # with the stage tests' set-up.
-foreach(area remove geometry proposals datasets fuzz resample frames)
+foreach(area remove geometry proposals datasets fuzz resample frames place_learn)
   add_executable(${area}_tests main.cpp test_${area}.cpp)
   target_link_libraries(${area}_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
   target_compile_definitions(${area}_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"

@@ -1,10 +1,16 @@
-// place.score — the thesis's place classifier (eqs. 4.3, 4.4). For a room and each context
-// class i, with C_i the candidates predicted as context of i (p >= threshold):
+// place.score — the thesis's place classifier (eqs. 4.3, 4.4) and three variants. For a
+// room and each context class i, with C_i the candidates predicted as context of i
+// (p >= threshold):
 //   Sc_i = mean p(C_i) · |C_i| / |candidates|                                 (4.3)
 // and for each place category j, with w_ij = p(place j | object i) from the knowledge base:
 //   Spc_j = Σ_i w_ij · Sc_i, normalised by Σ_i w_ij so every place's score lies in [0, 1]
 //   and places described by more objects are not favoured                     (4.4)
-// The category is the arg max. With known room types: accuracy and a confusion matrix.
+// Pair rows "a&b" of the knowledge base (eq. 4.2) vote like classes with Sc_ab =
+// sqrt(Sc_a · Sc_b). method=calibrated standardises prior-corrected class scores over
+// reference rooms and weighs them with centred weights; method=presence and presence_nb
+// apply the knowledge base to ground-truth presence (the bound for perfect context). The
+// arithmetic is in place_methods.hpp. The category is the arg max. With known room types:
+// accuracy with a Wilson interval, recall per place and a confusion matrix.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -14,149 +20,262 @@
 #include <nlohmann/json.hpp>
 
 #include "../common/csv.hpp"
-#include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
+#include "place_methods.hpp"
 
 using namespace ctx3d;
+using namespace ctx3d::place;
 using json = nlohmann::json;
 
 namespace {
 
-using Weights = std::map<std::string, std::map<std::string, double>>;  // object -> place -> w
+using Probs = std::map<std::string, std::map<std::string, std::shared_ptr<const Probabilities>>>;  // room -> class -> p
 
-Weights weights_from(const std::vector<std::string>& columns, const std::vector<std::vector<std::string>>& rows,
-                     const std::string& where) {
-  int co = -1, cp = -1, cw = -1;
-  for (std::size_t k = 0; k < columns.size(); ++k) {
-    if (columns[k] == "object") co = static_cast<int>(k);
-    if (columns[k] == "place") cp = static_cast<int>(k);
-    if (columns[k] == "weight") cw = static_cast<int>(k);
+// Every room's probabilities per class, with the checks the scorer has always made.
+Probs group(const std::vector<std::pair<std::string, std::shared_ptr<const Probabilities>>>& items, const std::string& what) {
+  Probs out;
+  for (auto& [key, pr] : items) {
+    std::string room = pr->scene_id.empty() ? key : pr->scene_id;
+    if (pr->object_class.empty()) throw Error(what + "scene '" + room + "': the probabilities name no object class (set svm.predict's object_class)");
+    if (out[room].count(pr->object_class))
+      throw Error(what + "scene '" + room + "': two sources of probabilities for class '" + pr->object_class + "'");
+    if (pr->p.empty()) throw Error(what + "scene '" + room + "': no candidates for class '" + pr->object_class + "'");
+    for (float p : pr->p)
+      if (!std::isfinite(p)) throw Error(what + "scene '" + room + "': a non-finite probability for class '" + pr->object_class + "'");
+    out[room][pr->object_class] = pr;
   }
-  if (co < 0 || cp < 0 || cw < 0) throw Error(where + ": a knowledge base needs the columns object, place, weight");
-  Weights w;
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    double v;
-    try {
-      v = std::stod(rows[r][cw]);
-    } catch (...) {
-      throw Error(where + ": row " + std::to_string(r + 1) + ": weight '" + rows[r][cw] + "' is not a number");
-    }
-    if (!std::isfinite(v) || v < 0) throw Error(where + ": row " + std::to_string(r + 1) + ": weight must be >= 0");
-    w[rows[r][co]][rows[r][cp]] = v;
-  }
-  if (w.empty()) throw Error(where + ": the knowledge base is empty");
-  return w;
+  return out;
 }
 
 class PlaceScore : public Stage {
  public:
   static StageSpec spec() {
     auto s = StageSpec("place.score",
-                       "Place category of each room from its context predictions (thesis eqs. 4.3, 4.4) and a "
-                       "knowledge base p(place | object); accuracy and confusion matrix when room types are known.")
-                 .gather_input("probabilities", "probabilities", "per-candidate context probabilities: one source per object class")
-                 .gather_input("scenes", "scene", "optional: the rooms, for their true place category")
-                 .input("kb", "table", "optional: knowledge base (object, place, weight) from place.kb")
+                       "Place category of each room from its context predictions (thesis eqs. 4.3, 4.4; pairs 4.2) and a "
+                       "knowledge base p(place | object), or calibrated scores, or ground-truth presence; accuracy, "
+                       "recall per place and confusion matrix when room types are known.")
+                 .gather_input("probabilities", "probabilities", "per-candidate context probabilities: one source per object class "
+                               "(method=presence, presence_nb: optional, only names the classes that vote)")
+                 .gather_input("scenes", "scene", "optional: the rooms, for their true place category (method=presence, presence_nb: "
+                               "required, the rooms scored)")
+                 .input("kb", "table", "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
+                 .gather_input("reference", "probabilities", "optional (method=calibrated): probabilities on reference rooms, e.g. "
+                               "validation rooms, one source per class; unconnected: the scored rooms themselves")
                  .output("places", "table", "per room: true and predicted place, Sc per class, score per place")
-                 .output("metrics", "metrics", "accuracy and rooms scored")
+                 .output("metrics", "metrics", "accuracy, its Wilson 95% interval, recall per place, rooms scored")
                  .param(Param::Path("kb_file", "").describe("knowledge-base CSV (object,place,weight), used when input kb is unconnected"))
-                 .param(Param::Float("threshold", 0.5).range(0, 1).describe("p at or above which a candidate is predicted as context"))
-                 .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, places.json)"));
+                 .param(Param::Enum("method", "thesis", {"thesis", "calibrated", "presence", "presence_nb"})
+                            .describe("thesis: eqs. 4.3, 4.4; calibrated: prior-corrected scores standardised over reference "
+                                      "rooms, centred weights; presence: eq. 4.4 on ground-truth presence; presence_nb: naive "
+                                      "Bayes on presence and absence with the KB's likelihood p(object | place)"))
+                 .param(Param::Float("threshold", 0.5).range(0, 1).describe("p at or above which a candidate is predicted as context (thesis)"))
+                 .param(Param::Bool("use_pairs", true).describe("let the knowledge base's pair rows (a&b) vote"))
+                 .param(Param::Float("pi_train", 1.0 / 3).range(1e-6, 1 - 1e-6).describe(
+                     "calibrated: positive share the probabilities were trained at (samples.balance k=2: 1/3)"))
+                 .param(Param::Float("pi_room", 0.005).range(1e-6, 1 - 1e-6).describe(
+                     "calibrated: prior of a candidate being a class's context in a room"))
+                 .param(Param::Int("min_points", 50).range(1, 1e9).describe(
+                     "presence, presence_nb: labelled points (cloud and removed) for a class to count as present"))
+                 .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, places.json)"))
+                 .with_version("2");  // 2: methods, pairs, recall and Wilson interval
+    s.inputs[0].optional = true;
     s.inputs[1].optional = true;
     s.inputs[2].optional = true;
+    s.inputs[3].optional = true;
     return s;
   }
 
   void run(Context& ctx) override {
-    Weights w;
+    Kb kb;
     if (ctx.connected("kb")) {
       auto t = ctx.input<Table>("kb");
-      w = weights_from(t->columns, t->rows, "input 'kb'");
+      kb = kb_from(t->columns, t->rows, "input 'kb'");
     } else {
       auto path = ctx.get<std::string>("kb_file");
       if (path.empty()) throw Error("no knowledge base: connect input 'kb' or set kb_file");
       ctx.read_file(path);
       auto f = csv::read(path);
-      w = weights_from(f.header, f.rows, path);
+      kb = kb_from(f.header, f.rows, path);
     }
-    std::set<std::string> places;
-    for (auto& [o, row] : w)
-      for (auto& [p, v] : row) places.insert(p);
+    const auto method = ctx.get<std::string>("method");
+    const bool from_presence = method == "presence" || method == "presence_nb";
     double thr = ctx.get<double>("threshold");
 
-    // Rooms -> class -> Sc.
-    std::map<std::string, std::map<std::string, double>> sc;
-    std::set<std::string> classes;
-    for (auto& [key, pr] : ctx.gather<Probabilities>("probabilities")) {
-      std::string room = pr->scene_id.empty() ? key : pr->scene_id;
-      if (pr->object_class.empty()) throw Error("scene '" + room + "': the probabilities name no object class (set svm.predict's object_class)");
-      if (sc[room].count(pr->object_class))
-        throw Error("scene '" + room + "': two sources of probabilities for class '" + pr->object_class + "'");
-      if (pr->p.empty()) throw Error("scene '" + room + "': no candidates for class '" + pr->object_class + "'");
-      double sum = 0, n = 0;
-      for (float p : pr->p) {
-        if (!std::isfinite(p)) throw Error("scene '" + room + "': a non-finite probability for class '" + pr->object_class + "'");
-        if (p >= thr) sum += p, n += 1;
-      }
-      sc[room][pr->object_class] = n > 0 ? (sum / n) * (n / pr->p.size()) : 0.0;
-      classes.insert(pr->object_class);
-    }
-    if (sc.empty()) throw Error("no probabilities to score");
-    std::vector<std::string> used;
-    for (auto& c : classes) {
-      if (w.count(c)) used.push_back(c);
-      else ctx.warn("class '" + c + "' is not in the knowledge base: it does not vote");
-    }
-    if (used.empty()) throw Error("none of the predicted classes is in the knowledge base");
-    for (auto& [o, row] : w)
-      if (!classes.count(o)) ctx.warn("knowledge-base class '" + o + "' has no context predictions: it does not vote");
+    Probs probs = group(ctx.gather<Probabilities>("probabilities"), "");
+    std::map<std::string, std::shared_ptr<const Scene>> scenes;
+    for (auto& [key, s] : ctx.gather<Scene>("scenes")) scenes[s->id] = s;
+    std::set<std::string> classes;  // the classes with predictions
+    for (auto& [room, per] : probs)
+      for (auto& [c, pr] : per) classes.insert(c);
 
-    std::map<std::string, std::string> truth;
-    for (auto& [key, s] : ctx.gather<Scene>("scenes")) truth[s->id] = s->room_type;
+    // The rooms scored and the classes that may vote.
+    std::vector<std::string> rooms;
+    if (from_presence) {
+      if (scenes.empty()) throw Error("method=" + method + " needs the rooms on input 'scenes' (their labels give presence)");
+      for (auto& [id, s] : scenes) rooms.push_back(id);
+      if (classes.empty())
+        for (auto& [o, row] : kb.w) {
+          std::string a, b;
+          if (!split_pair(o, a, b)) classes.insert(o);
+        }
+    } else {
+      if (probs.empty()) throw Error("no probabilities to score");
+      for (auto& [room, per] : probs) rooms.push_back(room);
+    }
+    std::vector<std::string> used, pairs;  // voting classes, then voting pairs
+    for (auto& c : classes) {
+      if (!kb.w.count(c)) {
+        ctx.warn("class '" + c + "' is not in the knowledge base: it does not vote");
+        continue;
+      }
+      if (method == "presence_nb") {
+        bool all = kb.q.count(c) > 0;
+        for (auto& p : kb.places) all = all && kb.q[c].count(p);
+        if (!all) {
+          ctx.warn("class '" + c + "' has no likelihood p(object | place) for every place: it does not vote");
+          continue;
+        }
+      }
+      used.push_back(c);
+    }
+    if (used.empty()) {
+      if (method == "presence_nb")
+        throw Error("no class has a likelihood p(object | place) in the knowledge base (column 'likelihood': place.kb "
+                    "writes it for source=rooms and nyu40): method=presence_nb needs it");
+      throw Error("none of the predicted classes is in the knowledge base");
+    }
+    const bool with_pairs = ctx.get<bool>("use_pairs") && method != "presence_nb";
+    for (auto& [o, row] : kb.w) {
+      std::string a, b;
+      if (split_pair(o, a, b)) {
+        if (!with_pairs) continue;
+        if (std::find(used.begin(), used.end(), a) != used.end() && std::find(used.begin(), used.end(), b) != used.end())
+          pairs.push_back(o);
+        else ctx.warn("knowledge-base pair '" + o + "': a class of it does not vote, so neither does the pair");
+      } else if (!classes.count(o)) {
+        ctx.warn("knowledge-base class '" + o + "' has no context predictions: it does not vote");
+      }
+    }
+    std::vector<std::string> features = used;
+    features.insert(features.end(), pairs.begin(), pairs.end());
+
+    // Per room: the class and pair scores.
+    double pi_train = ctx.get<double>("pi_train"), pi_room = ctx.get<double>("pi_room");
+    std::size_t min_points = ctx.get<std::size_t>("min_points");
+    auto scores_of = [&](const std::map<std::string, std::shared_ptr<const Probabilities>>* per, const Scene* scene) {
+      std::map<std::string, double> v;
+      for (auto& c : used) {
+        if (scene) {
+          v[c] = present(*scene, c, min_points) ? 1.0 : 0.0;
+        } else if (per->count(c)) {
+          auto& p = per->at(c)->p;
+          v[c] = method == "calibrated" ? calibrated_sc(p, pi_train, pi_room) : thesis_sc(p, thr);
+        }
+      }
+      for (auto& o : pairs) {
+        std::string a, b;
+        split_pair(o, a, b);
+        if (v.count(a) && v.count(b)) v[o] = pair_score(v[a], v[b]);
+      }
+      return v;
+    };
+    std::map<std::string, std::map<std::string, double>> sc;
+    for (auto& room : rooms)
+      sc[room] = from_presence ? scores_of(nullptr, scenes.at(room).get()) : scores_of(&probs.at(room), nullptr);
+
+    // Calibrated: each feature standardised over the reference rooms.
+    // The share of labelled candidates that are context: what pi_room stands for.
+    double pos = 0, lab = 0;
+    for (auto& [room, per] : probs)
+      for (auto& [c, pr] : per)
+        for (auto l : pr->label)
+          if (l != 0) lab += 1, pos += l > 0;
+    if (lab > 0)
+      ctx.info("positive_share", Param::format_number(pos / lab) + " of " + Param::format_number(lab) +
+                                     " labelled candidates are context (pi_room " + Param::format_number(pi_room) + ")");
+    std::map<std::string, Standard> ref;
+    if (method != "calibrated" && ctx.connected("reference"))
+      ctx.warn("input 'reference' is used by method=calibrated only; method=" + method + " ignores it");
+    if (method == "calibrated") {
+      std::map<std::string, std::map<std::string, double>> ref_sc;
+      if (ctx.connected("reference")) {
+        auto refp = group(ctx.gather<Probabilities>("reference"), "input 'reference': ");
+        if (refp.empty()) throw Error("input 'reference' holds no probabilities");
+        for (auto& [room, per] : refp) ref_sc[room] = scores_of(&per, nullptr);
+        ctx.info("reference", std::to_string(refp.size()) + " reference rooms");
+      } else {
+        ref_sc = sc;
+        ctx.warn("method=calibrated without input 'reference': the scores are standardised over the " +
+                 std::to_string(sc.size()) + " rooms scored themselves");
+      }
+      for (auto& f : features) {
+        std::vector<double> v;
+        for (auto& [room, per] : ref_sc)
+          if (per.count(f)) v.push_back(per.at(f));
+        ref[f] = standard(v);
+        if (!ref[f].usable())
+          ctx.warn("'" + f + "' varies over fewer than 2 reference rooms (" + std::to_string(v.size()) + " with it): it does not vote");
+      }
+    }
 
     auto table = std::make_shared<Table>();
     table->columns = {"scene", "true_place", "predicted_place"};
-    for (auto& c : used) table->columns.push_back("Sc." + c);
-    for (auto& p : places) table->columns.push_back("score." + p);
+    for (auto& f : features) table->columns.push_back("Sc." + f);
+    if (method == "calibrated")
+      for (auto& f : features) table->columns.push_back("z." + f);
+    for (auto& p : kb.places) table->columns.push_back("score." + p);
     json j;
+    j["method"] = method;
     std::map<std::string, std::map<std::string, int>> confusion;  // truth -> predicted -> rooms
+    std::map<std::string, std::pair<int, int>> per_place;        // truth -> (correct, rooms)
     int known = 0, correct = 0;
-    for (auto& [room, per] : sc) {
-      std::map<std::string, double> score;
-      for (auto& p : places) {
-        double num = 0, den = 0;
-        for (auto& c : used) {
-          double wij = w[c].count(p) ? w[c][p] : 0.0;
-          num += wij * (per.count(c) ? per[c] : 0.0);
-          den += wij;
-        }
-        score[p] = den > 0 ? num / den : 0.0;
+    for (auto& room : rooms) {
+      auto& per = sc[room];
+      std::map<std::string, double> score, z;
+      if (method == "calibrated") {
+        for (auto& f : features)
+          if (per.count(f)) z[f] = ref[f].z(per[f]);
+        score = centred_places(kb, z, features);
+      } else if (method == "presence_nb") {
+        score = nb_places(kb, per, features);
+      } else {
+        score = thesis_places(kb, per, features);
       }
-      // Arg max; exact ties go to the alphabetically first place (deterministic).
-      std::string best;
-      for (auto& [p, v] : score)
-        if (best.empty() || v > score[best]) best = p;
-      std::string t = truth.count(room) ? truth[room] : "";
+      std::string best = argmax(score);
+      std::string t = scenes.count(room) ? scenes[room]->room_type : "";
       std::vector<std::string> row = {room, t, best};
-      for (auto& c : used) row.push_back(Param::format_number(per.count(c) ? per[c] : 0.0));
-      for (auto& p : places) row.push_back(Param::format_number(score[p]));
+      for (auto& f : features) row.push_back(Param::format_number(value_of(per, f)));
+      if (method == "calibrated")
+        for (auto& f : features) row.push_back(Param::format_number(value_of(z, f)));
+      for (auto& p : kb.places) row.push_back(Param::format_number(score[p]));
       table->rows.push_back(row);
       j["rooms"][room] = {{"true_place", t}, {"predicted_place", best}, {"Sc", per}, {"score", score}};
+      if (method == "calibrated") j["rooms"][room]["z"] = z;
       if (!t.empty()) {
         ++known;
         correct += t == best;
         confusion[t][best] += 1;
-        if (!places.count(t)) ctx.warn("room '" + room + "' is a '" + t + "', a place the knowledge base does not have");
+        per_place[t].first += t == best;
+        per_place[t].second += 1;
+        if (!kb.places.count(t)) ctx.warn("room '" + room + "' is a '" + t + "', a place the knowledge base does not have");
       }
     }
     auto m = std::make_shared<Metrics>();
-    m->set("rooms", static_cast<double>(sc.size()));
+    m->set("rooms", static_cast<double>(rooms.size()));
     if (known > 0) {
+      auto ci = wilson(correct, known);
       m->set("accuracy", static_cast<double>(correct) / known);
       m->set("rooms_with_truth", known);
+      m->set("accuracy_lo", ci.first);
+      m->set("accuracy_hi", ci.second);
+      for (auto& [p, cn] : per_place) {
+        m->set("recall." + p, static_cast<double>(cn.first) / cn.second);
+        j["recall"][p] = static_cast<double>(cn.first) / cn.second;
+      }
       j["accuracy"] = static_cast<double>(correct) / known;
+      j["accuracy_wilson95"] = {ci.first, ci.second};
       j["confusion"] = confusion;
-      std::set<std::string> labels(places);
+      std::set<std::string> labels(kb.places);
       for (auto& [t, row] : confusion) labels.insert(t);
       std::ofstream cm(ctx.output_file(ctx.get<std::string>("prefix") + "confusion.csv"));
       cm << "true\\predicted";
