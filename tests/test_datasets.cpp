@@ -13,6 +13,7 @@
 #include "../plugins/common/label_map.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "synth_parts.hpp"
 
 using namespace ctx3d;
 
@@ -35,26 +36,9 @@ std::string read_graph(const std::string& path, const std::string& extra = "") {
          p("place_map", labels_dir() + "/places.csv") + extra + "</node></graph>";
 }
 
-struct PartRow {
-  uint32_t label;
-  bool box;
-  double lo[3], hi[3];
-};
-std::vector<PartRow> read_parts(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::vector<PartRow> out;
-  while (std::getline(in, line)) {
-    auto c = split(line, ',');
-    PartRow r;
-    r.label = static_cast<uint32_t>(std::stoul(c[0]));
-    r.box = c[1] == "box";
-    for (int k = 0; k < 3; ++k) r.lo[k] = std::stod(c[2 + k]), r.hi[k] = std::stod(c[5 + k]);
-    out.push_back(r);
-  }
-  return out;
-}
+using synth_parts::PartRow;
+using synth_parts::read_parts;
+using synth_parts::surface_distance;
 // label -> class, from objects.csv
 std::map<uint32_t, std::string> read_objects(const std::string& path) {
   std::ifstream in(path);
@@ -67,24 +51,6 @@ std::map<uint32_t, std::string> read_objects(const std::string& path) {
   }
   return out;
 }
-// Distance from q to a part's surface (cylinders: their 24-gon prisms, within 2 mm).
-double surface_distance(const PartRow& r, const double q[3]) {
-  if (r.box) {
-    double out = 0, in = 1e9;
-    for (int k = 0; k < 3; ++k) {
-      double d = std::max({r.lo[k] - q[k], 0.0, q[k] - r.hi[k]});
-      out += d * d;
-      in = std::min({in, q[k] - r.lo[k], r.hi[k] - q[k]});
-    }
-    return out > 0 ? std::sqrt(out) : std::max(0.0, in);
-  }
-  double cx = (r.lo[0] + r.hi[0]) / 2, cy = (r.lo[1] + r.hi[1]) / 2, rad = (r.hi[0] - r.lo[0]) / 2;
-  double radial = std::hypot(q[0] - cx, q[1] - cy) - rad;
-  double axial = std::max(r.lo[2] - q[2], q[2] - r.hi[2]);
-  if (radial <= 0 && axial <= 0) return std::min(-radial, -axial);
-  return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0));
-}
-
 const char* kPlaces[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
 
 }  // namespace

@@ -81,7 +81,7 @@ TEST_CASE("evaluate: ties get their expected value", "[evaluate]") {
   CHECK(n->at("model.E(20%)") == Approx((1 + 1.0 / 3) / 2));
 }
 
-TEST_CASE("evaluate: a scene without positives is reported, never a NaN; pooling over scenes", "[evaluate][bad-input]") {
+TEST_CASE("evaluate: a scene without positives is reported, never a NaN, pooling over scenes", "[evaluate][bad-input]") {
   TempDir t;
   std::string err, log;
   auto m = evaluate(t, {{"0.9,0.8,0.1,0.2", "1,-1,-1,-1"}, {"0.3,0.2,0.1,0.4", "-1,-1,-1,-1"}}, &err, &log);
@@ -217,7 +217,7 @@ TEST_CASE("evaluate: unreached candidates leave the ranking and are counted apar
   CHECK(metric(r, "unreached_positives") > 0);
 }
 
-TEST_CASE("evaluate: objects are instances; hit rate and success@k count every instance", "[evaluate][instances]") {
+TEST_CASE("evaluate: objects are instances, hit rate and success@k count every instance", "[evaluate][instances]") {
   TempDir t;
   // Scene 1: two bins of one class 2 m apart (one label, two instances), the model's best
   // scores at the first; scene 2: one bin the model misses. Grid candidates 0.2 m apart.

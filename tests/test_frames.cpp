@@ -14,62 +14,11 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 
 namespace {
-
-// Runs one stage directly on hand-made scenes: parameters from the spec's defaults (parsed
-// as a graph would), the info, warnings and log it reports kept.
-class FakeContext : public Context {
- public:
-  explicit FakeContext(const StageInfo& info) : info_(info) {
-    for (auto& p : info.spec.params)
-      if (p.def) set(p.name, *p.def);
-  }
-  void set(const std::string& name, const std::string& text) {
-    for (auto& p : info_.spec.params)
-      if (p.name == name) {
-        std::string err;
-        auto v = parse_param_value(p, text, err);
-        if (!err.empty()) throw Error(name + ": " + err);
-        params_[name] = v;
-        return;
-      }
-    throw Error("no parameter " + name);
-  }
-  void run() { Registry::create(info_)->run(*this); }
-
-  std::map<std::string, DataPtr> in, out;
-  std::map<std::string, std::string> infos;
-  std::vector<std::string> warnings, logs;
-
-  const std::string& node_id() const override { return id_; }
-  const std::string& key() const override { return id_; }
-  uint64_t seed() const override { return 1; }
-  int threads() const override { return 2; }
-  DataPtr input_data(const std::string& port) const override {
-    auto it = in.find(port);
-    return it == in.end() ? nullptr : it->second;
-  }
-  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string&) const override { return {}; }
-  bool connected(const std::string& port) const override { return in.count(port) > 0; }
-  const ParamValue& param(const std::string& name) const override { return params_.at(name); }
-  void output(const std::string& port, DataPtr value) override { out[port] = std::move(value); }
-  void emit(const std::string&, const std::string&, DataPtr) override { throw Error("not a source"); }
-  std::string output_file(const std::string&) override { throw Error("no files here"); }
-  void read_file(const std::string&) override {}
-  void progress(double, double) override {}
-  void log(const std::string& m) override { logs.push_back(m); }
-  void warn(const std::string& m) override { warnings.push_back(m); }
-  void metric(const std::string&, double) override {}
-  void info(const std::string& name, const std::string& value) override { infos[name] = value; }
-
- private:
-  const StageInfo& info_;
-  std::string id_ = "world";
-  std::map<std::string, ParamValue> params_;
-};
 
 struct Result {
   std::shared_ptr<const Scene> scene;
@@ -92,6 +41,8 @@ Result transform(std::shared_ptr<const Scene> s, const std::map<std::string, std
   auto* info = stage_registry().find("scene.transform");
   REQUIRE(info);
   FakeContext ctx(*info);
+  ctx.id_ = "world";
+  ctx.threads_ = 2;
   for (auto& kv : params) ctx.set(kv.first, kv.second);
   ctx.in["scene"] = s;
   ctx.run();

@@ -148,7 +148,7 @@ TEST_CASE("a recursive include is reported with its chain", "[graph]") {
   CHECK(p.has("b.xml:3: error: recursive include: a.xml -> b.xml -> a.xml", 3));
 }
 
-TEST_CASE("includes share sub-graphs; prefixes keep ids apart; variables pass down", "[graph]") {
+TEST_CASE("includes share sub-graphs, prefixes keep ids apart, variables pass down", "[graph]") {
   TempDir t;
   t.file("pre.xml", R"(<graph>
   <var name="factor" value="2"/>

@@ -145,3 +145,33 @@ TEST_CASE("removed_context graph: present, removed and filled objects on real la
     CHECK(fs::exists(run->t / ("removed/" + f)));
   }
 }
+
+TEST_CASE("place_classify graph: every place method and competitor runs, with accuracy floors on a small set", "[graphs][slow]") {
+  Overrides ov;
+  ov.vars = {{"train_rooms", "5"}, {"val_rooms", "10"}, {"test_rooms", "10"}, {"removed_rooms", "5"}, {"max_train_samples", "1000"}};
+  auto run = run_fixed("place_classify.xml", "place", ov);
+  auto& res = run->res;
+  INFO(res.error << run->log);
+  REQUIRE(res.ok);
+  auto acc = [&](const std::string& node) {
+    auto m = data_cast<Metrics>(res.outputs.at(node).at("metrics").at(0).second);
+    REQUIRE(m);
+    return m->at("accuracy");
+  };
+  // Chance is 0.2 (five places, two rooms each). Floors well below the measured values
+  // (docs/results.md) so they catch breakage, not noise.
+  CHECK(acc("geometry") >= 0.5);
+  CHECK(acc("presence") >= 0.5);
+  for (std::string n : {"thesis", "calibrated", "learned", "combined", "thesis_removed", "calibrated_removed",
+                        "learned_removed", "combined_removed"}) {
+    INFO(n);
+    double a = acc(n);
+    CHECK(a >= 0);
+    CHECK(a <= 1);
+  }
+  for (std::string f : {"learned_places.csv", "learned_confusion.csv", "geometry_confusion.csv", "thesis_places.csv",
+                        "calibrated_places.csv", "presence_places.csv", "test_room_features.csv", "kb.csv"}) {
+    INFO(f);
+    CHECK(fs::exists(run->t / ("place/" + f)));
+  }
+}

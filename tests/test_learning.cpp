@@ -66,7 +66,7 @@ std::vector<std::vector<double>> read_libsvm_dense(const std::string& path, uint
 int sh(const std::string& cmd) { return std::system((cmd + (cmd.find(" > ") == std::string::npos ? " > /dev/null" : "") + " 2>/dev/null").c_str()); }
 }  // namespace
 
-TEST_CASE("scaling matches svm-scale; linear and RBF models match svm-train; predictions match svm-predict", "[learning][oracle]") {
+TEST_CASE("scaling matches svm-scale, linear and RBF models match svm-train, predictions match svm-predict", "[learning][oracle]") {
   REQUIRE(sh("command -v svm-train && command -v svm-predict && command -v svm-scale") == 0);
   for (std::string kernel : {"linear", "rbf"}) {
     TempDir t;

@@ -14,67 +14,11 @@
 #include "../plugins/common/proposals.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 
 namespace {
-
-// A Context for running one stage directly on hand-made artifacts: parameters from the
-// spec's defaults (parsed as a graph would), files into a folder, metrics and warnings kept.
-class FakeContext : public Context {
- public:
-  FakeContext(const StageInfo& info, std::string dir) : info_(info), dir_(std::move(dir)) {
-    for (auto& p : info.spec.params)
-      if (p.def) set(p.name, *p.def);
-  }
-  void set(const std::string& name, const std::string& text) {
-    for (auto& p : info_.spec.params)
-      if (p.name == name) {
-        std::string err;
-        auto v = parse_param_value(p, text, err);
-        if (!err.empty()) throw Error(name + ": " + err);
-        params_[name] = v;
-        return;
-      }
-    throw Error("no parameter " + name);
-  }
-  void run() { Registry::create(info_)->run(*this); }
-
-  std::map<std::string, DataPtr> in, out;
-  std::map<std::string, double> metrics;
-  std::vector<std::string> warnings;
-  uint64_t seed_ = 1;
-
-  const std::string& node_id() const override { return id_; }
-  const std::string& key() const override { return id_; }
-  uint64_t seed() const override { return seed_; }
-  int threads() const override { return 1; }
-  DataPtr input_data(const std::string& port) const override {
-    auto it = in.find(port);
-    return it == in.end() ? nullptr : it->second;
-  }
-  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string&) const override { return {}; }
-  bool connected(const std::string& port) const override { return in.count(port) > 0; }
-  const ParamValue& param(const std::string& name) const override { return params_.at(name); }
-  void output(const std::string& port, DataPtr value) override { out[port] = std::move(value); }
-  void emit(const std::string&, const std::string&, DataPtr) override { throw Error("not a source"); }
-  std::string output_file(const std::string& relative) override {
-    auto p = fs::path(dir_) / relative;
-    fs::create_directories(p.parent_path());
-    return p.string();
-  }
-  void read_file(const std::string&) override {}
-  void progress(double, double) override {}
-  void log(const std::string&) override {}
-  void warn(const std::string& m) override { warnings.push_back(m); }
-  void metric(const std::string& name, double v) override { metrics[name] = v; }
-  void info(const std::string&, const std::string&) override {}
-
- private:
-  const StageInfo& info_;
-  std::string dir_, id_ = "n";
-  std::map<std::string, ParamValue> params_;
-};
 
 const StageInfo& stage(const std::string& name) {
   auto* s = stage_registry().find(name);

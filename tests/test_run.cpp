@@ -125,7 +125,7 @@ TEST_CASE("two independent slow branches run concurrently with --jobs 2", "[run]
   CHECK(two.log.find("%") != std::string::npos);
 }
 
-TEST_CASE("mapped items share the cores; the last items of a node get the cores the others freed", "[run]") {
+TEST_CASE("mapped items share the cores, the last items of a node get the cores the others freed", "[run]") {
   TempDir t;
   auto f = t.file("threads.xml", R"(<graph>
   <node id="src" stage="test.source"><param name="count" value="5"/></node>
@@ -465,7 +465,7 @@ std::size_t nodes_named(const nlohmann::json& manifest, const std::string& base)
 }
 }  // namespace
 
-TEST_CASE("a sweep selects its variant on the validation objective; the test side runs once on it", "[run][sweep]") {
+TEST_CASE("a sweep selects its variant on the validation objective, the test side runs once on it", "[run][sweep]") {
   TempDir t;
   auto r = run_sweep(t.file("select.xml", select_graph("max")), t, 2, "out");
   INFO(r.res.error << "\n" << r.log);

@@ -49,7 +49,7 @@ TEST_CASE("reader: mOSD scene with its label scheme", "[stages][data]") {
   CHECK((s->cloud->at(0).rgba & 0xffffff) != 0x808080);   // colours were read
 }
 
-TEST_CASE("reader: NYU frames with sidecar class names and room types; a folder with a glob", "[stages][data]") {
+TEST_CASE("reader: NYU frames with sidecar class names and room types, a folder with a glob", "[stages][data]") {
   TempDir t;
   auto g = run_graph(t, read_graph(shared_data("nyu"), "<param name=\"glob\" value=\"nyu_*.pcd\"/>"));
   INFO(g.res.error << g.log);
@@ -309,7 +309,7 @@ TEST_CASE("normals, keypoints and candidates agree with direct PCL calls on a re
   CHECK(positives > 0);
 }
 
-TEST_CASE("annotate labels the points around each centre; other labels pass through", "[stages]") {
+TEST_CASE("annotate labels the points around each centre, other labels pass through", "[stages]") {
   TempDir t;
   std::string pcd = "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 5\nHEIGHT 1\n"
                     "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n0 0 0 0\n0.05 0 0 0\n1 1 1 0\n1.02 1 1 0\n3 3 3 7\n";

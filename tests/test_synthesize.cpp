@@ -9,53 +9,19 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "synth_parts.hpp"
 
 using namespace ctx3d;
 
 namespace {
+using synth_parts::PartRow;
+using synth_parts::read_parts;
+using synth_parts::surface_distance;
 std::string synth_graph(const std::string& params) {
   return "<graph seed=\"1\"><node id=\"synth\" stage=\"scene.synthesize\">" + params + "</node></graph>";
 }
 std::string p(const std::string& k, const std::string& v) { return "<param name=\"" + k + "\" value=\"" + v + "\"/>"; }
 
-struct PartRow {
-  uint32_t label;
-  bool box;
-  double lo[3], hi[3];
-};
-std::vector<PartRow> read_parts(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::vector<PartRow> out;
-  while (std::getline(in, line)) {
-    auto c = split(line, ',');
-    PartRow r;
-    r.label = static_cast<uint32_t>(std::stoul(c[0]));
-    r.box = c[1] == "box";
-    for (int k = 0; k < 3; ++k) r.lo[k] = std::stod(c[2 + k]), r.hi[k] = std::stod(c[5 + k]);
-    out.push_back(r);
-  }
-  return out;
-}
-// Distance from a point to the surface of a part.
-double surface_distance(const PartRow& r, const double q[3]) {
-  if (r.box) {
-    double out = 0, in = 1e9;
-    for (int k = 0; k < 3; ++k) {
-      double d = std::max({r.lo[k] - q[k], 0.0, q[k] - r.hi[k]});
-      out += d * d;
-      in = std::min({in, q[k] - r.lo[k], r.hi[k] - q[k]});
-    }
-    return out > 0 ? std::sqrt(out) : std::max(0.0, in);
-  }
-  double cx = (r.lo[0] + r.hi[0]) / 2, cy = (r.lo[1] + r.hi[1]) / 2, rad = (r.hi[0] - r.lo[0]) / 2;
-  double radial = std::hypot(q[0] - cx, q[1] - cy) - rad;
-  double below = r.lo[2] - q[2], above = q[2] - r.hi[2];
-  double axial = std::max(below, above);
-  if (radial <= 0 && axial <= 0) return std::min(-radial, -axial);
-  return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0));
-}
 // world = R p + t from the PCD VIEWPOINT.
 void to_world(const pcl::PointCloud<pcl::PointXYZRGBL>& c, const pcl::PointXYZRGBL& pt, double w[3]) {
   Eigen::Vector3f v = c.sensor_orientation_ * pt.getVector3fMap() + c.sensor_origin_.head<3>();
@@ -146,7 +112,7 @@ TEST_CASE("synthesize: the same seed gives the same bytes, another seed other ro
   CHECK(read_text_file(a.res.out_dir + "/scenes/room_000_office.pcd") != read_text_file(c.res.out_dir + "/scenes/room_000_office.pcd"));
 }
 
-TEST_CASE("synthesize: files load in scene.read as labelled rooms in the sensor frame; transform finds the floor", "[synth]") {
+TEST_CASE("synthesize: files load in scene.read as labelled rooms in the sensor frame, transform finds the floor", "[synth]") {
   TempDir t;
   auto s = run_graph(t, synth_graph(p("rooms", "5") + p("views", "6") + p("width", "320") + p("height", "240") + p("remove", "whiteboard wiper")));
   INFO(s.res.error << s.log);
@@ -166,17 +132,25 @@ TEST_CASE("synthesize: files load in scene.read as labelled rooms in the sensor 
     // World frame: the floor's points are at z = 0.
     auto floor = sc->labels_of("floor");
     REQUIRE(floor.size() == 1);
-    double zmax = -1, zmin = 1;
+    // Depth noise grows with range (sigma 2.5 cm at 4 m before the map averages it), so
+    // the far floor's extremes reach a few cm; 98% of the floor lies within 1.5 cm.
+    std::vector<double> z;
     for (auto& q : *sc->cloud)
-      if (q.label == floor[0]) zmax = std::max<double>(zmax, q.z), zmin = std::min<double>(zmin, q.z);
-    CHECK(zmax < 0.02);
-    CHECK(zmin > -0.06);
+      if (q.label == floor[0]) z.push_back(q.z);
+    REQUIRE(z.size() > 1000);
+    std::sort(z.begin(), z.end());
+    CHECK(z[z.size() / 100] > -0.015);
+    CHECK(z[z.size() - 1 - z.size() / 100] < 0.015);
+    CHECK(z.front() > -0.06);
+    CHECK(z.back() < 0.04);
     // The read scene equals the emitted one.
     CHECK(sc->cloud->size() == s.get<Scene>("synth", "scenes", k)->cloud->size());
   }
   CHECK(types["room_000_office"] == "office");
   CHECK(types["room_004_corridor"] == "corridor");
-  CHECK_FALSE(r.get<Scene>("read", "scenes", 0)->labels_of("trash bin").empty());
+  std::size_t with_bin = 0;  // not every small scan sees its bin
+  for (std::size_t k = 0; k < 5; ++k) with_bin += !r.get<Scene>("read", "scenes", k)->labels_of("trash bin").empty();
+  CHECK(with_bin >= 2);
   // The conference room's wiper was left out; annotate labelled the ledge where it lay.
   auto conf = r.get<Scene>("annotate", "scene", 3);
   REQUIRE(conf->id == "room_003_conference_room");
