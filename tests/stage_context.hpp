@@ -3,6 +3,7 @@
 // info, warnings and log lines kept; files into `dir` (none when it is empty).
 #pragma once
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -69,4 +70,38 @@ class FakeContext : public ctx3d::Context {
   const ctx3d::StageInfo& info_;
   std::string dir_;
   std::map<std::string, ctx3d::ParamValue> params_;
+};
+
+// Runs one stage object directly with parameters set by hand (ctx.params), inputs and
+// gathered inputs by hand; metrics, info and warnings kept.
+struct DirectContext : ctx3d::Context {
+  std::map<std::string, ctx3d::DataPtr> in, out;
+  std::map<std::string, std::vector<std::pair<std::string, ctx3d::DataPtr>>> gathered;
+  std::map<std::string, ctx3d::ParamValue> params;
+  std::map<std::string, double> metrics;
+  std::map<std::string, std::string> infos;
+  std::vector<std::string> warnings;
+  std::string node = "n", scene_key = "s";
+  const std::string& node_id() const override { return node; }
+  const std::string& key() const override { return scene_key; }
+  uint64_t seed() const override { return 1; }
+  int threads() const override { return 1; }
+  ctx3d::DataPtr input_data(const std::string& port) const override { return in.count(port) ? in.at(port) : nullptr; }
+  std::vector<std::pair<std::string, ctx3d::DataPtr>> gather_data(const std::string& port) const override {
+    return gathered.count(port) ? gathered.at(port) : std::vector<std::pair<std::string, ctx3d::DataPtr>>{};
+  }
+  bool connected(const std::string& port) const override { return in.count(port) > 0 || gathered.count(port) > 0; }
+  const ctx3d::ParamValue& param(const std::string& name) const override { return params.at(name); }
+  void output(const std::string& port, ctx3d::DataPtr v) override { out[port] = std::move(v); }
+  void emit(const std::string&, const std::string&, ctx3d::DataPtr) override {}
+  std::string output_file(const std::string&) override { throw ctx3d::Error("no files here"); }
+  void read_file(const std::string&) override {}
+  void progress(double, double) override {}
+  void log(const std::string&) override {}
+  void warn(const std::string& m) override { warnings.push_back(m); }
+  void metric(const std::string& n, double v) override { metrics[n] = v; }
+  void info(const std::string& n, const std::string& v) override { infos[n] = v; }
+  bool warned(const std::string& needle) const {
+    return std::any_of(warnings.begin(), warnings.end(), [&](auto& w) { return w.find(needle) != std::string::npos; });
+  }
 };

@@ -13,6 +13,7 @@
 #include "../plugins/common/instances.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 
@@ -118,31 +119,6 @@ double metric(const GraphRun& g, const std::string& node, const std::string& key
   return n["metrics"][key][name].get<double>();
 }
 
-// Runs one stage object directly, for scenes no reader makes (scans with instance ids).
-struct DirectContext : Context {
-  std::map<std::string, DataPtr> in, out;
-  std::map<std::string, ParamValue> params;
-  std::map<std::string, double> metrics;
-  std::vector<std::string> warnings;
-  std::string node = "rm", scene_key = "s";
-  const std::string& node_id() const override { return node; }
-  const std::string& key() const override { return scene_key; }
-  uint64_t seed() const override { return 1; }
-  int threads() const override { return 1; }
-  DataPtr input_data(const std::string& port) const override { return in.count(port) ? in.at(port) : nullptr; }
-  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string&) const override { return {}; }
-  bool connected(const std::string& port) const override { return in.count(port) > 0; }
-  const ParamValue& param(const std::string& name) const override { return params.at(name); }
-  void output(const std::string& port, DataPtr v) override { out[port] = std::move(v); }
-  void emit(const std::string&, const std::string&, DataPtr) override {}
-  std::string output_file(const std::string&) override { throw Error("no files here"); }
-  void read_file(const std::string&) override {}
-  void progress(double, double) override {}
-  void log(const std::string&) override {}
-  void warn(const std::string& m) override { warnings.push_back(m); }
-  void metric(const std::string& n, double v) override { metrics[n] = v; }
-  void info(const std::string&, const std::string&) override {}
-};
 
 std::shared_ptr<const Scene> remove_direct(std::shared_ptr<const Scene> s, const std::string& cls, const std::string& ids,
                                            bool fill, DirectContext& ctx) {

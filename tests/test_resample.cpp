@@ -13,6 +13,7 @@
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 
@@ -26,38 +27,6 @@ pcl::PointXYZRGBL pt(float x, float y, float z, uint8_t r, uint8_t g, uint8_t b,
   return p;
 }
 
-// Runs one stage object directly (scenes with instance ids, hand-made samples and models).
-struct DirectContext : Context {
-  std::map<std::string, DataPtr> in, out;
-  std::map<std::string, std::vector<std::pair<std::string, DataPtr>>> gathered;
-  std::map<std::string, ParamValue> params;
-  std::map<std::string, double> metrics;
-  std::map<std::string, std::string> infos;
-  std::vector<std::string> warnings;
-  std::string node = "n", scene_key = "s";
-  const std::string& node_id() const override { return node; }
-  const std::string& key() const override { return scene_key; }
-  uint64_t seed() const override { return 1; }
-  int threads() const override { return 1; }
-  DataPtr input_data(const std::string& port) const override { return in.count(port) ? in.at(port) : nullptr; }
-  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string& port) const override {
-    return gathered.count(port) ? gathered.at(port) : std::vector<std::pair<std::string, DataPtr>>{};
-  }
-  bool connected(const std::string& port) const override { return in.count(port) > 0 || gathered.count(port) > 0; }
-  const ParamValue& param(const std::string& name) const override { return params.at(name); }
-  void output(const std::string& port, DataPtr v) override { out[port] = std::move(v); }
-  void emit(const std::string&, const std::string&, DataPtr) override {}
-  std::string output_file(const std::string&) override { throw Error("no files here"); }
-  void read_file(const std::string&) override {}
-  void progress(double, double) override {}
-  void log(const std::string&) override {}
-  void warn(const std::string& m) override { warnings.push_back(m); }
-  void metric(const std::string& n, double v) override { metrics[n] = v; }
-  void info(const std::string& n, const std::string& v) override { infos[n] = v; }
-  bool warned(const std::string& needle) const {
-    return std::any_of(warnings.begin(), warnings.end(), [&](auto& w) { return w.find(needle) != std::string::npos; });
-  }
-};
 
 // Every parameter at its declared default, then the given ones (canonical text and value
 // parsed as a graph would).
