@@ -22,7 +22,7 @@
 <graph name="place_classify" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
   <var name="train_rooms" value="20"/>
-  <var name="val_rooms" value="15"/>
+  <var name="val_rooms" value="40"/>
   <var name="test_rooms" value="50"/>
   <var name="removed_rooms" value="25" doc="the first of the test rooms, again, with the objects taken out"/>
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
