@@ -42,6 +42,7 @@ ctx3d_add_plugin(synthesize SOURCES synthesize/synthesize.cpp synthesize/layout.
 ctx3d_add_plugin(model_io SOURCES model_io/model_io.cpp)
 ctx3d_add_plugin(remove_objects SOURCES remove_objects/remove_objects.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(geometry SOURCES geometry/geometry.cpp LIBS ${PCL_STAGE_LIBS})
+ctx3d_add_plugin(join_geometry SOURCES join_geometry/join_geometry.cpp)
 ctx3d_add_plugin(resample SOURCES resample/resample.cpp LIBS ${PCL_STAGE_LIBS})
 ctx3d_add_plugin(proposals SOURCES proposals/proposals.cpp LIBS ${PCL_STAGE_LIBS} nlohmann_json::nlohmann_json)
 

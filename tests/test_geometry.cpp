@@ -353,3 +353,78 @@ TEST_CASE("mOSD test3 positives lie nearer the raised surfaces than negatives", 
   WARN("features.geometry on test3: " << x->rows() << " candidates in " << geo["wall_s"].get<double>() << " s; metrics "
                                        << geo["metrics"].dump());
 }
+
+// features.join_geometry: the context samples of the hand-made room with every geometry
+// column of their candidate appended (or alone), rows unchanged.
+namespace {
+std::string join_graph(const std::string& path, const std::string& join_params) {
+  std::string g = graph(path);
+  g.replace(g.find("</graph>"), 8, R"(  <node id="keypoints" stage="scene.keypoints"><param name="object_size" value="0.2"/><input port="scene" from="world.scene"/></node>
+  <node id="context" stage="features.context_vfh">
+    <param name="object_size" value="0.2"/>
+    <input port="scene" from="world.scene"/>
+    <input port="normals" from="normals.normals"/>
+    <input port="candidates" from="candidates.candidates"/>
+    <input port="keypoints" from="keypoints.keypoints"/>
+  </node>
+  <node id="join" stage="features.join_geometry">)" + join_params + R"(
+    <input port="samples" from="context.samples"/>
+    <input port="geometry" from="geo.geometry"/>
+  </node>
+</graph>)");
+  return g;
+}
+}  // namespace
+
+TEST_CASE("join_geometry appends each sample's candidate geometry and keeps the rows", "[stages][geometry][fast]") {
+  TempDir t;
+  auto path = save_room(t, "room.pcd", room(true, true, true));
+  SECTION("appended") {
+    auto g = run_graph(t, join_graph(path, ""));
+    INFO(g.res.error << g.log);
+    REQUIRE(g.res.ok);
+    auto ctx = g.get<Samples>("context", "samples");
+    auto geo = g.get<Samples>("geo", "geometry");
+    auto out = g.get<Samples>("join", "samples");
+    REQUIRE(ctx->rows() > 100);
+    REQUIRE(out->rows() == ctx->rows());
+    REQUIRE(out->dim == ctx->dim + 6);
+    CHECK(out->y == ctx->y);
+    CHECK(out->candidate == ctx->candidate);
+    CHECK(out->qpoint == ctx->qpoint);
+    std::size_t bad = 0;
+    for (std::size_t r = 0; r < out->rows(); ++r) {
+      bad += std::memcmp(out->row(r), ctx->row(r), ctx->dim * sizeof(float)) != 0;
+      bad += std::memcmp(out->row(r) + ctx->dim, geo->row(ctx->candidate[r]), 6 * sizeof(float)) != 0;
+    }
+    CHECK(bad == 0);
+    REQUIRE(out->blocks.size() == ctx->blocks.size() + 6);
+    CHECK(out->blocks.back().name == "geo_count");
+    CHECK(out->blocks.back().offset == ctx->dim + 5);
+    CHECK(out->provenance.at("descriptor") == "context_vfh+geometry");
+    CHECK(out->provenance.count("geometry.off_surface") == 1);
+    CHECK(out->provenance.at("object_size") == ctx->provenance.at("object_size"));
+  }
+  SECTION("alone, chosen columns in the given order") {
+    auto g = run_graph(t, join_graph(path, R"(<param name="columns" value="free, height"/><param name="keep_context" value="false"/>)"));
+    INFO(g.res.error << g.log);
+    REQUIRE(g.res.ok);
+    auto ctx = g.get<Samples>("context", "samples");
+    auto geo = g.get<Samples>("geo", "geometry");
+    auto out = g.get<Samples>("join", "samples");
+    REQUIRE(out->dim == 2);
+    REQUIRE(out->rows() == ctx->rows());
+    for (std::size_t r = 0; r < out->rows(); r += 97) {
+      CHECK(out->row(r)[0] == geo->row(ctx->candidate[r])[4]);
+      CHECK(out->row(r)[1] == geo->row(ctx->candidate[r])[0]);
+    }
+    CHECK(out->provenance.at("descriptor") == "geometry");
+    CHECK(out->provenance.at("feature_blocks") == "geo_free:1,geo_height:1");
+  }
+  SECTION("an unknown column is refused with the ones there are") {
+    auto g = run_graph(t, join_graph(path, R"(<param name="columns" value="height,hieght"/>)"));
+    CHECK_FALSE(g.res.ok);
+    CHECK(g.res.error.find("no column 'hieght'") != std::string::npos);
+    CHECK(g.res.error.find("height, proximity, vertical") != std::string::npos);
+  }
+}

@@ -11,13 +11,6 @@
   <var name="files_prefix" value="" doc="prefix of metrics.json, e_curve.csv, plots/e_curve.*"/>
   <var name="title" value="held-out scenes"/>
   <include file="predict_core.xml"/>
-  <!-- The candidates' geometric descriptors, for the evaluator's competitors. -->
-  <node id="test_geometry" stage="features.geometry">
-    <param name="object_size" value="${object_size}"/>
-    <input port="scene" from="test_remove.scene"/>
-    <input port="normals" from="test_normals.normals"/>
-    <input port="candidates" from="test_candidates.candidates"/>
-  </node>
   <node id="evaluate" stage="evaluate.context">
     <param name="prefix" value="${files_prefix}"/>
     <input port="probabilities" from="predict.probabilities"/>

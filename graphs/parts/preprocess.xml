@@ -14,7 +14,9 @@
   <var name="object_size" value="0.3"/>
   <var name="spacing" value="0" doc="voxel-grid resampling to this point spacing before normals and features, m (0: keep each scan's own density); training and test scenes must use the same (svm.predict refuses a model trained otherwise)"/>
   <var name="normal_radius" value="0.03" doc="normal neighbourhood radius, m (0: 1.5 x spacing, at least 0.01)"/>
-  <var name="features" value="features.context_vfh"/>
+  <var name="features" value="features.context_vfh" doc="the context-feature stage (features.context_vfh or the PCL reference features.context_vfh_pcl)"/>
+  <var name="feature_set" value="context" doc="what a sample holds: context (the VFH context features), context_geometry (plus the candidate's geometric descriptors), geometry (the descriptors alone); a part in parts/features/"/>
+  <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the geometric descriptors the geometry feature sets use"/>
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction (training: fewer)"/>
   <var name="remove_class" value="" doc="class whose objects are taken out of the scans before anything looks at them ('': none)"/>
   <var name="fill_holes" value="false" doc="fill the support surface under each removed object"/>
@@ -44,12 +46,14 @@
     <param name="object_class" value="${object_class}"/>
     <input port="scene" from="remove.scene"/>
   </node>
-  <node id="features" stage="${features}">
+  <!-- The candidates' geometric descriptors: the evaluator's competitors are fitted on
+       them, and the geometry feature sets append them to the samples. -->
+  <node id="geometry" stage="features.geometry">
     <param name="object_size" value="${object_size}"/>
-    <param name="negative_share" value="${negative_share}"/>
     <input port="scene" from="remove.scene"/>
     <input port="normals" from="normals.normals"/>
     <input port="candidates" from="candidates.candidates"/>
-    <input port="keypoints" from="keypoints.keypoints"/>
   </node>
+  <!-- The samples (node "features"): one part per feature set in parts/features/. -->
+  <include file="features/${feature_set}.xml"/>
 </graph>

@@ -29,13 +29,6 @@
     <param name="weight_positive" value="${weight_positive}"/>
     <input port="samples" from="balance.samples"/>
   </node>
-  <!-- The candidates' geometric descriptors, for the evaluator's competitors. -->
-  <node id="train_geometry" stage="features.geometry">
-    <param name="object_size" value="${object_size}"/>
-    <input port="scene" from="train_remove.scene"/>
-    <input port="normals" from="train_normals.normals"/>
-    <input port="candidates" from="train_candidates.candidates"/>
-  </node>
   <node id="save_model" stage="model.write">
     <input port="model" from="train.model"/>
   </node>

@@ -1,0 +1,120 @@
+// features.join_geometry — appends a candidate's geometric descriptors (features.geometry:
+// height, distances to the nearest raised / vertical / horizontal / any surface point, the
+// local point count) to every context sample of that candidate, or replaces the context
+// columns by them. So a classifier sees "what the surroundings look like" (the VFH blocks)
+// beside "where the candidate is" (its geometry), and an ablation (context only, geometry
+// only, both) is a graph edit: graphs/parts/features/*.xml.
+#include <algorithm>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "../resample/provenance.hpp"
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/plugin.hpp"
+
+using namespace ctx3d;
+
+namespace {
+
+std::vector<std::string> split_names(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string t; std::getline(ss, t, ',');) {
+    t.erase(0, t.find_first_not_of(" \t"));
+    t.erase(t.find_last_not_of(" \t") + 1);
+    if (!t.empty()) out.push_back(t);
+  }
+  return out;
+}
+
+class JoinGeometry : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("features.join_geometry",
+                     "Appends the geometric descriptors of each sample's candidate (features.geometry) to the sample "
+                     "as one block per column (geo_height, ...), or keeps only them (keep_context=false). Rows, labels "
+                     "and their order are unchanged.")
+        .input("samples", "samples", "context samples of one scene (features.context_vfh)")
+        .input("geometry", "samples", "features.geometry of the same scene's candidates (one row per candidate)")
+        .output("samples", "samples", "the samples with the chosen geometry columns appended (or alone)")
+        .param(Param::String("columns", "height,proximity,vertical,horizontal,free,count")
+                   .describe("geometry columns to append, comma-separated, in this order"))
+        .param(Param::Bool("keep_context", true).describe("keep the context columns (false: the geometry columns alone)"));
+  }
+
+  void run(Context& ctx) override {
+    auto s = ctx.input<Samples>("samples");
+    auto g = ctx.input<Samples>("geometry");
+    const std::string scene = s->scene_ids.empty() ? std::string("?") : s->scene_ids[0];
+    const std::string name = "scene '" + scene + "'";
+    if (g->scene_ids.size() != 1 || (s->scene_ids.size() == 1 && g->scene_ids[0] != scene))
+      throw Error(name + ": the geometry input belongs to " +
+                  (g->scene_ids.empty() ? std::string("no scene") : "scene '" + g->scene_ids[0] + "'") +
+                  " (wire features.geometry of the same scene)");
+    if (s->scene_ids.size() > 1) throw Error("features.join_geometry takes the samples of one scene, got " + std::to_string(s->scene_ids.size()));
+    // The geometry columns by name, so a reordered features.geometry cannot shift them.
+    std::vector<uint32_t> cols;
+    std::vector<std::string> names = split_names(ctx.get<std::string>("columns"));
+    if (names.empty()) throw Error("columns is empty: name at least one geometry column");
+    for (auto& n : names) {
+      auto it = std::find_if(g->blocks.begin(), g->blocks.end(), [&](const FeatureBlock& b) { return b.name == n; });
+      if (it == g->blocks.end() || it->width != 1) {
+        std::string have;
+        for (auto& b : g->blocks) have += (have.empty() ? "" : ", ") + b.name;
+        throw Error("geometry has no column '" + n + "' (it has " + have + ")");
+      }
+      cols.push_back(it->offset);
+    }
+    const bool keep = ctx.get<bool>("keep_context");
+    const std::size_t rows = s->rows(), grows = g->rows();
+    for (std::size_t r = 0; r < rows; ++r)
+      if (s->candidate[r] >= grows)
+        throw Error(name + ": sample " + std::to_string(r) + " names candidate " + std::to_string(s->candidate[r]) +
+                    " but the geometry has " + std::to_string(grows) + " rows (geometry of other candidates?)");
+
+    auto out = std::make_shared<Samples>();
+    const uint32_t base = keep ? s->dim : 0;
+    out->dim = base + static_cast<uint32_t>(cols.size());
+    if (keep) out->blocks = s->blocks;
+    for (std::size_t k = 0; k < cols.size(); ++k) out->blocks.push_back({"geo_" + names[k], base + static_cast<uint32_t>(k), 1});
+    out->x.resize(rows * out->dim);
+    for (std::size_t r = 0; r < rows; ++r) {
+      float* o = out->x.data() + r * out->dim;
+      if (keep) std::copy(s->row(r), s->row(r) + s->dim, o);
+      const float* gr = g->row(s->candidate[r]);
+      for (std::size_t k = 0; k < cols.size(); ++k) o[base + k] = gr[cols[k]];
+    }
+    out->y = s->y;
+    out->scene = s->scene;
+    out->qpoint = s->qpoint;
+    out->candidate = s->candidate;
+    out->scene_ids = s->scene_ids;
+    // Both inputs' preprocessing must agree (a model is refused on samples made otherwise);
+    // the geometry's own settings are recorded under geometry.*.
+    out->provenance = s->provenance;
+    for (const char* k : {"spacing", "normal_radius", "object_size"}) {
+      auto a = s->provenance.find(k), b = g->provenance.find(k);
+      if (a != s->provenance.end() && b != g->provenance.end() && a->second != b->second)
+        throw Error(name + ": the samples were made with " + k + " " + a->second + ", the geometry with " + b->second);
+    }
+    for (auto& kv : g->provenance)
+      if (kv.first != "feature_stage" && kv.first != "feature_blocks" && kv.first != "descriptor" &&
+          kv.first != "spacing_measured")
+        out->provenance.emplace(kv.first == "spacing" || kv.first == "normal_radius" || kv.first == "object_size"
+                                    ? kv.first
+                                    : "geometry." + kv.first,
+                                kv.second);
+    const std::string ctx_descriptor = s->provenance.count("descriptor") ? s->provenance.at("descriptor") : "context";
+    out->provenance["descriptor"] = keep ? ctx_descriptor + "+geometry" : "geometry";
+    out->provenance["feature_blocks"] = provenance::blocks_text(out->blocks);
+    ctx.metric("rows", static_cast<double>(rows));
+    ctx.metric("dim", static_cast<double>(out->dim));
+    ctx.output("samples", out);
+  }
+};
+
+}  // namespace
+
+CTX3D_PLUGIN("join_geometry", "1.0", JoinGeometry)
