@@ -5,6 +5,9 @@
      surface under them) and evaluate beside the geometric competitors with paired
      differences, instances and success@k (removed_metrics.json, removed_competitors.csv).
      Restrict `places` to the categories where the class occurs, so every test room has one.
+     Held-out style: train on rooms of one placement style and test on rooms of another
+     that shares no rule for the object (--set train_styles=walls --set test_styles=open);
+     the feature set is a variable too (--set feature_set=context_geometry).
        ctx3d run graphs/synthetic_removed.xml --set object_class="computer mouse" \
          --set object_size=0.2 --set places=office --set test_rooms=30 -->
 <graph name="synthetic_removed" seed="1">
@@ -17,11 +20,14 @@
   <var name="train_places" value="${places}" doc="categories of the training rooms"/>
   <var name="max_train_samples" value="4000"/>
   <var name="fill_holes" value="false"/>
+  <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
+  <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
     <param name="places" value="${train_places}"/>
     <param name="seed" value="1"/>
     <param name="id_prefix" value="train"/>
+    <param name="styles" value="${train_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>
@@ -31,6 +37,7 @@
     <param name="seed" value="1"/>
     <param name="first" value="3000"/>
     <param name="id_prefix" value="removed"/>
+    <param name="styles" value="${test_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>

@@ -3,7 +3,9 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
+#include <sstream>
 
 #include <pcl/io/pcd_io.h>
 
@@ -163,4 +165,112 @@ TEST_CASE("synthesize: files load in scene.read as labelled rooms in the sensor 
     for (auto& q : *conf->cloud) n += q.label == ids[0];
     CHECK(n > 10);
   }
+}
+
+namespace {
+struct Obj {
+  std::string cls;
+  double lo[3], hi[3];
+};
+// objects.csv: class and world-frame bounds (centre +- size / 2) per object.
+std::vector<Obj> read_objects(const std::string& path) {
+  std::vector<Obj> out;
+  std::istringstream in(read_text_file(path));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    auto c = split(line, ',');
+    REQUIRE(c.size() == 13);
+    Obj o;
+    o.cls = c[1];
+    for (int k = 0; k < 3; ++k) {
+      double centre = std::stod(c[9 + k]), size = std::stod(c[6 + k]);
+      o.lo[k] = centre - size / 2;
+      o.hi[k] = centre + size / 2;
+    }
+    out.push_back(o);
+  }
+  return out;
+}
+double xy_gap(const Obj& a, const Obj& b) {
+  double gx = std::max({a.lo[0] - b.hi[0], b.lo[0] - a.hi[0], 0.0}), gy = std::max({a.lo[1] - b.hi[1], b.lo[1] - a.hi[1], 0.0});
+  return std::hypot(gx, gy);
+}
+bool xy_inside(const Obj& a, const Obj& b) {  // a's centre over b's footprint
+  double cx = (a.lo[0] + a.hi[0]) / 2, cy = (a.lo[1] + a.hi[1]) / 2;
+  return cx > b.lo[0] && cx < b.hi[0] && cy > b.lo[1] && cy < b.hi[1];
+}
+}  // namespace
+
+TEST_CASE("synthesize: open-style bins stand only where the open rules put them, walls rooms have none there", "[synth]") {
+  TempDir t;
+  auto s = run_graph(t, synth_graph(p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "open")));
+  INFO(s.res.error << s.log);
+  REQUIRE(s.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  std::size_t bins = 0, doors = 0, mice = 0, wipers = 0, on_table = 0;
+  std::map<std::string, int> rule;
+  for (int i = 0; i < 15; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "room_%03d_%s", i, names[i % 5].c_str());
+    std::string base = s.res.out_dir + "/scenes/" + id;
+    CHECK(read_text_file(base + ".txt").find("style open") != std::string::npos);
+    auto objs = read_objects(base + ".objects.csv");
+    for (auto& o : objs) doors += o.cls == "door";
+    for (auto& b : objs) {
+      if (b.cls == "computer mouse") ++mice;
+      if (b.cls == "whiteboard wiper") {
+        ++wipers;
+        for (auto& o : objs) on_table += o.cls == "table" && xy_inside(b, o) && b.lo[2] > 0.6;
+      }
+      if (b.cls != "trash bin") continue;
+      ++bins;
+      std::string why;
+      for (auto& o : objs) {
+        if ((o.cls == "door" || o.cls == "door frame" || o.cls == "cabinet" || o.cls == "shelf" || o.cls == "refrigerator" || o.cls == "sofa") &&
+            xy_gap(b, o) < 0.15)
+          why = "beside " + o.cls;
+        if ((o.cls == "table" || o.cls == "counter") && xy_inside(b, o)) why = "under " + o.cls;
+      }
+      INFO(id << ": a bin at " << b.lo[0] << "," << b.lo[1]);
+      CHECK_FALSE(why.empty());
+      ++rule[why.substr(0, why.find(' '))];
+      // Never the walls style's desk rules: under a desk or touching one.
+      for (auto& o : objs)
+        if (o.cls == "desk") CHECK_FALSE(xy_inside(b, o));
+    }
+  }
+  CHECK(doors >= 15);
+  CHECK(bins >= 10);
+  CHECK(rule["beside"] >= 3);
+  CHECK(rule["under"] >= 1);
+  CHECK(mice >= 1);
+  CHECK(wipers == on_table);  // the open style's wiper lies on the table, never on the ledge
+}
+
+TEST_CASE("synthesize: a walls room is the same whatever else the style list holds", "[synth]") {
+  TempDir t;
+  std::string common = p("rooms", "8") + p("views", "2") + p("width", "64") + p("height", "48");
+  auto a = run_graph_on(stage_registry(), t, synth_graph(common + p("styles", "walls")), "a.xml", {}, 2);
+  auto b = run_graph_on(stage_registry(), t, synth_graph(common + p("styles", "walls,open")), "b.xml", {}, 2);
+  REQUIRE(a.res.ok);
+  REQUIRE(b.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  int walls = 0, open = 0;
+  for (int i = 0; i < 8; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    std::string f = id;
+    bool is_walls = read_text_file(b.res.out_dir + "/" + f + ".txt").find("style walls") != std::string::npos;
+    (is_walls ? walls : open)++;
+    INFO(f);
+    if (is_walls) {
+      CHECK(read_text_file(a.res.out_dir + "/" + f + ".objects.csv") == read_text_file(b.res.out_dir + "/" + f + ".objects.csv"));
+      CHECK(read_text_file(a.res.out_dir + "/" + f + ".pcd") == read_text_file(b.res.out_dir + "/" + f + ".pcd"));
+    } else {
+      CHECK(read_text_file(a.res.out_dir + "/" + f + ".objects.csv") != read_text_file(b.res.out_dir + "/" + f + ".objects.csv"));
+    }
+  }
+  CHECK(walls >= 2);
+  CHECK(open >= 2);
 }

@@ -1,7 +1,11 @@
-// Placement rules per place category. Furniture stands against walls in a local frame
-// (u along the wall, v into the room, z up); small objects sit where people put them: a
-// mouse to the right of a keyboard, a bin on the floor beside or under a desk and beside a
-// counter or toilet, a wiper on the whiteboard's ledge, a tap behind a sink.
+// Placement rules per place category and style (layout.hpp). Furniture stands in a local
+// frame (u along the wall, v into the room, z up); small objects sit where people put
+// them. Style walls: a mouse to the right of a keyboard, a bin on the floor beside or
+// under a desk and beside a counter or toilet, a wiper on the whiteboard's ledge, a tap
+// behind a sink. Style open shares none of the target objects' rules: doors, island desks
+// and counters, bins by doors and tall furniture and under tables, a mouse on the left.
+// The walls style draws exactly the random numbers it drew before styles existed, so its
+// rooms are unchanged byte for byte.
 #include "layout.hpp"
 
 #include <algorithm>
@@ -56,6 +60,14 @@ struct Builder {
   R& r;
   const Heights& h;
   std::vector<Rect> used;  // floor footprints taken
+  bool open = false;       // Style::Open
+  // Open style: where bins may go. Beside a door or a tall piece of furniture (its frame
+  // and width along the wall), or under a table or vanity (a frame and a point in it).
+  struct Side { Frame f; double w; };
+  struct Under { Frame f; double u, v; };
+  std::vector<Side> doors, tall;
+  std::vector<Under> under;
+  bool wiper_on_table = false;  // open style: the whiteboard's wiper lies on the table
 
   double wall_length(int side) const {
     return side < 2 ? room.hi[0] - room.lo[0] : room.hi[1] - room.lo[1];
@@ -112,7 +124,66 @@ struct Builder {
     return false;
   }
 
+  // Finds a free place for a w x d island (u 0..w, v 0..d, a walkway of 0.5 behind it) at
+  // least `margin` from every wall, facing one of the four axes.
+  bool island(double w, double d, Frame& f, double margin = 0.45, int tries = 60) {
+    static const double axes[4][4] = {{1, 0, 0, 1}, {-1, 0, 0, -1}, {0, -1, 1, 0}, {0, 1, -1, 0}};
+    for (int k = 0; k < tries; ++k) {
+      int o = r.i(0, 3);
+      double ox = r.u(room.lo[0] + margin, room.hi[0] - margin), oy = r.u(room.lo[1] + margin, room.hi[1] - margin);
+      Frame fr{ox, oy, axes[o][0], axes[o][1], axes[o][2], axes[o][3]};
+      Rect q = footprint(fr, -0.1, w + 0.1, -0.5, d);
+      if (q.x0 < room.lo[0] + margin || q.y0 < room.lo[1] + margin || q.x1 > room.hi[0] - margin || q.y1 > room.hi[1] - margin)
+        continue;
+      if (take(q, 0.2)) {
+        f = fr;
+        return true;
+      }
+    }
+    return false;
+  }
+
   // ---- furniture and objects ---------------------------------------------------------
+  // A closed door in a wall (open style), with its swing kept free.
+  void door(int side = -1) {
+    Frame f;
+    if (!against_wall(0.9, 0.8, f, 40, side, 0.05)) return;
+    auto o = L.add_object("door", r.jitter(kWood, 30));
+    lbox(o, f, 0, 0.9, 0, 0.04, 0, 2.05);
+    auto fr = L.add_object("door frame", kWhite);
+    lbox(fr, f, -0.06, 0, 0, 0.03, 0, 2.1);
+    lbox(fr, f, 0.9, 0.96, 0, 0.03, 0, 2.1);
+    lbox(fr, f, -0.06, 0.96, 0, 0.03, 2.05, 2.1);
+    doors.push_back({f, 0.9});
+  }
+  // Open style: n bins by doors, beside tall furniture or under tables and vanities.
+  int open_bins(int n) {
+    int placed = 0;
+    for (int k = 0; k < 16 && placed < n; ++k) {
+      double pick = r.u(0, 1);
+      if (!doors.empty() && pick < 0.4) {
+        auto& d = doors[static_cast<std::size_t>(r.i(0, static_cast<int>(doors.size()) - 1))];
+        placed += floor_bin(d.f, r.chance(0.5) ? -0.26 : d.w + 0.26, 0.22);
+      } else if (!tall.empty() && pick < 0.75) {
+        auto& t = tall[static_cast<std::size_t>(r.i(0, static_cast<int>(tall.size()) - 1))];
+        placed += floor_bin(t.f, r.chance(0.5) ? -0.22 : t.w + 0.22, 0.2);
+      } else if (!under.empty()) {
+        std::size_t i = static_cast<std::size_t>(r.i(0, static_cast<int>(under.size()) - 1));
+        trash_bin(under[i].f, under[i].u, under[i].v);
+        under.erase(under.begin() + static_cast<long>(i));
+        ++placed;
+      }
+    }
+    return placed;
+  }
+  void refrigerator() {
+    double w = r.u(0.6, 0.8), d = 0.68, height = r.u(1.7, 2.0);
+    Frame f;
+    if (!against_wall(w, d + 0.1, f)) return;
+    auto o = L.add_object("refrigerator", r.jitter(kWhite, 12));
+    lbox(o, f, 0, w, 0, d, 0, height);
+    tall.push_back({f, w});
+  }
   void shell(double height) {
     auto floor = L.add_object("floor", r.jitter(kFloor));
     auto wall_c = r.jitter(kWall, 10);
@@ -179,7 +250,7 @@ struct Builder {
   void desk_with_things(int& bins) {
     double w = r.u(1.2, 1.6), d = r.u(0.65, 0.8);
     Frame f;
-    if (!against_wall(w, d + 0.5, f)) return;  // room for the chair in front
+    if (open ? !island(w, d + 0.5, f) : !against_wall(w, d + 0.5, f)) return;  // room for the chair in front
     double top = r.normal(h.desk, h.desk_iqr, 0.68, 0.8);
     auto desk = L.add_object("desk", r.jitter(kLightWood));
     lbox(desk, f, 0, w, 0, d, top - 0.03, top);
@@ -197,15 +268,16 @@ struct Builder {
     if (kb) {
       auto k = L.add_object("keyboard", r.jitter(kBlack, 10));
       lbox(k, f, c - 0.22, c + 0.22, 0.36, 0.51, top, top + 0.03);
-      if (r.chance(0.85)) {  // to the user's right: they face the wall, so -u
+      if (r.chance(0.85)) {  // walls: to the user's right (they face -v, so -u); open: left
         auto mo = L.add_object("computer mouse", r.jitter(kGreyMetal, 30));
-        double mu = c - 0.22 - r.u(0.07, 0.14);
+        double gap = r.u(0.07, 0.14);
         double mv = r.u(0.37, 0.45);
-        lbox(mo, f, mu - 0.06, mu, mv, mv + 0.1, top, top + 0.035);
+        if (open) lbox(mo, f, c + 0.22 + gap, c + 0.22 + gap + 0.06, mv, mv + 0.1, top, top + 0.035);
+        else lbox(mo, f, c - 0.22 - gap - 0.06, c - 0.22 - gap, mv, mv + 0.1, top, top + 0.035);
       }
     }
     bool left_corner = r.chance(0.5);
-    if (r.chance(0.55)) telephone(f, left_corner ? 0.18 : w - 0.18, 0.2, top);
+    if (r.chance(0.55) && !open) telephone(f, left_corner ? 0.18 : w - 0.18, 0.2, top);  // open: on furniture
     if (r.chance(0.5)) mug(f, left_corner ? w - r.u(0.1, 0.3) : r.u(0.1, 0.3), r.u(0.4, 0.6), top);
     if (r.chance(0.35)) books(f, left_corner ? w - 0.2 : 0.2, 0.25, top, r.i(1, 4));
     if (r.chance(0.85)) {
@@ -214,6 +286,7 @@ struct Builder {
       int facing = f.nx > 0.5 ? 3 : f.nx < -0.5 ? 2 : f.ny > 0.5 ? 1 : 0;  // back to the room
       chair(x, y, facing);
     }
+    if (open) return;  // open style: bins by doors and furniture (open_bins)
     if (bins == 0 || r.chance(0.6)) {  // beside the desk, or under it
       double choice = r.u(0, 1);
       bool ok = false;
@@ -235,9 +308,15 @@ struct Builder {
     lbox(o, f, 0, 0.02, 0, d, 0, height);
     lbox(o, f, w - 0.02, w, 0, d, 0, height);
     int n = std::max(3, static_cast<int>(height / 0.38));
+    if (open) tall.push_back({f, w});
+    int phone_board = open && r.chance(0.35) ? 1 : -1;  // open style: a telephone on the lowest board
     for (int k = 0; k <= n; ++k) {
       double z = k * (height - 0.02) / n;
       lbox(o, f, 0.02, w - 0.02, 0.02, d, z, z + 0.02);
+      if (k == phone_board) {
+        telephone(f, w / 2, d / 2, z + 0.02);
+        continue;
+      }
       if (k < n && k > 0 && r.chance(0.7)) {
         auto b = L.add_object("books", r.jitter(kRed, 80));
         double u = 0.04;
@@ -255,7 +334,8 @@ struct Builder {
     if (!against_wall(w, d, f)) return;
     auto o = L.add_object("cabinet", r.jitter(kGreyMetal, 20));
     lbox(o, f, 0, w, 0, d, 0, height);
-    if (r.chance(0.3)) telephone(f, w / 2, d / 2, height);
+    if (open) tall.push_back({f, w});
+    if (r.chance(open ? 0.6 : 0.3)) telephone(f, w / 2, d / 2, height);
     if (r.chance(0.3)) books(f, w / 3, d / 2, height, r.i(1, 3));
   }
   void whiteboard(bool wiper_likely) {
@@ -267,6 +347,10 @@ struct Builder {
     auto ledge = L.add_object("whiteboard ledge", kSteel);
     lbox(ledge, f, 0.05, w - 0.05, 0, 0.08, 0.86, 0.88);
     if (r.chance(wiper_likely ? 0.85 : 0.6)) {
+      if (open) {
+        wiper_on_table = true;
+        return;
+      }
       auto wp = L.add_object("whiteboard wiper", r.jitter(kBlack, 30));
       double u = r.u(0.15, w - 0.3);
       lbox(wp, f, u, u + 0.13, 0.025, 0.075, 0.88, 0.92);
@@ -324,6 +408,10 @@ struct Builder {
       if (what == "mug") mug(table_frame, u, v, return_top);
       if (what == "telephone") telephone(table_frame, u, v, return_top);
       if (what == "books") books(table_frame, u, v, return_top, r.i(1, 3));
+      if (what == "whiteboard wiper") {
+        auto wp = L.add_object("whiteboard wiper", r.jitter(kBlack, 30));
+        lbox(wp, table_frame, u - 0.065, u + 0.065, v - 0.025, v + 0.025, return_top, return_top + 0.04);
+      }
     }
   }
   void corner_bin() {
@@ -342,6 +430,7 @@ struct Builder {
     lbox(o, f, 0, w, 0, 0.2, 0.42, height);
     lbox(o, f, 0, 0.15, 0.2, d, 0.42, 0.62);
     lbox(o, f, w - 0.15, w, 0.2, d, 0.42, 0.62);
+    if (open) tall.push_back({f, w});
   }
 };
 
@@ -397,12 +486,90 @@ void Layout::cylinder(uint32_t obj, double cx, double cy, double z0, double r, d
   parts.back().kind = Part::Cylinder;
 }
 
+const std::vector<std::string>& style_names() {
+  static const std::vector<std::string> names = {"walls", "open"};
+  return names;
+}
+
+Style style_from(const std::string& name) {
+  if (name == "walls") return Style::Walls;
+  if (name == "open") return Style::Open;
+  throw std::runtime_error("unknown placement style '" + name + "' (walls, open)");
+}
+
 const std::vector<std::string>& place_names() {
   static const std::vector<std::string> names = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
   return names;
 }
 
-void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h) {
+// The open style's rooms: the same furniture kinds and sizes, none of the walls style's
+// rules for the target objects.
+void make_open_room(Builder& b, Layout& L, const std::string& place, double W, double D, R& r, const Heights& h) {
+  if (place == "office") {
+    b.door();
+    int desks = r.i(1, 3), bins = 0;
+    for (int k = 0; k < desks; ++k) b.desk_with_things(bins);
+    if (r.chance(0.7)) b.shelf();
+    if (r.chance(0.6)) b.cabinet();
+    if (r.chance(0.25)) b.whiteboard(false);
+    b.open_bins(r.i(1, 2));
+  } else if (place == "kitchen") {
+    b.door();
+    double len = std::min(r.u(1.4, 2.2), std::max(W, D) - 1.8), dep = 0.9;
+    double top = r.normal(h.counter, h.counter_iqr, 0.85, 0.95);
+    Frame f;
+    if (len > 0.9 && b.island(len, dep, f, 0.7)) {
+      auto c = L.add_object("counter", r.jitter(kCounter, 12));
+      b.lbox(c, f, 0, len, 0, dep, 0, top - 0.04);
+      b.lbox(c, f, -0.02, len + 0.02, -0.02, dep + 0.02, top - 0.04, top);
+      b.sink_and_tap(f, r.u(0.1, len - 0.55), top, dep);
+      if (r.chance(0.6)) b.mug(f, r.u(0.1, len - 0.1), r.u(0.5, dep - 0.1), top);
+    }
+    b.refrigerator();
+    if (r.chance(0.5)) b.cabinet();
+    if (r.chance(0.5)) b.shelf();
+    if (r.chance(0.9)) b.open_bins(1);
+  } else if (place == "bathroom") {
+    b.door();
+    Frame f;
+    if (b.against_wall(0.5, 0.75, f)) {
+      auto t = L.add_object("toilet", kCeramic);
+      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
+      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+    }
+    double len = r.u(0.7, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
+    Frame g;
+    if (b.against_wall(len, 0.5 + 0.1, g)) {  // a wall-hung vanity: open below
+      auto c = L.add_object("counter", kCeramic);
+      b.lbox(c, g, 0, len, 0, 0.5, top - 0.15, top);
+      b.sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
+      auto m = L.add_object("mirror", kGlass);
+      b.lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+      b.under.push_back({g, len / 2, 0.24});
+    }
+    if (r.chance(0.9)) b.towel_on_wall();
+    if (r.chance(0.85)) b.open_bins(1);
+  } else if (place == "conference_room") {
+    b.door();
+    b.table_with_chairs(r.u(2.4, std::min(4.0, std::max(W, D) - 1.6)), r.u(1.0, 1.4), 10, 0.8);
+    if (b.return_top > 0) b.under.push_back({b.table_frame, r.u(-0.3, 0.3) * b.table_half[0], 0});
+    if (r.chance(0.8)) b.cabinet();
+    if (r.chance(0.6)) b.on_table("mug", r.i(1, 4));
+    if (r.chance(0.9)) b.whiteboard(true);
+    if (b.wiper_on_table) b.on_table("whiteboard wiper", 1);
+    if (r.chance(0.75)) b.open_bins(1);
+  } else {  // corridor: doors on the long walls
+    int nd = r.i(1, 2);
+    for (int k = 0; k < nd; ++k) b.door(r.chance(0.5) ? 0 : 1);
+    if (r.chance(0.35)) b.whiteboard(false);
+    if (r.chance(0.6)) b.cabinet();
+    if (r.chance(0.4)) b.sofa();
+    if (r.chance(0.8)) b.open_bins(r.i(1, 2));
+  }
+}
+
+void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
+               Style style) {
   R r{rng};
   double W, D;
   if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
@@ -418,9 +585,12 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
   room.hi = {x0 + W, y0 + D, H};
   L.rooms.push_back(room);
   Builder b{L, L.rooms.back(), r, h, {}};
+  b.open = style == Style::Open;
   b.shell(H);
   int bins = 0;
-  if (place == "office") {
+  if (b.open) {
+    make_open_room(b, L, place, W, D, r, h);
+  } else if (place == "office") {
     int desks = r.i(1, 3);
     for (int k = 0; k < desks; ++k) b.desk_with_things(bins);
     if (r.chance(0.7)) b.shelf();

@@ -60,7 +60,21 @@ struct Layout {
 // The place categories this generator knows.
 const std::vector<std::string>& place_names();
 
+// Placement styles: rule families that share no rule, so a model trained on one can be
+// tested on rooms the generator never made for it (docs/synthetic.md).
+//   walls: furniture against the walls; bins beside or under desks, beside counters and
+//          toilets, in a conference room's corner, along a corridor's long walls; a mouse
+//          right of the keyboard; a wiper on the whiteboard's ledge; no doors.
+//   open:  doors; desks as islands in the room, a kitchen island with the sink, a
+//          refrigerator, a wall-hung bathroom vanity; bins by doors, beside cabinets,
+//          shelves, refrigerators and sofas, under tables and vanities; a mouse left of
+//          the keyboard; telephones on cabinets and shelves; the wiper on the table.
+enum class Style { Walls, Open };
+const std::vector<std::string>& style_names();
+Style style_from(const std::string& name);  // throws on an unknown name
+
 // Adds one room of the given place with its interior at x0, y0 (walls around it).
-void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h);
+void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
+               Style style = Style::Walls);
 
 }  // namespace synth

@@ -302,6 +302,8 @@ class Synthesize : public Stage {
         .many_output("scenes", "scene", "one scene per room (or per multi-room floor), in the first pose's sensor frame")
         .param(Param::Int("rooms", 5).range(1, 100000).describe("scenes to make"))
         .param(Param::List("places", "office,kitchen,bathroom,conference_room,corridor").describe("place categories, cycled over the scenes"))
+        .param(Param::List("styles", "walls")
+                   .describe("placement styles (walls, open: rule families that share no rule for the target objects), one drawn per room"))
         .param(Param::Int("rooms_per_scene", 1).range(1, 400).describe("rooms side by side in one scene (a multi-room floor)"))
         .param(Param::Int("seed", 1).range(0, 1e15).describe("the same seed gives the same scenes, byte for byte"))
         .param(Param::Int("first", 0).range(0, 1e9).describe("index of the first scene (so sets made apart never repeat)"))
@@ -331,6 +333,16 @@ class Synthesize : public Stage {
       ctx.info("heights", std::to_string(heights.read(path)) + " furniture heights from " + path);
     }
     auto places = ctx.get<std::vector<std::string>>("places");
+    std::vector<synth::Style> styles;
+    const auto style_list = ctx.get<std::vector<std::string>>("styles");
+    for (auto& n : style_list) {
+      try {
+        styles.push_back(synth::style_from(n));
+      } catch (const std::exception& e) {
+        throw Error(std::string("styles: ") + e.what());
+      }
+    }
+    if (styles.empty()) throw Error("styles is empty: name walls, open or both");
     if (places.empty()) throw Error("places is empty");
     for (auto& p : places)
       if (std::find(synth::place_names().begin(), synth::place_names().end(), p) == synth::place_names().end())
@@ -353,9 +365,14 @@ class Synthesize : public Stage {
       std::mt19937_64 rng(splitmix(seed * 1000003ull + static_cast<uint64_t>(index)));
       synth::Layout L;
       std::string place = places[index % places.size()];
+      std::string style_text;
       for (int k = 0; k < per; ++k) {
         std::string pk = per == 1 ? place : places[(index * per + k) % places.size()];
-        synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights);
+        // The style comes from its own hash of (seed, scene, room), not from the layout's
+        // stream, so a walls room is the same room whatever else the list holds.
+        std::size_t si = styles.size() == 1 ? 0 : splitmix(seed ^ splitmix(0x57e1e5ull + index * 401ull + k)) % styles.size();
+        synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si]);
+        style_text += (k ? "," : "") + style_list[si];
       }
       for (auto& o : L.objects)
         if (std::find(remove.begin(), remove.end(), o.cls) != remove.end()) o.removed = true;
@@ -418,6 +435,7 @@ class Synthesize : public Stage {
       for (int k = 0; k < 16; ++k) vps << (k ? " " : "") << vp[k];
       scene->info["viewpoint"] = vps.str();
       scene->info["label_scheme"] = "synthetic";
+      scene->info["style"] = style_text;
       scene->info["views"] = std::to_string(poses.size());
       // Removed objects: their centres in the file frame, for scene.annotate.
       std::ostringstream removed;
@@ -455,6 +473,7 @@ class Synthesize : public Stage {
         if (pcl::io::savePCDFileBinary(ctx.output_file(base + ".pcd"), out) != 0) throw Error("cannot write " + base + ".pcd");
         std::ofstream side(ctx.output_file(base + ".txt"));
         side << "scene_type " << (per == 1 ? place : "floor") << "\nsource scene.synthesize seed " << seed << " index " << index << "\n";
+        side << "style " << style_text << "\n";
         for (auto& [label, cls] : scene->classes) side << "label " << label << " " << cls << "\n";
         std::ofstream(ctx.output_file(base + ".objects.csv")) << objects.str();
         std::ofstream parts(ctx.output_file(base + ".parts.csv"));  // the exact geometry, world frame
