@@ -48,6 +48,11 @@ const char* kGraph = R"(<graph seed="1">
   <node id="pictures" stage="render.heatmap"><param name="width" value="600"/><param name="height" value="450"/>
     <input port="scene" from="world.scene"/><input port="candidates" from="cand.candidates"/>
     <input port="probabilities" from="probs.probabilities"/></node>
+  <node id="room_pictures" stage="render.heatmap"><param name="width" value="600"/><param name="height" value="450"/>
+    <param name="scale" value="room"/><param name="top_fraction" value="1"/><param name="views" value="top"/>
+    <param name="file" value="pictures/room_scale_{scene}_{view}.png"/>
+    <input port="scene" from="world.scene"/><input port="candidates" from="cand.candidates"/>
+    <input port="probabilities" from="probs.probabilities"/></node>
   <node id="evaluate" stage="evaluate.context"><param name="bootstrap" value="0"/>
     <input port="probabilities" from="probs.probabilities"/><input port="candidates" from="cand.candidates"/>
     <input port="scenes" from="world.scene"/></node>
@@ -73,6 +78,15 @@ TEST_CASE("pictures: heat-map renders, the E-curve plot and the HTML report in h
     CHECK(h == 450);
     CHECK(red > 20);
     CHECK(count_colour(png, 230, 25, 153, 30) > 20);  // the dashed outline
+  }
+  // scale=room: the drawn range's top (the bins' 0.9) is the colour bar's top, turbo(1),
+  // which on the fixed 0..1 scale only the bar itself shows.
+  {
+    std::string room_png = out + "/pictures/room_scale_room_000_kitchen_top.png";
+    REQUIRE(fs::exists(room_png));
+    std::size_t top_room = count_colour(room_png, 204, 31, 13, 8);
+    std::size_t top_fixed = count_colour(out + "/pictures/room_000_kitchen_top.png", 204, 31, 13, 8);
+    CHECK(top_room > top_fixed + 100);
   }
   // The kitchen bin is found: every positive got 0.9.
   auto m = r.get<Metrics>("evaluate", "metrics");

@@ -112,7 +112,8 @@ uint32_t grey_of(uint32_t rgb, double shade) {
   return (uint32_t(v) << 16) | (uint32_t(v) << 8) | uint32_t(v);
 }
 
-void colour_bar(cairo_t* cr, int x, int y, int w, int h, const std::string& title) {
+// The bar's ticks read lo..hi: the probabilities the colours span.
+void colour_bar(cairo_t* cr, int x, int y, int w, int h, const std::string& title, double lo = 0, double hi = 1) {
   for (int k = 0; k < h; ++k) {
     uint32_t c = cloudio::turbo(1.0 - static_cast<double>(k) / (h - 1));
     cairo_set_source_rgb(cr, ((c >> 16) & 0xff) / 255.0, ((c >> 8) & 0xff) / 255.0, (c & 0xff) / 255.0);
@@ -132,7 +133,7 @@ void colour_bar(cairo_t* cr, int x, int y, int w, int h, const std::string& titl
     cairo_line_to(cr, x + w + 5, yy + 0.5);
     cairo_stroke(cr);
     char buf[16];
-    std::snprintf(buf, sizeof buf, "%.2f", f);
+    std::snprintf(buf, sizeof buf, hi - lo < 0.04 ? "%.3f" : "%.2f", lo + f * (hi - lo));
     cairo_move_to(cr, x + w + 8, yy + 4.5);
     cairo_show_text(cr, buf);
   }
@@ -229,7 +230,9 @@ class RenderHeatmap : public Stage {
         .param(Param::Float("min_probability", 0.02).range(0, 1).describe("candidates below this are not drawn"))
         .param(Param::Float("top_fraction", 0.1).range(0, 1).describe("draw only the scene's most likely candidates (this share; 1: all)"))
         .param(Param::String("outline_class", "").describe("class whose objects are outlined (default: the probabilities' class)"))
-        .with_version("2");
+        .param(Param::Enum("scale", "fixed", {"fixed", "room"})
+                   .describe("fixed: colours span p 0..1; room: the drawn candidates' own range, so a saturated map shows its order"))
+        .with_version("3");  // 3: scale; the title says when the drawn probabilities saturate
     s.inputs[3].optional = true;
     return s;
   }
@@ -320,6 +323,20 @@ class RenderHeatmap : public Stage {
         if (keep > 0) pmin = std::max<double>(pmin, prob->p[order[order.size() - std::min(keep, order.size())]]);
         else pmin = 2;
       }
+      // The drawn candidates' range (scale=room) and how many of them saturate.
+      double lo = 1, hi = 0;
+      std::size_t shown = 0, saturated = 0;
+      for (auto k : order)
+        if (prob->p[k] >= pmin) {
+          lo = std::min<double>(lo, prob->p[k]);
+          hi = std::max<double>(hi, prob->p[k]);
+          ++shown;
+          saturated += prob->p[k] >= 0.9;
+        }
+      const bool room_scale = ctx.get<std::string>("scale") == "room" && shown > 0 && hi > lo;
+      if (!room_scale) lo = 0, hi = 1;
+      const double sat_share = shown ? static_cast<double>(saturated) / static_cast<double>(shown) : 0;
+      ctx.metric("drawn_share_ge_0.9", sat_share);
       std::size_t drawn = 0;
       for (auto k : order) {
         double p = prob->p[k];
@@ -329,7 +346,7 @@ class RenderHeatmap : public Stage {
         if (!cam.project({q[0], q[1], q[2]}, u, v, d) || u >= plot_w || v < header) continue;
         double mpp = cam.ortho ? metres_per_px : d / cam.scale;
         int r = std::clamp(static_cast<int>(std::lround(0.25 * step / mpp)), 0, 10);
-        pic.splat(u, v, r, cloudio::turbo(p), d, false);
+        pic.splat(u, v, r, cloudio::turbo((p - lo) / (hi - lo)), d, false);
         ++drawn;
       }
       cairo_surface_t* surf = cairo_image_surface_create_for_data(reinterpret_cast<unsigned char*>(pic.px.data()),
@@ -369,7 +386,7 @@ class RenderHeatmap : public Stage {
         draw_marker(cr, u, v, it->rank);
         ++marked;
       }
-      colour_bar(cr, W - 70, 40, 18, H - 80, "p(context of " + prob->object_class + ")");
+      colour_bar(cr, W - 70, 40, 18, H - 80, "p(context of " + prob->object_class + ")" + (room_scale ? " - this room's range" : ""), lo, hi);
       cairo_set_source_rgb(cr, 1, 1, 1);
       cairo_set_font_size(cr, 15);
       cairo_move_to(cr, 10, 22);
@@ -378,6 +395,11 @@ class RenderHeatmap : public Stage {
       std::string title = scene->id + " - " + view + " - top " + share + " of candidates - " + std::to_string(objects.size()) +
                           " '" + outline + "' instance(s) outlined";
       if (n_removed) title += " (" + std::to_string(n_removed) + " removed)";
+      if (sat_share > 0.5) {  // a map of equally red cells ranks nothing: say so
+        char sat[64];
+        std::snprintf(sat, sizeof sat, " - saturated: %.0f%% of drawn p >= 0.9", 100 * sat_share);
+        title += sat;
+      }
       {  // shrink the title to fit beside the colour bar
         cairo_text_extents_t e;
         cairo_text_extents(cr, title.c_str(), &e);
