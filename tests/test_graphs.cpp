@@ -2,6 +2,8 @@
 // demo (synthetic rooms) reach their recorded metric floors, beside their baselines.
 #include <catch2/catch.hpp>
 
+#include <set>
+
 #include <algorithm>
 #include <memory>
 
@@ -144,6 +146,40 @@ TEST_CASE("removed_context graph: present, removed and filled objects on real la
     INFO(f);
     CHECK(fs::exists(run->t / ("removed/" + f)));
   }
+}
+
+TEST_CASE("train_objects=mixed: each training scan once as it is and once with the objects cut, in one balanced set", "[graphs][slow]") {
+  TempDir lists;
+  auto mosd = shared_data("mosd/");
+  auto train = lists.file("train.txt", mosd + "learn10.pcd\n" + mosd + "learn11.pcd\n");
+  auto test = lists.file("test.txt", mosd + "test10.pcd\n");
+  Overrides ov;
+  ov.vars = {{"train", train}, {"test", test}, {"max_train_samples", "1500"}, {"train_objects", "mixed"}};
+  auto run = run_fixed("removed_context.xml", "mixed", ov);
+  auto& res = run->res;
+  INFO(res.error << run->log);
+  REQUIRE(res.ok);
+  // Two chains over the same two scans: the cut one has no object points left.
+  REQUIRE(res.outputs["train_features"]["samples"].size() == 2);
+  REQUIRE(res.outputs["train_cut_features"]["samples"].size() == 2);
+  auto as_is = data_cast<Scene>(res.outputs["train_remove"]["scene"][0].second);
+  auto cut = data_cast<Scene>(res.outputs["train_cut_remove"]["scene"][0].second);
+  REQUIRE(as_is);
+  REQUIRE(cut);
+  CHECK(cut->cloud->size() < as_is->cloud->size());
+  std::size_t objects_left = 0;
+  for (auto id : cut->labels_of("object"))
+    for (auto& q : *cut->cloud) objects_left += q.label == id;
+  CHECK(objects_left == 0);
+  // One balanced set from both: four items, positives from each chain.
+  auto bal = data_cast<Samples>(res.outputs["balance"]["samples"][0].second);
+  REQUIRE(bal);
+  CHECK(bal->scene_ids.size() == 4);
+  std::set<uint32_t> with_pos;
+  for (std::size_t r = 0; r < bal->rows(); ++r)
+    if (bal->y[r] > 0) with_pos.insert(bal->scene[r]);
+  CHECK(with_pos.size() >= 3);
+  CHECK(fs::exists(run->t / "mixed/removed_metrics.json"));
 }
 
 TEST_CASE("place_classify graph: every place method and competitor runs, with accuracy floors on a small set", "[graphs][slow]") {

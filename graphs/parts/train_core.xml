@@ -12,16 +12,10 @@
   <var name="train_negative_share" value="0.25" doc="negatives kept at extraction; balancing keeps k per positive of them"/>
   <var name="train_remove_class" value="" doc="train on the surroundings: take this class out of the training scans first ('': train with the objects present)"/>
   <var name="train_fill_holes" value="false" doc="fill the support surface under the objects taken out of the training scans"/>
-  <include file="preprocess.xml" prefix="train_">
-    <var name="source" value="${train_source}"/>
-    <var name="negative_share" value="${train_negative_share}"/>
-    <var name="remove_class" value="${train_remove_class}"/>
-    <var name="fill_holes" value="${train_fill_holes}"/>
-  </include>
-  <node id="balance" stage="samples.balance">
-    <param name="max_samples" value="${max_train_samples}"/>
-    <input port="samples" from="train_features.samples"/>
-  </node>
+  <!-- Preprocessing (prefix train_) and the balanced training set (node balance), with the
+       objects in the training scans, taken out, or both: parts/train_objects_*.xml. -->
+  <var name="train_objects" value="present" doc="present: train on the scans as they are (minus train_remove_class); removed: take object_class out first, so positives are where an object stood and no sample sees one (train on the surroundings); mixed: both in one training set"/>
+  <include file="train_objects_${train_objects}.xml"/>
   <node id="train" stage="svm.train">
     <param name="kernel" value="${kernel}"/>
     <param name="C" value="${C}"/>
