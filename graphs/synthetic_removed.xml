@@ -20,6 +20,7 @@
   <var name="train_places" value="${places}" doc="categories of the training rooms"/>
   <var name="max_train_samples" value="4000"/>
   <var name="fill_holes" value="false"/>
+  <var name="test_first" value="3000" doc="index of the first test room (another value: an independent test set, for confirming a result)"/>
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
   <node id="synth_train" stage="scene.synthesize">
@@ -35,7 +36,7 @@
     <param name="rooms" value="${test_rooms}"/>
     <param name="places" value="${places}"/>
     <param name="seed" value="1"/>
-    <param name="first" value="3000"/>
+    <param name="first" value="${test_first}"/>
     <param name="id_prefix" value="removed"/>
     <param name="styles" value="${test_styles}"/>
     <param name="kb" value="${data}/kb"/>
