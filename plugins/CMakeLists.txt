@@ -32,6 +32,18 @@ ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIB
 ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
 ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)
 ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_common)
+# Gradient-boosted trees (XGBoost's C API; Debian libxgboost-dev, scripts/setup.sh). Like the
+# SVM stages, kernel and classifier library only: never PCL's component libraries.
+find_path(XGBOOST_INCLUDE_DIR xgboost/c_api.h)
+find_library(XGBOOST_LIBRARY xgboost)
+if(NOT XGBOOST_INCLUDE_DIR OR NOT XGBOOST_LIBRARY)
+  message(FATAL_ERROR "XGBoost not found (header xgboost/c_api.h: ${XGBOOST_INCLUDE_DIR}; library libxgboost: ${XGBOOST_LIBRARY}); "
+                      "the gbt plugin needs it: apt-get install libxgboost-dev (scripts/setup.sh)")
+endif()
+add_library(ctx3d_xgboost INTERFACE)
+target_include_directories(ctx3d_xgboost INTERFACE ${XGBOOST_INCLUDE_DIR})
+target_link_libraries(ctx3d_xgboost INTERFACE ${XGBOOST_LIBRARY})
+ctx3d_add_plugin(gbt SOURCES gbt/gbt.cpp gbt/xgb.cpp LIBS ctx3d_xgboost)
 ctx3d_add_plugin(evaluate SOURCES evaluate/evaluate.cpp evaluate/competitors.cpp LIBS nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 ctx3d_add_plugin(place_kb SOURCES place_kb/place_kb.cpp)
 ctx3d_add_plugin(place_score SOURCES place_score/place_score.cpp LIBS nlohmann_json::nlohmann_json)

@@ -13,6 +13,7 @@ PACKAGES=(
   libembree-dev libcairo2-dev
   chromium xvfb pcl-tools xdotool
   python3
+  libxgboost-dev
 )
 
 missing=()

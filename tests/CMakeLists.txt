@@ -85,6 +85,15 @@ target_compile_definitions(learning_tests PRIVATE
 add_dependencies(learning_tests ctx3d ctx3d_test_testing ctx3d_test_evaluation)
 catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "learning")
 
+# Gradient-boosted trees against XGBoost's own C API (oracle); no PCL libraries either.
+add_executable(gbt_tests main.cpp test_gbt.cpp)
+target_link_libraries(gbt_tests PRIVATE ctx3d_kernel ctx3d_xgboost Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_compile_definitions(gbt_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(gbt_tests ctx3d ctx3d_test_testing)
+catch_discover_tests(gbt_tests TEST_SPEC "~[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "fast;gbt")
+catch_discover_tests(gbt_tests TEST_SPEC "[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "slow;gbt")
+
 # Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
 find_package(benchmark REQUIRED)
 add_executable(bench_normals bench/bench_normals.cpp)
@@ -99,6 +108,10 @@ add_executable(bench_predict bench/bench_predict.cpp)
 target_link_libraries(bench_predict PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_predict PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_predict ctx3d)
+add_executable(bench_gbt bench/bench_gbt.cpp)
+target_link_libraries(bench_gbt PRIVATE ctx3d_kernel ctx3d_xgboost nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_gbt PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
+add_dependencies(bench_gbt ctx3d)
 
 # ---- scripts/compare_results.py: scripts/results.sh's check against docs/results.json ----
 # On two tiny hand-made tables (identical: exit 0; one value changed: exit 1 naming it)

@@ -9,7 +9,8 @@
   <include file="preprocess.xml" prefix="test_">
     <var name="source" value="${test_source}"/>
   </include>
-  <node id="predict" stage="svm.predict">
+  <var name="classifier" value="svm" doc="classifier family of the model: svm (svm.predict) or gbt (gbt.predict)"/>
+  <node id="predict" stage="${classifier}.predict">
     <param name="object_class" value="${object_class}"/>
     <input port="model" from="${model_source}"/>
     <input port="samples" from="test_features.samples"/>

@@ -16,13 +16,10 @@
        objects in the training scans, taken out, or both: parts/train_objects_*.xml. -->
   <var name="train_objects" value="present" doc="present: train on the scans as they are (minus train_remove_class); removed: take object_class out first, so positives are where an object stood and no sample sees one (train on the surroundings); mixed: both in one training set"/>
   <include file="train_objects_${train_objects}.xml"/>
-  <node id="train" stage="svm.train">
-    <param name="kernel" value="${kernel}"/>
-    <param name="C" value="${C}"/>
-    <param name="gamma" value="${gamma}"/>
-    <param name="weight_positive" value="${weight_positive}"/>
-    <input port="samples" from="balance.samples"/>
-  </node>
+  <!-- The node `train` (input balance.samples, output model): parts/classifier_svm.xml
+       (svm.train, the default) or parts/classifier_gbt.xml (gbt.train). -->
+  <var name="classifier" value="svm" doc="classifier family: svm (svm.train, svm.predict) or gbt (gradient-boosted trees: gbt.train, gbt.predict)"/>
+  <include file="classifier_${classifier}.xml"/>
   <node id="save_model" stage="model.write">
     <input port="model" from="train.model"/>
   </node>

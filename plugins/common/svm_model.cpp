@@ -1,4 +1,5 @@
 #include "svm_model.hpp"
+#include "classifier.hpp"
 #include "svm_gemm.hpp"
 
 #include "ctx3d/kernel/util.hpp"
@@ -149,17 +150,7 @@ ModelData ModelData::deserialize(const std::string& payload) {
 }
 
 void ModelData::check_layout(const Samples& s, const std::string& where) const {
-  auto text = [](const std::vector<FeatureBlock>& bs, uint32_t d) {
-    std::string t;
-    for (auto& b : bs) t += (t.empty() ? "" : ", ") + b.name + "(" + std::to_string(b.width) + ")";
-    return t + " = " + std::to_string(d);
-  };
-  bool same = s.dim == dim && s.blocks.size() == blocks.size();
-  for (std::size_t k = 0; same && k < blocks.size(); ++k)
-    same = s.blocks[k].name == blocks[k].name && s.blocks[k].offset == blocks[k].offset && s.blocks[k].width == blocks[k].width;
-  if (!same)
-    throw Error(where + ": the model was trained on features [" + text(blocks, dim) + "] but the samples have [" +
-                text(s.blocks, s.dim) + "]");
+  classifier::check_layout(blocks, dim, s, where);
 }
 
 namespace {

@@ -9,16 +9,14 @@
 
 #include <libsvm/svm.h>
 
+#include "../common/classifier.hpp"
 #include "../common/parallel.hpp"
 #include "../common/svm_model.hpp"
-#include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
 
 namespace {
-
-constexpr double kDensityRatio = 3;
 
 class Predict : public Stage {
  public:
@@ -36,42 +34,6 @@ class Predict : public Stage {
         .with_version("2");  // 2: refuses samples made with another preprocessing than the model's
   }
 
-  // The model records the preprocessing of its training samples (svm.train: meta pre.*);
-  // samples made otherwise (another object size, spacing, normal radius, blocks, ...) are
-  // refused with one error naming every differing value. A model or samples without the
-  // record (older files) only warn. spacing_measured is compared as a ratio (a warning):
-  // 3x, since one sensor's scans already spread (synthetic rooms: 4 to 14 mm median
-  // nearest-neighbour distance; mOSD Kinect scans 1.4 mm).
-  static void check_preprocessing(Context& ctx, const Model& model, const Samples& s, const std::string& id) {
-    const auto pre = provenance::from_meta(model.meta);
-    if (pre.empty()) {
-      ctx.warn("the model records no preprocessing (a model from before ctx3d recorded it): cannot check that scene '" + id +
-               "' was preprocessed as its training scenes were (spacing, normal_radius, object_size)");
-      return;
-    }
-    if (s.provenance.empty()) {
-      ctx.warn("the samples of scene '" + id + "' record no preprocessing: cannot check them against the model's");
-      return;
-    }
-    std::string missing;
-    const std::string diff = provenance::mismatch(pre, s.provenance, &missing);
-    if (!diff.empty())
-      throw Error(diff +
-                  ". Preprocess the scenes as the training scenes were (the graph variables of the same names), or retrain");
-    if (!missing.empty())
-      ctx.warn("scene '" + id + "': recorded by only one of the model and the samples, so not compared: " + missing);
-    auto a = pre.find("spacing_measured");
-    auto b = s.provenance.find("spacing_measured");
-    if (a != pre.end() && b != s.provenance.end()) {
-      bool ok_a = false, ok_b = false;
-      double va = provenance::to_number(a->second, ok_a), vb = provenance::to_number(b->second, ok_b);
-      if (ok_a && ok_b && va > 0 && vb > 0 && std::max(va, vb) > kDensityRatio * std::min(va, vb))
-        ctx.warn("scene '" + id + "' has a point spacing of " + b->second + " m, the model's training scenes " + a->second +
-                 " m (median nearest-neighbour distances): features of scans this different in density are not "
-                 "comparable; resample both to one spacing (scene.resample, graph variable spacing)");
-    }
-  }
-
   void run(Context& ctx) override {
     auto model = ctx.input<Model>("model");
     auto s = ctx.input<Samples>("samples");
@@ -81,12 +43,10 @@ class Predict : public Stage {
     auto m = svm::ModelData::deserialize(model->payload);
     const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
     m.check_layout(*s, "scene '" + id + "'");
-    check_preprocessing(ctx, *model, *s, id);
+    classifier::check_preprocessing(ctx, *model, *s, id);
     if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
     const std::size_t n = s->rows(), dim = m.dim;
-    for (auto c : s->candidate)
-      if (c >= cand->points.size()) throw Error("scene '" + id + "': a sample names candidate " + std::to_string(c) + " of " +
-                                                std::to_string(cand->points.size()) + " (samples of another scene?)");
+    classifier::check_candidates(*s, *cand, id);
     std::vector<double> p(n);
     const std::size_t block = 1024;
     std::size_t blocks = (n + block - 1) / block;
@@ -140,28 +100,8 @@ class Predict : public Stage {
     if (lib) svm_free_and_destroy_model(&lib);
     if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     // Samples to candidates.
-    auto out = std::make_shared<Probabilities>();
-    out->scene_id = cand->scene_id.empty() ? id : cand->scene_id;
-    out->object_class = ctx.get<std::string>("object_class");
-    out->p.assign(cand->points.size(), 0.f);
-    out->label = cand->label;
-    std::vector<uint32_t> hits(cand->points.size(), 0);
-    bool mean = ctx.get<std::string>("aggregate") == "mean";
-    for (std::size_t r = 0; r < n; ++r) {
-      auto c = s->candidate[r];
-      float v = static_cast<float>(p[r]);
-      out->p[c] = mean ? out->p[c] + v : std::max(out->p[c], v);
-      ++hits[c];
-    }
-    std::size_t unseen = 0;
-    for (std::size_t c = 0; c < hits.size(); ++c) {
-      if (mean && hits[c]) out->p[c] /= static_cast<float>(hits[c]);
-      unseen += hits[c] == 0;
-    }
-    out->reached.resize(hits.size());
-    for (std::size_t c = 0; c < hits.size(); ++c) out->reached[c] = hits[c] > 0;
-    ctx.metric("samples", static_cast<double>(n));
-    ctx.metric("candidates_without_samples", static_cast<double>(unseen));
+    auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
+                                         ctx.get<std::string>("object_class"));
     ctx.output("probabilities", out);
   }
 };

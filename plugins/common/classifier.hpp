@@ -1,0 +1,113 @@
+// What every classifier's prediction stage does around its own model (svm.predict,
+// gbt.predict): the checks of the samples against the model (feature layout, the
+// preprocessing the training samples were made with, candidate indices) and the step from
+// per-sample probabilities to per-candidate ones ("from sample base to point base", thesis
+// 3.4.1). Header-only, standard library and the artifact types only: the classifier
+// plugins include it and must not link PCL's libraries.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../resample/provenance.hpp"
+#include "ctx3d/artifacts.hpp"
+#include "ctx3d/stage.hpp"
+
+namespace ctx3d::classifier {
+
+// The layout check at prediction: a clear message when the samples' feature blocks are not
+// the ones the model was trained on.
+inline void check_layout(const std::vector<FeatureBlock>& blocks, uint32_t dim, const Samples& s, const std::string& where) {
+  auto text = [](const std::vector<FeatureBlock>& bs, uint32_t d) {
+    std::string t;
+    for (auto& b : bs) t += (t.empty() ? "" : ", ") + b.name + "(" + std::to_string(b.width) + ")";
+    return t + " = " + std::to_string(d);
+  };
+  bool same = s.dim == dim && s.blocks.size() == blocks.size();
+  for (std::size_t k = 0; same && k < blocks.size(); ++k)
+    same = s.blocks[k].name == blocks[k].name && s.blocks[k].offset == blocks[k].offset && s.blocks[k].width == blocks[k].width;
+  if (!same)
+    throw Error(where + ": the model was trained on features [" + text(blocks, dim) + "] but the samples have [" +
+                text(s.blocks, s.dim) + "]");
+}
+
+// The model records the preprocessing of its training samples (meta pre.*, written by the
+// training stage); samples made otherwise (another object size, spacing, normal radius,
+// blocks, ...) are refused with one error naming every differing value. A model or samples
+// without the record (older files) only warn. spacing_measured is compared as a ratio (a
+// warning): 3x, since one sensor's scans already spread (synthetic rooms: 4 to 14 mm median
+// nearest-neighbour distance; mOSD Kinect scans 1.4 mm).
+inline void check_preprocessing(Context& ctx, const Model& model, const Samples& s, const std::string& id) {
+  constexpr double kDensityRatio = 3;
+  const auto pre = provenance::from_meta(model.meta);
+  if (pre.empty()) {
+    ctx.warn("the model records no preprocessing (a model from before ctx3d recorded it): cannot check that scene '" + id +
+             "' was preprocessed as its training scenes were (spacing, normal_radius, object_size)");
+    return;
+  }
+  if (s.provenance.empty()) {
+    ctx.warn("the samples of scene '" + id + "' record no preprocessing: cannot check them against the model's");
+    return;
+  }
+  std::string missing;
+  const std::string diff = provenance::mismatch(pre, s.provenance, &missing);
+  if (!diff.empty())
+    throw Error(diff + ". Preprocess the scenes as the training scenes were (the graph variables of the same names), or retrain");
+  if (!missing.empty())
+    ctx.warn("scene '" + id + "': recorded by only one of the model and the samples, so not compared: " + missing);
+  auto a = pre.find("spacing_measured");
+  auto b = s.provenance.find("spacing_measured");
+  if (a != pre.end() && b != s.provenance.end()) {
+    bool ok_a = false, ok_b = false;
+    double va = provenance::to_number(a->second, ok_a), vb = provenance::to_number(b->second, ok_b);
+    if (ok_a && ok_b && va > 0 && vb > 0 && std::max(va, vb) > kDensityRatio * std::min(va, vb))
+      ctx.warn("scene '" + id + "' has a point spacing of " + b->second + " m, the model's training scenes " + a->second +
+               " m (median nearest-neighbour distances): features of scans this different in density are not "
+               "comparable; resample both to one spacing (scene.resample, graph variable spacing)");
+  }
+}
+
+// Every sample must name one of the scene's candidates.
+inline void check_candidates(const Samples& s, const Candidates& cand, const std::string& id) {
+  for (auto c : s.candidate)
+    if (c >= cand.points.size())
+      throw Error("scene '" + id + "': a sample names candidate " + std::to_string(c) + " of " + std::to_string(cand.points.size()) +
+                  " (samples of another scene?)");
+}
+
+// Samples to candidates: per candidate the maximum (or, mean = true, the mean) of the
+// probabilities p (one per sample) of the samples that have it as OPoint; candidates no
+// sample reached get 0 and reached = 0. Reports the metrics samples and
+// candidates_without_samples.
+inline std::shared_ptr<Probabilities> to_candidates(Context& ctx, const Samples& s, const Candidates& cand,
+                                                    const std::vector<double>& p, const std::string& id, bool mean,
+                                                    const std::string& object_class) {
+  const std::size_t n = s.rows();
+  auto out = std::make_shared<Probabilities>();
+  out->scene_id = cand.scene_id.empty() ? id : cand.scene_id;
+  out->object_class = object_class;
+  out->p.assign(cand.points.size(), 0.f);
+  out->label = cand.label;
+  std::vector<uint32_t> hits(cand.points.size(), 0);
+  for (std::size_t r = 0; r < n; ++r) {
+    auto c = s.candidate[r];
+    float v = static_cast<float>(p[r]);
+    out->p[c] = mean ? out->p[c] + v : std::max(out->p[c], v);
+    ++hits[c];
+  }
+  std::size_t unseen = 0;
+  for (std::size_t c = 0; c < hits.size(); ++c) {
+    if (mean && hits[c]) out->p[c] /= static_cast<float>(hits[c]);
+    unseen += hits[c] == 0;
+  }
+  out->reached.resize(hits.size());
+  for (std::size_t c = 0; c < hits.size(); ++c) out->reached[c] = hits[c] > 0;
+  ctx.metric("samples", static_cast<double>(n));
+  ctx.metric("candidates_without_samples", static_cast<double>(unseen));
+  return out;
+}
+
+}  // namespace ctx3d::classifier
