@@ -283,3 +283,59 @@ TEST_CASE("learning: bad inputs are clear errors", "[learning][bad-input]") {
   auto payload = ok.get<Model>("train", "model")->payload;
   CHECK_THROWS_WITH(svm::ModelData::deserialize(payload.substr(0, payload.size() / 2)), Catch::Contains("truncated"));
 }
+
+TEST_CASE("prior=corrected moves Platt's probabilities to the scans' prior recorded at balancing, same ranking", "[learning][fast]") {
+  // 500 samples -> balance (k = 2, negatives kept at extraction with probability 0.25) ->
+  // svm.train -> svm.predict with each prior.
+  const std::string g = R"(<graph seed="5">
+  <node id="data" stage="test.samples"><param name="n" value="500"/></node>
+  <node id="test" stage="test.samples"><param name="n" value="300"/></node>
+  <node id="balance" stage="samples.balance"><param name="extraction_negative_share" value="0.25"/>
+    <input port="samples" from="data.samples"/></node>
+  <node id="train" stage="svm.train"><param name="gamma" value="0.2"/><input port="samples" from="balance.samples"/></node>
+  <node id="as_trained" stage="svm.predict"><input port="model" from="train.model"/>
+    <input port="samples" from="test.samples"/><input port="candidates" from="test.candidates"/></node>
+  <node id="corrected" stage="svm.predict"><param name="prior" value="corrected"/><input port="model" from="train.model"/>
+    <input port="samples" from="test.samples"/><input port="candidates" from="test.candidates"/></node>
+  <node id="unbalanced" stage="svm.train"><param name="gamma" value="0.2"/><input port="samples" from="data.samples"/></node>
+</graph>)";
+  TempDir t;
+  auto r = run_graph_with(full_registry(), t, g, "prior.xml");
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  auto data = r.get<Samples>("data", "samples");
+  auto bal = r.get<Samples>("balance", "samples");
+  double P = 0, N = 0, bp = 0;
+  for (auto y : data->y) (y > 0 ? P : N) += 1;
+  for (auto y : bal->y) bp += y > 0;
+  const double prior_samples = P / (P + N / 0.25), prior_set = bp / static_cast<double>(bal->rows());
+  auto model = r.get<Model>("train", "model");
+  CHECK(std::stod(model->meta.at("pre.prior.samples")) == Approx(prior_samples).epsilon(1e-5));
+  CHECK(std::stod(model->meta.at("pre.prior.training_set")) == Approx(prior_set).epsilon(1e-5));
+  REQUIRE(prior_samples < prior_set);
+  auto a = r.get<Probabilities>("as_trained", "probabilities"), b = r.get<Probabilities>("corrected", "probabilities");
+  REQUIRE(a->p.size() == b->p.size());
+  const double ra = std::stod(model->meta.at("pre.prior.samples")), rb = std::stod(model->meta.at("pre.prior.training_set"));
+  const double odds = (ra / (1 - ra)) / (rb / (1 - rb));
+  double worst = 0, sum_a = 0, sum_b = 0;
+  std::size_t order_breaks = 0;
+  for (std::size_t k = 0; k < a->p.size(); ++k) {
+    double want = odds * a->p[k] / (odds * a->p[k] + 1 - a->p[k]);
+    worst = std::max(worst, std::fabs(want - b->p[k]));
+    sum_a += a->p[k];
+    sum_b += b->p[k];
+    for (std::size_t j = 0; j < k; ++j) order_breaks += (a->p[j] < a->p[k]) != (b->p[j] < b->p[k]) && a->p[j] != a->p[k];
+  }
+  CHECK(worst < 1e-6);  // float rounding of the stored probabilities
+  CHECK(order_breaks == 0);
+  CHECK(sum_b < sum_a);
+  // A model trained on unbalanced samples records no priors: corrected is refused, naming why.
+  {
+    std::string g2 = g;
+    g2.replace(g2.find("<input port=\"model\" from=\"train.model\"/>\n    <input port=\"samples\" from=\"test.samples\"/><input port=\"candidates\" from=\"test.candidates\"/></node>\n  <node id=\"unbalanced\""),
+               std::string("<input port=\"model\" from=\"train.model\"/>").size(), "<input port=\"model\" from=\"unbalanced.model\"/>");
+    auto bad = run_graph_with(full_registry(), t, g2, "prior_bad.xml");
+    CHECK_FALSE(bad.res.ok);
+    CHECK(bad.res.error.find("prior=corrected needs the class priors") != std::string::npos);
+  }
+}

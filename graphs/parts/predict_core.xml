@@ -5,6 +5,7 @@
 <graph name="predict_core">
   <var name="test_source" value="" doc="scenes to predict on: an output of the including graph"/>
   <var name="model_source" value="" doc="the model: an output of the including graph (train.model, load_model.model)"/>
+  <var name="prior" value="training" doc="probabilities at the balanced training set's prior (training) or at the training scans' own prior (corrected: same ranking, calibrated for rare positives)"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files (two test sets of the same scenes must not collide)"/>
   <include file="preprocess.xml" prefix="test_">
     <var name="source" value="${test_source}"/>
@@ -12,6 +13,7 @@
   <var name="classifier" value="svm" doc="classifier family of the model: svm (svm.predict) or gbt (gbt.predict)"/>
   <node id="predict" stage="${classifier}.predict">
     <param name="object_class" value="${object_class}"/>
+    <param name="prior" value="${prior}"/>
     <input port="model" from="${model_source}"/>
     <input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/>

@@ -10,6 +10,7 @@
   </include>
   <node id="balance" stage="samples.balance">
     <param name="max_samples" value="${max_train_samples}"/>
+    <param name="extraction_negative_share" value="${train_negative_share}"/>
     <input port="samples" from="train_features.samples"/>
   </node>
 </graph>

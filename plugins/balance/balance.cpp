@@ -25,7 +25,10 @@ class Balance : public Stage {
         .param(Param::Float("k", 2).range(0, 1e6).describe("negatives per positive (mode=ratio)"))
         .param(Param::Float("positive_share", 0.1).range(0.0001, 1).describe("share of positives in the set (mode=share)"))
         .param(Param::Int("max_samples", 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"))
-        .with_version("2");  // 2: the preprocessing record is kept
+        .param(Param::Float("extraction_negative_share", 1).range(1e-9, 1)
+                   .describe("the negative_share the feature stage kept negatives with, so the class prior before "
+                             "extraction and balancing can be recorded (prior.samples) for prior-corrected prediction"))
+        .with_version("3");  // 3: records the priors (provenance prior.samples, prior.training_set)
   }
 
   void run(Context& ctx) override {
@@ -57,6 +60,12 @@ class Balance : public Stage {
       double share = ctx.get<double>("positive_share");
       want_neg = static_cast<std::size_t>(std::llround(static_cast<double>(pos.size()) * (1 - share) / share));
     }
+    // The positive share of samples as the scenes hold them (negatives were kept with
+    // probability extraction_negative_share), and below that of the balanced set: a
+    // prediction stage with prior=corrected moves Platt's probabilities from the second
+    // to the first.
+    const double all_neg = static_cast<double>(neg.size()) / ctx.get<double>("extraction_negative_share");
+    const double prior_samples = static_cast<double>(pos.size()) / (static_cast<double>(pos.size()) + all_neg);
     std::mt19937_64 rng(ctx.seed());
     std::size_t cap = static_cast<std::size_t>(ctx.get<int>("max_samples"));
     if (cap && pos.size() + std::min(want_neg, neg.size()) > cap) {
@@ -97,6 +106,9 @@ class Balance : public Stage {
       out->qpoint.push_back(s.qpoint[r]);
       out->candidate.push_back(s.candidate[r]);
     }
+    out->provenance["prior.samples"] = provenance::num(prior_samples);
+    out->provenance["prior.training_set"] = provenance::num(static_cast<double>(pos.size()) / static_cast<double>(all.size()));
+    ctx.metric("prior_samples", prior_samples);
     ctx.metric("positives", static_cast<double>(pos.size()));
     ctx.metric("negatives", static_cast<double>(neg.size()));
     ctx.metric("samples", static_cast<double>(all.size()));

@@ -78,6 +78,33 @@ inline void check_candidates(const Samples& s, const Candidates& cand, const std
                   " (samples of another scene?)");
 }
 
+// Platt's probabilities are calibrated to the training set's class balance (samples.balance:
+// 1 positive in 3), while in a scan positives are a fraction of a percent of the samples,
+// so most probabilities saturate. prior=corrected moves each sample's probability to the
+// scans' prior recorded at balancing (Bayes with the odds ratio r = odds(prior.samples) /
+// odds(prior.training_set): p' = r p / (r p + 1 - p)). The ranking is unchanged (the map is
+// monotone and the same for every sample, so it commutes with the maximum over samples).
+inline ParamSpec prior_param() {
+  return Param::Enum("prior", "training", {"training", "corrected"})
+      .describe("training: probabilities at the balanced training set's prior; corrected: at the training scans' own "
+                "prior (same ranking, calibrated for rare positives)");
+}
+inline void correct_prior(Context& ctx, const Model& model, std::vector<double>& p) {
+  if (ctx.get<std::string>("prior") != "corrected") return;
+  auto a = model.meta.find("pre.prior.samples"), b = model.meta.find("pre.prior.training_set");
+  if (a == model.meta.end() || b == model.meta.end())
+    throw Error("prior=corrected needs the class priors the training set was balanced from (meta pre.prior.samples, "
+                "pre.prior.training_set); this model does not record them (trained before samples.balance recorded "
+                "them): retrain it, or use prior=training");
+  bool ok_a = false, ok_b = false;
+  const double pa = provenance::to_number(a->second, ok_a), pb = provenance::to_number(b->second, ok_b);
+  if (!ok_a || !ok_b || !(pa > 0 && pa < 1) || !(pb > 0 && pb < 1))
+    throw Error("the model's recorded priors are not probabilities: " + a->second + ", " + b->second);
+  const double r = (pa / (1 - pa)) / (pb / (1 - pb));
+  for (double& v : p) v = r * v / (r * v + 1 - v);
+  ctx.metric("prior_odds_ratio", r);
+}
+
 // Samples to candidates: per candidate the maximum (or, mean = true, the mean) of the
 // probabilities p (one per sample) of the samples that have it as OPoint; candidates no
 // sample reached get 0 and reached = 0. Reports the metrics samples and

@@ -179,7 +179,8 @@ class Predict : public Stage {
         .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
         .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
         .param(Param::String("object_class", "").describe("name recorded with the probabilities"))
-        .param(Param::Int("threads", 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"));
+        .param(Param::Int("threads", 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
+        .param(classifier::prior_param());
   }
 
   static std::string wrong_format(const std::string& format) {
@@ -223,7 +224,8 @@ class Predict : public Stage {
       b.predict_dense(s->row(r0), nb, dim, pf.data() + r0);
       ctx.progress(static_cast<double>(r0 + nb), static_cast<double>(n));
     }
-    const std::vector<double> p(pf.begin(), pf.end());
+    std::vector<double> p(pf.begin(), pf.end());
+    classifier::correct_prior(ctx, *model, p);
     auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
                                          ctx.get<std::string>("object_class"));
     ctx.output("probabilities", out);

@@ -50,7 +50,10 @@ inline std::string blocks_text(const std::vector<FeatureBlock>& blocks) {
 }
 
 // The keys that may differ between otherwise comparable samples.
-inline bool informational(const std::string& key) { return key == "spacing_measured" || key == "feature_stage"; }
+// prior.*: the training set's class balance (samples.balance), not a preprocessing setting.
+inline bool informational(const std::string& key) {
+  return key == "spacing_measured" || key == "feature_stage" || key.rfind("prior.", 0) == 0;
+}
 
 // The scene- and normals-level entries every feature stage records.
 inline void add_preprocessing(Map& p, const Scene& scene, const Normals& normals) {

@@ -31,7 +31,8 @@ class Predict : public Stage {
         .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
                    .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
         .param(Param::String("object_class", "").describe("name recorded with the probabilities"))
-        .with_version("2");  // 2: refuses samples made with another preprocessing than the model's
+        .param(classifier::prior_param())
+        .with_version("3");  // 2: refuses samples made with another preprocessing than the model's; 3: prior
   }
 
   void run(Context& ctx) override {
@@ -100,6 +101,7 @@ class Predict : public Stage {
     if (lib) svm_free_and_destroy_model(&lib);
     if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     // Samples to candidates.
+    classifier::correct_prior(ctx, *model, p);
     auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
                                          ctx.get<std::string>("object_class"));
     ctx.output("probabilities", out);
