@@ -208,6 +208,16 @@ TEST_CASE("gbt.predict refuses another family's model and samples made otherwise
   CHECK(svm.res.error.find("node 'predict' (stage gbt.predict)") != std::string::npos);
   CHECK(svm.res.error.find("model format 'ctx3d-svm/1' is not 'ctx3d-gbt/1'") != std::string::npos);
   CHECK(svm.res.error.find("svm.predict") != std::string::npos);
+  // And the other way round: svm.predict names gbt.predict.
+  auto gbt = run_graph_with(full_registry(), t, R"(<graph>
+  <node id="data" stage="test.samples"/>
+  <node id="train" stage="gbt.train"><param name="rounds" value="5"/><input port="samples" from="data.samples"/></node>
+  <node id="predict" stage="svm.predict"><input port="model" from="train.model"/>
+    <input port="samples" from="data.samples"/><input port="candidates" from="data.candidates"/></node>
+</graph>)", "gbt_to_svm.xml");
+  INFO(gbt.res.error);
+  CHECK(gbt.res.error.find("model format 'ctx3d-gbt/1' is not 'ctx3d-svm/1'") != std::string::npos);
+  CHECK(gbt.res.error.find("predict it with gbt.predict") != std::string::npos);
   // Another feature layout.
   auto layout = run_graph_with(full_registry(), t, gbt_graph("", "", ""), "ok.xml");
   REQUIRE(layout.res.ok);

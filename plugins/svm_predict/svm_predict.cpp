@@ -40,7 +40,9 @@ class Predict : public Stage {
     auto s = ctx.input<Samples>("samples");
     auto cand = ctx.input<Candidates>("candidates");
     if (model->format != svm::kFormat)
-      throw Error("model format '" + model->format + "' is not '" + svm::kFormat + "' (not made by svm.train?)");
+      throw Error("model format '" + model->format + "' is not '" + svm::kFormat + "'" +
+                  (model->format.rfind("ctx3d-gbt", 0) == 0 ? std::string(": a gbt.train model, predict it with gbt.predict (classifier=gbt)")
+                                                            : std::string(" (not made by svm.train?)")));
     auto m = svm::ModelData::deserialize(model->payload);
     const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
     m.check_layout(*s, "scene '" + id + "'");
