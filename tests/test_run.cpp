@@ -1,5 +1,7 @@
 // Running graphs: mapping, concurrency, failures, caching, determinism, the run folder.
 #include <chrono>
+#include <fstream>
+#include <thread>
 
 #include <catch2/catch.hpp>
 
@@ -123,6 +125,57 @@ TEST_CASE("two independent slow branches run concurrently with --jobs 2", "[run]
   // Not a terminal: progress comes as plain lines.
   CHECK(two.log.find("ctx3d: left: ") != std::string::npos);
   CHECK(two.log.find("%") != std::string::npos);
+}
+
+TEST_CASE("the manifest records each node's CPU time: two busy threads use more than one core", "[run][timing]") {
+  TempDir t;
+  // spin burns 0.6 s of CPU on each of its 2 threads (by their CPU clocks, so the CPU is the
+  // same on a busy machine; only the wall time grows); slow sleeps (almost no CPU).
+  auto f = t.file("cpu.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="spin" stage="test.spin"><param name="ms" value="600"/><input port="x" from="k.out"/></node>
+  <node id="slow" stage="test.slow"><param name="ms" value="400"/><input port="x" from="spin.y"/></node>
+</graph>)");
+  auto load = [] {
+    double l = 0;
+    std::ifstream("/proc/loadavg") >> l;
+    return l;
+  };
+  // cpu_s > 1.3 wall_s needs two free cores: on a shared machine a run may not get them, so
+  // up to three tries; if none did and the machine was busy, that one check is skipped.
+  bool parallel = false;
+  double last_ratio = 0, load_before = 0;
+  for (int attempt = 0; attempt < 3 && !parallel; ++attempt) {
+    load_before = load();
+    auto r = run(f, t, 2, false, {}, "out" + std::to_string(attempt));
+    INFO(r.log);
+    REQUIRE(r.res.ok);
+    auto& m = r.manifest;
+    for (auto& n : m["nodes"]) {
+      INFO(n["id"]);
+      REQUIRE(n.contains("cpu_s"));
+      REQUIRE(n.contains("cores_used"));
+      CHECK(n["cpu_s"].get<double>() >= 0);
+      CHECK(n["cores_used"].get<double>() >= 0);
+    }
+    auto spin = node_of(m, "spin"), slow = node_of(m, "slow");
+    REQUIRE(spin["metrics"]["_"]["threads"].get<double>() == 2);
+    double cpu = spin["cpu_s"], wall = spin["wall_s"];
+    INFO("spin: cpu " << cpu << " s, wall " << wall << " s; slow: cpu " << slow["cpu_s"].get<double>() << " s, wall "
+                      << slow["wall_s"].get<double>() << " s");
+    CHECK(cpu >= 2 * 0.6 * 0.95);  // both threads' CPU: the helper's too, not only the pool thread's
+    CHECK(cpu <= 2 * 0.6 + 0.3);   // and not the sleeping node's or the kernel's
+    CHECK(spin["cores_used"].get<double>() == Approx(cpu / wall));
+    CHECK(slow["cpu_s"].get<double>() < 0.5 * slow["wall_s"].get<double>());  // sleeping is not CPU
+    CHECK(m["cpu_s"].get<double>() >= cpu);
+    last_ratio = cpu / wall;
+    parallel = cpu > 1.3 * wall;
+  }
+  unsigned cores = std::thread::hardware_concurrency();
+  bool busy = cores < 2 || load_before > cores - 0.5;
+  INFO("spin's cpu_s / wall_s: " << last_ratio << "; load average before the run " << load_before << " on " << cores << " cores");
+  if (!parallel && busy) WARN("the machine is busy: cpu_s > 1.3 wall_s not checked (" << last_ratio << ")");
+  else CHECK(parallel);
 }
 
 TEST_CASE("mapped items share the cores, the last items of a node get the cores the others freed", "[run]") {

@@ -1,17 +1,21 @@
 // Scene stages on the real scans in ../shared/data, each compared with direct PCL calls,
 // and the bad inputs each must refuse with a clear message.
 #include <cmath>
+#include <cstring>
+#include <random>
 
 #include <catch2/catch.hpp>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 
@@ -361,4 +365,160 @@ TEST_CASE("writers: heat maps and clouds open in PCL as PCD and PLY", "[stages][
   REQUIRE(pcl::io::loadPLYFile(t / "out/clouds/test1.ply", cloud) == 0);
   CHECK(cloud.size() == s->cloud->size());
   CHECK(cloud[0].x == s->cloud->at(0).x);
+}
+
+namespace {
+// scene.candidates as it was before it ran in parallel: one KdTreeFLANN over the scene, a
+// nearest-neighbour search per lattice cell, another over the object points per candidate.
+// The stage must decide every cell and label exactly as this does.
+Candidates kdtree_candidates(const Scene& scene, double step, double clearance, double max_surf, const std::string& cls, double r) {
+  const auto& cloud = *scene.cloud;
+  float lo[3] = {cloud[0].x, cloud[0].y, cloud[0].z}, hi[3] = {lo[0], lo[1], lo[2]};
+  for (const Cloud* c : {scene.cloud.get(), scene.removed.get()})
+    for (auto& p : *c) {
+      const float v[3] = {p.x, p.y, p.z};
+      for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], v[k]); hi[k] = std::max(hi[k], v[k]); }
+    }
+  long long first[3], count[3];
+  for (int k = 0; k < 3; ++k) {
+    first[k] = static_cast<long long>(std::ceil(lo[k] / step));
+    count[k] = std::max(0ll, static_cast<long long>(std::floor(hi[k] / step)) - first[k] + 1);
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  for (auto& p : cloud) xyz->push_back({p.x, p.y, p.z});
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(xyz);
+  Candidates out;
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  for (long long i = 0; i < count[0]; ++i)
+    for (long long j = 0; j < count[1]; ++j)
+      for (long long k = 0; k < count[2]; ++k) {
+        pcl::PointXYZ q(static_cast<float>((first[0] + i) * step), static_cast<float>((first[1] + j) * step),
+                        static_cast<float>((first[2] + k) * step));
+        if (tree.nearestKSearch(q, 1, idx, d2) < 1) continue;
+        double d = std::sqrt(d2[0]);
+        if (d < clearance) continue;
+        if (max_surf > 0 && d > max_surf) continue;
+        out.points.push_back({q.x, q.y, q.z});
+      }
+  if (cls.empty()) return out;
+  auto ids = scene.labels_of(cls);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr obj(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const Cloud* src : {scene.cloud.get(), scene.removed.get()})
+    for (auto& p : *src)
+      if (std::find(ids.begin(), ids.end(), p.label) != ids.end()) obj->push_back({p.x, p.y, p.z});
+  out.label.assign(out.points.size(), -1);
+  if (obj->empty()) return out;
+  pcl::KdTreeFLANN<pcl::PointXYZ> otree;
+  otree.setInputCloud(obj);
+  for (std::size_t k = 0; k < out.points.size(); ++k) {
+    pcl::PointXYZ q(out.points[k][0], out.points[k][1], out.points[k][2]);
+    if (otree.nearestKSearch(q, 1, idx, d2) > 0 && d2[0] <= r * r) out.label[k] = 1;
+  }
+  return out;
+}
+
+struct CandidatesRun {
+  std::shared_ptr<const Candidates> c;
+  std::map<std::string, double> metrics;
+  std::vector<std::string> warnings;
+};
+
+CandidatesRun run_candidates(std::shared_ptr<const Scene> s, int threads, const std::map<std::string, std::string>& params) {
+  auto* info = stage_registry().find("scene.candidates");
+  REQUIRE(info);
+  FakeContext ctx(*info);
+  ctx.threads_ = threads;
+  for (auto& kv : params) ctx.set(kv.first, kv.second);
+  ctx.in["scene"] = s;
+  ctx.run();
+  return {data_cast<Candidates>(ctx.out.at("candidates")), ctx.metrics, ctx.warnings};
+}
+
+// Every field, bit for bit (floats compared as bytes: -0 and 0 differ, as NaNs would).
+void check_same(const Candidates& a, const Candidates& b) {
+  CHECK(a.scene_id == b.scene_id);
+  CHECK(std::memcmp(&a.step, &b.step, sizeof a.step) == 0);
+  REQUIRE(a.points.size() == b.points.size());
+  CHECK(std::memcmp(a.points.data(), b.points.data(), a.points.size() * sizeof a.points[0]) == 0);
+  CHECK(a.label == b.label);
+  std::ostringstream sa, sb;  // and what the cache would store
+  a.save(sa);
+  b.save(sb);
+  CHECK(sa.str() == sb.str());
+}
+
+// Walls, floor and a table of a 4 x 3 x 2.5 m room, a box-shaped object of class "bin" on
+// the table and a second one scene.remove_objects took out (in `removed`), plus noise.
+std::shared_ptr<Scene> synthetic_room(unsigned seed) {
+  auto s = std::make_shared<Scene>();
+  s->id = "room" + std::to_string(seed);
+  s->world_frame = true;
+  s->classes = {{1, "floor"}, {2, "wall"}, {3, "table"}, {7, "bin"}};
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0, 1);
+  std::normal_distribution<float> noise(0, 0.004f);
+  auto add = [&](Cloud& c, uint32_t label, float x, float y, float z) {
+    pcl::PointXYZRGBL p;
+    p.x = x + noise(rng), p.y = y + noise(rng), p.z = z + noise(rng);
+    p.label = label;
+    c.push_back(p);
+  };
+  for (int k = 0; k < 60000; ++k) add(*s->cloud, 1, -0.3f + 4 * u(rng), 0.2f + 3 * u(rng), 0);
+  for (int k = 0; k < 30000; ++k) add(*s->cloud, 2, -0.3f, 0.2f + 3 * u(rng), 2.5f * u(rng));
+  for (int k = 0; k < 30000; ++k) add(*s->cloud, 2, -0.3f + 4 * u(rng), 3.2f, 2.5f * u(rng));
+  for (int k = 0; k < 8000; ++k) add(*s->cloud, 3, 1.0f + 1.2f * u(rng), 1.0f + 0.8f * u(rng), 0.74f);
+  for (int k = 0; k < 3000; ++k) add(*s->cloud, 7, 1.3f + 0.25f * u(rng), 1.2f + 0.25f * u(rng), 0.74f + 0.3f * u(rng));
+  for (int k = 0; k < 3000; ++k) add(*s->removed, 7, 3.0f + 0.3f * u(rng), 2.6f + 0.3f * u(rng), 0.35f * u(rng));
+  return s;
+}
+}  // namespace
+
+TEST_CASE("candidates: the same output for 1 2 and 3 threads and the kd-tree search decisions", "[stages][data]") {
+  TempDir t;
+  auto g = run_graph(t, R"(<graph>
+  <node id="read" stage="scene.read"><param name="path" value=")" + shared_data("mosd/learn5.pcd") + R"("/><param name="labels" value="mosd"/></node>
+  <node id="world" stage="scene.transform"><param name="reference" value="support"/><input port="scene" from="read.scenes"/></node>
+</graph>)");
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  struct Case {
+    std::string name;
+    std::shared_ptr<const Scene> scene;
+    std::map<std::string, std::string> params;
+    double step, clearance, max_surf, r;
+    std::string cls;
+  };
+  std::vector<Case> cases = {
+      {"real scan, 0.1 m objects", g.get<Scene>("world", "scene"), {{"object_size", "0.1"}, {"object_class", "object"}}, 0.05, 0.025, 0, 0.05, "object"},
+      {"real scan, fine lattice near surfaces", g.get<Scene>("world", "scene"),
+       {{"object_size", "0.05"}, {"object_class", "object"}, {"max_surface_distance", "0.06"}}, 0.025, 0.0125, 0.06, 0.025, "object"},
+      {"synthetic room with a removed object", synthetic_room(3), {{"object_class", "bin"}}, 0.15, 0.075, 0, 0.15, "bin"},
+      {"synthetic room, own clearance, surface distance and radius", synthetic_room(4),
+       {{"object_class", "bin"}, {"step", "0.1"}, {"clearance", "0.12"}, {"max_surface_distance", "0.4"}, {"positive_radius", "0.3"}},
+       0.1, 0.12, 0.4, 0.3, "bin"},
+      {"unlabelled", synthetic_room(5), {}, 0.15, 0.075, 0, 0.15, ""},
+  };
+  for (auto& c : cases) {
+    SECTION(c.name) {
+      REQUIRE(c.scene);
+      auto one = run_candidates(c.scene, 1, c.params);
+      REQUIRE(one.c->points.size() > 100);
+      CHECK(one.c->label.size() == (c.cls.empty() ? 0 : one.c->points.size()));
+      if (!c.cls.empty()) CHECK(one.metrics.at("positives") > 0);
+      for (int threads : {2, 3}) {
+        INFO(threads << " threads");
+        auto many = run_candidates(c.scene, threads, c.params);
+        check_same(*one.c, *many.c);
+        CHECK(one.metrics == many.metrics);
+        CHECK(one.warnings == many.warnings);
+      }
+      // The same cells and labels as the kd-tree search the stage used before.
+      auto ref = kdtree_candidates(*c.scene, c.step, c.clearance, c.max_surf, c.cls, c.r);
+      ref.scene_id = c.scene->id;
+      ref.step = static_cast<float>(c.step);
+      check_same(*one.c, ref);
+    }
+  }
 }

@@ -90,25 +90,47 @@ std::string csv_table(const std::string& path, std::size_t max_rows) {
   return html;
 }
 
-// Horizontal bars of each node's run time, as inline SVG.
-std::string timing_svg(const json& nodes) {
+// Horizontal bars of each node's time, as inline SVG. With CPU times in the manifest
+// (cpu_s, cores_used) a bar is the node's wall time and its dark part the share of the run's
+// cores it kept busy (cores_used / jobs), so a stage that leaves cores idle shows a pale
+// tail; without them (older manifests) a bar is the time inside Stage::run.
+std::string timing_svg(const json& nodes, int jobs) {
+  bool cpu = !nodes.empty();
+  for (auto& n : nodes) cpu = cpu && n.contains("cpu_s");
+  const char* key = cpu ? "wall_s" : "run_s";
+  jobs = std::max(1, jobs);
   double mx = 1e-9;
-  for (auto& n : nodes) mx = std::max(mx, n.value("run_s", 0.0));
-  int row = 18, w = 760, label = 220;
+  for (auto& n : nodes) mx = std::max(mx, n.value(key, 0.0));
+  int row = 18, w = 860, label = 220, text = 190;
   std::ostringstream o;
   o << "<svg class=\"timing\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << row * nodes.size() + 24
-    << "\" role=\"img\" aria-label=\"run time per node\">";
+    << "\" role=\"img\" aria-label=\"" << (cpu ? "wall time and cores used per node" : "run time per node") << "\">";
   int y = 4;
   for (auto& n : nodes) {
-    double t = n.value("run_s", 0.0);
-    double bw = (w - label - 90) * t / mx;
+    double t = n.value(key, 0.0);
+    double bw = (w - label - text) * t / mx;
     std::string status = n.value("status", "");
     o << "<text x=\"" << label - 6 << "\" y=\"" << y + 12 << "\" text-anchor=\"end\" font-size=\"12\">"
       << esc(n.value("id", "")) << "</text>";
-    o << "<rect x=\"" << label << "\" y=\"" << y + 2 << "\" width=\"" << std::max(1.0, bw) << "\" height=\"" << row - 5
-      << "\" fill=\"" << (status == "reused" ? "#9bb" : "#37a") << "\"/>";
-    o << "<text x=\"" << label + bw + 4 << "\" y=\"" << y + 12 << "\" font-size=\"11\">" << num(t) << " s"
-      << (status == "reused" ? " (cached)" : "") << "</text>";
+    std::string fill = status == "reused" ? "#9bb" : "#37a";
+    std::string note = status == "reused" ? " (cached)" : "";
+    // (Below 50 ms the sampled helper CPU makes the ratio meaningless: no fill, no ratio.)
+    if (cpu && status != "reused" && n.value("wall_s", 0.0) >= 0.05) {
+      double cores = n.value("cores_used", 0.0), busy = std::min(1.0, std::max(0.0, cores / jobs));
+      o << "<rect x=\"" << label << "\" y=\"" << y + 2 << "\" width=\"" << std::max(1.0, bw) << "\" height=\"" << row - 5
+        << "\" fill=\"#cde\"><title>idle cores</title></rect>";
+      o << "<rect x=\"" << label << "\" y=\"" << y + 2 << "\" width=\"" << std::max(1.0, bw * busy) << "\" height=\""
+        << row - 5 << "\" fill=\"" << fill << "\"><title>" << num(n.value("cpu_s", 0.0)) << " s CPU</title></rect>";
+      std::ostringstream c;
+      c.precision(2);
+      c << std::fixed << cores;
+      note = ", " + c.str() + " of " + std::to_string(jobs) + " cores";
+    } else {
+      o << "<rect x=\"" << label << "\" y=\"" << y + 2 << "\" width=\"" << std::max(1.0, bw) << "\" height=\"" << row - 5
+        << "\" fill=\"" << fill << "\"/>";
+    }
+    o << "<text x=\"" << label + bw + 4 << "\" y=\"" << y + 12 << "\" font-size=\"11\">" << num(t) << " s" << note
+      << "</text>";
     y += row;
   }
   o << "</svg>";
@@ -291,13 +313,21 @@ std::string write_report(const std::string& run_dir, const std::string& out_file
   }
 
   // Timings and parameters.
-  h << "<h2>Stages</h2>" << timing_svg(nodes);
+  int jobs = m.contains("jobs") && m["jobs"].is_number() ? m["jobs"].get<int>() : 1;
+  h << "<h2>Stages</h2>";
+  if (m.contains("cpu_s"))
+    h << "<p class=\"note\">Bars: wall time per node; the dark part is the share of the " << jobs
+      << " cores it kept busy (CPU time / wall time / jobs), the pale part idle cores. The run used " << num(m.value("cpu_s", 0.0))
+      << " s of CPU in " << num(m.value("wall_s", 0.0)) << " s (" << num(m.value("cores_used", 0.0)) << " cores).</p>";
+  h << timing_svg(nodes, jobs);
   h << "<table class=\"sortable\"><thead><tr><th>node</th><th>stage</th><th>status</th><th>items</th><th>run s</th>"
-       "<th>wall s</th><th>peak RSS MiB</th><th>warnings</th></tr></thead><tbody>";
+       "<th>wall s</th><th>CPU s</th><th>cores used</th><th>peak RSS MiB</th><th>warnings</th></tr></thead><tbody>";
   for (auto& n : nodes) {
     h << "<tr><td>" << esc(n.value("id", "")) << "</td><td>" << esc(n.value("stage", "")) << "</td><td>"
       << esc(n.value("status", "")) << "</td><td>" << json_cell(n.value("items", json(0))) << "</td><td>"
       << num(n.value("run_s", 0.0)) << "</td><td>" << num(n.value("wall_s", 0.0)) << "</td><td>"
+      << (n.contains("cpu_s") ? num(n.value("cpu_s", 0.0)) : "–") << "</td><td>"
+      << (n.contains("cores_used") ? num(n.value("cores_used", 0.0)) : "–") << "</td><td>"
       << num(n.value("peak_rss_mb", 0.0)) << "</td><td>" << (n.contains("warnings") ? n["warnings"].size() : 0) << "</td></tr>";
   }
   h << "</tbody></table>";

@@ -9,7 +9,9 @@
 // with the node, the stage and the scene.
 #include "ctx3d/kernel/run.hpp"
 
+#include <pthread.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +26,7 @@
 #include <functional>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -216,6 +219,146 @@ class Pool {
   bool stop_ = false;
 };
 
+// ---- CPU time per node ---------------------------------------------------------------------
+// A node's cpu_s is the CPU time spent for it, so cpu_s / wall_s (cores_used) shows a
+// stage that leaves cores idle. Two parts:
+//  - its pool threads: the CPU clock of the pool thread (pthread_getcpuclockid) while it
+//    works on the node (prepare, cache restore or store, every item, assembly) - exact;
+//  - every other thread's CPU (OpenMP workers, threads a stage starts): the process CPU
+//    clock minus the pool, main and sampler threads' clocks, taken per interval between two
+//    samples (every 20 ms and at each task's start and end) and charged to the tasks working
+//    in that interval, in proportion to the extra threads the kernel allowed each of them
+//    (ctx.threads() - 1; equally when none was allowed any).
+// Limits: the second part is exact when at most one task with extra threads runs at a time
+// (one scene per node, or --jobs 1). When two such tasks overlap their helpers' CPU is split
+// by allowance, not by who used it (a task in a serial section gets a share of the other's
+// OpenMP workers); the sum over nodes still equals the process's CPU. OpenMP workers that
+// keep spinning after a parallel region (GOMP_SPINCOUNT) are charged to whichever task is
+// working then, and a task shorter than the 20 ms sampling shares its interval's helper CPU
+// with its neighbours. CPU no task was working for (the kernel between tasks) is in the
+// run's total cpu_s only.
+class CpuTracker {
+ public:
+  explicit CpuTracker(std::size_t nodes) : cpu_(nodes, 0.0) {
+    kernel_.push_back({own_clock(), 0});
+    kernel_.back().last = read(kernel_.back().clock);
+    proc_last_ = proc_start_ = read(CLOCK_PROCESS_CPUTIME_ID);
+  }
+  // The calling (sampler) thread is the kernel's, not a stage's.
+  void add_kernel_thread() {
+    std::lock_guard<std::mutex> lk(m_);
+    kernel_.push_back({own_clock(), 0});
+    kernel_.back().last = read(kernel_.back().clock);
+  }
+  // A pool thread starts or stops working for a node (helpers: extra threads it may use).
+  void enter(std::size_t node, int helpers) {
+    std::lock_guard<std::mutex> lk(m_);
+    sample_locked();
+    auto& s = slot_locked();
+    s.node = static_cast<long>(node);
+    s.helpers = std::max(0, helpers);
+  }
+  void set_helpers(int helpers) {
+    std::lock_guard<std::mutex> lk(m_);
+    sample_locked();
+    slot_locked().helpers = std::max(0, helpers);
+  }
+  void leave() {
+    std::lock_guard<std::mutex> lk(m_);
+    sample_locked();
+    auto& s = slot_locked();
+    s.node = -1;
+    s.helpers = 0;
+  }
+  void sample() {
+    std::lock_guard<std::mutex> lk(m_);
+    sample_locked();
+  }
+  // After the pool is idle and before its threads exit (their clocks die with them).
+  void freeze() {
+    std::lock_guard<std::mutex> lk(m_);
+    sample_locked();
+    frozen_ = true;
+  }
+  double node_cpu(std::size_t k) const { return cpu_.at(k); }
+  double total() const { return proc_last_ - proc_start_; }
+
+  // Sets the node for the scope of one task function.
+  struct Scope {
+    CpuTracker& t;
+    Scope(CpuTracker& tracker, std::size_t node, int helpers) : t(tracker) { t.enter(node, helpers); }
+    ~Scope() { t.leave(); }
+  };
+
+ private:
+  struct Clk {
+    clockid_t clock;
+    double last;
+  };
+  struct Slot {
+    clockid_t clock;
+    double last;
+    long node = -1;
+    int helpers = 0;
+  };
+  static clockid_t own_clock() {
+    clockid_t c;
+    return pthread_getcpuclockid(pthread_self(), &c) == 0 ? c : CLOCK_THREAD_CPUTIME_ID;
+  }
+  static double read(clockid_t c) {
+    timespec ts{};
+    if (clock_gettime(c, &ts) != 0) return -1;
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+  Slot& slot_locked() {
+    auto id = std::this_thread::get_id();
+    auto it = slots_.find(id);
+    if (it == slots_.end()) {
+      Slot s;
+      s.clock = own_clock();
+      s.last = read(s.clock);
+      it = slots_.emplace(id, s).first;
+    }
+    return it->second;
+  }
+  void sample_locked() {
+    if (frozen_) return;
+    double proc = read(CLOCK_PROCESS_CPUTIME_ID);
+    double known = 0;
+    for (auto& kc : kernel_) {
+      double c = read(kc.clock);
+      if (c < 0) continue;
+      known += std::max(0.0, c - kc.last);
+      kc.last = c;
+    }
+    double weight = 0;
+    std::size_t busy = 0;
+    for (auto& [id, s] : slots_) {
+      double c = read(s.clock);
+      if (c >= 0) {
+        double d = std::max(0.0, c - s.last);
+        s.last = c;
+        known += d;
+        if (s.node >= 0) cpu_[static_cast<std::size_t>(s.node)] += d;
+      }
+      if (s.node >= 0) weight += s.helpers, ++busy;
+    }
+    // Clocks are read one after another, so the difference can be a little negative.
+    double others = std::max(0.0, (proc - proc_last_) - known);
+    proc_last_ = proc;
+    if (busy == 0 || others <= 0) return;
+    for (auto& [id, s] : slots_)
+      if (s.node >= 0)
+        cpu_[static_cast<std::size_t>(s.node)] += weight > 0 ? others * s.helpers / weight : others / static_cast<double>(busy);
+  }
+  std::mutex m_;
+  std::vector<double> cpu_;
+  std::vector<Clk> kernel_;
+  std::map<std::thread::id, Slot> slots_;
+  double proc_start_ = 0, proc_last_ = 0;
+  bool frozen_ = false;
+};
+
 // ---- per-node and per-task state -------------------------------------------------------------
 struct TaskResult {
   std::map<std::string, std::vector<Item>> out;
@@ -256,6 +399,7 @@ struct NodeRun {
   Clock::time_point start;
   double wall = 0;
   std::atomic<double> run_s{0};  // time inside Stage::run, summed over items
+  double cpu_s = 0;              // CPU time for the node (CpuTracker), set when the pool is idle
   std::atomic<std::size_t> peak_rss{0};
   std::atomic<bool> active{false};
   std::vector<FileRead> reads;
@@ -317,6 +461,8 @@ struct Runner {
   bool use_cache;
   int jobs;
   std::vector<std::unique_ptr<NodeRun>> runs;
+  std::unique_ptr<CpuTracker> cpu;
+  double cpu_total = 0;  // the process's CPU time while the nodes ran
   std::atomic<bool> cancel{false};
   std::mutex m;
   std::condition_variable cv;
@@ -761,6 +907,7 @@ struct Runner {
 
   // ---- the three kinds of task ---------------------------------------------------------
   void prepare(Pool& pool, std::size_t k) {
+    CpuTracker::Scope cpu_scope(*cpu, k, 0);
     auto& run = *runs[k];
     if (cancel) {
       run.status = Status::NotRun;
@@ -835,12 +982,14 @@ struct Runner {
   }
 
   void item(std::size_t k, std::size_t i) {
+    CpuTracker::Scope cpu_scope(*cpu, k, 0);
     auto& run = *runs[k];
     if (!cancel) {
       auto& res = run.tasks[i];
       const auto& key = run.keys[i];
       try {
         RunContext ctx(*this, k, i, res);
+        cpu->set_helpers(ctx.threads() - 1);
         auto batches = input_batches(k);
         for (auto& in : pn(k).stage->spec.inputs) {
           auto it = batches.find(in.name);
@@ -952,6 +1101,7 @@ struct Runner {
     const std::size_t n = plan.nodes.size();
     runs.clear();
     for (std::size_t k = 0; k < n; ++k) runs.emplace_back(new NodeRun);
+    cpu.reset(new CpuTracker(n));
     std::vector<std::size_t> deps(n, 0);
     std::vector<std::vector<std::size_t>> users(n), sources(n);
     for (std::size_t k = 0; k < n; ++k) {
@@ -976,10 +1126,12 @@ struct Runner {
     // Peak memory: sample the process RSS while nodes run and charge it to each of them.
     std::atomic<bool> sampling{true};
     std::thread sampler([&] {
+      cpu->add_kernel_thread();
       while (sampling) {
         std::size_t rss = current_rss_bytes();
         for (auto& r : runs)
           if (r->active && rss > r->peak_rss) r->peak_rss = rss;
+        cpu->sample();
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       }
     });
@@ -1016,9 +1168,12 @@ struct Runner {
       }
       lk.unlock();
       pool.wait_idle();
+      cpu->freeze();  // before the pool's threads (and their clocks) end
     }
     sampling = false;
     sampler.join();
+    for (std::size_t k = 0; k < n; ++k) runs[k]->cpu_s = cpu->node_cpu(k);
+    cpu_total = cpu->total();
   }
 
   json manifest(bool ok, double wall, const std::string& started) {
@@ -1029,6 +1184,8 @@ struct Runner {
     j["started"] = started;
     j["finished"] = now_iso();
     j["wall_s"] = wall;
+    j["cpu_s"] = cpu_total;  // every thread's CPU while the nodes ran (the kernel's too)
+    j["cores_used"] = wall > 0 ? cpu_total / wall : 0.0;
     j["command"] = opt.command_line;
     j["jobs"] = jobs;
     j["seed"] = plan.doc.seed;
@@ -1109,6 +1266,10 @@ struct Runner {
       jn["items"] = r.keys.size();
       jn["wall_s"] = r.wall;
       jn["run_s"] = r.run_s.load();
+      // CPU time for the node and cores_used = cpu_s / wall_s (wall_s includes time its
+      // items waited for a pool thread); see CpuTracker for how it is measured and its limits.
+      jn["cpu_s"] = r.cpu_s;
+      jn["cores_used"] = r.wall > 0 ? r.cpu_s / r.wall : 0.0;
       jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
       if (r.released || r.lazy) {

@@ -1,15 +1,22 @@
 // scene.candidates — the thesis's TFP cloud: a regular lattice of candidate object positions
 // (OPoints) over the scene's bounding box, kept only in free space. The lattice is aligned
 // to multiples of the step in the world frame, so it is the same for training and prediction.
+//
+// Parallel inside a scene (ctx.threads()), with the same output for any number of threads:
+// rows of the lattice and blocks of candidates are computed independently and assembled
+// in order.
 #include <cmath>
+#include <memory>
 
-#include <pcl/kdtree/kdtree_flann.h>
-
+#include "../common/parallel.hpp"
 #include "../common/sizes.hpp"
+#include "point_grid.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 
 using namespace ctx3d;
+using ctx3d::candidates::P3;
+using ctx3d::candidates::PointGrid;
 
 namespace {
 
@@ -57,65 +64,81 @@ class Candidates_ : public Stage {
     if (total > ctx.get<int>("max_candidates"))
       throw Error("the lattice would hold " + std::to_string(total) + " cells (step " + std::to_string(step) +
                   " m); raise step or max_candidates");
-    pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
-    xyz->reserve(cloud.size());
-    for (auto& p : cloud) xyz->push_back({p.x, p.y, p.z});
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(xyz);
+    // Free space and the surface distance: "no scene point within the clearance" and "some
+    // scene point within max_surface_distance", decided by point_grid.hpp exactly as the
+    // nearest-neighbour search (KdTreeFLANN) it replaces decided them, so the output does
+    // not depend on the method nor on the number of threads.
+    std::vector<P3> pts(cloud.size());
+    parallel_for(ctx, blocks_of(pts.size()), [&](std::size_t b) {
+      for (std::size_t k = b * kBlock; k < std::min(pts.size(), (b + 1) * kBlock); ++k) pts[k] = {cloud[k].x, cloud[k].y, cloud[k].z};
+    });
+    PointGrid occupied(ctx, pts, clearance);
+    std::unique_ptr<PointGrid> surface;
+    if (max_surf > 0) surface.reset(new PointGrid(ctx, pts, max_surf));
+    std::vector<P3>().swap(pts);
     auto out = std::make_shared<Candidates>();
     out->scene_id = scene->id;
     out->step = static_cast<float>(step);
-    std::vector<std::vector<std::array<float, 3>>> rows(static_cast<std::size_t>(count[0]));
-#pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
-    for (long long i = 0; i < count[0]; ++i) {
-      std::vector<int> idx(1);
-      std::vector<float> d2(1);
+    // One row per x index, concatenated in order: the same candidates in the same order
+    // whatever the threads.
+    std::vector<std::vector<P3>> rows(static_cast<std::size_t>(count[0]));
+    // (A cloud without a finite point: no cell, as the nearest-neighbour search found none.)
+    if (!occupied.empty()) parallel_for(ctx, rows.size(), [&](std::size_t i) {
       for (long long j = 0; j < count[1]; ++j)
         for (long long k = 0; k < count[2]; ++k) {
-          pcl::PointXYZ q(static_cast<float>((first[0] + i) * step), static_cast<float>((first[1] + j) * step),
-                          static_cast<float>((first[2] + k) * step));
-          if (tree.nearestKSearch(q, 1, idx, d2) < 1) continue;
-          double d = std::sqrt(d2[0]);
-          if (d < clearance) continue;                   // occupied
-          if (max_surf > 0 && d > max_surf) continue;    // too far from any surface
-          rows[static_cast<std::size_t>(i)].push_back({q.x, q.y, q.z});
+          P3 q{static_cast<float>((first[0] + static_cast<long long>(i)) * step), static_cast<float>((first[1] + j) * step),
+               static_cast<float>((first[2] + k) * step)};
+          if (occupied.any(q, [&](float d2) { return std::sqrt(d2) < clearance; })) continue;  // occupied
+          if (surface && !surface->any(q, [&](float d2) { return std::sqrt(d2) <= max_surf; })) continue;  // too far from any surface
+          rows[i].push_back(q);
         }
+    });
+    std::size_t n = 0;
+    for (auto& r : rows) n += r.size();
+    out->points.reserve(n);
+    for (auto& r : rows) {
+      out->points.insert(out->points.end(), r.begin(), r.end());
+      std::vector<P3>().swap(r);
     }
-    for (auto& r : rows) out->points.insert(out->points.end(), r.begin(), r.end());
     auto cls = ctx.get<std::string>("object_class");
     if (!cls.empty()) label(ctx, *scene, cls, sizes::length(ctx, "positive_radius", sizes::kOPointRadius), *out);
     ctx.metric("candidates", static_cast<double>(out->points.size()));
     ctx.output("candidates", out);
   }
 
+  static constexpr std::size_t kBlock = 1 << 14;
+  static std::size_t blocks_of(std::size_t n) { return (n + kBlock - 1) / kBlock; }
+
+  // Positive where an object point lies within r: the nearest object point's float squared
+  // distance <= r * r, i.e. some object point's (point_grid.hpp).
   static void label(Context& ctx, const Scene& s, const std::string& cls, double r, Candidates& c) {
     auto ids = s.labels_of(cls);
     // The object is its points in the scan and those scene.remove_objects took out: a
     // removed object's context is labelled by where it stood, exactly as in training.
-    pcl::PointCloud<pcl::PointXYZ>::Ptr obj(new pcl::PointCloud<pcl::PointXYZ>);
+    std::vector<P3> obj;
     const Cloud* sources[] = {s.cloud.get(), s.removed.get()};
     for (const Cloud* src : sources)
       if (src)
         for (auto& p : *src)
-          if (std::find(ids.begin(), ids.end(), p.label) != ids.end()) obj->push_back({p.x, p.y, p.z});
+          if (std::find(ids.begin(), ids.end(), p.label) != ids.end()) obj.push_back({p.x, p.y, p.z});
     c.label.assign(c.points.size(), -1);
-    if (obj->empty()) {
+    if (obj.empty()) {
       ctx.warn("scene '" + s.id + "' has no points of class '" + cls + "' (in the scan or removed): every candidate is negative");
       ctx.metric("positives", 0);
       return;
     }
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(obj);
-    std::vector<int> idx(1);
-    std::vector<float> d2(1);
+    PointGrid grid(ctx, obj, r);
+    const double r2 = r * r;
+    std::vector<std::size_t> block_pos(blocks_of(c.points.size()), 0);
+    parallel_for(ctx, block_pos.size(), [&](std::size_t b) {
+      for (std::size_t k = b * kBlock; k < std::min(c.points.size(), (b + 1) * kBlock); ++k)
+        if (grid.any(c.points[k], [&](float d2) { return d2 <= r2; })) {
+          c.label[k] = 1;
+          ++block_pos[b];
+        }
+    });
     std::size_t pos = 0;
-    for (std::size_t k = 0; k < c.points.size(); ++k) {
-      pcl::PointXYZ q(c.points[k][0], c.points[k][1], c.points[k][2]);
-      if (tree.nearestKSearch(q, 1, idx, d2) > 0 && d2[0] <= r * r) {
-        c.label[k] = 1;
-        ++pos;
-      }
-    }
+    for (auto p : block_pos) pos += p;
     ctx.metric("positives", static_cast<double>(pos));
   }
 };

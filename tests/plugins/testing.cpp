@@ -6,6 +6,9 @@
 #include <fstream>
 #include <random>
 #include <thread>
+#include <vector>
+
+#include <time.h>
 
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
@@ -90,6 +93,38 @@ class Slow : public Stage {
       ctx.progress(k + 1, 10);
     }
     ctx.metric("threads", ctx.threads());  // what the kernel gave this item
+    ctx.output("y", ctx.input_data("x"));
+  }
+};
+
+// Burns CPU on ctx.threads() threads (the calling one and threads()-1 it starts), each until
+// its own CPU clock has advanced by ms: the node's CPU time is threads() * ms whatever the
+// machine's load (only its wall time grows when the cores are shared).
+class Spin : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.spin", "Busy-loops on ctx.threads() threads for ms of CPU each, then passes x through.")
+        .input("x", "scalar", "input")
+        .output("y", "scalar", "x unchanged")
+        .param(Param::Int("ms", 500).with_unit("ms").range(0, 600000).describe("CPU time per thread"));
+  }
+  void run(Context& ctx) override {
+    const double s = ctx.get<int>("ms") / 1000.0;
+    auto burn = [s] {
+      auto cpu = [] {
+        timespec ts{};
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+        return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+      };
+      volatile double x = 0;
+      for (double t0 = cpu(); cpu() - t0 < s;)
+        for (int k = 0; k < 10000; ++k) x = x + 1e-9 * k;
+    };
+    std::vector<std::thread> helpers;
+    for (int k = 1; k < ctx.threads(); ++k) helpers.emplace_back(burn);
+    burn();
+    for (auto& h : helpers) h.join();
+    ctx.metric("threads", ctx.threads());
     ctx.output("y", ctx.input_data("x"));
   }
 };
@@ -289,5 +324,5 @@ class Closeness : public Stage {
 
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
+CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Spin, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
              GivenProbabilities, LabelProbabilities, Closeness)
