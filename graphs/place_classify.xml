@@ -17,7 +17,9 @@
      combined    the same classifier on context and geometry features together.
      Competitors: room geometry alone (floor area, footprint, ceiling height, free floor;
      the same classifier), and the knowledge base applied to the ground-truth presence of
-     the objects (what perfect context would give). Files: <method>_places.csv,
+     the objects (what perfect context would give); on the removed-object rooms geometry
+     is measured on the same rooms without the objects. Methods paired on the same rooms
+     (place.compare): place_paired.csv, removed_place_paired.csv. Files: <method>_places.csv,
      <method>_confusion.csv, metrics in the manifest. -->
 <graph name="place_classify" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
@@ -89,6 +91,8 @@
     <input port="model" from="learned_fit.model"/><input port="features" from="removed_rooms_table.features"/></node>
   <node id="geometry" stage="place.classify"><param name="prefix" value="geometry_"/>
     <input port="model" from="geometry_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
+  <node id="geometry_removed" stage="place.classify"><param name="prefix" value="geometry_removed_"/>
+    <input port="model" from="geometry_fit.model"/><input port="features" from="removed_rooms_table.features"/></node>
   <!-- The thesis's scorer and the calibrated one, with the training rooms' knowledge base. -->
   <node id="kb" stage="place.kb">
     <param name="source" value="rooms"/>
@@ -113,4 +117,16 @@
   <node id="presence" stage="place.score"><param name="method" value="presence"/><param name="prefix" value="presence_"/>
     <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
     <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
+  <!-- Paired on the same rooms (issue #16): every method against room geometry, and learned
+       against combined; McNemar's exact test on the discordant rooms and the paired
+       (exact bootstrap) 95% interval of the accuracy difference: place_paired.csv,
+       removed_place_paired.csv. -->
+  <node id="paired" stage="place.compare">
+    <param name="methods" value="learned,combined,geometry,thesis,calibrated,presence"/>
+    <param name="reference" value="geometry"/><param name="pairs" value="learned:combined"/>
+    <input port="places" from="learned.places combined.places geometry.places thesis.places calibrated.places presence.places"/></node>
+  <node id="paired_removed" stage="place.compare"><param name="prefix" value="removed_"/>
+    <param name="methods" value="learned,combined,geometry,thesis,calibrated"/>
+    <param name="reference" value="geometry"/><param name="pairs" value="learned:combined"/>
+    <input port="places" from="learned_removed.places combined_removed.places geometry_removed.places thesis_removed.places calibrated_removed.places"/></node>
 </graph>

@@ -7,7 +7,10 @@
 //   - place.features -> place.train -> place.classify end to end on synthetic rooms, train
 //     and test rooms apart (first = 0 / 1000), geometry only: well above chance, and
 //     present.* equal to the generator's objects (also after scene.remove_objects);
-//   - the errors a user meets.
+//   - the errors a user meets;
+//   - place.compare (paired.hpp): McNemar's exact test and the paired-bootstrap interval
+//     on hand-computed cases, the stage run directly on hand-made places tables;
+//   - place.train's select=log_loss on a hand-made cross-validation result and in a run.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -16,13 +19,16 @@
 #include <set>
 
 #include "../plugins/place_learn/logistic.hpp"
+#include "../plugins/place_learn/paired.hpp"
 #include "../plugins/place_learn/room_features.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
+#include "stage_context.hpp"
 
 using namespace ctx3d;
 namespace lr = ctx3d::place_lr;
 namespace pf = ctx3d::place_features;
+namespace pp = ctx3d::place_paired;
 
 namespace {
 
@@ -620,4 +626,298 @@ TEST_CASE("place.features joins probabilities with the scenes by room id, place.
                           "noplace.xml");
   CHECK_FALSE(n.res.ok);
   CHECK_THAT(n.res.error, Catch::Contains("no training room has a place"));
+}
+
+// ---- paired comparison (place.compare) ---------------------------------------------------------
+
+TEST_CASE("place_paired: exact McNemar p-values by hand", "[place_learn]") {
+  // b = 0, c = 6: both tails of Binomial(6, 1/2) at 0 and 6, 2 (1/2)^6.
+  CHECK(pp::mcnemar_exact(0, 6) == Approx(0.03125).epsilon(1e-12));
+  CHECK(pp::mcnemar_exact(6, 0) == Approx(0.03125).epsilon(1e-12));
+  // b = c: p = 1, also with no discordant room at all.
+  CHECK(pp::mcnemar_exact(3, 3) == 1.0);
+  CHECK(pp::mcnemar_exact(0, 0) == 1.0);
+  CHECK(pp::mcnemar_exact(1, 0) == 1.0);  // 2 * 1/2
+  // b = 1, c = 5: 2 (1 + 6) / 64; b = 2, c = 8: 2 (1 + 10 + 45) / 1024.
+  CHECK(pp::mcnemar_exact(1, 5) == Approx(14.0 / 64).epsilon(1e-12));
+  CHECK(pp::mcnemar_exact(8, 2) == Approx(112.0 / 1024).epsilon(1e-12));
+  // b = 1, c = 3 (the size of difference the place table shows): 2 (1 + 4) / 16.
+  CHECK(pp::mcnemar_exact(1, 3) == Approx(10.0 / 16).epsilon(1e-12));
+  // Against integer binomial coefficients: b = 10, c = 20.
+  uint64_t C = 1, tail = 0;  // C(30, j)
+  for (int j = 0; j <= 10; ++j) {
+    tail += C;
+    C = C * static_cast<uint64_t>(30 - j) / static_cast<uint64_t>(j + 1);
+  }
+  CHECK(pp::mcnemar_exact(10, 20) == Approx(2.0 * static_cast<double>(tail) / std::pow(2.0, 30)).epsilon(1e-10));
+  // Large n stays finite (no 0.5^n underflow), and a lopsided split is tiny.
+  double big = pp::mcnemar_exact(600, 700);
+  CHECK(big > 0.005);
+  CHECK(big < 0.01);
+  CHECK(pp::mcnemar_exact(0, 2000) == 0.0);
+  CHECK_THROWS(pp::mcnemar_exact(-1, 2));
+}
+
+TEST_CASE("place_paired: the exact paired-bootstrap interval on tiny known cases", "[place_learn]") {
+  {  // 2 rooms: one only A gets right, one both. X ~ Bin(2, 1/2), diff = X / 2.
+    std::vector<bool> a = {true, true}, b = {false, true};
+    auto k = pp::count(a, b);
+    CHECK(k.only_a == 1);
+    CHECK(k.only_b == 0);
+    CHECK(k.diff() == 0.5);
+    auto d = pp::exact_bootstrap_distribution(k);
+    REQUIRE(d.size() == 3);
+    CHECK(d[0] == Approx(0.25));
+    CHECK(d[1] == Approx(0.5));
+    CHECK(d[2] == Approx(0.25));
+    auto ci = pp::exact_bootstrap_interval(k, 0.05);
+    CHECK(ci.lo == 0.0);
+    CHECK(ci.hi == 1.0);
+    ci = pp::exact_bootstrap_interval(k, 0.6);  // quantiles 0.3 and 0.7: both at 1/2
+    CHECK(ci.lo == 0.5);
+    CHECK(ci.hi == 0.5);
+  }
+  {  // 3 rooms: only A, only B, both wrong. (X, Y, Z) ~ Multinomial(3; 1/3, 1/3, 1/3):
+     // P(X - Y = 0) = 7/27, ±1: 6/27, ±2: 3/27, ±3: 1/27.
+    std::vector<bool> a = {true, false, false}, b = {false, true, false};
+    auto k = pp::count(a, b);
+    auto d = pp::exact_bootstrap_distribution(k);
+    REQUIRE(d.size() == 7);
+    CHECK(d[0] == Approx(7.0 / 27));
+    CHECK(d[1] == Approx(6.0 / 27));
+    CHECK(d[-1] == Approx(6.0 / 27));
+    CHECK(d[2] == Approx(3.0 / 27));
+    CHECK(d[-3] == Approx(1.0 / 27));
+    auto ci = pp::exact_bootstrap_interval(k, 0.05);  // P(D <= -3) = 1/27 >= 0.025; P(D <= 2) = 26/27 < 0.975
+    CHECK(ci.lo == Approx(-1.0));
+    CHECK(ci.hi == Approx(1.0));
+    ci = pp::exact_bootstrap_interval(k, 0.2);  // P(D <= -2) = 4/27 >= 0.1; P(D <= 1) = 23/27 < 0.9
+    CHECK(ci.lo == Approx(-2.0 / 3));
+    CHECK(ci.hi == Approx(2.0 / 3));
+  }
+  {  // no discordant room: the difference is 0 in every resample
+    std::vector<bool> a = {true, false, true}, b = a;
+    auto ci = pp::exact_bootstrap_interval(pp::count(a, b), 0.05);
+    CHECK(ci.lo == 0.0);
+    CHECK(ci.hi == 0.0);
+  }
+  {  // 50 rooms, b = 2, c = 4: the distribution sums to 1 with mean (b - c); seeded
+     // resamples are reproducible and approach the exact interval.
+    std::vector<bool> a(50, true), b(50, true);
+    a[0] = a[1] = a[2] = a[3] = false;
+    b[10] = b[11] = false;
+    auto k = pp::count(a, b);
+    CHECK(k.only_a == 2);
+    CHECK(k.only_b == 4);
+    CHECK(k.acc_a() == 0.92);
+    CHECK(k.acc_b() == 0.96);
+    auto d = pp::exact_bootstrap_distribution(k);
+    double sum = 0, mean = 0;
+    for (auto& [v, pr] : d) sum += pr, mean += v * pr;
+    CHECK(sum == Approx(1.0).epsilon(1e-12));
+    CHECK(mean == Approx(-2.0).epsilon(1e-9));
+    auto ex = pp::exact_bootstrap_interval(k, 0.05);
+    auto s1 = pp::sampled_bootstrap_interval(a, b, 0.05, 20000, 7), s2 = pp::sampled_bootstrap_interval(a, b, 0.05, 20000, 7);
+    CHECK(s1.lo == s2.lo);
+    CHECK(s1.hi == s2.hi);
+    CHECK(std::fabs(s1.lo - ex.lo) <= 0.02 + 1e-12);  // within one room of 50
+    CHECK(std::fabs(s1.hi - ex.hi) <= 0.02 + 1e-12);
+    CHECK(ex.lo < k.diff());
+    CHECK(ex.hi > k.diff());
+    CHECK(ex.lo >= -0.2);
+    CHECK(ex.hi <= 0.08);
+  }
+  CHECK_THROWS(pp::count({true}, {true, false}));
+}
+
+namespace {
+
+struct PlacesContext : FakeContext {
+  using FakeContext::FakeContext;
+  std::vector<std::pair<std::string, DataPtr>> items;
+  std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string&) const override { return items; }
+  bool connected(const std::string& port) const override { return port == "places" ? !items.empty() : in.count(port) > 0; }
+};
+
+// A places table: room r is right when right[r] == '1'; truth cycles over two places.
+std::shared_ptr<Table> places_table(const std::string& right, const std::string& unknown_room = "") {
+  auto t = std::make_shared<Table>();
+  t->columns = {"scene", "true_place", "predicted_place", "p.office"};
+  for (std::size_t r = 0; r < right.size(); ++r) {
+    std::string truth = r % 2 ? "kitchen" : "office", other = r % 2 ? "office" : "kitchen";
+    t->rows.push_back({"room_" + std::to_string(r), truth, right[r] == '1' ? truth : other, "0.5"});
+  }
+  if (!unknown_room.empty()) t->rows.push_back({unknown_room, "", "office", "0.5"});
+  return t;
+}
+
+const StageInfo& compare_stage() {
+  auto* info = stage_registry().find("place.compare");
+  REQUIRE(info);
+  return *info;
+}
+
+}  // namespace
+
+TEST_CASE("place.compare: a hand-made paired table, verdicts in words, metrics and CSV", "[place_learn]") {
+  TempDir t;
+  PlacesContext ctx(compare_stage(), t.path.string());
+  // 10 rooms. geometry right on all but room 9; learned wrong on rooms 0-5 and right on
+  // 6-9, so against geometry b = 1 (room 9), c = 6 (rooms 0-5): p = 2 (1 + 7) / 128;
+  // combined equals geometry except room 9 right and room 8 wrong (b = 1, c = 1).
+  ctx.items = {{"", places_table("0000001111", "spare")}, {"", places_table("1111111101")}, {"", places_table("1111111110")}};
+  ctx.set("methods", "learned,combined,geometry");
+  ctx.set("reference", "geometry");
+  ctx.set("pairs", "learned:combined,combined:learned,geometry:learned");  // repeats are dropped
+  ctx.run();
+  auto tab = data_cast<Table>(ctx.out.at("paired"));
+  REQUIRE(tab);
+  REQUIRE(tab->rows.size() == 3);
+  CHECK(tab->columns == std::vector<std::string>{"method_a", "method_b", "rooms", "acc_a", "acc_b", "diff", "ci_lo",
+                                                 "ci_hi", "b", "c", "p_mcnemar", "verdict"});
+  CHECK(tab->rows[0][0] == "learned");
+  CHECK(tab->rows[0][1] == "geometry");
+  CHECK(tab->rows[1][0] == "combined");
+  CHECK(tab->rows[2][0] == "learned");
+  CHECK(tab->rows[2][1] == "combined");
+  auto& m = ctx.metrics;
+  CHECK(m.at("rooms") == 10);
+  CHECK(m.at("learned_vs_geometry.acc_a") == Approx(0.4));
+  CHECK(m.at("learned_vs_geometry.acc_b") == Approx(0.9));
+  CHECK(m.at("learned_vs_geometry.b") == 1);
+  CHECK(m.at("learned_vs_geometry.c") == 6);
+  CHECK(m.at("learned_vs_geometry.diff") == Approx(-0.5));
+  CHECK(m.at("learned_vs_geometry.p_mcnemar") == Approx(16.0 / 128));  // not below 0.05
+  CHECK(m.at("learned_vs_geometry.significant") == 0);
+  CHECK(m.at("learned_vs_geometry.ci_hi") < 0);  // the interval alone would call it
+  CHECK(m.at("combined_vs_geometry.b") == 1);
+  CHECK(m.at("combined_vs_geometry.c") == 1);
+  CHECK(m.at("combined_vs_geometry.p_mcnemar") == 1.0);
+  CHECK(m.at("combined_vs_geometry.diff") == 0.0);
+  CHECK(m.at("learned_vs_combined.b") == 1);  // room 8
+  CHECK(m.at("learned_vs_combined.c") == 6);
+  CHECK(tab->rows[1][11] == "no significant difference");
+  CHECK(ctx.warnings.size() == 1);  // the room without a place
+  CHECK_THAT(ctx.warnings[0], Catch::Contains("method 'learned': 1 room(s) without a true place left out"));
+  REQUIRE(ctx.logs.size() == 3);
+  CHECK_THAT(ctx.logs[0], Catch::Contains("learned vs geometry on 10 rooms: accuracy 0.400 vs 0.900, difference -0.500"));
+  CHECK_THAT(ctx.logs[0], Catch::Contains("rooms only learned gets right: 1, only geometry: 6"));
+  CHECK_THAT(ctx.logs[0], Catch::Contains("exact McNemar p = 0.125: no significant difference"));
+  std::ifstream in(t / "place_paired.csv");
+  REQUIRE(in);
+  std::string head;
+  std::getline(in, head);
+  CHECK(head == "method_a,method_b,rooms,acc_a,acc_b,diff,ci_lo,ci_hi,b,c,p_mcnemar,verdict");
+
+  // One more discordant room (b = 0, c = 6): p = 0.03125, "geometry beats learned".
+  PlacesContext c2(compare_stage(), t.path.string());
+  c2.items = {{"", places_table("000000111111")}, {"", places_table("111111111111")}};
+  c2.set("methods", "learned,geometry");
+  c2.run();  // neither reference nor pairs: every pair
+  CHECK(c2.metrics.at("learned_vs_geometry.p_mcnemar") == Approx(0.03125));
+  CHECK(c2.metrics.at("learned_vs_geometry.significant") == 1);
+  CHECK(data_cast<Table>(c2.out.at("paired"))->rows[0][11] == "geometry beats learned");
+  CHECK_THAT(c2.logs[0], Catch::Contains(": geometry beats learned"));
+  // The seeded bootstrap: reproducible, close to the exact interval.
+  PlacesContext c3(compare_stage(), t.path.string()), c4(compare_stage(), t.path.string());
+  for (auto* c : {&c3, &c4}) {
+    c->items = c2.items;
+    c->set("methods", "learned,geometry");
+    c->set("interval", "bootstrap");
+    c->set("resamples", "4000");
+    c->run();
+  }
+  CHECK(c3.metrics.at("learned_vs_geometry.ci_lo") == c4.metrics.at("learned_vs_geometry.ci_lo"));
+  CHECK(c3.metrics.at("learned_vs_geometry.ci_hi") == c4.metrics.at("learned_vs_geometry.ci_hi"));
+  CHECK(std::fabs(c3.metrics.at("learned_vs_geometry.ci_lo") - c2.metrics.at("learned_vs_geometry.ci_lo")) <= 1.0 / 12 + 1e-12);
+  CHECK(c3.metrics.at("learned_vs_geometry.p_mcnemar") == c2.metrics.at("learned_vs_geometry.p_mcnemar"));
+}
+
+TEST_CASE("place.compare: the errors a user meets", "[place_learn]") {
+  auto fails = [](std::vector<std::shared_ptr<Table>> tables, const std::string& methods, const std::string& pairs = "",
+                  const std::string& reference = "") {
+    PlacesContext c(compare_stage(), "");
+    for (auto& t : tables) c.items.emplace_back("", t);
+    c.set("methods", methods);
+    if (!pairs.empty()) c.set("pairs", pairs);
+    if (!reference.empty()) c.set("reference", reference);
+    try {
+      c.run();
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  auto a = places_table("1100"), b = places_table("1010");
+  CHECK_THAT(fails({a, b}, "learned"), Catch::Contains("names 1 methods (learned) for 2 places sources"));
+  CHECK_THAT(fails({a, b}, "x,x"), Catch::Contains("names a method twice"));
+  CHECK_THAT(fails({a, places_table("101")}, "a,b"), Catch::Contains("room 'room_3' is scored by 'a' but not by 'b'"));
+  CHECK_THAT(fails({places_table("101"), a}, "a,b"), Catch::Contains("room 'room_3' is scored by 'b' but not by 'a'"));
+  CHECK_THAT(fails({a, b}, "a,b", "a-b"), Catch::Contains("'a-b' is not of the form A:B"));
+  CHECK_THAT(fails({a, b}, "a,b", "a:c"), Catch::Contains("'c' is not among the methods (a, b)"));
+  CHECK_THAT(fails({a, b}, "a,b", "", "geometry"), Catch::Contains("reference: 'geometry' is not among the methods"));
+  CHECK_THAT(fails({a, b}, "a,b", "a:a"), Catch::Contains("compares a method with itself"));
+  CHECK_THAT(fails({a}, "a", "", "a"), Catch::Contains("no pair to compare"));
+  auto other = places_table("1100");
+  other->rows[0][1] = "bathroom";
+  CHECK_THAT(fails({a, other}, "a,b"), Catch::Contains("room 'room_0' is a 'office' for 'a' but a 'bathroom' for 'b'"));
+  auto nocol = std::make_shared<Table>();
+  nocol->columns = {"scene", "place"};
+  CHECK_THAT(fails({a, nocol}, "a,b"), Catch::Contains("need the columns scene, true_place and predicted_place"));
+}
+
+TEST_CASE("place_learn: lambda by cross-validated accuracy or log-loss, ties to the larger lambda", "[place_learn]") {
+  lr::CvResult cv;
+  cv.lambdas = {0.001, 0.01, 0.1, 1};
+  cv.accuracy = {0.9, 0.9, 0.85, 0.7};
+  cv.log_loss = {0.8, 0.5, 0.4, 0.4};
+  CHECK(lr::select_lambda(cv, lr::Select::accuracy) == 1);  // 0.9 twice: the larger lambda
+  CHECK(lr::select_lambda(cv, lr::Select::log_loss) == 3);  // 0.4 twice: the larger lambda
+  // In a run: select=log_loss picks the row of place_cv.csv with the lowest log-loss, and
+  // the default still picks by accuracy (the other choice reported as a metric).
+  lr::Matrix X;
+  std::vector<int> y;
+  three_clusters(X, y, 8, 9);
+  for (std::size_t i = 0; i < X.size(); i += 3) X[i][0] += 3;  // overlap
+  auto full = lr::cross_validate(X, {"a", "b", "c"}, y, {"p0", "p1", "p2"}, {0.001, 0.1, 10}, 4, 5);
+  CHECK(full.best == lr::select_lambda(full, lr::Select::accuracy));
+  auto t = std::make_shared<Table>();
+  t->columns = {"scene", "place", "a", "b", "c"};
+  for (std::size_t i = 0; i < X.size(); ++i)
+    t->rows.push_back({"r" + std::to_string(i), "p" + std::to_string(y[i]), Param::format_number(X[i][0]),
+                       Param::format_number(X[i][1]), Param::format_number(X[i][2])});
+  auto* info = stage_registry().find("place.train");
+  REQUIRE(info);
+  std::map<std::string, std::map<std::string, double>> got;
+  for (std::string sel : {"accuracy", "log_loss"}) {
+    TempDir d;
+    FakeContext c(*info, d.path.string());
+    c.in["features"] = t;
+    c.set("columns", "a,b,c");
+    c.set("lambda", "0.001,0.1,10");
+    c.set("folds", "4");
+    c.set("select", sel);
+    c.run();
+    got[sel] = c.metrics;
+    // the chosen row of place_cv.csv has the extreme of its criterion
+    std::ifstream in(d / "place_cv.csv");
+    REQUIRE(in);
+    std::string line;
+    std::getline(in, line);
+    double best_acc = -1, best_ll = 1e300, chosen_acc = -1, chosen_ll = -1;
+    while (std::getline(in, line)) {
+      auto f = split(line, ',');
+      REQUIRE(f.size() == 4);
+      double acc = std::stod(f[1]), ll = std::stod(f[2]);
+      best_acc = std::max(best_acc, acc), best_ll = std::min(best_ll, ll);
+      if (f[3] == "1") chosen_acc = acc, chosen_ll = ll;
+    }
+    if (sel == "accuracy") CHECK(chosen_acc == best_acc);
+    else CHECK(chosen_ll == best_ll);
+    auto m = data_cast<Model>(c.out.at("model"));
+    CHECK(m->meta.at("select") == sel);
+  }
+  CHECK(got["accuracy"].at("lambda_by_log_loss") == got["log_loss"].at("lambda"));
+  CHECK(got["log_loss"].at("lambda_by_accuracy") == got["accuracy"].at("lambda"));
+  CHECK(got["log_loss"].at("cv_log_loss") <= got["accuracy"].at("cv_log_loss"));
 }

@@ -2,6 +2,8 @@
 // place and the arg max; with true places, accuracy with its Wilson 95% interval, recall
 // per place, a confusion matrix and the chance baseline (share of the most frequent true
 // place: what always guessing that place would score).
+// place.compare (below) — methods paired on the same rooms: McNemar and a paired interval.
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
@@ -11,6 +13,7 @@
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/kernel/util.hpp"
 #include "logistic.hpp"
+#include "paired.hpp"
 #include "stages.hpp"
 
 namespace ctx3d::place_learn {
@@ -149,6 +152,182 @@ void Classify::run(Context& ctx) {
   std::ofstream(ctx.output_file(prefix + "places.json")) << j.dump(2) << "\n";
   for (auto& kv : metrics->values) ctx.metric(kv.first, kv.second);
   ctx.output("places", table);
+  ctx.output("metrics", metrics);
+}
+
+}  // namespace ctx3d::place_learn
+
+// ---- place.compare ---------------------------------------------------------------------
+// Paired comparison of place methods on the same rooms (issue #16): per pair of methods the
+// accuracies, their difference with a paired bootstrap interval over rooms, the discordant
+// rooms b (only A right) and c (only B right) and McNemar's exact test (paired.hpp).
+// It lives in this file because the plugin's sources are listed in plugins/CMakeLists.txt.
+namespace ctx3d::place_learn {
+
+namespace pp = place_paired;
+
+StageSpec Compare::spec() {
+  auto s = StageSpec("place.compare",
+                     "Paired comparison of place methods on the same rooms: per pair of methods the accuracies, the "
+                     "difference with a paired bootstrap 95% interval over rooms, the discordant rooms b (only A right) "
+                     "and c (only B right) and McNemar's exact two-sided p-value, with the verdict in words; writes "
+                     "place_paired.csv.")
+               .gather_input("places", "table",
+                             "one places table per method (place.classify or place.score: scene, true_place, "
+                             "predicted_place), in the order of 'methods'")
+               .output("paired", "table",
+                       "method_a, method_b, rooms, acc_a, acc_b, diff, ci_lo, ci_hi, b, c, p_mcnemar, verdict")
+               .output("metrics", "metrics", "<a>_vs_<b>.{acc_a,acc_b,diff,ci_lo,ci_hi,b,c,p_mcnemar,significant}, rooms")
+               .param(Param::List("methods", "").required().describe(
+                   "a name per places source, in the order they are wired (e.g. learned,geometry)"))
+               .param(Param::String("reference", "").describe(
+                   "a method compared with every other one (B of those pairs; e.g. the strongest competitor)"))
+               .param(Param::List("pairs", "").describe(
+                   "further pairs A:B (e.g. learned:combined); with neither reference nor pairs, every pair"))
+               .param(Param::Float("alpha", 0.05).range(1e-6, 0.5).describe(
+                   "level of McNemar's test for the verdict; the interval is the 1 - alpha one"))
+               .param(Param::Enum("interval", "exact", {"exact", "bootstrap"})
+                          .describe("exact: the percentile interval of the exact paired-bootstrap distribution (what "
+                                    "infinitely many resamples give, no seed); bootstrap: from 'resamples' seeded "
+                                    "resamples of the rooms"))
+               .param(Param::Int("resamples", 10000).range(1, 10000000).describe("interval=bootstrap: resamples"))
+               .param(Param::String("prefix", "").describe("prefix of the written file (place_paired.csv)"));
+  return s;
+}
+
+void Compare::run(Context& ctx) {
+  auto methods = ctx.get<std::vector<std::string>>("methods");
+  auto items = ctx.gather<Table>("places");
+  if (methods.empty()) throw Error("methods is empty: name the method of each places source");
+  {
+    std::set<std::string> u(methods.begin(), methods.end());
+    if (u.size() != methods.size()) throw Error("methods names a method twice");
+  }
+  if (items.size() != methods.size())
+    throw Error("methods names " + std::to_string(methods.size()) + " methods (" + join(methods, ", ") + ") for " +
+                std::to_string(items.size()) + " places sources: give one name per source, in wiring order");
+  std::map<std::string, std::size_t> index;
+  for (std::size_t k = 0; k < methods.size(); ++k) index[methods[k]] = k;
+
+  // Per method: room -> (true place, right?).
+  std::vector<std::map<std::string, std::pair<std::string, bool>>> outcome(methods.size());
+  for (std::size_t k = 0; k < methods.size(); ++k) {
+    const Table& t = *items[k].second;
+    int cs = column_index(t, "scene"), ct = column_index(t, "true_place"), cp = column_index(t, "predicted_place");
+    if (cs < 0 || ct < 0 || cp < 0)
+      throw Error("places of method '" + methods[k] + "' need the columns scene, true_place and predicted_place");
+    std::size_t unknown = 0;
+    for (auto& r : t.rows) {
+      if (r.size() != t.columns.size())
+        throw Error("places of method '" + methods[k] + "': a row of " + std::to_string(r.size()) + " cells for " +
+                    std::to_string(t.columns.size()) + " columns");
+      const auto& room = r[static_cast<std::size_t>(cs)];
+      const auto& truth = r[static_cast<std::size_t>(ct)];
+      if (truth.empty()) {
+        ++unknown;
+        continue;
+      }
+      if (!outcome[k].emplace(room, std::make_pair(truth, truth == r[static_cast<std::size_t>(cp)])).second)
+        throw Error("places of method '" + methods[k] + "': room '" + room + "' appears twice");
+    }
+    if (unknown) ctx.warn("method '" + methods[k] + "': " + std::to_string(unknown) + " room(s) without a true place left out");
+    if (outcome[k].empty()) throw Error("method '" + methods[k] + "' has no room with a true place");
+  }
+  // The same rooms, with the same truth, for every method.
+  for (std::size_t k = 1; k < methods.size(); ++k) {
+    for (auto& [room, o] : outcome[0]) {
+      auto it = outcome[k].find(room);
+      if (it == outcome[k].end())
+        throw Error("room '" + room + "' is scored by '" + methods[0] + "' but not by '" + methods[k] +
+                    "': a paired comparison needs the same rooms for every method");
+      if (it->second.first != o.first)
+        throw Error("room '" + room + "' is a '" + o.first + "' for '" + methods[0] + "' but a '" + it->second.first +
+                    "' for '" + methods[k] + "'");
+    }
+    for (auto& [room, o] : outcome[k])
+      if (!outcome[0].count(room))
+        throw Error("room '" + room + "' is scored by '" + methods[k] + "' but not by '" + methods[0] +
+                    "': a paired comparison needs the same rooms for every method");
+  }
+
+  // The pairs: every method against the reference, then the listed ones; each once.
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  std::set<std::pair<std::size_t, std::size_t>> seen;
+  auto add = [&](std::size_t a, std::size_t b) {
+    if (a == b || seen.count({a, b}) || seen.count({b, a})) return;
+    seen.insert({a, b});
+    pairs.emplace_back(a, b);
+  };
+  auto of = [&](const std::string& name, const std::string& where) {
+    auto it = index.find(name);
+    if (it == index.end()) throw Error(where + ": '" + name + "' is not among the methods (" + join(methods, ", ") + ")");
+    return it->second;
+  };
+  auto reference = ctx.get<std::string>("reference");
+  auto listed = ctx.get<std::vector<std::string>>("pairs");
+  if (!reference.empty()) {
+    std::size_t r = of(reference, "reference");
+    for (std::size_t k = 0; k < methods.size(); ++k) add(k, r);
+  }
+  for (auto& p : listed) {
+    auto colon = p.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == p.size() || p.find(':', colon + 1) != std::string::npos)
+      throw Error("pairs: '" + p + "' is not of the form A:B");
+    std::size_t a = of(p.substr(0, colon), "pairs"), b = of(p.substr(colon + 1), "pairs");
+    if (a == b) throw Error("pairs: '" + p + "' compares a method with itself");
+    add(a, b);
+  }
+  if (reference.empty() && listed.empty())
+    for (std::size_t a = 0; a < methods.size(); ++a)
+      for (std::size_t b = a + 1; b < methods.size(); ++b) add(a, b);
+  if (pairs.empty()) throw Error("no pair to compare: give a reference with another method, or pairs");
+
+  const double alpha = ctx.get<double>("alpha");
+  const bool exact = ctx.get<std::string>("interval") == "exact";
+  const int resamples = ctx.get<int>("resamples");
+  const int level = static_cast<int>(std::lround(100 * (1 - alpha)));
+  auto table = std::make_shared<Table>();
+  table->columns = {"method_a", "method_b", "rooms", "acc_a", "acc_b", "diff", "ci_lo", "ci_hi", "b", "c", "p_mcnemar", "verdict"};
+  auto metrics = std::make_shared<Metrics>();
+  metrics->set("rooms", static_cast<double>(outcome[0].size()));
+  uint64_t pair_no = 0;
+  for (auto [a, b] : pairs) {
+    std::vector<bool> ra, rb;  // in room order
+    for (auto& [room, o] : outcome[a]) ra.push_back(o.second), rb.push_back(outcome[b].at(room).second);
+    auto k = pp::count(ra, rb);
+    double p = pp::mcnemar_exact(k.only_a, k.only_b);
+    // Each pair its own stream, so adding a pair leaves the others' intervals alone.
+    auto ci = exact ? pp::exact_bootstrap_interval(k, alpha)
+                    : pp::sampled_bootstrap_interval(ra, rb, alpha, resamples, ctx.seed() ^ (0x9e3779b97f4a7c15ULL * ++pair_no));
+    const std::string& A = methods[a];
+    const std::string& B = methods[b];
+    auto word = pp::verdict(A, B, k, p, alpha);
+    auto f = [](double v) { return Param::format_number(v); };
+    table->rows.push_back({A, B, std::to_string(k.rooms), f(k.acc_a()), f(k.acc_b()), f(k.diff()), f(ci.lo), f(ci.hi),
+                           std::to_string(k.only_a), std::to_string(k.only_b), f(p), word});
+    const std::string m = A + "_vs_" + B + ".";
+    metrics->set(m + "acc_a", k.acc_a());
+    metrics->set(m + "acc_b", k.acc_b());
+    metrics->set(m + "diff", k.diff());
+    metrics->set(m + "ci_lo", ci.lo);
+    metrics->set(m + "ci_hi", ci.hi);
+    metrics->set(m + "b", k.only_a);
+    metrics->set(m + "c", k.only_b);
+    metrics->set(m + "p_mcnemar", p);
+    metrics->set(m + "significant", p < alpha ? 1.0 : 0.0);
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "%s vs %s on %d rooms: accuracy %.3f vs %.3f, difference %+.3f [%d%% %s interval %+.3f, %+.3f]; "
+                  "rooms only %s gets right: %d, only %s: %d; exact McNemar p = %.4g: %s",
+                  A.c_str(), B.c_str(), k.rooms, k.acc_a(), k.acc_b(), k.diff(), level,
+                  exact ? "exact paired-bootstrap" : "paired-bootstrap", ci.lo, ci.hi, A.c_str(), k.only_a, B.c_str(),
+                  k.only_b, p, word.c_str());
+    ctx.log(buf);
+    ctx.info(A + "_vs_" + B, buf);
+  }
+  std::ofstream(ctx.output_file(ctx.get<std::string>("prefix") + "place_paired.csv")) << table->to_csv();
+  for (auto& kv : metrics->values) ctx.metric(kv.first, kv.second);
+  ctx.output("paired", table);
   ctx.output("metrics", metrics);
 }
 

@@ -15,7 +15,8 @@
 // Cross-validation: stratified k folds (rooms of each class shuffled with a seeded
 // Fisher-Yates shuffle of our own, so folds do not depend on the standard library, then
 // dealt round-robin), standardisation refitted on each fold's training rows, accuracy of
-// the pooled held-out predictions per λ; the best λ wins, ties go to the larger λ.
+// the pooled held-out predictions per λ; the best λ wins, ties go to the larger λ
+// (cross_validate chooses by accuracy; select_lambda(cv, Select::log_loss) by log-loss).
 #pragma once
 
 #include <algorithm>
@@ -367,6 +368,11 @@ inline std::vector<int> stratified_folds(const std::vector<int>& y, std::size_t 
   return fold;
 }
 
+// What chooses λ among the candidates: the highest CV accuracy (the default) or the lowest
+// CV log-loss (mean −log p of the true place: rewards calibrated probabilities, and varies
+// smoothly where accuracy moves in steps of one room). Ties go to the larger λ.
+enum class Select { accuracy, log_loss };
+
 struct CvResult {
   std::vector<double> lambdas, accuracy, log_loss;  // per candidate λ
   std::vector<int> fold;                            // per row
@@ -374,7 +380,17 @@ struct CvResult {
   int folds = 0;
 };
 
-// k-fold cross-validated accuracy per λ on (X, y); folds is reduced to the number of rows
+inline std::size_t select_lambda(const CvResult& cv, Select by) {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < cv.lambdas.size(); ++k) {
+    bool better = by == Select::accuracy ? cv.accuracy[k] > cv.accuracy[best] : cv.log_loss[k] < cv.log_loss[best];
+    bool tie = by == Select::accuracy ? cv.accuracy[k] == cv.accuracy[best] : cv.log_loss[k] == cv.log_loss[best];
+    if (better || (tie && cv.lambdas[k] > cv.lambdas[best])) best = k;
+  }
+  return best;
+}
+
+// k-fold cross-validated accuracy and log-loss per λ on (X, y); folds is reduced to the number of rows
 // when larger.
 inline CvResult cross_validate(const Matrix& X, const std::vector<std::string>& names, const std::vector<int>& y,
                                const std::vector<std::string>& places, const std::vector<double>& lambdas, int folds,
@@ -403,10 +419,7 @@ inline CvResult cross_validate(const Matrix& X, const std::vector<std::string>& 
     cv.accuracy.push_back(static_cast<double>(correct) / static_cast<double>(X.size()));
     cv.log_loss.push_back(ll / static_cast<double>(X.size()));
   }
-  for (std::size_t k = 1; k < lambdas.size(); ++k) {
-    double a = cv.accuracy[k], b = cv.accuracy[cv.best];
-    if (a > b || (a == b && lambdas[k] > lambdas[cv.best])) cv.best = k;
-  }
+  cv.best = select_lambda(cv, Select::accuracy);
   return cv;
 }
 

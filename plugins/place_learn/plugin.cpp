@@ -1,4 +1,5 @@
-// plugins/place_learn: the one exported symbol (stages in features.cpp, train.cpp, classify.cpp).
+// plugins/place_learn: the one exported symbol (stages in features.cpp, train.cpp, classify.cpp:
+// place.classify and place.compare).
 #include <cmath>
 
 #include "ctx3d/plugin.hpp"
@@ -24,4 +25,5 @@ double cell_number(const Table& t, std::size_t row, std::size_t col, const std::
 
 }  // namespace ctx3d::place_learn
 
-CTX3D_PLUGIN("place_learn", "1.0", ctx3d::place_learn::Features, ctx3d::place_learn::Train, ctx3d::place_learn::Classify)
+CTX3D_PLUGIN("place_learn", "1.0", ctx3d::place_learn::Features, ctx3d::place_learn::Train, ctx3d::place_learn::Classify,
+            ctx3d::place_learn::Compare)

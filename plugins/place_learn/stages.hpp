@@ -4,7 +4,10 @@
 //   place.train     — multinomial logistic regression on chosen columns, λ by stratified CV
 //   place.classify  — the model on held-out rooms: places, accuracy with a Wilson
 //                     interval, recall per place, the most-frequent-place baseline
-// The mathematics is in logistic.hpp and room_features.hpp (header-only, unit-tested).
+//   place.compare   — methods paired on the same rooms: McNemar's exact test on the
+//                     discordant rooms, a paired bootstrap interval of the accuracy
+//                     difference (paired.hpp), the verdict in words
+// The mathematics is in logistic.hpp, room_features.hpp and paired.hpp (header-only, unit-tested).
 #pragma once
 
 #include <string>
@@ -28,6 +31,12 @@ class Train : public Stage {
 };
 
 class Classify : public Stage {
+ public:
+  static StageSpec spec();
+  void run(Context& ctx) override;
+};
+
+class Compare : public Stage {
  public:
   static StageSpec spec();
   void run(Context& ctx) override;

@@ -1,6 +1,7 @@
 // place.train — multinomial logistic regression (logistic.hpp) from place.features rows of
 // training rooms to their place; λ chosen by stratified k-fold cross-validation on those
-// rooms only, then the model refitted on all of them.
+// rooms only (highest accuracy, or with select=log_loss lowest log-loss), then the model
+// refitted on all of them.
 #include <fstream>
 #include <map>
 #include <set>
@@ -19,7 +20,7 @@ StageSpec Train::spec() {
   return StageSpec("place.train",
                    "Multinomial logistic regression (L2 penalty, Newton's method) from per-room features "
                    "(place.features) to the place category; lambda chosen by stratified k-fold cross-validation "
-                   "on the training rooms (accuracy, ties to the larger lambda), then refitted on all of them.")
+                   "on the training rooms (by accuracy or log-loss, ties to the larger lambda), then refitted on all of them.")
       .input("features", "table", "training rooms: scene, place, numeric feature columns (place.features)")
       .output("model", "model", "format ctx3d-place-lr/1: places, columns with their training mean and sd, weights")
       .param(Param::List("columns", "ctx.*").describe(
@@ -27,6 +28,9 @@ StageSpec Train::spec() {
       .param(Param::List("lambda", "0.001,0.01,0.1,1,10", ParamType::Float)
                  .range(1e-12, 1e12)
                  .describe("candidate L2 penalties on the mean log-loss over standardised columns"))
+      .param(Param::Enum("select", "accuracy", {"accuracy", "log_loss"})
+                 .describe("what chooses lambda: the highest cross-validated accuracy or the lowest cross-validated "
+                           "log-loss (mean -log p of the true place); ties to the larger lambda"))
       .param(Param::Int("folds", 5).range(2, 100000).describe("cross-validation folds (at most the number of rooms)"))
       .param(Param::String("prefix", "").describe("prefix of the written file (place_cv.csv)"));
 }
@@ -117,10 +121,12 @@ void Train::run(Context& ctx) {
     ctx.warn("folds = " + std::to_string(folds) + " is more than the " + std::to_string(X.size()) +
              " training rooms: leave-one-out");
   }
+  const auto select = ctx.get<std::string>("select");
   lr::CvResult cv;
   lr::Model m;
   try {
     cv = lr::cross_validate(X, names, y, places, lambdas, folds, ctx.seed());
+    cv.best = lr::select_lambda(cv, select == "log_loss" ? lr::Select::log_loss : lr::Select::accuracy);
     m = lr::fit(X, names, y, places, lambdas[cv.best]);
   } catch (const lr::LrError& e) {
     throw Error(e.what());
@@ -152,6 +158,8 @@ void Train::run(Context& ctx) {
   model->meta["places"] = join(places, ",");
   model->meta["lambda"] = Param::format_number(m.lambda);
   model->meta["cv_accuracy"] = Param::format_number(cv.accuracy[cv.best]);
+  model->meta["cv_log_loss"] = Param::format_number(cv.log_loss[cv.best]);
+  model->meta["select"] = select;
   model->meta["cv"] = cvtext;
   model->meta["folds"] = std::to_string(cv.folds);
   model->meta["rooms"] = std::to_string(X.size());
@@ -168,7 +176,12 @@ void Train::run(Context& ctx) {
   ctx.metric("train_accuracy", static_cast<double>(correct) / static_cast<double>(X.size()));
   ctx.metric("iterations", m.iterations);
   ctx.info("columns", join(m.columns, ", "));
-  ctx.info("cv", "cross-validated accuracy per lambda: " + cvtext + "; chosen " + Param::format_number(m.lambda));
+  {  // what the other criterion would have chosen (on the same training rooms only)
+    auto other = lr::select_lambda(cv, select == "log_loss" ? lr::Select::accuracy : lr::Select::log_loss);
+    ctx.metric(std::string("lambda_by_") + (select == "log_loss" ? "accuracy" : "log_loss"), lambdas[other]);
+  }
+  ctx.info("cv", "cross-validated accuracy per lambda: " + cvtext + "; chosen by " + select + ": " +
+                     Param::format_number(m.lambda));
   ctx.log("place model: " + std::to_string(places.size()) + " places, " + std::to_string(m.columns.size()) +
           " columns, lambda " + Param::format_number(m.lambda) + ", cv accuracy " +
           Param::format_number(cv.accuracy[cv.best]) + " over " + std::to_string(X.size()) + " rooms in " +
