@@ -70,6 +70,41 @@ TEST_CASE("a per-scene stage is mapped over every scene and gathered", "[run]") 
   CHECK(b["outputs"]["y"].size() == 4);
 }
 
+TEST_CASE("a port read scene by scene is dropped scene by scene; gathered or kept outputs are not", "[run]") {
+  TempDir t;
+  auto f = t.file("chain.xml", kChain);
+  auto r = run(f, t);
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  // src.out is read per scene by a and c, a.y by b: dropped once those items ran. b.y and
+  // c.y are gathered by the sums: kept whole until the sums finish.
+  CHECK(node_of(r.manifest, "src")["items_dropped_early"] == 4);
+  CHECK(node_of(r.manifest, "a")["items_dropped_early"] == 4);
+  CHECK(node_of(r.manifest, "b")["items_dropped_early"] == 0);
+  CHECK(node_of(r.manifest, "c")["items_dropped_early"] == 0);
+  // The manifest still describes every dropped item, and the results are the same.
+  auto a = node_of(r.manifest, "a");
+  REQUIRE(a["outputs"]["y"].size() == 4);
+  for (auto& it : a["outputs"]["y"]) {
+    CHECK(it["type"] == "scalar");
+    CHECK(it["summary"] != "dropped");
+  }
+  CHECK(node_of(r.manifest, "sum_b")["metrics"]["_"]["sum"] == Approx(200));
+  CHECK(node_of(r.manifest, "sum_c")["metrics"]["_"]["sum"] == Approx(-10));
+  // A broadcast single value is never dropped per item: every item reads it.
+  auto bc = run(t.file("bc.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="k" stage="test.constant"><param name="value" value="100"/></node>
+  <node id="s" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="src.out"/><input port="b" from="k.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="s.y"/></node>
+</graph>)"), t, 2, false, {}, "bc");
+  REQUIRE(bc.res.ok);
+  CHECK(node_of(bc.manifest, "k")["items_dropped_early"] == 0);
+  CHECK(node_of(bc.manifest, "src")["items_dropped_early"] == 3);
+  CHECK(node_of(bc.manifest, "sum")["metrics"]["_"]["sum"] == Approx(303));
+}
+
 TEST_CASE("a single value is broadcast to every scene of a mapped stage", "[run]") {
   TempDir t;
   auto f = t.file("bc.xml", R"(<graph>

@@ -389,6 +389,15 @@ struct NodeRun {
   // them); what the manifest says of them is kept here.
   bool released = false;
   json output_summary = json::object();
+  // Item by item, sooner: a port whose every user reads it one scene per item (no gather,
+  // one wire) drops scene i once each of those users has run its item i, so a chain of
+  // per-scene nodes (features -> join -> predict) holds about one copy of the scenes'
+  // samples, not one per node. item_users: such reads per port (absent: the port is kept
+  // whole until release); item_left: reads still to come per item; dropped: the manifest's
+  // summary of a dropped item. Guarded by Runner::values_m.
+  std::map<std::string, int> item_users;
+  std::map<std::string, std::vector<int>> item_left;
+  std::map<std::string, std::map<std::size_t, json>> dropped;
   // A cache hit is restored lazily: its values are read from lazy_dir only when a node that
   // runs needs them, so a hit whose users are all hits costs no memory and no reading.
   bool lazy = false, loaded = false;  // loaded: a cache hit's values were read
@@ -470,6 +479,7 @@ struct Runner {
   std::string first_error;
   std::set<std::string> claimed_files;
   std::mutex files_m;
+  std::mutex values_m;  // per-item drops against copies of a node's outputs (input_batches)
   Runner(const Plan& p, const RunOptions& o, Logger& l) : plan(p), opt(o), log(l) {}
 
   const PlanNode& pn(std::size_t k) const { return plan.nodes[k]; }
@@ -661,6 +671,7 @@ struct Runner {
       Batch b;
       for (auto& w : kv.second) {
         ensure_loaded(w.node);
+        std::lock_guard<std::mutex> lk(values_m);
         auto& src = runs[w.node]->outputs[w.port];
         b.insert(b.end(), src.begin(), src.end());
       }
@@ -880,6 +891,39 @@ struct Runner {
     return o;
   }
 
+  // What the manifest says of output item i of a port (kept when the item was dropped).
+  static json item_summary(const NodeRun& run, const std::string& port, std::size_t i, const Item& it) {
+    if (!it.data) {
+      auto p = run.dropped.find(port);
+      if (p != run.dropped.end() && p->second.count(i)) return p->second.at(i);
+      return {{"key", it.key}, {"type", "?"}, {"summary", "dropped"}};
+    }
+    return {{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}};
+  }
+
+  // User node u has run its item i: the per-scene items it read are one read closer to
+  // being dropped (see NodeRun::item_users).
+  void item_read(std::size_t u, std::size_t i) {
+    if (opt.keep_outputs) return;
+    const auto& spec = pn(u).stage->spec;
+    std::lock_guard<std::mutex> lk(values_m);
+    for (auto& [port, wires] : pn(u).inputs) {
+      if (wires.size() != 1) continue;
+      auto in = std::find_if(spec.inputs.begin(), spec.inputs.end(), [&](const auto& x) { return x.name == port; });
+      if (in == spec.inputs.end() || in->gather) continue;
+      auto& src = *runs[wires[0].node];
+      auto users = src.item_users.find(wires[0].port);
+      if (users == src.item_users.end() || src.released || src.lazy) continue;
+      auto& b = src.outputs[wires[0].port];
+      if (b.size() != runs[u]->keys.size() || i >= b.size() || (b.size() == 1 && b[0].key.empty())) continue;
+      auto& left = src.item_left[wires[0].port];
+      if (left.empty()) left.assign(b.size(), users->second);
+      if (left[i] <= 0 || --left[i] > 0 || !b[i].data) continue;
+      src.dropped[wires[0].port][i] = item_summary(src, wires[0].port, i, b[i]);
+      b[i].data.reset();
+    }
+  }
+
   // The node's values leave memory: no user will read them again.
   void release(std::size_t k) {
     auto& run = *runs[k];
@@ -890,9 +934,9 @@ struct Runner {
       run.released = true;
       return;
     }
+    std::lock_guard<std::mutex> lk(values_m);
     for (auto& [port, b] : run.outputs)
-      for (auto& it : b)
-        run.output_summary[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+      for (std::size_t i = 0; i < b.size(); ++i) run.output_summary[port].push_back(item_summary(run, port, i, b[i]));
     run.outputs.clear();
     run.released = true;
   }
@@ -1033,6 +1077,7 @@ struct Runner {
         fail(k, key, e.what());
       }
     }
+    item_read(k, i);
     if (--run.left == 0) finish_node(k);
   }
 
@@ -1119,6 +1164,23 @@ struct Runner {
       for (auto s : sources[k]) depth[k] = std::max(depth[k], depth[s] + 1);
     std::vector<std::size_t> users_left(n);
     for (std::size_t k = 0; k < n; ++k) users_left[k] = users[k].size();
+    // Ports read one scene per item by every user can drop scene by scene (NodeRun::item_users).
+    {
+      std::map<std::pair<std::size_t, std::string>, int> reads;
+      std::set<std::pair<std::size_t, std::string>> whole;
+      for (std::size_t u = 0; u < n; ++u)
+        for (auto& [port, wires] : pn(u).inputs) {
+          bool per_item = u != select_k && pn(u).stage && wires.size() == 1;
+          if (per_item) {
+            const auto& ins = pn(u).stage->spec.inputs;
+            auto in = std::find_if(ins.begin(), ins.end(), [&](const auto& x) { return x.name == port; });
+            per_item = in != ins.end() && !in->gather;
+          }
+          for (auto& w : wires) (per_item ? reads[{w.node, w.port}]++ : (whole.insert({w.node, w.port}), 0));
+        }
+      for (auto& [src, count] : reads)
+        if (!whole.count(src)) runs[src.first]->item_users[src.second] = count;
+    }
     auto user_finished = [&](std::size_t u) {
       for (auto s : sources[u])
         if (--users_left[s] == 0 && !opt.keep_outputs) release(s);
@@ -1271,14 +1333,18 @@ struct Runner {
       jn["cpu_s"] = r.cpu_s;
       jn["cores_used"] = r.wall > 0 ? r.cpu_s / r.wall : 0.0;
       jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
+      {  // items dropped scene by scene, before the node's release (NodeRun::item_users)
+        std::size_t dropped = 0;
+        for (auto& kv : r.dropped) dropped += kv.second.size();
+        jn["items_dropped_early"] = dropped;
+      }
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
       if (r.released || r.lazy) {
         auto o = r.lazy ? Runner::lazy_summary(r) : r.output_summary;
         if (!o.empty()) jn["outputs"] = o;
       } else {
         for (auto& [port, b] : r.outputs)
-          for (auto& it : b)
-            jn["outputs"][port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}});
+          for (std::size_t i = 0; i < b.size(); ++i) jn["outputs"][port].push_back(Runner::item_summary(r, port, i, b[i]));
       }
       jn["files_read"] = json::array();
       for (auto& f : r.reads) {
