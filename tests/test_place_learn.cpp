@@ -641,6 +641,11 @@ TEST_CASE("place_paired: exact McNemar p-values by hand", "[place_learn]") {
   // b = 1, c = 5: 2 (1 + 6) / 64; b = 2, c = 8: 2 (1 + 10 + 45) / 1024.
   CHECK(pp::mcnemar_exact(1, 5) == Approx(14.0 / 64).epsilon(1e-12));
   CHECK(pp::mcnemar_exact(8, 2) == Approx(112.0 / 1024).epsilon(1e-12));
+  // Exactly, not within rounding (the table prints them): 2 (1 + 10 + 45 + 120 + 210) / 1024,
+  // and b = 4, c = 3 is 1 exactly; beyond 1000 discordant rooms the log-space sum.
+  CHECK(pp::mcnemar_exact(4, 6) == 0.75390625);
+  CHECK(pp::mcnemar_exact(4, 3) == 1.0);
+  CHECK(pp::mcnemar_exact(480, 560) == Approx(0.0144).margin(0.002));
   // b = 1, c = 3 (the size of difference the place table shows): 2 (1 + 4) / 16.
   CHECK(pp::mcnemar_exact(1, 3) == Approx(10.0 / 16).epsilon(1e-12));
   // Against integer binomial coefficients: b = 10, c = 20.

@@ -49,6 +49,16 @@ inline double mcnemar_exact(int b, int c) {
   if (n == 0) return 1.0;
   const int k = std::min(b, c);
   if (2 * k == n) return 1.0;  // b = c: the tail holds at least half the mass
+  if (n <= 1000) {
+    // C(n, j) / 2^n by the recurrence t_{j+1} = t_j (n - j) / (j + 1): exact for the small
+    // counts of a room comparison (b = 4, c = 6 gives 0.75390625, not 0.7539062500000002).
+    double t = std::ldexp(1.0, -n), s = 0;
+    for (int j = 0; j <= k; ++j) {
+      s += t;
+      t = t * (n - j) / (j + 1);
+    }
+    return std::min(1.0, 2.0 * s);
+  }
   // P(X <= k) summed in log space from the largest term (k < n/2, terms grow with j).
   const double ln2 = std::log(2.0);
   const double top = log_choose(n, k) - n * ln2;
