@@ -78,6 +78,19 @@ inline void check_candidates(const Samples& s, const Candidates& cand, const std
                   " (samples of another scene?)");
 }
 
+// The ports and the common parameters of a prediction stage (svm.predict, gbt.predict):
+// the same wiring whatever the classifier, so a graph swaps one for the other by name.
+inline StageSpec predict_spec(const std::string& name, const std::string& doc, const std::string& model_doc) {
+  return StageSpec(name, doc)
+      .input("model", "model", model_doc)
+      .input("samples", "samples", "the scene's samples")
+      .input("candidates", "candidates", "the scene's candidates (their labels are carried along for evaluation)")
+      .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
+      .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
+      .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
+      .param(Param::String("object_class", "").describe("name recorded with the probabilities"));
+}
+
 // Platt's probabilities are calibrated to the training set's class balance (samples.balance:
 // 1 positive in 3), while in a scan positives are a fraction of a percent of the samples,
 // so most probabilities saturate. prior=corrected moves each sample's probability to the

@@ -171,14 +171,10 @@ class Train : public Stage {
 class Predict : public Stage {
  public:
   static StageSpec spec() {
-    return StageSpec("gbt.predict", "Probability of being the object's context for every sample and every candidate (gradient-boosted trees).")
-        .input("model", "model", "a model from gbt.train")
-        .input("samples", "samples", "the scene's samples")
-        .input("candidates", "candidates", "the scene's candidates (their labels are carried along for evaluation)")
-        .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
-        .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
-        .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
-        .param(Param::String("object_class", "").describe("name recorded with the probabilities"))
+    return classifier::predict_spec("gbt.predict",
+                                    "Probability of being the object's context for every sample and every candidate "
+                                    "(gradient-boosted trees).",
+                                    "a model from gbt.train")
         .param(Param::Int("threads", 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
         .param(classifier::prior_param());
   }

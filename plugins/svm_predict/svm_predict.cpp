@@ -21,16 +21,10 @@ namespace {
 class Predict : public Stage {
  public:
   static StageSpec spec() {
-    return StageSpec("svm.predict", "Probability of being the object's context for every sample and every candidate.")
-        .input("model", "model", "a model from svm.train")
-        .input("samples", "samples", "the scene's samples")
-        .input("candidates", "candidates", "the scene's candidates (their labels are carried along for evaluation)")
-        .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
-        .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
-        .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
+    return classifier::predict_spec("svm.predict", "Probability of being the object's context for every sample and every candidate.",
+                                    "a model from svm.train")
         .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
                    .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
-        .param(Param::String("object_class", "").describe("name recorded with the probabilities"))
         .param(classifier::prior_param())
         .with_version("3");  // 2: refuses samples made with another preprocessing than the model's; 3: prior
   }
