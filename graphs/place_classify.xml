@@ -30,6 +30,7 @@
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
   <var name="object_size" value="0.2"/>
   <var name="normal_radius" value="0.03"/>
+  <var name="place_select" value="accuracy" doc="what chooses the learned methods' penalty by cross-validation on the validation rooms: accuracy or log_loss"/>
   <var name="class_1" value="trash bin"/>
   <var name="class_2" value="telephone"/>
   <var name="class_3" value="monitor"/>
@@ -78,9 +79,9 @@
     <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
     <input port="scenes" from="c6_remove.scene"/></node>
   <!-- learned: context features only; geometry: the competitor. -->
-  <node id="learned_fit" stage="place.train"><param name="prefix" value="learned_"/><param name="columns" value="ctx.*"/><input port="features" from="val_rooms_table.features"/></node>
-  <node id="geometry_fit" stage="place.train"><param name="prefix" value="geometry_"/><param name="columns" value="geom.*"/><input port="features" from="val_rooms_table.features"/></node>
-  <node id="combined_fit" stage="place.train"><param name="prefix" value="combined_"/><param name="columns" value="ctx.*,geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="learned_fit" stage="place.train"><param name="prefix" value="learned_"/><param name="select" value="${place_select}"/><param name="columns" value="ctx.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="geometry_fit" stage="place.train"><param name="prefix" value="geometry_"/><param name="select" value="${place_select}"/><param name="columns" value="geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="combined_fit" stage="place.train"><param name="prefix" value="combined_"/><param name="select" value="${place_select}"/><param name="columns" value="ctx.*,geom.*"/><input port="features" from="val_rooms_table.features"/></node>
   <node id="combined" stage="place.classify"><param name="prefix" value="combined_"/>
     <input port="model" from="combined_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
   <node id="combined_removed" stage="place.classify"><param name="prefix" value="combined_removed_"/>
