@@ -46,6 +46,12 @@ add_test(NAME "cli: inspect" COMMAND ${CLI} inspect example.scale)
 set_tests_properties("cli: inspect" PROPERTIES PASS_REGULAR_EXPRESSION "factor : float  default 2  unit 1  range \\[-1000000, 1000000\\]")
 add_test(NAME "cli: inspect unknown stage" COMMAND ${CLI} inspect example.scal)
 set_tests_properties("cli: inspect unknown stage" PROPERTIES WILL_FAIL TRUE)
+# A part's interface, including what it takes from its includer undeclared (issue #18's trap).
+add_test(NAME "cli: inspect a graph part" COMMAND ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/heldout.xml)
+set_tests_properties("cli: inspect a graph part" PROPERTIES PASS_REGULAR_EXPRESSION
+  "variables \\(set them in <include> or with --set\\):.*taken from the including graph without declaring it:.*node output train_candidates.candidates -> evaluate.train_candidates")
+add_test(NAME "cli: inspect a missing graph part" COMMAND ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
+set_tests_properties("cli: inspect a missing graph part" PROPERTIES WILL_FAIL TRUE)
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)
@@ -62,7 +68,7 @@ add_test(NAME "cli: annotate a bad centres file" COMMAND ${CLI} annotate ${CMAKE
 set_tests_properties("cli: annotate a bad centres file" PROPERTIES
   PASS_REGULAR_EXPRESSION "bad.centres.txt:3: expected 'x y z class radius'")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
-  "cli: inspect" "cli: inspect unknown stage" "cli: plugins" "cli: dot" "cli: run example graph"
+  "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
   "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 
 # One executable per area added in the evidence work (removal, geometry, search) and the

@@ -28,7 +28,7 @@ const char* kUsage =
     "commands:\n"
     "  run GRAPH        validate, then run a graph; prints where the results are\n"
     "  validate GRAPH   check a graph and report every error with file and line\n"
-    "  inspect STAGE    a stage's ports and parameters (types, defaults, units, docs)\n"
+    "  inspect STAGE    a stage's ports and parameters (types, defaults, units, docs); FILE.xml: a graph part's interface\n"
     "  plugins          every stage with its library and version, and load problems\n"
     "  dot GRAPH        the graph in Graphviz format\n"
     "  report RUN_DIR   one self-contained HTML page of a run: graph, timings, metrics, pictures\n"
@@ -55,7 +55,7 @@ const std::map<std::string, std::string> kHelp = {
      "usage: ctx3d validate GRAPH [--set NAME=VALUE]... [--plugin-path P]\n"
      "  Checks the graph and its includes against the loaded stages; reports every error\n"
      "  as FILE:LINE: error: ...; exits 1 when the graph is invalid.\n"},
-    {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P]\n  Prints the stage's ports and parameters.\n"},
+    {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P] | ctx3d inspect FILE.xml\n  Prints the stage's ports and parameters, or a graph part's variables, inputs, nodes and what it takes from its includer.\n"},
     {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, and libraries that failed to load.\n"},
     {"dot", "usage: ctx3d dot GRAPH [-o FILE] [--set NAME=VALUE]...\n  Writes the graph in Graphviz format (stdout by default).\n"},
     {"synthesize",
@@ -196,7 +196,46 @@ std::string param_line(const ParamSpec& p) {
   return ss.str();
 }
 
+// ctx3d inspect FILE.xml: what a graph part shows to the graph that includes it.
+int inspect_part(const std::string& file) {
+  std::vector<Diagnostic> diags;
+  auto pi = describe_part(file, diags);
+  for (auto& d : diags) std::cerr << d.str() << "\n";
+  if (!diags.empty()) return 1;
+  std::cout << file << (pi.name.empty() ? "" : " (graph '" + pi.name + "')") << "\n";
+  if (!pi.doc.empty()) {
+    std::istringstream ds(pi.doc);
+    std::string line;
+    while (std::getline(ds, line)) std::cout << "  " << trim(line) << "\n";
+  }
+  auto at = [](int line) { return "  (line " + std::to_string(line) + ")"; };
+  std::cout << "\nvariables (set them in <include> or with --set):\n";
+  if (pi.vars.empty()) std::cout << "  (none)\n";
+  for (auto& v : pi.vars)
+    std::cout << "  " << v.name << " = \"" << v.value << "\"" << at(v.line) << (v.doc.empty() ? "" : "\n      " + v.doc) << "\n";
+  std::cout << "\ninputs (wired through variables):\n";
+  if (pi.inputs.empty()) std::cout << "  (none)\n";
+  for (auto& w : pi.inputs) std::cout << "  " << w.value << " -> " << w.name << at(w.line) << "\n";
+  std::cout << "\nnodes (the includer sees them as <prefix><id>.<port>):\n";
+  for (auto& n : pi.nodes) std::cout << "  " << n.name << " : " << n.value << at(n.line) << "\n";
+  if (!pi.includes.empty()) {
+    std::cout << "\nincludes:\n";
+    for (auto& i : pi.includes)
+      std::cout << "  " << i.name << (i.value.empty() ? "" : " prefix " + i.value) << at(i.line)
+                << (i.doc.empty() ? "" : "\n      " + i.doc) << "\n";
+  }
+  // Includes see every variable and node of the including graph; what the part takes that
+  // way is its hidden interface: said here so a user can see it.
+  if (!pi.undeclared.empty() || !pi.outside_wires.empty()) {
+    std::cout << "\ntaken from the including graph without declaring it:\n";
+    for (auto& u : pi.undeclared) std::cout << "  variable ${" << u.name << "}" << at(u.line) << "\n";
+    for (auto& w : pi.outside_wires) std::cout << "  node output " << w.value << " -> " << w.name << at(w.line) << "\n";
+  }
+  return 0;
+}
+
 int cmd_inspect(const Args& a, const Registry& reg) {
+  if (a.target.size() > 4 && a.target.compare(a.target.size() - 4, 4, ".xml") == 0) return inspect_part(a.target);
   const StageInfo* s = reg.find(a.target);
   if (!s) {
     std::cerr << "ctx3d: unknown stage '" << a.target << "'" << did_you_mean(a.target, reg.stage_names()) << "\n";

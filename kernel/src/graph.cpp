@@ -1022,4 +1022,121 @@ std::vector<Variant> expand_sweep(Plan& plan) {
   return variants;
 }
 
+
+namespace {
+// Node ids a graph file defines, with the prefixes of its includes (false: unreadable).
+bool part_node_ids(const std::string& file, const std::string& prefix, std::set<std::string>& ids, int depth) {
+  if (depth > 16) return false;
+  std::string text;
+  try {
+    text = read_text_file(file);
+  } catch (const std::exception&) {
+    return false;
+  }
+  tinyxml2::XMLDocument xml;
+  if (xml.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS || !xml.RootElement()) return false;
+  for (auto* e = xml.RootElement()->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    std::string kind = e->Name();
+    const char* id = e->Attribute(kind == "node" ? "id" : "file");
+    if (!id) continue;
+    if (kind == "node") ids.insert(prefix + id);
+    if (kind == "include") {
+      const char* pre = e->Attribute("prefix");
+      fs::path path = id;
+      if (path.is_relative()) path = fs::path(file).parent_path() / path;
+      if (std::string(id).find("${") == std::string::npos)
+        part_node_ids(path.string(), prefix + (pre ? pre : ""), ids, depth + 1);
+    }
+  }
+  return true;
+}
+}  // namespace
+
+PartInterface describe_part(const std::string& file, std::vector<Diagnostic>& diags) {
+  PartInterface pi;
+  pi.file = file;
+  std::string text;
+  try {
+    text = read_text_file(file);
+  } catch (const std::exception&) {
+    diags.push_back({{file, 0}, "cannot read graph file '" + file + "'", false});
+    return pi;
+  }
+  tinyxml2::XMLDocument xml;
+  if (xml.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS) {
+    diags.push_back({{file, xml.ErrorLineNum()}, std::string("malformed XML: ") + xml.ErrorName(), false});
+    return pi;
+  }
+  auto* root = xml.RootElement();
+  if (!root || std::string(root->Name()) != "graph") {
+    diags.push_back({{file, root ? root->GetLineNum() : 1}, "the root element must be <graph>", false});
+    return pi;
+  }
+  auto attr = [](const tinyxml2::XMLElement* e, const char* n) {
+    const char* v = e->Attribute(n);
+    return std::string(v ? v : "");
+  };
+  pi.name = attr(root, "name");
+  pi.doc = attr(root, "doc");
+  // The part's description: its doc attribute, else the comment before <graph>.
+  for (auto* n = xml.FirstChild(); n && pi.doc.empty() && n != root; n = n->NextSibling())
+    if (auto* c = n->ToComment()) pi.doc = trim(c->Value());
+  std::set<std::string> declared = {"graph_dir"};
+  for (auto* e = root->FirstChildElement("var"); e; e = e->NextSiblingElement("var")) {
+    pi.vars.push_back({attr(e, "name"), attr(e, "value"), attr(e, "doc"), e->GetLineNum()});
+    declared.insert(attr(e, "name"));
+  }
+  std::set<std::string> own, included, unread_prefixes, reported;
+  for (auto* e = root->FirstChildElement("node"); e; e = e->NextSiblingElement("node")) own.insert(attr(e, "id"));
+  // Every ${name} in every attribute value of the file, declared or not.
+  std::function<void(const tinyxml2::XMLElement*)> scan = [&](const tinyxml2::XMLElement* e) {
+    for (auto* a = e->FirstAttribute(); a; a = a->Next()) {
+      std::string v = a->Value();
+      for (std::size_t k = v.find("${"); k != std::string::npos; k = v.find("${", k + 2)) {
+        auto end = v.find('}', k + 2);
+        if (end == std::string::npos) break;
+        auto name = v.substr(k + 2, end - k - 2);
+        if (!declared.count(name) && reported.insert(name).second) pi.undeclared.push_back({name, "", "", e->GetLineNum()});
+      }
+    }
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) scan(c);
+  };
+  scan(root);
+  for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    std::string kind = e->Name();
+    if (kind == "include") {
+      std::string passed;
+      for (auto* v = e->FirstChildElement("var"); v; v = v->NextSiblingElement("var"))
+        passed += (passed.empty() ? "" : ", ") + attr(v, "name") + "=" + attr(v, "value");
+      pi.includes.push_back({attr(e, "file"), attr(e, "prefix"), passed, e->GetLineNum()});
+      // The node ids the include brings (read from its file, recursively); a file named
+      // through a variable cannot be read here, so anything under its prefix counts as inside.
+      auto f = attr(e, "file");
+      fs::path path = f;
+      if (path.is_relative()) path = fs::path(file).parent_path() / path;
+      if (f.find("${") != std::string::npos || !part_node_ids(path.string(), attr(e, "prefix"), included, 0))
+        unread_prefixes.insert(attr(e, "prefix"));
+    } else if (kind == "node") {
+      pi.nodes.push_back({attr(e, "id"), attr(e, "stage"), "", e->GetLineNum()});
+    }
+  }
+  for (auto* e = root->FirstChildElement("node"); e; e = e->NextSiblingElement("node"))
+    for (auto* in = e->FirstChildElement("input"); in; in = in->NextSiblingElement("input")) {
+      std::istringstream ss(attr(in, "from"));
+      std::string one;
+      const std::string to = attr(e, "id") + "." + attr(in, "port");
+      while (ss >> one) {
+        if (one.find("${") != std::string::npos) {
+          pi.inputs.push_back({to, one, "", in->GetLineNum()});
+          continue;
+        }
+        auto node = one.substr(0, one.rfind('.'));
+        bool inside = own.count(node) > 0 || included.count(node) > 0;
+        for (auto& p : unread_prefixes) inside = inside || (!p.empty() && node.rfind(p, 0) == 0);
+        if (!inside) pi.outside_wires.push_back({to, one, "", in->GetLineNum()});
+      }
+    }
+  return pi;
+}
+
 }  // namespace ctx3d

@@ -80,6 +80,27 @@ struct Overrides {
   std::vector<std::pair<std::string, std::string>> params;  // "node.param", value
 };
 
+// What a graph file (typically a part under graphs/parts/) shows to a graph that includes
+// it, read from the file alone (its includes are listed, not opened): `ctx3d inspect
+// FILE.xml`. Includes are dynamically scoped (the includer's variables and nodes are all
+// visible inside), so besides what the part declares this lists what it takes from its
+// includer without declaring it: variables it uses but does not declare, and wires from
+// node ids that are neither its own nor under one of its includes' prefixes.
+struct PartItem {
+  std::string name, value, doc;  // var: name, default, doc; node: id, stage; include: file, prefix
+  int line = 0;
+};
+struct PartInterface {
+  std::string file, name, doc;
+  std::vector<PartItem> vars;           // declared <var>s
+  std::vector<PartItem> nodes;          // id, stage
+  std::vector<PartItem> includes;       // file, prefix, doc = the variables it passes
+  std::vector<PartItem> inputs;         // name = "node.port" it feeds, value = the ${var} wire
+  std::vector<PartItem> undeclared;     // name = variable used, not declared (first use)
+  std::vector<PartItem> outside_wires;  // name = "node.port" it feeds, value = the includer's node.port
+};
+CTX3D_API PartInterface describe_part(const std::string& file, std::vector<Diagnostic>& diags);
+
 // Parse a graph file and its includes; every problem goes to diags (never thrown).
 CTX3D_API GraphDoc parse_graph(const std::string& file, const Overrides& ov, std::vector<Diagnostic>& diags);
 
