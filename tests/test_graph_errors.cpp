@@ -247,3 +247,36 @@ TEST_CASE("sweep axes are checked against the stages", "[graph]") {
   CHECK(variants.size() == 3 * 2 * 1 * 1);
   CHECK(variants[0].name == "v1");
 }
+
+TEST_CASE("run=\"if-used\": a node nothing reads is left out of the plan, to a fixpoint", "[graph]") {
+  TempDir t;
+  auto f = t.file("lazy.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="2"/></node>
+  <node id="extra" stage="test.scale" run="if-used"><input port="x" from="src.out"/></node>
+  <node id="extra2" stage="test.scale" run="if-used"><input port="x" from="extra.y"/></node>
+  <node id="used" stage="test.scale" run="if-used"><input port="x" from="src.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="used.y"/></node>
+</graph>)");
+  auto p = plan_file(f);
+  INFO(p.all());
+  REQUIRE(p.ok);
+  // extra2 reads extra, but nothing reads extra2: both go; used is read by sum: it stays.
+  CHECK(p.plan.index_of("extra") == std::string::npos);
+  CHECK(p.plan.index_of("extra2") == std::string::npos);
+  CHECK(p.plan.index_of("used") != std::string::npos);
+  CHECK(p.plan.unused == std::vector<std::string>{"extra", "extra2"});
+  // --set on a left-out node is a warning, not an error (the node exists, it just does not run).
+  Overrides ov;
+  ov.params.push_back({"extra.factor", "3"});
+  auto q = plan_file(f, ov);
+  INFO(q.all());
+  CHECK(q.ok);
+  CHECK(q.has("node 'extra' is run=\"if-used\" and nothing reads it, so it does not run"));
+  // A misspelt value is an error with its line and a suggestion.
+  auto g = t.file("bad.xml", R"(<graph>
+  <node id="src" stage="test.source" run="if_used"/>
+</graph>)");
+  auto b = plan_file(g);
+  CHECK_FALSE(b.ok);
+  CHECK(b.has("bad.xml:2: error: <node> run must be 'always' (the default) or 'if-used', got 'if_used' (did you mean 'if-used'?)"));
+}

@@ -47,8 +47,9 @@
     <input port="scene" from="remove.scene"/>
   </node>
   <!-- The candidates' geometric descriptors: the evaluator's competitors are fitted on
-       them, and the geometry feature sets append them to the samples. -->
-  <node id="geometry" stage="features.geometry">
+       them, and the geometry feature sets append them to the samples. Only where one of
+       them reads it (a prediction-only graph with the VFH features skips it). -->
+  <node id="geometry" stage="features.geometry" run="if-used">
     <param name="object_size" value="${object_size}"/>
     <input port="scene" from="remove.scene"/>
     <input port="normals" from="normals.normals"/>

@@ -272,9 +272,16 @@ struct Parser {
   }
 
   void parse_node(const tinyxml2::XMLElement* e, const Scope& scope, const std::string& prefix, const SrcLoc& loc) {
-    check_attrs(e, {"id", "stage", "doc"}, loc);
+    check_attrs(e, {"id", "stage", "doc", "run"}, loc);
     NodeDecl n;
     n.loc = loc;
+    {
+      auto run = subst(attr(e, "run"), scope, loc);
+      if (run == "if-used") n.if_used = true;
+      else if (!run.empty() && run != "always")
+        error(loc, "<node> run must be 'always' (the default) or 'if-used', got '" + run + "'" +
+                       did_you_mean(run, {"always", "if-used"}));
+    }
     n.id = subst(attr(e, "id"), scope, loc);
     n.stage = subst(attr(e, "stage"), scope, loc);
     if (n.id.empty()) error(loc, "<node> needs an id");
@@ -606,8 +613,27 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
   std::vector<std::string> all_ids;
   for (auto& n : doc.nodes) all_ids.push_back(n.id);
 
+  // run="if-used" nodes that no planned node reads (nor the sweep names) are left out, to a
+  // fixpoint: a geometry block that only some feature sets and the competitors read costs
+  // nothing in a graph that reads none of it.
+  std::set<std::string> unused;
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::set<std::string> read;
+    for (auto& n : doc.nodes)
+      if (!unused.count(n.id))
+        for (auto& w : n.inputs) read.insert(w.from_node);
+    for (auto& ax : doc.sweep) read.insert(ax.node);
+    for (auto& sel : doc.sweep_select) read.insert(sel.node);
+    if (!doc.sweep_objective.empty()) read.insert(doc.sweep_objective.substr(0, doc.sweep_objective.find('.')));
+    for (auto& n : doc.nodes)
+      if (n.if_used && !unused.count(n.id) && !read.count(n.id)) unused.insert(n.id), changed = true;
+  }
+  for (auto& n : doc.nodes)
+    if (unused.count(n.id)) plan.unused.push_back(n.id);
+
   for (auto& n : doc.nodes) {
-    if (n.id.empty()) continue;
+    if (n.id.empty() || unused.count(n.id)) continue;
     auto it = ids.find(n.id);
     if (it != ids.end()) {
       error(n.loc, "duplicate node id '" + n.id + "' (first defined at " + where(plan.nodes[it->second].decl.loc) + ")");
@@ -709,6 +735,10 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     std::string nid = kv.first.substr(0, dot), pname = kv.first.substr(dot + 1);
     auto it = ids.find(nid);
     SrcLoc loc{doc.file, 0};
+    if (it == ids.end() && unused.count(nid)) {
+      diags.push_back({loc, "--set " + kv.first + ": node '" + nid + "' is run=\"if-used\" and nothing reads it, so it does not run", true});
+      continue;
+    }
     if (it == ids.end()) {
       error(loc, "--set " + kv.first + ": no node '" + nid + "'" + did_you_mean(nid, all_ids));
       continue;

@@ -1250,6 +1250,7 @@ struct Runner {
     j["cores_used"] = wall > 0 ? cpu_total / wall : 0.0;
     j["command"] = opt.command_line;
     j["jobs"] = jobs;
+    j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
     j["seed"] = plan.doc.seed;
     j["cache"] = use_cache ? cache_dir : "off";
     std::string all;
@@ -1556,6 +1557,8 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   auto t0 = Clock::now();
   log.line("ctx3d: running graph '" + plan.doc.name + "' (" + std::to_string(plan.nodes.size()) + " nodes, " +
            std::to_string(r.jobs) + " jobs) into " + final_dir);
+  if (!plan.unused.empty())
+    log.line("ctx3d: left out (run=\"if-used\", nothing reads them): " + join(plan.unused, ", "));
   r.schedule();
   log.finish();
   if (r.use_cache) {
@@ -1705,6 +1708,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
   }
   std::error_code ec;
   fs::remove_all(r.tmp_dir, ec);
+  for (auto& id : plan.unused) lines.push_back(id + ": left out (run=\"if-used\" and no node reads it)");
   return lines;
 }
 

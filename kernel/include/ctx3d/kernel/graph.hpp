@@ -35,6 +35,7 @@ struct InputWire {
 struct NodeDecl {
   std::string id, stage;
   SrcLoc loc;
+  bool if_used = false;  // run="if-used": left out of the plan when no node reads its outputs
   std::vector<ParamSetting> params;
   std::vector<InputWire> inputs;
 };
@@ -119,6 +120,7 @@ struct PlanNode {
 struct CTX3D_API Plan {
   GraphDoc doc;
   std::vector<PlanNode> nodes;
+  std::vector<std::string> unused;  // run="if-used" nodes no node reads: not planned
   std::vector<std::shared_ptr<StageInfo>> builtin;  // kernel stages (sweep.select) the nodes point to
   std::vector<std::size_t> order;  // a topological order
   std::size_t index_of(const std::string& id) const;  // npos when absent
