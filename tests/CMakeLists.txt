@@ -35,23 +35,28 @@ catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast
 # The command line, as a user calls it.
 set(CLI $<TARGET_FILE:ctx3d>)
 add_test(NAME "cli: validate demo graph" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/demo.xml)
-add_test(NAME "cli: validate rejects a bad graph" COMMAND ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad_many_errors.xml
-  --plugin-path ${TEST_PLUGIN_DIR}/testing)
-set_tests_properties("cli: validate rejects a bad graph" PROPERTIES WILL_FAIL TRUE)
+# Expected failures go through expect_exit.sh: the exit status and the message must both be
+# the intended ones (CTest's WILL_FAIL also passes on a crash).
+set(EXPECT_EXIT ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.sh)
+add_test(NAME "cli: validate rejects a bad graph" COMMAND ${EXPECT_EXIT} 1 "bad_many_errors.xml: [0-9]+ errors; nothing was run"
+  ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad_many_errors.xml --plugin-path ${TEST_PLUGIN_DIR}/testing)
+add_test(NAME "cli: validate reports a missing input file" COMMAND ${EXPECT_EXIT} 1
+  "missing_input.xml:[0-9]+: error: node 'read' \\(stage scene.read\\): parameter 'path': '.*/tests/graphs/no_such_scene.pcd' does not exist"
+  ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/missing_input.xml)
 add_test(NAME "cli: bad graph errors name file and line" COMMAND ${CLI} validate ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad_many_errors.xml
   --plugin-path ${TEST_PLUGIN_DIR}/testing)
 set_tests_properties("cli: bad graph errors name file and line" PROPERTIES
   PASS_REGULAR_EXPRESSION "bad_many_errors.xml:5: error: node 'b' \\(stage test.scale\\): unknown parameter 'facter' \\(did you mean 'factor'\\?\\)")
 add_test(NAME "cli: inspect" COMMAND ${CLI} inspect example.scale)
 set_tests_properties("cli: inspect" PROPERTIES PASS_REGULAR_EXPRESSION "factor : float  default 2  unit 1  range \\[-1000000, 1000000\\]")
-add_test(NAME "cli: inspect unknown stage" COMMAND ${CLI} inspect example.scal)
-set_tests_properties("cli: inspect unknown stage" PROPERTIES WILL_FAIL TRUE)
+add_test(NAME "cli: inspect unknown stage" COMMAND ${EXPECT_EXIT} 1 "unknown stage 'example.scal' \\(did you mean 'example.scale'\\?\\)"
+  ${CLI} inspect example.scal)
 # A part's interface, including what it takes from its includer undeclared (issue #18's trap).
 add_test(NAME "cli: inspect a graph part" COMMAND ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/heldout.xml)
 set_tests_properties("cli: inspect a graph part" PROPERTIES PASS_REGULAR_EXPRESSION
   "variables \\(set them in <include> or with --set\\):.*taken from the including graph without declaring it:.*node output train_candidates.candidates -> evaluate.train_candidates")
-add_test(NAME "cli: inspect a missing graph part" COMMAND ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
-set_tests_properties("cli: inspect a missing graph part" PROPERTIES WILL_FAIL TRUE)
+add_test(NAME "cli: inspect a missing graph part" COMMAND ${EXPECT_EXIT} 1 "cannot read graph file '.*no_such_part.xml'"
+  ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)
@@ -67,7 +72,7 @@ add_test(NAME "cli: annotate a bad centres file" COMMAND ${CLI} annotate ${CMAKE
   --out ${CMAKE_CURRENT_SOURCE_DIR}/graphs/bad.centres.txt)
 set_tests_properties("cli: annotate a bad centres file" PROPERTIES
   PASS_REGULAR_EXPRESSION "bad.centres.txt:3: expected 'x y z class radius'")
-set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: bad graph errors name file and line"
+set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: validate reports a missing input file" "cli: bad graph errors name file and line"
   "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
   "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 

@@ -280,3 +280,69 @@ TEST_CASE("run=\"if-used\": a node nothing reads is left out of the plan, to a f
   CHECK_FALSE(b.ok);
   CHECK(b.has("bad.xml:2: error: <node> run must be 'always' (the default) or 'if-used', got 'if_used' (did you mean 'if-used'?)"));
 }
+
+TEST_CASE("a variable passed to an include must be declared there (issue #18's misspelt <var>)", "[graph]") {
+  TempDir t;
+  t.file("part.xml", R"(<graph>
+  <var name="source" value="a" doc="which scenes"/>
+  <var name="factor" value="2"/>
+  <include file="inner.xml"/>
+  <node id="k" stage="test.constant"/>
+</graph>)");
+  t.file("inner.xml", R"(<graph>
+  <var name="depth" value="1"/>
+  <node id="j" stage="test.constant"/>
+</graph>)");
+  SECTION("a typo is an error at its line, with the nearest declared name") {
+    auto f = t.file("top.xml", R"(<graph>
+  <include file="part.xml" prefix="p.">
+    <var name="sourse" value="b"/>
+  </include>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("top.xml:3: error: <include file=\"part.xml\"> passes variable 'sourse', which the included graph does not declare (did you mean 'source'?)", 3));
+  }
+  SECTION("declared in the part or in a file it includes: accepted") {
+    auto f = t.file("top.xml", R"(<graph>
+  <include file="part.xml" prefix="p.">
+    <var name="source" value="b"/>
+    <var name="depth" value="3"/>
+  </include>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK(p.ok);
+  }
+  SECTION("a missing include is reported once, not once per variable") {
+    auto f = t.file("top.xml", R"(<graph>
+  <include file="nothere.xml">
+    <var name="source" value="b"/>
+  </include>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("nothere.xml' does not exist"));
+    CHECK_FALSE(p.has("passes variable"));
+  }
+}
+
+TEST_CASE("include prefixes hold only characters of node ids", "[graph]") {
+  TempDir t;
+  t.file("part.xml", "<graph>\n  <node id=\"k\" stage=\"test.constant\"/>\n</graph>\n");
+  for (std::string bad : {"tr ain.", ".train.", "a..b.", "x/y.", "p$"}) {
+    auto f = t.file("top.xml", "<graph>\n  <include file=\"part.xml\" prefix=\"" + bad + "\"/>\n</graph>\n");
+    auto p = plan_file(f);
+    INFO(bad << ": " << p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("top.xml:2: error: include prefix '" + bad + "' may hold only", 2));
+  }
+  for (std::string good : {"", "train.", "a.b_2.", "held-out.", "removed_"}) {
+    auto f = t.file("top.xml", "<graph>\n  <include file=\"part.xml\" prefix=\"" + good + "\"/>\n</graph>\n");
+    auto p = plan_file(f);
+    INFO(good << ": " << p.all());
+    CHECK(p.ok);
+  }
+}

@@ -424,6 +424,13 @@ int main(int argc, char** argv) {
   if (!make_plan(a, reg, plan)) return 1;
   auto variants = expand_sweep(plan);  // a sweep's variants share every node no swept parameter reaches
   if (a.command == "validate") {
+    // A graph whose input files are missing would fail on its first scene: not valid.
+    auto missing = check_input_paths(plan);
+    for (auto& d : missing) std::cerr << d.str() << "\n";
+    if (!missing.empty()) {
+      std::cerr << a.target << ": " << missing.size() << " missing input file" << (missing.size() == 1 ? "" : "s") << "\n";
+      return 1;
+    }
     std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
     return 0;
   }

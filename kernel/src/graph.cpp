@@ -3,6 +3,7 @@
 #include "ctx3d/kernel/graph.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <filesystem>
@@ -66,6 +67,9 @@ struct Parser {
   GraphDoc& doc;
   std::set<std::string> declared_vars;
   std::vector<std::string> stack;  // include chain, for recursion detection
+  // Variables declared inside each include being parsed (its file and the files it
+  // includes), so a <var> passed to an include that nothing there declares is an error.
+  std::vector<std::set<std::string>> include_decls;
 
   void error(const SrcLoc& loc, const std::string& msg) { diags.push_back({loc, msg, false}); }
 
@@ -104,19 +108,34 @@ struct Parser {
     }
   }
 
+  // "", "train.", "removed_" or "a.b_2.": letters, digits, '_', '-' and '.' (not first, never
+  // twice in a row), so a prefixed id is still a node id and "node.port" still splits.
+  static bool valid_prefix(const std::string& p) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      char c = p[i];
+      if (c == '.') {
+        if (i == 0 || p[i - 1] == '.') return false;
+      } else if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) {
+        return false;
+      }
+    }
+    return true;
+  }
+
   std::string attr(const tinyxml2::XMLElement* e, const char* name) {
     const char* v = e->Attribute(name);
     return v ? v : "";
   }
 
   // Parse one file into doc. `prefix` renames the file's node ids (include ... prefix="train.").
-  void parse_file(const std::string& path, Scope scope, const std::string& prefix, const SrcLoc& from, bool top) {
+  // False when the file could not be read or parsed (reported).
+  bool parse_file(const std::string& path, Scope scope, const std::string& prefix, const SrcLoc& from, bool top) {
     std::string abs = fs::absolute(path).lexically_normal().string();
     if (std::find(stack.begin(), stack.end(), abs) != stack.end()) {
       std::string chain;
       for (auto& s : stack) chain += fs::path(s).filename().string() + " -> ";
       error(from, "recursive include: " + chain + fs::path(abs).filename().string());
-      return;
+      return false;
     }
     std::string text;
     try {
@@ -124,7 +143,7 @@ struct Parser {
     } catch (const std::exception&) {
       error(from.file.empty() ? SrcLoc{path, 0} : from,
             top ? "cannot read graph file '" + path + "'" : "included graph '" + path + "' does not exist or cannot be read");
-      return;
+      return false;
     }
     doc.sources.emplace_back(abs, text);
     tinyxml2::XMLDocument xml;
@@ -134,12 +153,12 @@ struct Parser {
       auto colon = detail.find(": ");
       detail = colon == std::string::npos ? "" : " (" + detail.substr(colon + 2) + ")";
       error({path, xml.ErrorLineNum()}, std::string("malformed XML: ") + xml.ErrorName() + detail);
-      return;
+      return false;
     }
     auto* root = xml.RootElement();
     if (!root || std::string(root->Name()) != "graph") {
       error({path, root ? root->GetLineNum() : 1}, "the root element must be <graph>");
-      return;
+      return false;
     }
     stack.push_back(abs);
     SrcLoc rloc{path, root->GetLineNum()};
@@ -167,6 +186,7 @@ struct Parser {
         continue;
       }
       declared_vars.insert(name);
+      for (auto& d : include_decls) d.insert(name);
       // --set wins everywhere (in included files too); then the includer's value; then
       // this file's default.
       if (ov.vars.count(name)) {
@@ -190,6 +210,7 @@ struct Parser {
           continue;
         }
         Scope sub = scope;
+        std::vector<std::pair<std::string, SrcLoc>> passed;
         for (auto* v = e->FirstChildElement(); v; v = v->NextSiblingElement()) {
           SrcLoc vl{path, v->GetLineNum()};
           if (std::string(v->Name()) != "var") {
@@ -198,12 +219,34 @@ struct Parser {
           }
           check_attrs(v, {"name", "value"}, vl);
           auto vn = attr(v, "name");
+          if (vn.empty()) {
+            error(vl, "<var> in <include> needs a name");
+            continue;
+          }
           sub[vn] = ov.vars.count(vn) ? ov.vars.at(vn) : subst(attr(v, "value"), scope, vl);
-          declared_vars.insert(attr(v, "name"));
+          passed.emplace_back(vn, vl);
         }
+        auto pre = subst(attr(e, "prefix"), scope, loc);
+        if (!valid_prefix(pre))
+          error(loc, "include prefix '" + pre +
+                         "' may hold only letters, digits, '_', '-' and single '.' not at the start (e.g. \"train.\" or \"removed_\")");
         fs::path p = file;
         if (p.is_relative()) p = base_dir / p;
-        parse_file(p.string(), sub, prefix + subst(attr(e, "prefix"), scope, loc), loc, false);
+        include_decls.emplace_back();
+        bool read = parse_file(p.string(), sub, prefix + pre, loc, false);
+        auto inside = std::move(include_decls.back());
+        include_decls.pop_back();
+        // Only when the file was read: a missing or malformed include is reported once, by parse_file.
+        for (auto& [vn, vl] : passed) {
+          if (read && !inside.count(vn)) {
+            std::vector<std::string> names(inside.begin(), inside.end());
+            names.erase(std::remove(names.begin(), names.end(), "graph_dir"), names.end());
+            error(vl, "<include file=\"" + attr(e, "file") + "\"> passes variable '" + vn +
+                          "', which the included graph does not declare" + did_you_mean(vn, names) +
+                          " (declare it there with <var name=\"" + vn + "\" value=... doc=...>)");
+          }
+          declared_vars.insert(vn);
+        }
       } else if (kind == "node") {
         parse_node(e, scope, prefix, loc);
       } else if (kind == "sweep") {
@@ -213,6 +256,7 @@ struct Parser {
       }
     }
     stack.pop_back();
+    return true;
   }
 
   // <sweep objective goal> with <axis> and <select> children. Node names get the file's
@@ -912,6 +956,34 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
   std::size_t errors = 0;
   for (auto& d : diags) errors += !d.warning;
   return errors == errors_before && errors == 0;
+}
+
+std::vector<Diagnostic> check_input_paths(const Plan& plan) {
+  std::vector<Diagnostic> out;
+  for (auto k : plan.order) {
+    auto& n = plan.nodes[k];
+    if (!n.stage) continue;
+    for (auto& ps : n.stage->spec.params) {
+      if (ps.type != ParamType::Path) continue;
+      auto it = n.params.find(ps.name);
+      if (it == n.params.end() || it->second.text().empty()) continue;
+      fs::path path = it->second.text();
+      std::error_code ec;
+      if (fs::exists(path, ec)) continue;
+      SrcLoc loc = n.decl.loc;
+      for (auto& set : n.decl.params)
+        if (set.name == ps.name) loc = set.loc;
+      // The nearest name in the folder that does exist, for a typo in the last part.
+      std::vector<std::string> names;
+      auto dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+      for (auto& e : fs::directory_iterator(dir, ec)) names.push_back(e.path().filename().string());
+      std::string hint = did_you_mean(path.filename().string(), names);
+      if (!fs::is_directory(dir, ec)) hint = " (folder '" + dir.string() + "' does not exist either)";
+      out.push_back({loc, "node '" + n.decl.id + "' (stage " + n.decl.stage + "): parameter '" + ps.name + "': '" +
+                              path.string() + "' does not exist" + hint, false});
+    }
+  }
+  return out;
 }
 
 std::string to_dot(const Plan& plan) {

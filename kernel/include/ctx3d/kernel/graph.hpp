@@ -133,6 +133,11 @@ CTX3D_API bool build_plan(const GraphDoc& doc, const Registry& reg, const Overri
 // Parse and check one parameter value. Empty error means ok.
 CTX3D_API ParamValue parse_param_value(const ParamSpec& spec, const std::string& text, std::string& error);
 
+// Every path parameter (ParamType::Path: files and folders a stage reads) whose non-empty
+// value does not exist, as errors at the line that set it. `ctx3d validate` reports them;
+// `run` leaves them to the stage, whose message names the scene.
+CTX3D_API std::vector<Diagnostic> check_input_paths(const Plan& plan);
+
 CTX3D_API std::string to_dot(const Plan& plan);
 
 // The plan with each sweep variant's parameters applied (one plan when there is no sweep).
