@@ -476,7 +476,8 @@ struct Runner {
   std::mutex m;
   std::condition_variable cv;
   std::deque<std::size_t> finished;
-  std::string first_error;
+  std::string first_error;            // guarded by m (the first failure's message)
+  std::set<std::size_t> failed_nodes;  // guarded by m: nodes whose own run threw
   std::set<std::string> claimed_files;
   std::mutex files_m;
   std::mutex values_m;  // per-item drops against copies of a node's outputs (input_batches)
@@ -491,8 +492,13 @@ struct Runner {
     {
       std::lock_guard<std::mutex> lk(m);
       if (first_error.empty()) first_error = msg;
+      failed_nodes.insert(k);
     }
     cancel = true;
+  }
+  bool node_failed(std::size_t k) {
+    std::lock_guard<std::mutex> lk(m);
+    return failed_nodes.count(k) > 0;
   }
 
   // ---- sweep selection ------------------------------------------------------------------
@@ -1087,7 +1093,8 @@ struct Runner {
       if (cancel) {
         for (auto& t : run.tasks)
           for (auto& f : t.files) fs::remove(f.second);
-        run.status = first_error.find("node '" + label(k) + "'") == 0 ? Status::Failed : Status::NotRun;
+        // Failed when one of its own scenes threw; NotRun when another node's failure cancelled it.
+        run.status = node_failed(k) ? Status::Failed : Status::NotRun;
         run.active = false;
         return node_done(k);
       }
