@@ -73,6 +73,8 @@ TEST_CASE("context_vfh equals pcl::VFHEstimation bin for bin on real scans", "[f
     WARN(scene << ": " << a.rows << " samples; " << a.exact << " of " << a.values << " values bit-identical; max |diff| " << a.max_diff);
     CHECK(a.rows > 1000);
     CHECK(a.positives > 0);
+    // Bit for bit, as docs/benchmarks.md says: every value equals PCL's exactly.
+    CHECK(a.exact == a.values);
     CHECK(a.over_tolerance == 0);
     CHECK(fast->dim == 310);
     REQUIRE(fast->blocks.size() == 4);

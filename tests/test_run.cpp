@@ -400,9 +400,15 @@ TEST_CASE("outputs are identical for --jobs 1 and --jobs 2", "[run]") {
     auto name = "values/s" + std::to_string(k) + ".txt";
     CHECK(read_text_file(t / ("one/" + name)) == read_text_file(t / ("two/" + name)));
   }
-  // Another graph seed gives other numbers.
-  auto other = run(f, t, 2, false, {}, "three");
+  // Another graph seed gives other numbers (the same graph with seed 12 instead of 11).
+  auto text = read_text_file(f);
+  text.replace(text.find("seed=\"11\""), 9, "seed=\"12\"");
+  auto g = t.file("rnd12.xml", text);
+  auto other = run(g, t, 2, false, {}, "three");
   REQUIRE(other.res.ok);
+  double s3 = node_of(other.manifest, "sum")["metrics"]["_"]["sum"];
+  CHECK(s3 != s1);
+  CHECK(read_text_file(t / "three/values/s0.txt") != read_text_file(t / "one/values/s0.txt"));
 }
 
 TEST_CASE("a sweep shares upstream nodes, runs its variants and writes one table with the best", "[run][sweep]") {
