@@ -22,6 +22,20 @@ namespace fs = std::filesystem;
 
 namespace ctx3d {
 
+// RTLD_DEEPBIND: a plugin binds to its own dependencies before the host program's.
+// Without it, a host that links PCL's libpcl_ml (which bundles a modified LIBSVM) makes
+// the SVM plugins call PCL's svm_train with another struct layout. ThreadSanitizer's
+// runtime refuses deep binding (google/sanitizers#611), so its build (scripts/tsan.sh,
+// kernel tests and test plugins only, no PCL-linked host) loads without it.
+#if defined(__SANITIZE_THREAD__)
+constexpr auto kLoadMode = boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local;
+constexpr int kDlopenFlags = RTLD_NOW | RTLD_LOCAL;
+#else
+constexpr auto kLoadMode =
+    boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_deepbind;
+constexpr int kDlopenFlags = RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND;
+#endif
+
 Stage::~Stage() = default;
 Context::~Context() = default;
 
@@ -94,16 +108,12 @@ bool Registry::load_file(const std::string& file) {
   auto plugin = std::make_shared<LoadedPlugin>();
   plugin->file = abs;
   try {
-    // RTLD_DEEPBIND: a plugin binds to its own dependencies before the host program's.
-    // Without it, a host that links PCL's libpcl_ml (which bundles a modified LIBSVM)
-    // makes the SVM plugins call PCL's svm_train with another struct layout.
-    plugin->lib = std::make_shared<boost::dll::shared_library>(
-        abs, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_deepbind);
+    plugin->lib = std::make_shared<boost::dll::shared_library>(abs, kLoadMode);
   } catch (const std::exception& e) {
     // Boost's message is generic; dlerror's names the unresolved symbol, so open once more
     // (with the same flags) to read it.
     std::string msg = e.what();
-    if (void* h = dlopen(abs.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND)) dlclose(h);
+    if (void* h = dlopen(abs.c_str(), kDlopenFlags)) dlclose(h);
     else if (const char* why = dlerror()) msg = why;
     problems_.push_back({abs, "cannot load: " + msg});
     return false;
