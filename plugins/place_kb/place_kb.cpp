@@ -66,7 +66,7 @@ class PlaceKb : public Stage {
                        "Knowledge base for place scoring: w = p(place | object) (and of object pairs, thesis eq. 4.2), "
                        "from annotated rooms, the SUN RGB-D statistics or the NYU40 presence tables, several merged; "
                        "writes kb.csv (object,place,weight,source,likelihood).")
-                 .gather_input("scenes", "scene", "annotated training rooms (source=rooms)")
+                 .optional_gather_input("scenes", "scene", "annotated training rooms (source=rooms)")
                  .output("kb", "table", "object, place, weight, source, likelihood rows")
                  .param(Param::List("source", "rooms")
                             .describe("rooms, sunrgbd, nyu40, or several ('nyu40,sunrgbd,rooms'): per object the "
@@ -95,7 +95,6 @@ class PlaceKb : public Stage {
                      "add-alpha smoothing of the counts of rooms (rooms) and frames (nyu40), singles and pairs"))
                  .param(Param::String("file", "kb.csv").describe("file written in the run folder"))
                  .with_version("2");  // 2: source and likelihood columns, nyu40, pairs, merging
-    s.inputs[0].optional = true;
     return s;
   }
 

@@ -25,9 +25,9 @@ StageSpec Features::spec() {
                      "(ctx.<class>.sc|cov50|cov70|cov90|top10|top100|max|mean), geometry from the points "
                      "(geom.floor_area|footprint_area|aspect|length|width|ceiling|free_floor) and ground-truth "
                      "presence (present.<class>); writes <prefix>room_features.csv.")
-               .gather_input("probabilities", "probabilities",
+               .optional_gather_input("probabilities", "probabilities",
                              "optional: per-candidate context probabilities, one source per object class, every room")
-               .gather_input("scenes", "scene",
+               .optional_gather_input("scenes", "scene",
                              "optional: the rooms in the world frame, for geom.*, present.* and the true place")
                .output("features", "table", "scene, place, then one numeric column per feature")
                .param(Param::String("prefix", "").describe("prefix of the written file (room_features.csv)"))
@@ -36,8 +36,6 @@ StageSpec Features::spec() {
                .param(Param::List("classes", "").describe(
                    "object classes to describe, in this order ('': every class of the probabilities, or without "
                    "probabilities every class named by the scenes)"));
-  s.inputs[0].optional = true;
-  s.inputs[1].optional = true;
   return s;
 }
 

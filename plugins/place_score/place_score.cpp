@@ -54,12 +54,12 @@ class PlaceScore : public Stage {
                        "Place category of each room from its context predictions (thesis eqs. 4.3, 4.4; pairs 4.2) and a "
                        "knowledge base p(place | object), or calibrated scores, or ground-truth presence; accuracy, "
                        "recall per place and confusion matrix when room types are known.")
-                 .gather_input("probabilities", "probabilities", "per-candidate context probabilities: one source per object class "
+                 .optional_gather_input("probabilities", "probabilities", "per-candidate context probabilities: one source per object class "
                                "(method=presence, presence_nb: optional, only names the classes that vote)")
-                 .gather_input("scenes", "scene", "optional: the rooms, for their true place category (method=presence, presence_nb: "
+                 .optional_gather_input("scenes", "scene", "optional: the rooms, for their true place category (method=presence, presence_nb: "
                                "required, the rooms scored)")
-                 .input("kb", "table", "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
-                 .gather_input("reference", "probabilities", "optional (method=calibrated): probabilities on reference rooms, e.g. "
+                 .optional_input("kb", "table", "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
+                 .optional_gather_input("reference", "probabilities", "optional (method=calibrated): probabilities on reference rooms, e.g. "
                                "validation rooms, one source per class; unconnected: the scored rooms themselves")
                  .output("places", "table", "per room: true and predicted place, Sc per class, score per place")
                  .output("metrics", "metrics", "accuracy, its Wilson 95% interval, recall per place, rooms scored")
@@ -78,10 +78,6 @@ class PlaceScore : public Stage {
                      "presence, presence_nb: labelled points (cloud and removed) for a class to count as present"))
                  .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, places.json)"))
                  .with_version("2");  // 2: methods, pairs, recall and Wilson interval
-    s.inputs[0].optional = true;
-    s.inputs[1].optional = true;
-    s.inputs[2].optional = true;
-    s.inputs[3].optional = true;
     return s;
   }
 

@@ -222,7 +222,7 @@ class RenderHeatmap : public Stage {
         .input("scene", "scene", "the scene in the world frame (z up)")
         .input("candidates", "candidates", "candidate positions")
         .input("probabilities", "probabilities", "per-candidate probability")
-        .input("proposals", "table", "optional: search.proposals' table, drawn as numbered markers")
+        .optional_input("proposals", "table", "optional: search.proposals' table, drawn as numbered markers")
         .param(Param::String("file", "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
         .param(Param::List("views", "top,perspective").describe("views to render: top, perspective"))
         .param(Param::Int("width", 900).range(64, 8192).with_unit("px").describe("picture width"))
@@ -233,7 +233,6 @@ class RenderHeatmap : public Stage {
         .param(Param::Enum("scale", "fixed", {"fixed", "room"})
                    .describe("fixed: colours span p 0..1; room: the drawn candidates' own range, so a saturated map shows its order"))
         .with_version("3");  // 3: scale; the title says when the drawn probabilities saturate
-    s.inputs[3].optional = true;
     return s;
   }
 

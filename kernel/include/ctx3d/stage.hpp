@@ -144,6 +144,11 @@ struct StageSpec {
     input(std::move(n), std::move(type), std::move(d)).inputs.back().gather = true;
     return *this;
   }
+  // A gather input that may stay unconnected (the stage checks ctx.connected(port)).
+  StageSpec& optional_gather_input(std::string n, std::string type, std::string d) {
+    gather_input(std::move(n), std::move(type), std::move(d)).inputs.back().optional = true;
+    return *this;
+  }
   StageSpec& output(std::string n, std::string type, std::string d) {
     outputs.push_back({std::move(n), std::move(type), std::move(d)});
     return *this;
