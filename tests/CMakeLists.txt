@@ -3,7 +3,7 @@ include(Catch)
 
 # Test-only plugins, each in its own folder so the bad ones never reach the default path.
 set(TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/plugins)
-foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint)
+foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec)
   ctx3d_add_plugin(test_${p} SOURCES plugins/${p}.cpp OUTPUT_DIR ${TEST_PLUGIN_DIR}/${p})
 endforeach()
 # Worlds whose answer is known, for evaluate.context's competitor tests.
@@ -27,7 +27,7 @@ target_compile_definitions(kernel_tests PRIVATE
   CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(kernel_tests ctx3d ctx3d_test_bad_nomanifest)
-foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint)
+foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec)
   add_dependencies(kernel_tests ctx3d_test_${p})
 endforeach()
 catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast;kernel")

@@ -93,6 +93,20 @@ TEST_CASE("two libraries claiming one stage name: the second is refused", "[plug
   CHECK(reg.find("test.scale")->plugin->name == "testing");
 }
 
+TEST_CASE("a plugin whose stage spec is wrong is refused at load, every problem named", "[plugins]") {
+  Registry reg;
+  CHECK_FALSE(reg.load_file(lib("bad_spec", "bad_spec")));
+  REQUIRE(reg.problems().size() == 1);
+  auto& m = reg.problems()[0].message;
+  INFO(m);
+  CHECK(m.find("invalid stage spec (the library was not loaded): stage 'bad.spec': ") == 0);
+  CHECK(m.find("input 'x': unknown port type 'scalr' (did you mean 'scalar'?)") != std::string::npos);
+  CHECK(m.find("output 'y': a port of that name is declared twice") != std::string::npos);
+  CHECK(m.find("parameter 'radius': its default '5' is invalid") != std::string::npos);
+  CHECK(m.find("parameter 'mode': its default 'fast' is invalid") != std::string::npos);
+  CHECK_FALSE(reg.find("bad.spec"));
+}
+
 TEST_CASE("a missing plugin path is reported", "[plugins]") {
   Registry reg;
   reg.load_path("/nonexistent/ctx3d/plugins");

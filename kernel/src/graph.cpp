@@ -946,13 +946,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     boost::topological_sort(g, std::back_inserter(rev));
     plan.order.assign(rev.rbegin(), rev.rend());
   }
-  for (auto& pn : plan.nodes)
-    if (pn.stage && !is_sweep_select(pn))
-      for (auto* ports : {&pn.stage->spec.inputs, &pn.stage->spec.outputs})
-        for (auto& p : *ports)
-          if (p.type != "any" && !is_known_type(p.type))
-            diags.push_back({pn.decl.loc, "stage " + pn.stage->spec.name + " port '" + p.name + "' has type '" + p.type +
-                                              "' that the kernel cannot cache" + did_you_mean(p.type, known_types()), true});
+  // Port types were checked when each plugin loaded (Registry: a bad spec is refused).
   std::size_t errors = 0;
   for (auto& d : diags) errors += !d.warning;
   return errors == errors_before && errors == 0;

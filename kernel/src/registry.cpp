@@ -8,10 +8,12 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 
 #include <boost/dll/shared_library.hpp>
 
 #include "ctx3d/artifacts.hpp"
+#include "ctx3d/kernel/graph.hpp"
 #include "ctx3d/kernel/util.hpp"
 
 #ifndef CTX3D_DEFAULT_PLUGIN_DIR
@@ -25,8 +27,8 @@ namespace ctx3d {
 // RTLD_DEEPBIND: a plugin binds to its own dependencies before the host program's.
 // Without it, a host that links PCL's libpcl_ml (which bundles a modified LIBSVM) makes
 // the SVM plugins call PCL's svm_train with another struct layout. ThreadSanitizer's
-// runtime refuses deep binding (google/sanitizers#611), so its build (scripts/tsan.sh,
-// kernel tests and test plugins only, no PCL-linked host) loads without it.
+// runtime refuses deep binding (google/sanitizers#611), so its build (scripts/tsan.sh)
+// loads without it; its host, kernel_tests, links no libpcl_ml to capture the symbols.
 #if defined(__SANITIZE_THREAD__)
 constexpr auto kLoadMode = boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local;
 constexpr int kDlopenFlags = RTLD_NOW | RTLD_LOCAL;
@@ -35,6 +37,41 @@ constexpr auto kLoadMode =
     boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local | boost::dll::load_mode::rtld_deepbind;
 constexpr int kDlopenFlags = RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND;
 #endif
+
+// What makes a stage spec unusable: port types the kernel cannot carry (did-you-mean),
+// repeated or empty names, flags that contradict the port's direction, and defaults
+// that fail their own type, range or choices.
+static std::vector<std::string> spec_problems(const StageSpec& sp) {
+  std::vector<std::string> out;
+  auto types = known_types();
+  if (sp.name.empty()) out.push_back("the stage has no name");
+  for (auto* dir : {&sp.inputs, &sp.outputs}) {
+    bool input = dir == &sp.inputs;
+    std::set<std::string> ports;  // an input and an output may share a name (scene in, scene out)
+    for (auto& p : *dir) {
+      std::string what = std::string(input ? "input" : "output") + " '" + p.name + "'";
+      if (p.name.empty()) out.push_back(std::string("an ") + (input ? "input" : "output") + " port has no name");
+      if (!ports.insert(p.name).second) out.push_back(what + ": a port of that name is declared twice");
+      if (!(input && p.type == "any") && !is_known_type(p.type))
+        out.push_back(what + ": unknown port type '" + p.type + "'" + did_you_mean(p.type, types) + " (known: " +
+                      join(types, ", ") + (input ? "; inputs may also take 'any'" : "") + ")");
+      if (input && p.many) out.push_back(what + ": 'many' is for outputs");
+      if (!input && p.gather) out.push_back(what + ": 'gather' is for inputs");
+    }
+  }
+  std::set<std::string> params;
+  for (auto& ps : sp.params) {
+    if (ps.name.empty()) out.push_back("a parameter has no name");
+    if (!params.insert(ps.name).second) out.push_back("parameter '" + ps.name + "' is declared twice");
+    if (ps.type == ParamType::Enum && ps.choices.empty()) out.push_back("parameter '" + ps.name + "': an enum with no choices");
+    if (ps.def) {
+      std::string err;
+      parse_param_value(ps, *ps.def, err);
+      if (!err.empty()) out.push_back("parameter '" + ps.name + "': its default '" + *ps.def + "' is invalid: " + err);
+    }
+  }
+  return out;
+}
 
 Stage::~Stage() = default;
 Context::~Context() = default;
@@ -150,6 +187,7 @@ bool Registry::load_file(const std::string& file) {
     return false;
   }
   std::vector<StageInfo> found;
+  std::vector<std::string> spec_errors;
   for (uint32_t k = 0; k < m->n_stages; ++k) {
     StageInfo info;
     info.entry = &m->stages[k];
@@ -159,6 +197,7 @@ bool Registry::load_file(const std::string& file) {
       problems_.push_back({abs, std::string("stage spec threw: ") + e.what()});
       return false;
     }
+    for (auto& err : spec_problems(info.spec)) spec_errors.push_back("stage '" + info.spec.name + "': " + err);
     info.plugin = plugin;
     auto it = stages_.find(info.spec.name);
     if (it != stages_.end()) {
@@ -167,6 +206,14 @@ bool Registry::load_file(const std::string& file) {
       return false;
     }
     found.push_back(std::move(info));
+  }
+  // A spec the kernel could not plan against is refused here, when the library loads,
+  // rather than found by the first graph that uses the stage.
+  if (!spec_errors.empty()) {
+    std::string msg = "invalid stage spec (the library was not loaded): " + spec_errors[0];
+    for (std::size_t i = 1; i < spec_errors.size(); ++i) msg += "; " + spec_errors[i];
+    problems_.push_back({abs, msg});
+    return false;
   }
   for (auto& f : found) stages_[f.spec.name] = std::move(f);
   plugins_.push_back(plugin);
