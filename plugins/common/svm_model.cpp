@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include <Eigen/Core>
@@ -339,21 +340,46 @@ double positive_probability(const ModelData& m, double dec) {
   return m.label0 == 1 ? p : 1 - p;
 }
 
+namespace {
+// A temporary file that is removed when it goes out of scope, also on an exception.
+struct TempFile {
+  char path[32] = "/tmp/ctx3d-svm-XXXXXX";
+  TempFile() {
+    int fd = ::mkstemp(path);
+    if (fd < 0) throw Error("cannot create a temporary file for the LIBSVM model");
+    ::close(fd);
+  }
+  ~TempFile() { std::remove(path); }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+};
+}  // namespace
+
 svm_model* load_libsvm(const ModelData& m) {
   if (m.libsvm_text.empty()) throw Error("the model has no LIBSVM model text (precomputed kernels keep none)");
-  char path[] = "/tmp/ctx3d-svm-XXXXXX";
-  int fd = ::mkstemp(path);
-  if (fd < 0) throw Error("cannot create a temporary file for the LIBSVM model");
-  ::close(fd);
-  std::ofstream(path) << m.libsvm_text;
+  TempFile f;
+  std::ofstream(f.path) << m.libsvm_text;
   svm_model* model = nullptr;
   {
     std::lock_guard<std::mutex> lk(named_mutex("libsvm"));  // svm_load_model calls setlocale
-    model = svm_load_model(path);
+    model = svm_load_model(f.path);
   }
-  std::remove(path);
   if (!model) throw Error("LIBSVM could not read the stored model");
   return model;
+}
+
+std::string save_libsvm(const svm_model* model) {
+  TempFile f;
+  int saved;
+  {
+    std::lock_guard<std::mutex> lk(named_mutex("libsvm"));  // svm_save_model calls setlocale
+    saved = svm_save_model(f.path, model);
+  }
+  if (saved != 0) throw Error("LIBSVM could not write the trained model");
+  std::ifstream in(f.path);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 }  // namespace ctx3d::svm

@@ -100,4 +100,9 @@ double positive_probability(const ModelData& m, double dec);
 // LIBSVM's own model (linear, rbf) for the reference predictor; caller frees it.
 svm_model* load_libsvm(const ModelData& m);
 
+// LIBSVM's text form of a model (svm_save_model), kept in ModelData::libsvm_text so the
+// reference predictor can load it back. LIBSVM only reads and writes files, so both go
+// through one temporary file here.
+std::string save_libsvm(const svm_model* model);
+
 }  // namespace ctx3d::svm

@@ -10,7 +10,6 @@
 #include <mutex>
 #include <sstream>
 
-#include <unistd.h>
 
 #include <libsvm/svm.h>
 
@@ -200,24 +199,11 @@ class Train : public Stage {
       std::copy(X.begin() + static_cast<std::ptrdiff_t>(src * dim), X.begin() + static_cast<std::ptrdiff_t>((src + 1) * dim),
                 m.sv.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(i) * dim));
     }
-    if (!precomputed) {
-      char path[] = "/tmp/ctx3d-svm-XXXXXX";
-      int fd = ::mkstemp(path);
-      if (fd >= 0) {
-        ::close(fd);
-        int saved;
-        {
-          std::lock_guard<std::mutex> lk(libsvm_mutex());  // svm_save_model calls setlocale
-          saved = svm_save_model(path, model);
-        }
-        if (saved == 0) {
-          std::ifstream in(path);
-          std::ostringstream ss;
-          ss << in.rdbuf();
-          m.libsvm_text = ss.str();
-        }
-        std::remove(path);
-      }
+    try {
+      if (!precomputed) m.libsvm_text = svm::save_libsvm(model);  // for the LIBSVM reference predictor
+    } catch (...) {
+      svm_free_and_destroy_model(&model);
+      throw;
     }
     svm_free_and_destroy_model(&model);
     auto out = std::make_shared<Model>();
