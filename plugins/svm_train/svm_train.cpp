@@ -10,7 +10,6 @@
 #include <mutex>
 #include <sstream>
 
-
 #include <libsvm/svm.h>
 
 #include "../common/parallel.hpp"
