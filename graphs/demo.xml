@@ -40,17 +40,20 @@
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>
-  <include file="parts/evaluate_core.xml">
-    <var name="train_source" value="synth_train.scenes"/>
-    <var name="test_source" value="synth_test.scenes"/>
+  <include file="parts/evaluate_core.xml" pass="object_class object_size max_train_samples">
+    <input name="train_source" from="synth_train.scenes"/>
+    <input name="test_source" from="synth_test.scenes"/>
   </include>
   <!-- The bins are scanned, then their points are taken out (scene.remove_objects, in the
        shared preprocessing): positives are the candidates within r of the removed points,
        the rule training uses; the scan keeps the bin's shadow, as a real scan would. -->
-  <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="synth_removed.scenes"/>
+  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size">
+    <input name="test_source" from="synth_removed.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
+    <input name="model_source" from="train.model"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
 </graph>

@@ -16,6 +16,7 @@
   <var name="spacing" value="0" doc="point spacing both sides are resampled to, m (0: keep: the mOSD scans are all about 1.4 mm apart); e.g. 0.005 for tabletop scans of several sensors, 0.02 for rooms"/>
   <var name="normal_radius" value="0.015"/>
   <var name="train_negative_share" value="1" doc="tabletop scans are small: keep every training pair"/>
+  <var name="max_train_samples" value="6000" doc="cap on the balanced training set"/>
   <node id="train_read" stage="scene.read">
     <param name="path" value="${train}"/>
     <param name="glob" value="${train_glob}"/>
@@ -30,8 +31,8 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/evaluate_core.xml">
-    <var name="train_source" value="train_read.scenes"/>
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/evaluate_core.xml" pass="reference object_class object_size spacing normal_radius train_negative_share max_train_samples">
+    <input name="train_source" from="train_read.scenes"/>
+    <input name="test_source" from="test_read.scenes"/>
   </include>
 </graph>

@@ -23,8 +23,8 @@
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>
-  <include file="parts/place_models.xml">
-    <var name="train_source" value="synth_train.scenes"/>
+  <include file="parts/place_models.xml" pass="class_1 class_2 class_3 class_4 class_5 class_6">
+    <input name="train_source" from="synth_train.scenes"/>
   </include>
   <!-- p(place | object) from NYU40 presence (646 labelled frames, 16 scene types, kitchens
        included) merged with SUN RGB-D's lift table, class and scene names through the
@@ -44,7 +44,14 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/place_predict.xml">
-    <var name="test_source" value="nyu_read.scenes"/>
+  <include file="parts/place_predict.xml" pass="class_1 class_2 class_3 class_4 class_5 class_6">
+    <input name="test_source" from="nyu_read.scenes"/>
+    <input name="kb_source" from="kb.kb"/>
+    <input name="model_1" from="train_1.model"/>
+    <input name="model_2" from="train_2.model"/>
+    <input name="model_3" from="train_3.model"/>
+    <input name="model_4" from="train_4.model"/>
+    <input name="model_5" from="train_5.model"/>
+    <input name="model_6" from="train_6.model"/>
   </include>
 </graph>

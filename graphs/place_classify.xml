@@ -59,15 +59,27 @@
   <node id="val_world" stage="scene.transform"><input port="scene" from="synth_val.scenes"/></node>
   <node id="test_world" stage="scene.transform"><input port="scene" from="synth_test.scenes"/></node>
   <node id="removed_world" stage="scene.transform"><input port="scene" from="synth_removed.scenes"/></node>
-  <include file="parts/place_set.xml" prefix="val_"><var name="source" value="val_world.scene"/></include>
-  <include file="parts/place_set.xml" prefix="test_"><var name="source" value="test_world.scene"/></include>
-  <include file="parts/place_set.xml" prefix="removed_"><var name="source" value="c6_remove.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c1_"><var name="cls" value="${class_1}"/><var name="remove_source" value="removed_world.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c2_"><var name="cls" value="${class_2}"/><var name="remove_source" value="c1_remove.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c3_"><var name="cls" value="${class_3}"/><var name="remove_source" value="c2_remove.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c4_"><var name="cls" value="${class_4}"/><var name="remove_source" value="c3_remove.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c5_"><var name="cls" value="${class_5}"/><var name="remove_source" value="c4_remove.scene"/></include>
-  <include file="parts/place_class.xml" prefix="c6_"><var name="cls" value="${class_6}"/><var name="remove_source" value="c5_remove.scene"/></include>
+  <include file="parts/place_set.xml" prefix="val_" pass="object_size normal_radius"><input name="source" from="val_world.scene"/></include>
+  <include file="parts/place_set.xml" prefix="test_" pass="object_size normal_radius"><input name="source" from="test_world.scene"/></include>
+  <include file="parts/place_set.xml" prefix="removed_" pass="object_size normal_radius"><input name="source" from="c6_remove.scene"/></include>
+  <include file="parts/place_class.xml" prefix="c1_" pass="object_size"><var name="cls" value="${class_1}"/><input name="remove_source" from="removed_world.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
+  <include file="parts/place_class.xml" prefix="c2_" pass="object_size"><var name="cls" value="${class_2}"/><input name="remove_source" from="c1_remove.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
+  <include file="parts/place_class.xml" prefix="c3_" pass="object_size"><var name="cls" value="${class_3}"/><input name="remove_source" from="c2_remove.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
+  <include file="parts/place_class.xml" prefix="c4_" pass="object_size"><var name="cls" value="${class_4}"/><input name="remove_source" from="c3_remove.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
+  <include file="parts/place_class.xml" prefix="c5_" pass="object_size"><var name="cls" value="${class_5}"/><input name="remove_source" from="c4_remove.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
+  <include file="parts/place_class.xml" prefix="c6_" pass="object_size"><var name="cls" value="${class_6}"/><input name="remove_source" from="c5_remove.scene"/>
+    <input name="train_scene" from="train_world.scene"/><input name="train_normals" from="train_normals.normals"/><input name="train_keypoints" from="train_keypoints.keypoints"/>
+    <input name="val_samples" from="val_features.samples"/><input name="val_candidates" from="val_candidates.candidates"/><input name="test_samples" from="test_features.samples"/><input name="test_candidates" from="test_candidates.candidates"/><input name="removed_samples" from="removed_features.samples"/><input name="removed_candidates" from="removed_candidates.candidates"/></include>
   <!-- Per-room feature vectors: context features per class, room geometry, ground-truth presence. -->
   <node id="val_rooms_table" stage="place.features"><param name="prefix" value="val_"/>
     <input port="probabilities" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>

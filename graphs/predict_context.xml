@@ -22,8 +22,8 @@
   <node id="load_model" stage="model.read">
     <param name="path" value="${model}"/>
   </node>
-  <include file="parts/predict_core.xml">
-    <var name="test_source" value="test_read.scenes"/>
-    <var name="model_source" value="load_model.model"/>
+  <include file="parts/predict_core.xml" pass="reference object_class object_size spacing">
+    <input name="test_source" from="test_read.scenes"/>
+    <input name="model_source" from="load_model.model"/>
   </include>
 </graph>

@@ -22,8 +22,8 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/preprocess.xml" prefix="test_">
-    <var name="source" value="test_read.scenes"/>
+  <include file="parts/preprocess.xml" prefix="test_" pass="reference object_class object_size spacing">
+    <input name="source" from="test_read.scenes"/>
   </include>
   <node id="load_model" stage="model.read">
     <param name="path" value="${model}"/>

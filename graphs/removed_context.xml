@@ -37,23 +37,29 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/evaluate_core.xml">
-    <var name="train_source" value="train_read.scenes"/>
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/evaluate_core.xml" pass="reference object_class object_size normal_radius max_train_samples train_negative_share">
+    <input name="train_source" from="train_read.scenes"/>
+    <input name="test_source" from="test_read.scenes"/>
   </include>
-  <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/heldout.xml" prefix="removed_" pass="reference object_class object_size normal_radius">
+    <input name="test_source" from="test_read.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="pictures_prefix" value="removed_"/>
     <var name="title" value="objects removed"/>
+    <input name="model_source" from="train.model"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
-  <include file="parts/heldout.xml" prefix="filled_">
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/heldout.xml" prefix="filled_" pass="reference object_class object_size normal_radius">
+    <input name="test_source" from="test_read.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="fill_holes" value="true"/>
     <var name="files_prefix" value="filled_"/>
     <var name="pictures_prefix" value="filled_"/>
     <var name="title" value="objects removed, support filled"/>
+    <input name="model_source" from="train.model"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
 </graph>

@@ -52,24 +52,28 @@
   </node>
 
   <!-- Training (per variant from balancing on: train, save_model). -->
-  <include file="parts/train_core.xml">
-    <var name="train_source" value="train_read.scenes"/>
+  <include file="parts/train_core.xml" pass="reference object_class object_size normal_radius train_negative_share max_train_samples">
+    <input name="train_source" from="train_read.scenes"/>
   </include>
 
   <!-- Validation: the same held-out sub-graph as the test side (so both are measured the
        same way), on the validation scenes, per variant. Its files are v01/validation_*. -->
-  <include file="parts/heldout.xml" prefix="val_">
-    <var name="test_source" value="val_read.scenes"/>
-    <var name="model_source" value="train.model"/>
+  <include file="parts/heldout.xml" prefix="val_" pass="reference object_class object_size normal_radius">
+    <input name="test_source" from="val_read.scenes"/>
+    <input name="model_source" from="train.model"/>
     <var name="files_prefix" value="validation_"/>
     <var name="title" value="validation scenes"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
 
   <!-- Test: once, on the selected model (metrics.json, e_curve.*, heat maps, pictures). -->
-  <include file="parts/heldout.xml">
-    <var name="test_source" value="test_read.scenes"/>
-    <var name="model_source" value="sweep.model"/>
+  <include file="parts/heldout.xml" pass="reference object_class object_size normal_radius">
+    <input name="test_source" from="test_read.scenes"/>
+    <input name="model_source" from="sweep.model"/>
     <var name="title" value="test scenes, model selected on validation"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
   <node id="save_selected" stage="model.write">
     <param name="file" value="selected_model.ctx3d"/>

@@ -50,25 +50,29 @@
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>
-  <include file="parts/train_core.xml">
-    <var name="train_source" value="synth_train.scenes"/>
+  <include file="parts/train_core.xml" pass="object_class object_size max_train_samples">
+    <input name="train_source" from="synth_train.scenes"/>
   </include>
   <!-- Validation, per variant: the objects cut, as on the test side. -->
-  <include file="parts/heldout.xml" prefix="val_">
-    <var name="test_source" value="synth_val.scenes"/>
-    <var name="model_source" value="train.model"/>
+  <include file="parts/heldout.xml" prefix="val_" pass="object_class object_size">
+    <input name="test_source" from="synth_val.scenes"/>
+    <input name="model_source" from="train.model"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="validation_"/>
     <var name="pictures_prefix" value="validation_"/>
     <var name="title" value="validation rooms, objects removed"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
   <!-- Test: once, on the selected model. -->
-  <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="synth_removed.scenes"/>
-    <var name="model_source" value="sweep.model"/>
+  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size">
+    <input name="test_source" from="synth_removed.scenes"/>
+    <input name="model_source" from="sweep.model"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed, model selected on validation"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
   <node id="save_selected" stage="model.write">
     <param name="file" value="selected_model.ctx3d"/>

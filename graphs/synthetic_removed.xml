@@ -42,13 +42,16 @@
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
   </node>
-  <include file="parts/train_core.xml">
-    <var name="train_source" value="synth_train.scenes"/>
+  <include file="parts/train_core.xml" pass="object_class object_size max_train_samples">
+    <input name="train_source" from="synth_train.scenes"/>
   </include>
-  <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="synth_removed.scenes"/>
+  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size fill_holes">
+    <input name="test_source" from="synth_removed.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
+    <input name="model_source" from="train.model"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
 </graph>

@@ -20,7 +20,7 @@
   <node id="train_annotate" stage="scene.annotate">
     <input port="scene" from="train_read.scenes"/>
   </node>
-  <include file="parts/train_core.xml">
-    <var name="train_source" value="train_annotate.scene"/>
+  <include file="parts/train_core.xml" pass="reference object_class object_size spacing">
+    <input name="train_source" from="train_annotate.scene"/>
   </include>
 </graph>

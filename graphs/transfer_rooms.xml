@@ -37,15 +37,18 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/evaluate_core.xml">
-    <var name="train_source" value="synth_train.scenes"/>
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/evaluate_core.xml" pass="object_class object_size spacing max_train_samples">
+    <input name="train_source" from="synth_train.scenes"/>
+    <input name="test_source" from="test_read.scenes"/>
   </include>
-  <include file="parts/heldout.xml" prefix="removed_">
-    <var name="test_source" value="test_read.scenes"/>
+  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size spacing">
+    <input name="test_source" from="test_read.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="pictures_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
+    <input name="model_source" from="train.model"/>
+    <input name="train_candidates" from="train_candidates.candidates"/>
+    <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
 </graph>

@@ -51,10 +51,14 @@ add_test(NAME "cli: inspect" COMMAND ${CLI} inspect example.scale)
 set_tests_properties("cli: inspect" PROPERTIES PASS_REGULAR_EXPRESSION "factor : float  default 2  unit 1  range \\[-1000000, 1000000\\]")
 add_test(NAME "cli: inspect unknown stage" COMMAND ${EXPECT_EXIT} 1 "unknown stage 'example.scal' \\(did you mean 'example.scale'\\?\\)"
   ${CLI} inspect example.scal)
-# A part's interface, including what it takes from its includer undeclared (issue #18's trap).
+# A part's interface: with lexical scope, what it declares is all it takes and gives (issue #18).
 add_test(NAME "cli: inspect a graph part" COMMAND ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/heldout.xml)
 set_tests_properties("cli: inspect a graph part" PROPERTIES PASS_REGULAR_EXPRESSION
-  "variables \\(set them in <include> or with --set\\):.*taken from the including graph without declaring it:.*node output train_candidates.candidates -> evaluate.train_candidates")
+  "variables \\(set them in <include> or with --set\\):.*inputs \\(connect them.*train_candidates : candidates.*outputs \\(what an includer may read.*probabilities = predict.probabilities")
+# The resolved plan: what includes, variables and --set made of every node.
+add_test(NAME "cli: validate --print" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/demo.xml --print --set removed_.title=x)
+set_tests_properties("cli: validate --print" PROPERTIES PASS_REGULAR_EXPRESSION
+  "removed_plot : plot.curves.*title = E curve: trash bin context, x.*\n  table <- removed_evaluate.curves")
 add_test(NAME "cli: inspect a missing graph part" COMMAND ${EXPECT_EXIT} 1 "cannot read graph file '.*no_such_part.xml'"
   ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
@@ -73,7 +77,7 @@ add_test(NAME "cli: annotate a bad centres file" COMMAND ${CLI} annotate ${CMAKE
 set_tests_properties("cli: annotate a bad centres file" PROPERTIES
   PASS_REGULAR_EXPRESSION "bad.centres.txt:3: expected 'x y z class radius'")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: validate reports a missing input file" "cli: bad graph errors name file and line"
-  "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
+  "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: validate --print" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
   "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 
 # One executable per area added in the evidence work (removal, geometry, search) and the

@@ -157,6 +157,7 @@ TEST_CASE("includes share sub-graphs, prefixes keep ids apart, variables pass do
     <param name="factor" value="${factor}"/>
     <input port="x" from="src.out"/>
   </node>
+  <output name="y" from="sc.y"/>
 </graph>)");
   auto f = t.file("main.xml", R"(<graph>
   <include file="pre.xml" prefix="train_"><var name="factor" value="3"/></include>
@@ -302,9 +303,9 @@ TEST_CASE("a variable passed to an include must be declared there (issue #18's m
     auto p = plan_file(f);
     INFO(p.all());
     CHECK_FALSE(p.ok);
-    CHECK(p.has("top.xml:3: error: <include file=\"part.xml\"> passes variable 'sourse', which the included graph does not declare (did you mean 'source'?)", 3));
+    CHECK(p.has("top.xml:3: error: <include file=\"part.xml\"> passes 'sourse', which part.xml does not declare (did you mean 'source'?)", 3));
   }
-  SECTION("declared in the part or in a file it includes: accepted") {
+  SECTION("declared in the part: accepted; declared only in a file the part includes: an error (the part must pass it on)") {
     auto f = t.file("top.xml", R"(<graph>
   <include file="part.xml" prefix="p.">
     <var name="source" value="b"/>
@@ -313,7 +314,9 @@ TEST_CASE("a variable passed to an include must be declared there (issue #18's m
 </graph>)");
     auto p = plan_file(f);
     INFO(p.all());
-    CHECK(p.ok);
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("passes 'depth', which part.xml does not declare", 4));
+    CHECK(p.errors() == 1);
   }
   SECTION("a missing include is reported once, not once per variable") {
     auto f = t.file("top.xml", R"(<graph>
@@ -325,7 +328,105 @@ TEST_CASE("a variable passed to an include must be declared there (issue #18's m
     INFO(p.all());
     CHECK_FALSE(p.ok);
     CHECK(p.has("nothere.xml' does not exist"));
-    CHECK_FALSE(p.has("passes variable"));
+    CHECK_FALSE(p.has("passes"));
+  }
+}
+
+// Issue #18: a file sees only what it declares. Variables come in through <var>/pass=,
+// wires through declared <input>s, and an includer reads only a part's <output>s.
+TEST_CASE("includes are lexically scoped: declared variables, inputs and outputs", "[graph]") {
+  TempDir t;
+  t.file("part.xml", R"(<graph>
+  <input name="x" type="scalar" doc="what to scale"/>
+  <var name="factor" value="2"/>
+  <node id="sc" stage="test.scale">
+    <param name="factor" value="${factor}"/>
+    <input port="x" from="${x}"/>
+  </node>
+  <node id="hidden" stage="test.scale"><input port="x" from="sc.y"/></node>
+  <output name="y" from="sc.y" doc="x times factor"/>
+</graph>)");
+  auto sc_factor = [](const Planned& p, const std::string& id) {
+    return p.plan.nodes[p.plan.index_of(id)].params.at("factor").text();
+  };
+  SECTION("an input connects the includer's node; pass= passes a same-named variable; outputs are readable") {
+    auto f = t.file("top.xml", R"(<graph>
+  <var name="factor" value="7"/>
+  <node id="k" stage="test.constant"/>
+  <include file="part.xml" prefix="a_" pass="factor"><input name="x" from="k.out"/></include>
+  <include file="part.xml" prefix="b_"><input name="x" from="a_sc.y"/></include>
+  <node id="sum" stage="test.sum"><input port="x" from="a_sc.y b_sc.y"/></node>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    REQUIRE(p.ok);
+    CHECK(sc_factor(p, "a_sc") == "7");
+    CHECK(sc_factor(p, "b_sc") == "2");  // not passed: the part's own default, not the includer's 7
+    auto& in = p.plan.nodes[p.plan.index_of("b_sc")].inputs.at("x");
+    REQUIRE(in.size() == 1);
+    CHECK(p.plan.nodes[in[0].node].decl.id == "a_sc");
+    SECTION("--set NAME sets every declaration; --set PREFIX.NAME one include instance") {
+      Overrides ov;
+      ov.vars["factor"] = "5";
+      ov.params.emplace_back("b_.factor", "9");
+      auto q = plan_file(f, ov);
+      INFO(q.all());
+      REQUIRE(q.ok);
+      CHECK(sc_factor(q, "a_sc") == "5");
+      CHECK(sc_factor(q, "b_sc") == "9");
+      Overrides bad;
+      bad.params.emplace_back("b_.facter", "9");
+      auto r = plan_file(f, bad);
+      CHECK(r.has("--set b_.facter: the include instance 'b_' declares no variable 'facter' (did you mean 'factor'?)"));
+    }
+  }
+  SECTION("the includer's variables and nodes are out of a part's sight") {
+    t.file("leaky.xml", R"(<graph>
+  <node id="s" stage="test.scale">
+    <param name="factor" value="${factor}"/>
+    <input port="x" from="k.out"/>
+  </node>
+</graph>)");
+    auto f = t.file("top.xml", R"(<graph>
+  <var name="factor" value="7"/>
+  <node id="k" stage="test.constant"/>
+  <include file="leaky.xml" prefix="p_"/>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("leaky.xml:3: error: undefined variable '${factor}'"));
+    CHECK(p.has("leaky.xml:4: error: node 'k' (defined at top.xml:3) is out of this file's scope"));
+  }
+  SECTION("only declared outputs are readable; inputs are connected, typed and whole") {
+    auto f = t.file("top.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <node id="m" stage="test.metrics"><input port="x" from="k.out"/></node>
+  <include file="part.xml" prefix="a_"><input name="x" from="k.out"/></include>
+  <node id="r" stage="test.scale"><input port="x" from="a_hidden.y"/></node>
+  <include file="part.xml" prefix="b_"><input name="x" from="m.m"/></include>
+  <include file="part.xml" prefix="c_"/>
+  <include file="part.xml" prefix="d_"><var name="x" value="k.out"/></include>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("node 'a_hidden' (defined at part.xml:8) is out of this file's scope", 5));
+    CHECK(p.has("type mismatch: 'm.m' (stage test.metrics, defined at top.xml:3) gives 'metrics', but input 'x' of part.xml takes 'scalar'", 6));
+    CHECK(p.has("the include of part.xml does not connect its input 'x' (scalar)", 7));
+    CHECK(p.has("'x' is an <input> of part.xml (a wire): connect it with <input name=\"x\" from=\"node.port\"/>, not <var>", 8));
+  }
+  SECTION("an input is a wire: it cannot be used as a value") {
+    t.file("misuse.xml", R"(<graph>
+  <input name="x" type="scalar"/>
+  <node id="k" stage="test.constant"><param name="value" value="${x}"/></node>
+</graph>)");
+    auto f = t.file("top.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <include file="misuse.xml" prefix="p_"><input name="x" from="k.out"/></include>
+</graph>)");
+    auto p = plan_file(f);
+    CHECK(p.has("misuse.xml:3: error: '${x}' is an <input> (a wire): use it as a whole from=\"${x}\""));
   }
 }
 

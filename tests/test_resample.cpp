@@ -322,12 +322,12 @@ std::string parts(const std::string& f) { return std::string(CTX3D_SOURCE_DIR) +
 // Training: graphs/parts/train_core.xml on 3 rooms; the model goes to model.ctx3d.
 std::string train_graph() {
   return "<graph seed=\"1\">\n<var name=\"object_size\" value=\"0.3\"/>\n" + synth("rooms", 3, 0) + "<include file=\"" +
-         parts("train_core.xml") + "\"><var name=\"train_source\" value=\"rooms.scenes\"/></include>\n</graph>\n";
+         parts("train_core.xml") + "\"><input name=\"train_source\" from=\"rooms.scenes\"/></include>\n</graph>\n";
 }
 // Prediction with a model file: graphs/parts/preprocess.xml (prefix test_) and svm.predict.
 std::string predict_graph(const std::string& model) {
   return "<graph seed=\"1\">\n" + synth("rooms", 1, 1000) + "<node id=\"load\" stage=\"model.read\">" + p("path", model) +
-         "</node>\n<include file=\"" + parts("preprocess.xml") + "\" prefix=\"test_\"><var name=\"source\" value=\"rooms.scenes\"/></include>\n"
+         "</node>\n<include file=\"" + parts("preprocess.xml") + "\" prefix=\"test_\"><input name=\"source\" from=\"rooms.scenes\"/></include>\n"
          "<node id=\"predict\" stage=\"svm.predict\"><input port=\"model\" from=\"load.model\"/>"
          "<input port=\"samples\" from=\"test_features.samples\"/><input port=\"candidates\" from=\"test_candidates.candidates\"/></node>\n"
          "</graph>\n";

@@ -6,20 +6,37 @@
      prefix, another files_prefix and remove_class to evaluate a second test set with the
      objects taken out (demo.xml and removed_context.xml do). -->
 <graph name="heldout">
-  <var name="test_source" value=""/>
-  <var name="model_source" value="train.model"/>
+  <input name="test_source" type="scene" doc="the held-out scenes"/>
+  <input name="model_source" type="model" doc="the model to evaluate (train_core.xml's train.model)"/>
+  <input name="train_candidates" type="candidates" doc="the training scans' candidates: the geometric competitors are fitted on them"/>
+  <input name="train_geometry" type="samples" doc="their geometric descriptors"/>
   <var name="files_prefix" value="" doc="prefix of metrics.json, e_curve.csv, plots/e_curve.*"/>
   <var name="title" value="held-out scenes"/>
-  <include file="predict_core.xml"/>
+  <!-- The preprocessing settings, passed on to preprocess.xml (see it for each one). -->
+  <var name="reference" value="floor"/>
+  <var name="object_class" value="object"/>
+  <var name="object_size" value="0.3"/>
+  <var name="spacing" value="0"/>
+  <var name="normal_radius" value="0.03"/>
+  <var name="features" value="features.context_vfh"/>
+  <var name="feature_set" value="context"/>
+  <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count"/>
+  <var name="negative_share" value="1"/>
+  <var name="remove_class" value="" doc="class taken out of the held-out scans first ('': none)"/>
+  <var name="fill_holes" value="false"/>
+  <var name="classifier" value="svm" doc="classifier family of the model (svm or gbt)"/>
+  <var name="prior" value="training" doc="see predict_core.xml"/>
+  <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files"/>
+  <include file="predict_core.xml" pass="test_source model_source reference object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
   <node id="evaluate" stage="evaluate.context">
     <param name="prefix" value="${files_prefix}"/>
     <input port="probabilities" from="predict.probabilities"/>
     <input port="candidates" from="test_candidates.candidates"/>
     <param name="object_size" value="${object_size}"/>
-    <input port="train_candidates" from="train_candidates.candidates"/>
+    <input port="train_candidates" from="${train_candidates}"/>
     <input port="scenes" from="test_remove.scene"/>
     <input port="geometry" from="test_geometry.geometry"/>
-    <input port="train_geometry" from="train_geometry.geometry"/>
+    <input port="train_geometry" from="${train_geometry}"/>
   </node>
   <node id="plot" stage="plot.curves">
     <param name="file" value="plots/${files_prefix}e_curve"/>
@@ -31,4 +48,7 @@
     <param name="title" value="Reliability: ${object_class} context, ${title}"/>
     <input port="table" from="evaluate.reliability"/>
   </node>
+  <output name="probabilities" from="predict.probabilities"/>
+  <output name="candidates" from="test_candidates.candidates"/>
+  <output name="scene" from="test_remove.scene"/>
 </graph>

@@ -11,26 +11,39 @@
   <var name="max_train_samples" value="3000"/>
   <var name="gamma" value="0.01"/>
   <var name="train_negative_share" value="0.25"/>
-  <var name="remove_source" value="" doc="scenes to take this class's objects out of (the previous class's remove.scene)"/>
+  <input name="remove_source" type="scene" doc="scenes to take this class's objects out of (the previous class's remove.scene)"/>
+  <input name="train_scene" type="scene" doc="the training rooms in the world frame"/>
+  <input name="train_normals" type="normals"/>
+  <input name="train_keypoints" type="keypoints"/>
+  <input name="val_samples" type="samples" doc="the validation rooms' features (place_set.xml)"/>
+  <input name="val_candidates" type="candidates"/>
+  <input name="test_samples" type="samples" doc="the test rooms' features"/>
+  <input name="test_candidates" type="candidates"/>
+  <input name="removed_samples" type="samples" doc="the removed-object rooms' features"/>
+  <input name="removed_candidates" type="candidates"/>
   <node id="cand" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${cls}"/>
-    <input port="scene" from="train_world.scene"/></node>
+    <input port="scene" from="${train_scene}"/></node>
   <node id="features" stage="features.context_vfh">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${train_negative_share}"/>
-    <input port="scene" from="train_world.scene"/><input port="normals" from="train_normals.normals"/>
-    <input port="candidates" from="cand.candidates"/><input port="keypoints" from="train_keypoints.keypoints"/>
+    <input port="scene" from="${train_scene}"/><input port="normals" from="${train_normals}"/>
+    <input port="candidates" from="cand.candidates"/><input port="keypoints" from="${train_keypoints}"/>
   </node>
   <node id="balance" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features.samples"/></node>
   <node id="train" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance.samples"/></node>
   <node id="predict_val" stage="svm.predict"><param name="object_class" value="${cls}"/>
-    <input port="model" from="train.model"/><input port="samples" from="val_features.samples"/>
-    <input port="candidates" from="val_candidates.candidates"/></node>
+    <input port="model" from="train.model"/><input port="samples" from="${val_samples}"/>
+    <input port="candidates" from="${val_candidates}"/></node>
   <node id="predict_test" stage="svm.predict"><param name="object_class" value="${cls}"/>
-    <input port="model" from="train.model"/><input port="samples" from="test_features.samples"/>
-    <input port="candidates" from="test_candidates.candidates"/></node>
+    <input port="model" from="train.model"/><input port="samples" from="${test_samples}"/>
+    <input port="candidates" from="${test_candidates}"/></node>
   <node id="predict_removed" stage="svm.predict"><param name="object_class" value="${cls}"/>
-    <input port="model" from="train.model"/><input port="samples" from="removed_features.samples"/>
-    <input port="candidates" from="removed_candidates.candidates"/></node>
+    <input port="model" from="train.model"/><input port="samples" from="${removed_samples}"/>
+    <input port="candidates" from="${removed_candidates}"/></node>
   <node id="remove" stage="scene.remove_objects"><param name="object_class" value="${cls}"/>
     <input port="scene" from="${remove_source}"/></node>
+  <output name="val" from="predict_val.probabilities" doc="probabilities on the validation rooms"/>
+  <output name="test" from="predict_test.probabilities" doc="on the test rooms"/>
+  <output name="removed" from="predict_removed.probabilities" doc="on the rooms with the classes removed"/>
+  <output name="remove" from="remove.scene" doc="remove_source without this class's objects"/>
 </graph>

@@ -4,7 +4,13 @@
      frames, normals and QPoints of the rooms are computed once; candidates (labels),
      features, balancing and the SVM are per class. Models: train_1.model ... train_6.model. -->
 <graph name="place_models">
-  <var name="train_source" value=""/>
+  <input name="train_source" type="scene" doc="the training rooms"/>
+  <var name="class_1" value="" doc="object class of slot 1"/>
+  <var name="class_2" value="" doc="object class of slot 2"/>
+  <var name="class_3" value="" doc="object class of slot 3"/>
+  <var name="class_4" value="" doc="object class of slot 4"/>
+  <var name="class_5" value="" doc="object class of slot 5"/>
+  <var name="class_6" value="" doc="object class of slot 6"/>
   <var name="object_size" value="0.2"/>
   <var name="normal_radius" value="0.03"/>
   <var name="max_train_samples" value="3000"/>
@@ -73,4 +79,10 @@
   </node>
   <node id="balance_6" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features_6.samples"/></node>
   <node id="train_6" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance_6.samples"/></node>
+  <output name="model_1" from="train_1.model" doc="slot 1's context model"/>
+  <output name="model_2" from="train_2.model" doc="slot 2's context model"/>
+  <output name="model_3" from="train_3.model" doc="slot 3's context model"/>
+  <output name="model_4" from="train_4.model" doc="slot 4's context model"/>
+  <output name="model_5" from="train_5.model" doc="slot 5's context model"/>
+  <output name="model_6" from="train_6.model" doc="slot 6's context model"/>
 </graph>

@@ -4,8 +4,20 @@
      predict on them; place.score combines the predictions with the knowledge base from
      ${kb_source} (eqs. 4.3, 4.4): places.csv, confusion.csv, accuracy. -->
 <graph name="place_predict">
-  <var name="test_source" value=""/>
-  <var name="kb_source" value="kb.kb"/>
+  <input name="test_source" type="scene" doc="the rooms to classify"/>
+  <input name="kb_source" type="table" doc="the knowledge base p(place | object)"/>
+  <input name="model_1" type="model" doc="slot 1's context model"/>
+  <input name="model_2" type="model" doc="slot 2's context model"/>
+  <input name="model_3" type="model" doc="slot 3's context model"/>
+  <input name="model_4" type="model" doc="slot 4's context model"/>
+  <input name="model_5" type="model" doc="slot 5's context model"/>
+  <input name="model_6" type="model" doc="slot 6's context model"/>
+  <var name="class_1" value="" doc="object class of slot 1"/>
+  <var name="class_2" value="" doc="object class of slot 2"/>
+  <var name="class_3" value="" doc="object class of slot 3"/>
+  <var name="class_4" value="" doc="object class of slot 4"/>
+  <var name="class_5" value="" doc="object class of slot 5"/>
+  <var name="class_6" value="" doc="object class of slot 6"/>
   <var name="object_size" value="0.2"/>
   <var name="normal_radius" value="0.03"/>
   <var name="threshold" value="0.5"/>
@@ -19,22 +31,22 @@
     <input port="candidates" from="test_candidates.candidates"/><input port="keypoints" from="test_keypoints.keypoints"/>
   </node>
   <node id="predict_1" stage="svm.predict"><param name="object_class" value="${class_1}"/>
-    <input port="model" from="train_1.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_1}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="predict_2" stage="svm.predict"><param name="object_class" value="${class_2}"/>
-    <input port="model" from="train_2.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_2}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="predict_3" stage="svm.predict"><param name="object_class" value="${class_3}"/>
-    <input port="model" from="train_3.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_3}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="predict_4" stage="svm.predict"><param name="object_class" value="${class_4}"/>
-    <input port="model" from="train_4.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_4}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="predict_5" stage="svm.predict"><param name="object_class" value="${class_5}"/>
-    <input port="model" from="train_5.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_5}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="predict_6" stage="svm.predict"><param name="object_class" value="${class_6}"/>
-    <input port="model" from="train_6.model"/><input port="samples" from="test_features.samples"/>
+    <input port="model" from="${model_6}"/><input port="samples" from="test_features.samples"/>
     <input port="candidates" from="test_candidates.candidates"/></node>
   <node id="place" stage="place.score">
     <param name="threshold" value="${threshold}"/>
@@ -42,4 +54,5 @@
     <input port="scenes" from="test_world.scene"/>
     <input port="kb" from="${kb_source}"/>
   </node>
+  <output name="places" from="place.places" doc="per room: true and predicted place, the scores"/>
 </graph>

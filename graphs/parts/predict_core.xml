@@ -3,12 +3,24 @@
      probabilities per candidate, heat-map clouds (heatmaps/*.ply) and pictures
      (pictures/*.png). Included by predict_context.xml and evaluate_core.xml. -->
 <graph name="predict_core">
-  <var name="test_source" value="" doc="scenes to predict on: an output of the including graph"/>
-  <var name="model_source" value="" doc="the model: an output of the including graph (train.model, load_model.model)"/>
+  <input name="test_source" type="scene" doc="scenes to predict on: an output of the including graph"/>
+  <input name="model_source" type="model" doc="the model: an output of the including graph (train.model, load_model.model)"/>
   <var name="prior" value="training" doc="probabilities at the balanced training set's prior (training) or at the training scans' own prior (corrected: same ranking, calibrated for rare positives)"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files (two test sets of the same scenes must not collide)"/>
-  <include file="preprocess.xml" prefix="test_">
-    <var name="source" value="${test_source}"/>
+  <!-- The preprocessing settings, passed on to preprocess.xml (see it for each one). -->
+  <var name="reference" value="floor"/>
+  <var name="object_class" value="object"/>
+  <var name="object_size" value="0.3"/>
+  <var name="spacing" value="0"/>
+  <var name="normal_radius" value="0.03"/>
+  <var name="features" value="features.context_vfh"/>
+  <var name="feature_set" value="context"/>
+  <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count"/>
+  <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction"/>
+  <var name="remove_class" value="" doc="class taken out of the test scans first ('': none)"/>
+  <var name="fill_holes" value="false" doc="fill the support under the objects taken out"/>
+  <include file="preprocess.xml" prefix="test_" pass="reference object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes">
+    <input name="source" from="${test_source}"/>
   </include>
   <var name="classifier" value="svm" doc="classifier family of the model: svm (svm.predict) or gbt (gbt.predict)"/>
   <node id="predict" stage="${classifier}.predict">
@@ -30,4 +42,8 @@
     <input port="candidates" from="test_candidates.candidates"/>
     <input port="probabilities" from="predict.probabilities"/>
   </node>
+  <output name="probabilities" from="predict.probabilities" doc="one probability per candidate"/>
+  <output name="candidates" from="test_candidates.candidates"/>
+  <output name="scene" from="test_remove.scene" doc="the scans as predicted on"/>
+  <output name="geometry" from="test_geometry.geometry" doc="the candidates' geometric descriptors"/>
 </graph>

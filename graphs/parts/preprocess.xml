@@ -5,10 +5,10 @@
      removed points stay positive), normals, QPoints, labelled candidates and context
      features. Included by
      the training and test graphs with a prefix (train_, test_), so both sides are computed
-     the same way. The scenes come from a node of the including graph: a scene.read (real
-     scans) or a scene.synthesize. -->
+     the same way. The scenes come from the including graph through the input `source` (a scene.read of
+     real scans, or a scene.synthesize). -->
 <graph name="preprocess">
-  <var name="source" value="" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
+  <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
@@ -56,5 +56,18 @@
     <input port="candidates" from="candidates.candidates"/>
   </node>
   <!-- The samples (node "features"): one part per feature set in parts/features/. -->
-  <include file="features/${feature_set}.xml"/>
+  <include file="features/${feature_set}.xml" pass="features object_size negative_share geometry_columns">
+    <input name="scene" from="remove.scene"/>
+    <input name="normals" from="normals.normals"/>
+    <input name="keypoints" from="keypoints.keypoints"/>
+    <input name="candidates" from="candidates.candidates"/>
+    <input name="geometry" from="geometry.geometry"/>
+  </include>
+  <output name="world" from="world.scene" doc="the scans in the world frame, as read"/>
+  <output name="scene" from="remove.scene" doc="the scans as every later stage sees them (resampled, objects removed where asked)"/>
+  <output name="normals" from="normals.normals"/>
+  <output name="keypoints" from="keypoints.keypoints"/>
+  <output name="candidates" from="candidates.candidates" doc="the labelled candidate lattice"/>
+  <output name="geometry" from="geometry.geometry" doc="the candidates' geometric descriptors (computed only where read)"/>
+  <output name="samples" from="features.samples" doc="the samples of the feature set"/>
 </graph>

@@ -52,10 +52,11 @@ const std::map<std::string, std::string> kHelp = {
      "  --plugin-path P    load plugins from P too (a folder or a file; also $CTX3D_PLUGIN_PATH)\n"
      "  --progress / --no-progress   force progress bars on or off\n"},
     {"validate",
-     "usage: ctx3d validate GRAPH [--set NAME=VALUE]... [--plugin-path P]\n"
+     "usage: ctx3d validate GRAPH [--print] [--set NAME=VALUE]... [--plugin-path P]\n"
      "  Checks the graph and its includes against the loaded stages; reports every error\n"
-     "  as FILE:LINE: error: ...; exits 1 when the graph is invalid.\n"},
-    {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P] | ctx3d inspect FILE.xml\n  Prints the stage's ports and parameters, or a graph part's variables, inputs, nodes and what it takes from its includer.\n"},
+     "  as FILE:LINE: error: ...; exits 1 when the graph is invalid.\n"
+     "  --print: list every node in run order with its parameters and inputs, as resolved.\n"},
+    {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P] | ctx3d inspect FILE.xml\n  Prints the stage's ports and parameters, or a graph part's interface: its variables, inputs and outputs, nodes and includes.\n"},
     {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, and libraries that failed to load.\n"},
     {"dot", "usage: ctx3d dot GRAPH [-o FILE] [--set NAME=VALUE]...\n  Writes the graph in Graphviz format (stdout by default).\n"},
     {"synthesize",
@@ -86,7 +87,7 @@ struct Args {
   std::vector<std::string> plugin_paths;
   int jobs = 0;
   long long seed = -1;
-  bool no_cache = false, explain = false, help = false;
+  bool no_cache = false, explain = false, help = false, print = false;
   int progress = -1;
   std::vector<std::string> errors;
 };
@@ -108,6 +109,7 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--cache") a.cache = value("a folder");
     else if (s == "--no-cache") a.no_cache = true;
     else if (s == "--explain") a.explain = true;
+    else if (s == "--print" && a.command == "validate") a.print = true;
     else if (s == "--progress") a.progress = 1;
     else if (s == "--no-progress") a.progress = 0;
     else if (s == "--plugin-path") a.plugin_paths.push_back(value("a path"));
@@ -139,6 +141,7 @@ Args parse_args(int argc, char** argv) {
     } else if (s.size() > 1 && s[0] == '-') {
       std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
+      if (a.command == "validate") known.push_back("--print");
       if (a.command == "query")
         known.insert(known.end(), {"--model", "--top", "--object-class", "--object-size", "--reference"});
       a.errors.push_back("unknown option '" + s + "'" + did_you_mean(s, known));
@@ -213,23 +216,20 @@ int inspect_part(const std::string& file) {
   if (pi.vars.empty()) std::cout << "  (none)\n";
   for (auto& v : pi.vars)
     std::cout << "  " << v.name << " = \"" << v.value << "\"" << at(v.line) << (v.doc.empty() ? "" : "\n      " + v.doc) << "\n";
-  std::cout << "\ninputs (wired through variables):\n";
+  std::cout << "\ninputs (connect them with <input name=... from=\"node.port\"/> in the <include>):\n";
   if (pi.inputs.empty()) std::cout << "  (none)\n";
-  for (auto& w : pi.inputs) std::cout << "  " << w.value << " -> " << w.name << at(w.line) << "\n";
-  std::cout << "\nnodes (the includer sees them as <prefix><id>.<port>):\n";
+  for (auto& w : pi.inputs) std::cout << "  " << w.name << " : " << w.value << at(w.line) << (w.doc.empty() ? "" : "\n      " + w.doc) << "\n";
+  std::cout << "\noutputs (what an includer may read, as <prefix><node>.<port>):\n";
+  if (pi.outputs.empty()) std::cout << "  (none)\n";
+  for (auto& o : pi.outputs)
+    std::cout << "  " << o.name << " = " << o.value << at(o.line) << (o.doc.empty() ? "" : "\n      " + o.doc) << "\n";
+  std::cout << "\nnodes:\n";
   for (auto& n : pi.nodes) std::cout << "  " << n.name << " : " << n.value << at(n.line) << "\n";
   if (!pi.includes.empty()) {
     std::cout << "\nincludes:\n";
     for (auto& i : pi.includes)
       std::cout << "  " << i.name << (i.value.empty() ? "" : " prefix " + i.value) << at(i.line)
-                << (i.doc.empty() ? "" : "\n      " + i.doc) << "\n";
-  }
-  // Includes see every variable and node of the including graph; what the part takes that
-  // way is its hidden interface: said here so a user can see it.
-  if (!pi.undeclared.empty() || !pi.outside_wires.empty()) {
-    std::cout << "\ntaken from the including graph without declaring it:\n";
-    for (auto& u : pi.undeclared) std::cout << "  variable ${" << u.name << "}" << at(u.line) << "\n";
-    for (auto& w : pi.outside_wires) std::cout << "  node output " << w.value << " -> " << w.name << at(w.line) << "\n";
+                << (i.doc.empty() ? "" : "\n      passes " + i.doc) << "\n";
   }
   return 0;
 }
@@ -431,6 +431,7 @@ int main(int argc, char** argv) {
       std::cerr << a.target << ": " << missing.size() << " missing input file" << (missing.size() == 1 ? "" : "s") << "\n";
       return 1;
     }
+    if (a.print) std::cout << to_text(plan);
     std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
     return 0;
   }

@@ -59,21 +59,48 @@ std::size_t Plan::index_of(const std::string& id) const {
 // ---- parsing -----------------------------------------------------------------------------
 namespace {
 
-using Scope = std::map<std::string, std::string>;
+// A variable's value. A part's declared <input> is a wire: its text is a list of absolute
+// "node.port"s (already qualified in the includer's namespace), usable only in from="...".
+struct Val {
+  std::string text;
+  bool wire = false;
+  SrcLoc loc;  // where it was passed (an include's <var>/<input>), for messages
+};
+using Scope = std::map<std::string, Val>;
+
+// One file being read (one include instance). Scope is lexical: the file sees only what it
+// declares, and a literal wire names one of its own nodes or an <output> of one of its
+// direct includes; checked when the file ends, since nodes may be declared after use.
+struct Frame {
+  std::string file, prefix;
+  std::set<std::string> own;                     // full ids of this file's nodes
+  std::map<std::string, std::string> visible;    // full "node.port" its includes export -> include file
+  struct Literal {
+    std::string node, port;  // full node id
+    SrcLoc loc;
+  };
+  std::vector<Literal> literals;
+};
 
 struct Parser {
   const Overrides& ov;
   std::vector<Diagnostic>& diags;
   GraphDoc& doc;
-  std::set<std::string> declared_vars;
-  std::vector<std::string> stack;  // include chain, for recursion detection
-  // Variables declared inside each include being parsed (its file and the files it
-  // includes), so a <var> passed to an include that nothing there declares is an error.
-  std::vector<std::set<std::string>> include_decls;
+  std::set<std::string> declared_vars;  // every <var> name of every file: what --set NAME may set
+  std::vector<std::string> stack;       // include chain, for recursion detection
+  std::vector<Frame> frames;            // every file read, for check_literals
 
   void error(const SrcLoc& loc, const std::string& msg) { diags.push_back({loc, msg, false}); }
 
-  // ${name} substitution; an undefined name is an error at this line.
+  static std::vector<std::string> names_of(const Scope& scope) {
+    std::vector<std::string> names;
+    for (auto& kv : scope)
+      if (kv.first != "graph_dir") names.push_back(kv.first);
+    return names;
+  }
+
+  // ${name} substitution; an undefined name is an error at this line, and so is a wire
+  // (an <input>) used outside from="...".
   std::string subst(const std::string& in, const Scope& scope, const SrcLoc& loc) {
     std::string out;
     for (std::size_t i = 0; i < in.size();) {
@@ -86,16 +113,55 @@ struct Parser {
         auto name = in.substr(i + 2, end - i - 2);
         auto it = scope.find(name);
         if (it == scope.end()) {
-          std::vector<std::string> names;
-          for (auto& kv : scope) names.push_back(kv.first);
-          error(loc, "undefined variable '${" + name + "}'" + did_you_mean(name, names));
+          error(loc, "undefined variable '${" + name + "}'" + did_you_mean(name, names_of(scope)) +
+                         " (a file sees only the variables it declares: add <var name=\"" + name +
+                         "\" value=... doc=...> and pass it at the <include>)");
+        } else if (it->second.wire) {
+          error(loc, "'${" + name + "}' is an <input> (a wire): use it as a whole from=\"${" + name + "}\"");
         } else {
-          out += it->second;
+          out += it->second.text;
         }
         i = end + 1;
       } else {
         out += in[i++];
       }
+    }
+    return out;
+  }
+
+  // The wires a from="..." names, as absolute "node.port"s: "${x}" of a declared input
+  // gives the wires its includer passed; any other token is a node of this file (or an
+  // output of one of its includes) and gets the file's prefix, checked when the file ends.
+  std::vector<std::pair<std::string, std::string>> wires(const std::string& text, const Scope& scope, Frame& f,
+                                                         const SrcLoc& loc, const std::string& what) {
+    std::vector<std::pair<std::string, std::string>> out;
+    std::istringstream ss(text);
+    std::string tok;
+    while (ss >> tok) {
+      if (tok.size() > 3 && tok.compare(0, 2, "${") == 0 && tok.back() == '}' &&
+          tok.find('}') == tok.size() - 1) {
+        auto it = scope.find(tok.substr(2, tok.size() - 3));
+        if (it != scope.end() && it->second.wire) {
+          std::istringstream ws(it->second.text);
+          std::string w;
+          while (ws >> w) {
+            auto dot = w.rfind('.');
+            out.emplace_back(w.substr(0, dot), w.substr(dot + 1));
+          }
+          continue;
+        }
+      }
+      auto one = subst(tok, scope, loc);
+      auto dot = one.rfind('.');
+      if (dot == std::string::npos || dot == 0 || dot + 1 == one.size()) {
+        error(loc, what + ": from must be 'node.port', got '" + one + "'");
+        continue;
+      }
+      auto node = one.substr(0, dot), port = one.substr(dot + 1);
+      // The built-in node holding a sweep's selected outputs is never prefixed.
+      std::string full = node == kSweepNode && f.prefix.empty() ? node : f.prefix + node;
+      f.literals.push_back({full, port, loc});
+      out.emplace_back(full, port);
     }
     return out;
   }
@@ -122,14 +188,35 @@ struct Parser {
     return true;
   }
 
+  // The name `--set NAME.var=value` gives an include instance: its full prefix without a
+  // trailing '.' ("removed_" -> "removed_", "train." -> "train"); "" for the top file and
+  // includes without a prefix.
+  static std::string instance_key(const std::string& prefix) {
+    return !prefix.empty() && prefix.back() == '.' ? prefix.substr(0, prefix.size() - 1) : prefix;
+  }
+
+  const std::string* instance_set(const std::string& prefix, const std::string& name) {
+    if (prefix.empty()) return nullptr;
+    auto key = instance_key(prefix) + "." + name;
+    for (auto& kv : ov.params)
+      if (kv.first == key) {
+        doc.instance_sets.insert(key);
+        return &kv.second;
+      }
+    return nullptr;
+  }
+
   std::string attr(const tinyxml2::XMLElement* e, const char* name) {
     const char* v = e->Attribute(name);
     return v ? v : "";
   }
 
-  // Parse one file into doc. `prefix` renames the file's node ids (include ... prefix="train.").
+  // Parse one file into doc. `prefix` renames the file's node ids (include ... prefix="train.");
+  // `passed` holds what the includer passed (its <var>s and <input>s). Fills `exports` with the
+  // file's <output>s (full "node.port") and `declared` with its variable and input names.
   // False when the file could not be read or parsed (reported).
-  bool parse_file(const std::string& path, Scope scope, const std::string& prefix, const SrcLoc& from, bool top) {
+  bool parse_file(const std::string& path, const Scope& passed, const std::string& prefix, const SrcLoc& from, bool top,
+                  std::vector<std::string>& exports, std::set<std::string>& declared) {
     std::string abs = fs::absolute(path).lexically_normal().string();
     if (std::find(stack.begin(), stack.end(), abs) != stack.end()) {
       std::string chain;
@@ -173,90 +260,216 @@ struct Parser {
         if (!*s || *end || errno) error(rloc, std::string("seed must be a non-negative integer, got '") + s + "'");
       }
     }
-    // ${graph_dir}: this file's folder, so graphs can name data relative to themselves.
-    scope["graph_dir"] = fs::path(abs).parent_path().string();
-    declared_vars.insert("graph_dir");
-    // Variables first, so they may be used anywhere in the file.
-    for (auto* e = root->FirstChildElement("var"); e; e = e->NextSiblingElement("var")) {
+    const std::string fname = fs::path(path).filename().string();
+    Frame f;
+    f.file = path;
+    f.prefix = prefix;
+    // Lexical scope: the file's own declarations and ${graph_dir} (its folder), nothing else.
+    Scope scope;
+    scope["graph_dir"] = {fs::path(abs).parent_path().string(), false, {}};
+    // Declarations first, in order (a default may use an earlier variable), so they may be
+    // used anywhere in the file.
+    for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
+      std::string kind = e->Name();
+      if (kind != "var" && kind != "input") continue;
       SrcLoc loc{path, e->GetLineNum()};
-      check_attrs(e, {"name", "value", "doc"}, loc);
+      bool is_input = kind == "input";
+      check_attrs(e, is_input ? std::vector<std::string>{"name", "type", "doc", "optional"}
+                              : std::vector<std::string>{"name", "value", "doc"},
+                  loc);
       auto name = attr(e, "name");
       if (name.empty()) {
-        error(loc, "<var> needs a name");
+        error(loc, "<" + kind + "> needs a name");
+        continue;
+      }
+      if (name == "graph_dir" || !declared.insert(name).second) {
+        error(loc, name == "graph_dir" ? "'graph_dir' is built in (this file's folder)"
+                                       : "'" + name + "' is declared twice in this file");
+        continue;
+      }
+      auto p = passed.find(name);
+      if (is_input) {
+        // A wire from the includer: connected at the include with <input name=... from=...>.
+        auto type = attr(e, "type");
+        if (type.empty()) error(loc, "<input name=\"" + name + "\"> needs a type (a port type, e.g. scene)");
+        Val v{"", true, loc};
+        if (p != passed.end() && !p->second.wire) {
+          error(p->second.loc, "'" + name + "' is an <input> of " + fname + " (a wire): connect it with <input name=\"" +
+                                   name + "\" from=\"node.port\"/>, not <var>");
+        } else if (p != passed.end()) {
+          v = p->second;
+          doc.interface_checks.push_back({v.text, type, name, fname, v.loc});
+        } else if (attr(e, "optional") != "true") {
+          error(top ? loc : from, top ? fname + " declares <input name=\"" + name + "\">: it is a part; include it from a graph that connects it"
+                                      : "the include of " + fname + " does not connect its input '" + name + "' (" + type +
+                                            "): add <input name=\"" + name + "\" from=\"node.port\"/>");
+        }
+        scope[name] = v;
         continue;
       }
       declared_vars.insert(name);
-      for (auto& d : include_decls) d.insert(name);
-      // --set wins everywhere (in included files too); then the includer's value; then
-      // this file's default.
-      if (ov.vars.count(name)) {
-        scope[name] = ov.vars.at(name);
-      } else if (!scope.count(name)) {
-        scope[name] = subst(attr(e, "value"), scope, loc);
-      }
+      doc.instance_vars[instance_key(prefix)].insert(name);
+      if (p != passed.end() && p->second.wire)
+        error(p->second.loc, "'" + name + "' is a <var> of " + fname + ", not an <input>: pass it with <var name=\"" + name +
+                                 "\" value=.../>");
+      // --set KEY.name (this include instance), then --set name (every file declaring it),
+      // then the includer's value, then this file's default.
+      if (auto* inst = instance_set(prefix, name)) scope[name] = {*inst, false, loc};
+      else if (ov.vars.count(name)) scope[name] = {ov.vars.at(name), false, loc};
+      else if (p != passed.end() && !p->second.wire) scope[name] = p->second;
+      else scope[name] = {subst(attr(e, "value"), scope, loc), false, loc};
     }
-    if (top) doc.vars = scope;
-    const std::vector<std::string> kinds = {"var", "include", "node", "sweep"};
+    // What the includer passed must be declared here (the file's own declarations only: the
+    // files it includes see only what it passes them).
+    for (auto& [name, v] : passed)
+      if (!declared.count(name)) {
+        std::vector<std::string> names(declared.begin(), declared.end());
+        error(v.loc, "<include file=\"" + fname + "\"> passes '" + name + "', which " + fname + " does not declare" +
+                         did_you_mean(name, names) + " (declare it there with <var name=\"" + name +
+                         "\" value=... doc=...> or <input name=\"" + name + "\" type=...>)");
+      }
+    if (top)
+      for (auto& [k, v] : scope)
+        if (!v.wire) doc.vars[k] = v.text;
+    const std::vector<std::string> kinds = {"var", "input", "output", "include", "node", "sweep"};
     auto base_dir = fs::path(path).parent_path();
+    std::vector<const tinyxml2::XMLElement*> outputs;
     for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
       SrcLoc loc{path, e->GetLineNum()};
       std::string kind = e->Name();
-      if (kind == "var") continue;
-      if (kind == "include") {
-        check_attrs(e, {"file", "prefix"}, loc);
-        auto file = subst(attr(e, "file"), scope, loc);
-        if (file.empty()) {
-          error(loc, "<include> needs a file");
-          continue;
-        }
-        Scope sub = scope;
-        std::vector<std::pair<std::string, SrcLoc>> passed;
-        for (auto* v = e->FirstChildElement(); v; v = v->NextSiblingElement()) {
-          SrcLoc vl{path, v->GetLineNum()};
-          if (std::string(v->Name()) != "var") {
-            error(vl, std::string("unknown element <") + v->Name() + "> in <include> (only <var>)");
-            continue;
-          }
-          check_attrs(v, {"name", "value"}, vl);
-          auto vn = attr(v, "name");
-          if (vn.empty()) {
-            error(vl, "<var> in <include> needs a name");
-            continue;
-          }
-          sub[vn] = ov.vars.count(vn) ? ov.vars.at(vn) : subst(attr(v, "value"), scope, vl);
-          passed.emplace_back(vn, vl);
-        }
-        auto pre = subst(attr(e, "prefix"), scope, loc);
-        if (!valid_prefix(pre))
-          error(loc, "include prefix '" + pre +
-                         "' may hold only letters, digits, '_', '-' and single '.' not at the start (e.g. \"train.\" or \"removed_\")");
-        fs::path p = file;
-        if (p.is_relative()) p = base_dir / p;
-        include_decls.emplace_back();
-        bool read = parse_file(p.string(), sub, prefix + pre, loc, false);
-        auto inside = std::move(include_decls.back());
-        include_decls.pop_back();
-        // Only when the file was read: a missing or malformed include is reported once, by parse_file.
-        for (auto& [vn, vl] : passed) {
-          if (read && !inside.count(vn)) {
-            std::vector<std::string> names(inside.begin(), inside.end());
-            names.erase(std::remove(names.begin(), names.end(), "graph_dir"), names.end());
-            error(vl, "<include file=\"" + attr(e, "file") + "\"> passes variable '" + vn +
-                          "', which the included graph does not declare" + did_you_mean(vn, names) +
-                          " (declare it there with <var name=\"" + vn + "\" value=... doc=...>)");
-          }
-          declared_vars.insert(vn);
-        }
+      if (kind == "var" || kind == "input") continue;
+      if (kind == "output") {
+        outputs.push_back(e);
+      } else if (kind == "include") {
+        parse_include(e, scope, f, base_dir, loc);
       } else if (kind == "node") {
-        parse_node(e, scope, prefix, loc);
+        parse_node(e, scope, f, loc);
       } else if (kind == "sweep") {
         parse_sweep(e, scope, prefix, loc);
       } else {
         error(loc, "unknown element <" + kind + ">" + did_you_mean(kind, kinds));
       }
     }
+    // <output name=... from="node.port" doc=...>: what an includer may read.
+    std::set<std::string> out_names;
+    for (auto* e : outputs) {
+      SrcLoc loc{path, e->GetLineNum()};
+      check_attrs(e, {"name", "from", "doc"}, loc);
+      auto name = attr(e, "name");
+      if (name.empty()) error(loc, "<output> needs a name");
+      else if (!out_names.insert(name).second) error(loc, "output '" + name + "' is declared twice in this file");
+      auto w = wires(attr(e, "from"), scope, f, loc, "output '" + name + "'");
+      if (w.size() != 1) {
+        if (!w.empty()) error(loc, "output '" + name + "' must name one node.port");
+        continue;
+      }
+      exports.push_back(w[0].first + "." + w[0].second);
+    }
+    frames.push_back(std::move(f));  // its wires are checked when every node is known
     stack.pop_back();
     return true;
+  }
+
+  void parse_include(const tinyxml2::XMLElement* e, const Scope& scope, Frame& f, const fs::path& base_dir,
+                     const SrcLoc& loc) {
+    check_attrs(e, {"file", "prefix", "pass"}, loc);
+    auto file = subst(attr(e, "file"), scope, loc);
+    if (file.empty()) {
+      error(loc, "<include> needs a file");
+      return;
+    }
+    Scope sub;
+    auto give = [&](const std::string& name, Val v, const SrcLoc& at) {
+      if (!sub.emplace(name, std::move(v)).second) error(at, "'" + name + "' is passed twice to this include");
+    };
+    // pass="a b": the includer's own variables (or inputs) of the same names, passed on.
+    std::istringstream ps(attr(e, "pass"));
+    for (std::string name; ps >> name;) {
+      auto it = scope.find(name);
+      if (it == scope.end() || name == "graph_dir") {
+        error(loc, "pass=\"" + name + "\": this file declares no variable or input '" + name + "'" +
+                       did_you_mean(name, names_of(scope)));
+        continue;
+      }
+      Val v = it->second;
+      v.loc = loc;
+      give(name, v, loc);
+    }
+    for (auto* v = e->FirstChildElement(); v; v = v->NextSiblingElement()) {
+      SrcLoc vl{loc.file, v->GetLineNum()};
+      std::string kind = v->Name();
+      if (kind != "var" && kind != "input") {
+        error(vl, "unknown element <" + kind + "> in <include> (<var name value> or <input name from>)");
+        continue;
+      }
+      auto vn = attr(v, "name");
+      if (vn.empty()) {
+        error(vl, "<" + kind + "> in <include> needs a name");
+        continue;
+      }
+      if (kind == "var") {
+        check_attrs(v, {"name", "value"}, vl);
+        give(vn, {subst(attr(v, "value"), scope, vl), false, vl}, vl);
+      } else {
+        check_attrs(v, {"name", "from"}, vl);
+        std::string text;
+        for (auto& [n, p] : wires(attr(v, "from"), scope, f, vl, "input '" + vn + "'"))
+          text += (text.empty() ? "" : " ") + n + "." + p;
+        give(vn, {text, true, vl}, vl);
+      }
+    }
+    auto pre = subst(attr(e, "prefix"), scope, loc);
+    if (!valid_prefix(pre))
+      error(loc, "include prefix '" + pre +
+                     "' may hold only letters, digits, '_', '-' and single '.' not at the start (e.g. \"train.\" or \"removed_\")");
+    fs::path p = file;
+    if (p.is_relative()) p = base_dir / p;
+    std::vector<std::string> exports;
+    std::set<std::string> declared;
+    parse_file(p.string(), sub, f.prefix + pre, loc, false, exports, declared);
+    for (auto& w : exports) f.visible.emplace(w, p.filename().string());
+  }
+
+  // Every literal wire of a file names one of its nodes or an output of one of its includes.
+  // A node that exists nowhere is left to build_plan ("no node 'x'"); one that exists out of
+  // the file's sight is a scope error here.
+  void check_literals(const Frame& f, const std::map<std::string, SrcLoc>& all) {
+    auto rel = [&](const std::string& id) { return id.compare(0, f.prefix.size(), f.prefix) == 0 ? id.substr(f.prefix.size()) : id; };
+    std::vector<std::string> names;
+    for (auto& id : f.own) names.push_back(rel(id));
+    for (auto& kv : f.visible) names.push_back(rel(kv.first.substr(0, kv.first.rfind('.'))));
+    for (auto& l : f.literals) {
+      if (f.own.count(l.node) || f.visible.count(l.node + "." + l.port)) continue;
+      if (l.node == kSweepNode && f.prefix.empty()) continue;
+      if (!all.count(l.node)) {
+        // A name written for an including file's node ("k" in a part included as "p_": no
+        // "p_k") is out of scope; a name that exists nowhere is build_plan's "no node".
+        std::string raw = rel(l.node);
+        for (std::size_t n = f.prefix.size(); n-- > 0 && !all.count(l.node);)
+          if (all.count(f.prefix.substr(0, n) + raw)) {
+            auto& at = all.at(f.prefix.substr(0, n) + raw);
+            error(l.loc, "node '" + f.prefix.substr(0, n) + raw + "' (defined at " + fs::path(at.file).filename().string() +
+                             ":" + std::to_string(at.line) +
+                             ") is out of this file's scope: a part reads its includer's nodes only through a declared"
+                             " <input name=... type=...>");
+            doc.unresolved.insert(l.node);
+            break;
+          }
+        continue;
+      }
+      std::string shown = rel(l.node) + "." + l.port;
+      std::string outs;
+      for (auto& kv : f.visible)
+        if (kv.first.compare(0, l.node.size() + 1, l.node + ".") == 0) outs += (outs.empty() ? "" : ", ") + rel(kv.first);
+      if (!outs.empty())
+        error(l.loc, "'" + shown + "' is not an output of the include that defines node '" + rel(l.node) +
+                         "' (its outputs: " + outs + "); declare it there with <output name=... from=...>");
+      else
+        error(l.loc, "node '" + l.node + "' (defined at " + fs::path(all.at(l.node).file).filename().string() + ":" + std::to_string(all.at(l.node).line) + ") is out of this file's scope" +
+                         did_you_mean(rel(l.node), names) +
+                         ": a part reads its includer's nodes only through a declared <input name=... type=...>, and an"
+                         " includer reads a part's nodes only through the part's <output name=... from=...>");
+    }
   }
 
   // <sweep objective goal> with <axis> and <select> children. Node names get the file's
@@ -315,7 +528,8 @@ struct Parser {
     }
   }
 
-  void parse_node(const tinyxml2::XMLElement* e, const Scope& scope, const std::string& prefix, const SrcLoc& loc) {
+  void parse_node(const tinyxml2::XMLElement* e, const Scope& scope, Frame& f, const SrcLoc& loc) {
+    const std::string& prefix = f.prefix;
     check_attrs(e, {"id", "stage", "doc", "run"}, loc);
     NodeDecl n;
     n.loc = loc;
@@ -348,45 +562,26 @@ struct Parser {
       } else if (kind == "input") {
         check_attrs(c, {"port", "from"}, cl);
         auto port = attr(c, "port");
-        auto from = subst(attr(c, "from"), scope, cl);
         if (port.empty()) error(cl, "<input> needs a port");
-        // Several sources may feed one (gather) port: from="a.out b.out".
-        std::istringstream ss(from);
-        std::string one;
         int count = 0;
-        while (ss >> one) {
+        for (auto& [node, from_port] : wires(attr(c, "from"), scope, f, cl, "input '" + port + "'")) {
           ++count;
-          auto dot = one.rfind('.');
-          if (dot == std::string::npos || dot == 0 || dot + 1 == one.size()) {
-            error(cl, "input '" + port + "': from must be 'node.port', got '" + one + "'");
-            continue;
-          }
           InputWire w;
           w.port = port;
-          w.from_node = one.substr(0, dot);
-          w.from_port = one.substr(dot + 1);
+          w.from_node = node;
+          w.from_port = from_port;
           w.loc = cl;
           n.inputs.push_back(w);
         }
-        if (!count) error(cl, "input '" + port + "' has no 'from'");
+        // Several sources may feed one (gather) port: from="a.out b.out". An optional <input>
+        // of the part left unconnected gives none.
+        if (!count && trim(attr(c, "from")).empty()) error(cl, "input '" + port + "' has no 'from'");
       } else {
         error(cl, "unknown element <" + kind + "> in <node>" + did_you_mean(kind, {"param", "input"}));
       }
     }
-    // Wires to nodes of the same included file get its prefix; resolved after parsing.
-    pending_prefix.push_back({doc.nodes.size(), prefix});
+    f.own.insert(n.id);
     doc.nodes.push_back(std::move(n));
-  }
-  std::vector<std::pair<std::size_t, std::string>> pending_prefix;
-
-  void resolve_prefixes() {
-    std::set<std::string> ids;
-    for (auto& n : doc.nodes) ids.insert(n.id);
-    for (auto& pp : pending_prefix) {
-      if (pp.second.empty()) continue;
-      for (auto& w : doc.nodes[pp.first].inputs)
-        if (ids.count(pp.second + w.from_node)) w.from_node = pp.second + w.from_node;
-    }
   }
 };
 
@@ -395,9 +590,13 @@ struct Parser {
 GraphDoc parse_graph(const std::string& file, const Overrides& ov, std::vector<Diagnostic>& diags) {
   GraphDoc doc;
   doc.file = file;
-  Parser p{ov, diags, doc, {}, {}, {}};
-  p.parse_file(file, Scope{}, "", SrcLoc{}, true);
-  p.resolve_prefixes();
+  Parser p{ov, diags, doc, {}, {}};
+  std::vector<std::string> exports;
+  std::set<std::string> top_declared;
+  p.parse_file(file, Scope{}, "", SrcLoc{}, true, exports, top_declared);
+  std::map<std::string, SrcLoc> all;
+  for (auto& n : doc.nodes) all.emplace(n.id, n.loc);
+  for (auto& f : p.frames) p.check_literals(f, all);
   std::vector<std::string> declared(p.declared_vars.begin(), p.declared_vars.end());
   for (auto& kv : ov.vars)
     if (!p.declared_vars.count(kv.first) && !doc.sources.empty())
@@ -779,6 +978,21 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
     std::string nid = kv.first.substr(0, dot), pname = kv.first.substr(dot + 1);
     auto it = ids.find(nid);
     SrcLoc loc{doc.file, 0};
+    if (doc.instance_sets.count(kv.first)) {
+      // Taken by the parser as an include instance's variable; a node of that name with that
+      // parameter would make it mean two things.
+      if (it != ids.end() && plan.nodes[it->second].stage && find_param(plan.nodes[it->second].stage->spec, pname))
+        error(loc, "--set " + kv.first + " is ambiguous: both the variable '" + pname + "' of the include instance '" + nid +
+                       "' and the parameter of node '" + nid + "' (rename the prefix)");
+      continue;
+    }
+    auto inst = doc.instance_vars.find(nid);
+    if (it == ids.end() && inst != doc.instance_vars.end() && !nid.empty()) {
+      std::vector<std::string> names(inst->second.begin(), inst->second.end());
+      error(loc, "--set " + kv.first + ": the include instance '" + nid + "' declares no variable '" + pname + "'" +
+                     did_you_mean(pname, names));
+      continue;
+    }
     if (it == ids.end() && unused.count(nid)) {
       diags.push_back({loc, "--set " + kv.first + ": node '" + nid + "' is run=\"if-used\" and nothing reads it, so it does not run", true});
       continue;
@@ -839,6 +1053,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
         continue;
       }
       auto it = ids.find(w.from_node);
+      if (it == ids.end() && doc.unresolved.count(w.from_node)) continue;  // a scope error, reported
       if (it == ids.end()) {
         error(w.loc, "node '" + pn.decl.id + "' input '" + w.port + "': no node '" + w.from_node + "'" +
                          did_you_mean(w.from_node, all_ids));
@@ -873,6 +1088,24 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
       if (!in.optional && !named.count(in.name))
         error(pn.decl.loc, "node '" + pn.decl.id + "' (stage " + spec.name + "): input '" + in.name + "' (" + in.type +
                                ") is not connected");
+  }
+
+  // A part's declared <input name type>: what its include connected gives that type.
+  for (auto& ic : doc.interface_checks) {
+    std::istringstream ws(ic.wires);
+    for (std::string w; ws >> w;) {
+      auto dot = w.rfind('.');
+      auto it = ids.find(w.substr(0, dot));
+      if (it == ids.end() || !plan.nodes[it->second].stage) continue;  // reported where it is used
+      auto& src = plan.nodes[it->second];
+      const PortSpec* out = find_port(src.stage->spec.outputs, w.substr(dot + 1));
+      if (out && !out->type.empty() && ic.type != "any" && out->type != ic.type)
+        error(ic.loc, "type mismatch: '" + w + "' (stage " + src.stage->spec.name + ", defined at " + where(src.decl.loc) +
+                          ") gives '" + out->type + "', but input '" + ic.name + "' of " + ic.part + " takes '" + ic.type + "'");
+    }
+    auto types = known_types();
+    if (ic.type != "any" && std::find(types.begin(), types.end(), ic.type) == types.end())
+      error(ic.loc, "input '" + ic.name + "' of " + ic.part + ": unknown type '" + ic.type + "'" + did_you_mean(ic.type, types));
   }
 
   // Sweep axes name real parameters with valid values.
@@ -1003,6 +1236,21 @@ std::string to_dot(const Plan& plan) {
   return ss.str();
 }
 
+std::string to_text(const Plan& plan) {
+  std::ostringstream ss;
+  for (auto i : plan.order) {
+    auto& n = plan.nodes[i];
+    ss << n.decl.id << " : " << n.decl.stage << "  (" << where(n.decl.loc) << ")\n";
+    for (auto& [name, v] : n.params) ss << "  " << name << " = " << v.text() << "\n";
+    for (auto& [port, wires] : n.inputs) {
+      ss << "  " << port << " <-";
+      for (auto& w : wires) ss << " " << plan.nodes[w.node].decl.id << "." << w.port;
+      ss << "\n";
+    }
+  }
+  return ss.str();
+}
+
 std::vector<Variant> sweep_variants(const GraphDoc& doc) {
   std::vector<Variant> out{{"", {}}};
   for (auto& ax : doc.sweep) {
@@ -1119,35 +1367,6 @@ std::vector<Variant> expand_sweep(Plan& plan) {
 }
 
 
-namespace {
-// Node ids a graph file defines, with the prefixes of its includes (false: unreadable).
-bool part_node_ids(const std::string& file, const std::string& prefix, std::set<std::string>& ids, int depth) {
-  if (depth > 16) return false;
-  std::string text;
-  try {
-    text = read_text_file(file);
-  } catch (const std::exception&) {
-    return false;
-  }
-  tinyxml2::XMLDocument xml;
-  if (xml.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS || !xml.RootElement()) return false;
-  for (auto* e = xml.RootElement()->FirstChildElement(); e; e = e->NextSiblingElement()) {
-    std::string kind = e->Name();
-    const char* id = e->Attribute(kind == "node" ? "id" : "file");
-    if (!id) continue;
-    if (kind == "node") ids.insert(prefix + id);
-    if (kind == "include") {
-      const char* pre = e->Attribute("prefix");
-      fs::path path = id;
-      if (path.is_relative()) path = fs::path(file).parent_path() / path;
-      if (std::string(id).find("${") == std::string::npos)
-        part_node_ids(path.string(), prefix + (pre ? pre : ""), ids, depth + 1);
-    }
-  }
-  return true;
-}
-}  // namespace
-
 PartInterface describe_part(const std::string& file, std::vector<Diagnostic>& diags) {
   PartInterface pi;
   pi.file = file;
@@ -1177,61 +1396,32 @@ PartInterface describe_part(const std::string& file, std::vector<Diagnostic>& di
   // The part's description: its doc attribute, else the comment before <graph>.
   for (auto* n = xml.FirstChild(); n && pi.doc.empty() && n != root; n = n->NextSibling())
     if (auto* c = n->ToComment()) pi.doc = trim(c->Value());
-  std::set<std::string> declared = {"graph_dir"};
-  for (auto* e = root->FirstChildElement("var"); e; e = e->NextSiblingElement("var")) {
-    pi.vars.push_back({attr(e, "name"), attr(e, "value"), attr(e, "doc"), e->GetLineNum()});
-    declared.insert(attr(e, "name"));
-  }
-  std::set<std::string> own, included, unread_prefixes, reported;
-  for (auto* e = root->FirstChildElement("node"); e; e = e->NextSiblingElement("node")) own.insert(attr(e, "id"));
-  // Every ${name} in every attribute value of the file, declared or not.
-  std::function<void(const tinyxml2::XMLElement*)> scan = [&](const tinyxml2::XMLElement* e) {
-    for (auto* a = e->FirstAttribute(); a; a = a->Next()) {
-      std::string v = a->Value();
-      for (std::size_t k = v.find("${"); k != std::string::npos; k = v.find("${", k + 2)) {
-        auto end = v.find('}', k + 2);
-        if (end == std::string::npos) break;
-        auto name = v.substr(k + 2, end - k - 2);
-        if (!declared.count(name) && reported.insert(name).second) pi.undeclared.push_back({name, "", "", e->GetLineNum()});
-      }
-    }
-    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) scan(c);
-  };
-  scan(root);
   for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
     std::string kind = e->Name();
-    if (kind == "include") {
-      std::string passed;
-      for (auto* v = e->FirstChildElement("var"); v; v = v->NextSiblingElement("var"))
-        passed += (passed.empty() ? "" : ", ") + attr(v, "name") + "=" + attr(v, "value");
-      pi.includes.push_back({attr(e, "file"), attr(e, "prefix"), passed, e->GetLineNum()});
-      // The node ids the include brings (read from its file, recursively); a file named
-      // through a variable cannot be read here, so anything under its prefix counts as inside.
-      auto f = attr(e, "file");
-      fs::path path = f;
-      if (path.is_relative()) path = fs::path(file).parent_path() / path;
-      if (f.find("${") != std::string::npos || !part_node_ids(path.string(), attr(e, "prefix"), included, 0))
-        unread_prefixes.insert(attr(e, "prefix"));
+    PartItem item{attr(e, kind == "node" ? "id" : kind == "include" ? "file" : "name"), "", attr(e, "doc"), e->GetLineNum()};
+    if (kind == "var") {
+      item.value = attr(e, "value");
+      pi.vars.push_back(item);
+    } else if (kind == "input") {
+      item.value = attr(e, "type") + (attr(e, "optional") == "true" ? ", optional" : "");
+      pi.inputs.push_back(item);
+    } else if (kind == "output") {
+      item.value = attr(e, "from");
+      pi.outputs.push_back(item);
     } else if (kind == "node") {
-      pi.nodes.push_back({attr(e, "id"), attr(e, "stage"), "", e->GetLineNum()});
+      item.value = attr(e, "stage");
+      pi.nodes.push_back(item);
+    } else if (kind == "include") {
+      item.value = attr(e, "prefix");
+      std::string passed = attr(e, "pass");
+      for (auto* v = e->FirstChildElement(); v; v = v->NextSiblingElement()) {
+        bool wire = std::string(v->Name()) == "input";
+        passed += (passed.empty() ? "" : ", ") + attr(v, "name") + (wire ? " <- " + attr(v, "from") : "=" + attr(v, "value"));
+      }
+      item.doc = passed;
+      pi.includes.push_back(item);
     }
   }
-  for (auto* e = root->FirstChildElement("node"); e; e = e->NextSiblingElement("node"))
-    for (auto* in = e->FirstChildElement("input"); in; in = in->NextSiblingElement("input")) {
-      std::istringstream ss(attr(in, "from"));
-      std::string one;
-      const std::string to = attr(e, "id") + "." + attr(in, "port");
-      while (ss >> one) {
-        if (one.find("${") != std::string::npos) {
-          pi.inputs.push_back({to, one, "", in->GetLineNum()});
-          continue;
-        }
-        auto node = one.substr(0, one.rfind('.'));
-        bool inside = own.count(node) > 0 || included.count(node) > 0;
-        for (auto& p : unread_prefixes) inside = inside || (!p.empty() && node.rfind(p, 0) == 0);
-        if (!inside) pi.outside_wires.push_back({to, one, "", in->GetLineNum()});
-      }
-    }
   return pi;
 }
 

@@ -1,13 +1,23 @@
 <?xml version="1.0"?>
 <!-- Feature set "context": the thesis's context features (VFH of the blobs around each
-     candidate, with height and orientation), node "features". Included by preprocess.xml. -->
+     candidate, with height and orientation), node "features". Included by preprocess.xml, which connects its inputs. -->
 <graph name="features_context">
+  <input name="scene" type="scene" doc="the scans as preprocessed (preprocess.xml's remove.scene)"/>
+  <input name="normals" type="normals"/>
+  <input name="keypoints" type="keypoints"/>
+  <input name="candidates" type="candidates"/>
+  <input name="geometry" type="samples" doc="the candidates' geometric descriptors (features.geometry)"/>
+  <var name="features" value="features.context_vfh" doc="the context-feature stage"/>
+  <var name="object_size" value="0.3"/>
+  <var name="negative_share" value="1"/>
+  <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the descriptors the geometry sets append (unused by context)"/>
   <node id="features" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>
-    <input port="scene" from="remove.scene"/>
-    <input port="normals" from="normals.normals"/>
-    <input port="candidates" from="candidates.candidates"/>
-    <input port="keypoints" from="keypoints.keypoints"/>
+    <input port="scene" from="${scene}"/>
+    <input port="normals" from="${normals}"/>
+    <input port="candidates" from="${candidates}"/>
+    <input port="keypoints" from="${keypoints}"/>
   </node>
+  <output name="samples" from="features.samples" doc="one sample per (candidate, QPoint) pair"/>
 </graph>

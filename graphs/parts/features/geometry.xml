@@ -1,19 +1,29 @@
 <?xml version="1.0"?>
 <!-- Feature set "geometry": the candidate's geometric descriptors alone, on the same rows as the context features (an ablation: the classifier without the context).
-     Node "features"; included by preprocess.xml. -->
+     Node "features"; included by preprocess.xml, which connects its inputs. -->
 <graph name="features_geometry">
+  <input name="scene" type="scene" doc="the scans as preprocessed (preprocess.xml's remove.scene)"/>
+  <input name="normals" type="normals"/>
+  <input name="keypoints" type="keypoints"/>
+  <input name="candidates" type="candidates"/>
+  <input name="geometry" type="samples" doc="the candidates' geometric descriptors (features.geometry)"/>
+  <var name="features" value="features.context_vfh" doc="the context-feature stage"/>
+  <var name="object_size" value="0.3"/>
+  <var name="negative_share" value="1"/>
+  <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the descriptors the geometry sets append (unused by context)"/>
   <node id="context" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>
-    <input port="scene" from="remove.scene"/>
-    <input port="normals" from="normals.normals"/>
-    <input port="candidates" from="candidates.candidates"/>
-    <input port="keypoints" from="keypoints.keypoints"/>
+    <input port="scene" from="${scene}"/>
+    <input port="normals" from="${normals}"/>
+    <input port="candidates" from="${candidates}"/>
+    <input port="keypoints" from="${keypoints}"/>
   </node>
   <node id="features" stage="features.join_geometry">
     <param name="columns" value="${geometry_columns}"/>
     <param name="keep_context" value="false"/>
     <input port="samples" from="context.samples"/>
-    <input port="geometry" from="geometry.geometry"/>
+    <input port="geometry" from="${geometry}"/>
   </node>
+  <output name="samples" from="features.samples" doc="one sample per (candidate, QPoint) pair"/>
 </graph>

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,20 @@ struct GraphDoc {
   std::vector<SweepSelect> sweep_select;
   SrcLoc sweep_loc;              // the <sweep> element (file empty when there is none)
   std::vector<std::pair<std::string, std::string>> sources;  // every file read: path, text
+  // A part's declared <input name type>, and what its include connected: the wires'
+  // output type must be `type` (checked by build_plan, against both ends).
+  struct InterfaceCheck {
+    std::string wires;  // absolute "node.port"s, space-separated
+    std::string type, name, part;
+    SrcLoc loc;         // the include's <input> that connected it
+  };
+  std::vector<InterfaceCheck> interface_checks;
+  // --set KEY.var: the variables each include instance declares (KEY: its full prefix
+  // without a trailing '.'; "" for the top file), and the --set NODE.PARAM entries the
+  // parser took as such (build_plan does not treat them as node parameters).
+  std::map<std::string, std::set<std::string>> instance_vars;
+  std::set<std::string> instance_sets;
+  std::set<std::string> unresolved;  // wired node ids the parser reported as out of scope
 };
 
 // Overrides from --set: "name=value" sets a variable, "node.param=value" a parameter.
@@ -83,22 +98,19 @@ struct Overrides {
 
 // What a graph file (typically a part under graphs/parts/) shows to a graph that includes
 // it, read from the file alone (its includes are listed, not opened): `ctx3d inspect
-// FILE.xml`. Includes are dynamically scoped (the includer's variables and nodes are all
-// visible inside), so besides what the part declares this lists what it takes from its
-// includer without declaring it: variables it uses but does not declare, and wires from
-// node ids that are neither its own nor under one of its includes' prefixes.
+// FILE.xml`. Scope is lexical, so this is the whole of it: the variables and inputs it
+// declares, the outputs an includer may read, and its nodes and includes.
 struct PartItem {
-  std::string name, value, doc;  // var: name, default, doc; node: id, stage; include: file, prefix
-  int line = 0;
+  std::string name, value, doc;  // var: name, default, doc; input: name, type, doc; output: name, node.port, doc;
+  int line = 0;                  // node: id, stage; include: file, prefix, doc = what it passes
 };
 struct PartInterface {
   std::string file, name, doc;
-  std::vector<PartItem> vars;           // declared <var>s
-  std::vector<PartItem> nodes;          // id, stage
-  std::vector<PartItem> includes;       // file, prefix, doc = the variables it passes
-  std::vector<PartItem> inputs;         // name = "node.port" it feeds, value = the ${var} wire
-  std::vector<PartItem> undeclared;     // name = variable used, not declared (first use)
-  std::vector<PartItem> outside_wires;  // name = "node.port" it feeds, value = the includer's node.port
+  std::vector<PartItem> vars;      // declared <var>s
+  std::vector<PartItem> inputs;    // declared <input>s (wires the includer connects)
+  std::vector<PartItem> outputs;   // declared <output>s
+  std::vector<PartItem> nodes;     // id, stage
+  std::vector<PartItem> includes;  // file, prefix, doc = the variables and inputs it passes
 };
 CTX3D_API PartInterface describe_part(const std::string& file, std::vector<Diagnostic>& diags);
 
@@ -137,6 +149,11 @@ CTX3D_API ParamValue parse_param_value(const ParamSpec& spec, const std::string&
 // value does not exist, as errors at the line that set it. `ctx3d validate` reports them;
 // `run` leaves them to the stage, whose message names the scene.
 CTX3D_API std::vector<Diagnostic> check_input_paths(const Plan& plan);
+
+// The plan as text, in run order: each node with its stage, every parameter's value
+// (defaults included) and its wired inputs (`ctx3d validate --print`): what the includes,
+// variables and --set resolved to.
+CTX3D_API std::string to_text(const Plan& plan);
 
 CTX3D_API std::string to_dot(const Plan& plan);
 
