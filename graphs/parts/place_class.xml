@@ -4,23 +4,25 @@
      features, balancing, SVM), its predictions on the validation, test and removed-object
      sets (place_set.xml), and the removal of its objects from ${remove_source} - chained
      class after class, so the last class's <prefix>remove.scene holds the test rooms
-     without any of the classes (context present, objects absent). -->
+     without any of the classes (context present, objects absent). Only the test set is
+     required: the validation and removed-object predictions and the removal run where an
+     includer connects their inputs and reads them (nyu_place.xml predicts on one set). -->
 <graph name="place_class">
   <var name="cls" value="" doc="the object class"/>
   <var name="object_size" value="0.2"/>
   <var name="max_train_samples" value="3000"/>
   <var name="gamma" value="0.01"/>
   <var name="train_negative_share" value="0.25"/>
-  <input name="remove_source" type="scene" doc="scenes to take this class's objects out of (the previous class's remove.scene)"/>
+  <input name="remove_source" type="scene" optional="true" doc="scenes to take this class's objects out of (the previous class's remove.scene)"/>
   <input name="train_scene" type="scene" doc="the training rooms in the world frame"/>
   <input name="train_normals" type="normals"/>
   <input name="train_keypoints" type="keypoints"/>
-  <input name="val_samples" type="samples" doc="the validation rooms' features (place_set.xml)"/>
-  <input name="val_candidates" type="candidates"/>
+  <input name="val_samples" type="samples" optional="true" doc="the validation rooms' features (place_set.xml)"/>
+  <input name="val_candidates" type="candidates" optional="true"/>
   <input name="test_samples" type="samples" doc="the test rooms' features"/>
   <input name="test_candidates" type="candidates"/>
-  <input name="removed_samples" type="samples" doc="the removed-object rooms' features"/>
-  <input name="removed_candidates" type="candidates"/>
+  <input name="removed_samples" type="samples" optional="true" doc="the removed-object rooms' features"/>
+  <input name="removed_candidates" type="candidates" optional="true"/>
   <node id="cand" stage="scene.candidates"><param name="object_size" value="${object_size}"/><param name="object_class" value="${cls}"/>
     <input port="scene" from="${train_scene}"/></node>
   <node id="features" stage="features.context_vfh">
@@ -31,16 +33,16 @@
   </node>
   <node id="balance" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features.samples"/></node>
   <node id="train" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance.samples"/></node>
-  <node id="predict_val" stage="svm.predict"><param name="object_class" value="${cls}"/>
+  <node id="predict_val" stage="svm.predict" run="if-used"><param name="object_class" value="${cls}"/>
     <input port="model" from="train.model"/><input port="samples" from="${val_samples}"/>
     <input port="candidates" from="${val_candidates}"/></node>
   <node id="predict_test" stage="svm.predict"><param name="object_class" value="${cls}"/>
     <input port="model" from="train.model"/><input port="samples" from="${test_samples}"/>
     <input port="candidates" from="${test_candidates}"/></node>
-  <node id="predict_removed" stage="svm.predict"><param name="object_class" value="${cls}"/>
+  <node id="predict_removed" stage="svm.predict" run="if-used"><param name="object_class" value="${cls}"/>
     <input port="model" from="train.model"/><input port="samples" from="${removed_samples}"/>
     <input port="candidates" from="${removed_candidates}"/></node>
-  <node id="remove" stage="scene.remove_objects"><param name="object_class" value="${cls}"/>
+  <node id="remove" stage="scene.remove_objects" run="if-used"><param name="object_class" value="${cls}"/>
     <input port="scene" from="${remove_source}"/></node>
   <output name="val" from="predict_val.probabilities" doc="probabilities on the validation rooms"/>
   <output name="test" from="predict_test.probabilities" doc="on the test rooms"/>
