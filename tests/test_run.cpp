@@ -318,6 +318,72 @@ TEST_CASE("after a parameter edit only that node and its dependents re-run", "[r
   for (const char* id : {"src", "a", "b", "c", "sum_b", "sum_c"}) CHECK(node_of(again.manifest, id)["cache_loaded"] == false);
 }
 
+// Issue #17: keys by content. A stage that draws no random numbers is keyed by its stage,
+// plugin, parameters and inputs only, so renaming a node, re-prefixing an included part or
+// another graph seed reuses its entry; a seeded stage (test.random) is keyed by both.
+TEST_CASE("cache keys are by content: renamed nodes, other prefixes and seeds reuse unseeded work", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chain.xml", kChain);
+  auto first = run(f, t);
+  REQUIRE(first.res.ok);
+  REQUIRE(first.res.ran.size() == 6);
+  auto renamed = t.file("renamed.xml", R"(<graph name="renamed" seed="4">
+  <node id="scenes" stage="test.source"><param name="count" value="4"/><param name="base" value="1"/></node>
+  <node id="twice" stage="test.scale"><param name="factor" value="2"/><input port="x" from="scenes.out"/></node>
+  <node id="tenfold" stage="test.scale"><param name="factor" value="10"/><input port="x" from="twice.y"/></node>
+  <node id="total" stage="test.sum"><input port="x" from="tenfold.y"/></node>
+  <node id="noise" stage="test.random"><input port="x" from="scenes.out"/></node>
+</graph>)");
+  // --explain probes the cache only: it says "reuse" without copying or marking anything.
+  {
+    auto p = plan_file(renamed);
+    RunOptions opt;
+    opt.cache_dir = t / "cache";
+    std::string all = join(explain_plan(p.plan, opt), "\n");
+    INFO(all);
+    CHECK(all.find("tenfold (test.scale): reuse: cache entry") != std::string::npos);
+    CHECK(all.find("noise (test.random): run: no earlier run of this node in the cache") != std::string::npos);
+  }
+  auto second = run(renamed, t, 2, true, {}, "out2");
+  REQUIRE(second.res.ok);
+  std::sort(second.res.reused.begin(), second.res.reused.end());
+  CHECK(second.res.reused == std::vector<std::string>{"scenes", "tenfold", "total", "twice"});
+  CHECK(second.res.ran == std::vector<std::string>{"noise"});
+  CHECK(node_of(second.manifest, "total")["metrics"]["_"]["sum"] == Approx(200));
+  // The seeded stage: the same node and seed reuse; another seed runs again.
+  auto third = run(renamed, t, 2, true, {}, "out3");
+  CHECK(third.res.ran.empty());
+  auto reseeded = plan_file(renamed);
+  reseeded.plan.doc.seed = 5;
+  RunOptions opt;
+  opt.out_dir = t / "out4";
+  opt.cache_dir = t / "cache";
+  opt.progress = 0;
+  std::ostringstream log;
+  opt.log = &log;
+  auto fourth = run_plan(reseeded.plan, opt);
+  REQUIRE(fourth.ok);
+  CHECK(fourth.ran == std::vector<std::string>{"noise"});
+}
+
+TEST_CASE("a stage that reads ctx.seed() without declaring uses_seed() fails, naming it", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("seed.xml", R"(<graph><node id="k" stage="test.constant"/>
+  <node id="r" stage="test.undeclared_seed"><input port="x" from="k.out"/></node></graph>)");
+  auto res = run(f, t, 2, false).res;
+  CHECK_FALSE(res.ok);
+  CHECK(res.error.find("stage test.undeclared_seed calls ctx.seed() but its spec does not declare .uses_seed()") != std::string::npos);
+}
+
+TEST_CASE("a parameter read as the wrong C++ type is an error naming it, not a bad_variant_access", "[run]") {
+  TempDir t;
+  auto f = t.file("wrong.xml", R"(<graph><node id="w" stage="test.wrong_type"/></graph>)");
+  auto res = run(f, t, 2, false).res;
+  CHECK_FALSE(res.ok);
+  INFO(res.error);
+  CHECK(res.error.find("parameter 'factor' (value '2') is read as another C++ type than its declared one") != std::string::npos);
+}
+
 TEST_CASE("the cache keeps to its size limit: big entries are not stored, old ones are evicted", "[run][cache]") {
   TempDir t;
   auto f = t.file("chain.xml", kChain);

@@ -432,7 +432,7 @@ class RunContext final : public Context {
   RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult& res);
   const std::string& node_id() const override;
   const std::string& key() const override { return key_; }
-  uint64_t seed() const override { return seed_; }
+  uint64_t seed() const override;
   int threads() const override { return threads_; }
   DataPtr input_data(const std::string& port) const override;
   std::vector<std::pair<std::string, DataPtr>> gather_data(const std::string& port) const override;
@@ -690,9 +690,14 @@ struct Runner {
     const auto& node = pn(k);
     const auto& st = *node.stage;
     Hasher h;
-    h.add(std::string("ctx3d-cache-3")).add(st.spec.name).add(st.spec.version);
+    h.add(std::string("ctx3d-cache-4")).add(st.spec.name).add(st.spec.version);
     h.add(st.plugin->name).add(st.plugin->version).add(st.plugin->fingerprint).add(st.plugin->file_sha1);
-    h.add(std::to_string(plan.doc.seed)).add(node.decl.id);
+    // By content: the node id and graph seed only where the stage draws random numbers
+    // (its seed derives from them). A sweep clone's variant ("@v03") always, since its
+    // files go to that variant's folder.
+    if (st.spec.seeded) h.add(std::to_string(plan.doc.seed)).add(node.decl.id);
+    auto at = node.decl.id.find('@');
+    h.add(at == std::string::npos ? std::string() : node.decl.id.substr(at));
     for (auto& kv : node.params) h.add(kv.first).add(kv.second.text());
     for (auto& kv : node.inputs) {
       h.add(kv.first);
@@ -719,15 +724,16 @@ struct Runner {
     json j;
     j["stage"] = node.stage->spec.name + "@" + node.stage->spec.version;
     j["plugin"] = node.stage->plugin->file_sha1;
-    j["seed"] = plan.doc.seed;
+    if (node.stage->spec.seeded) j["seed"] = plan.doc.seed;
     for (auto& kv : node.params) j["params"][kv.first] = kv.second.text();
     for (auto& kv : node.inputs)
       for (auto& w : kv.second) j["inputs"][kv.first].push_back(runs[w.node]->digest);
     return j;
   }
 
-  // Reuse a cache entry when it exists and every file it read is unchanged.
-  bool try_restore(std::size_t k) {
+  // Reuse a cache entry when it exists and every file it read is unchanged. `probe`
+  // (--explain) only checks: no files copied, no recently-used mark, nothing kept.
+  bool try_restore(std::size_t k, bool probe = false) {
     auto& run = *runs[k];
     auto dir = entry_dir(run.key);
     json meta;
@@ -761,6 +767,15 @@ struct Runner {
       for (auto& [port, items] : meta["outputs"].items())
         for (auto& it : items)
           if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) return false;
+      if (probe) {
+        for (auto& rel : meta["files"])
+          if (!fs::is_regular_file(fs::path(dir) / "files" / rel.get<std::string>())) return false;
+        run.reads = std::move(reads);
+        run.metrics = meta.value("metrics", json::object());  // a sweep's selection reads them
+        run.infos = meta.value("info", json::object());
+        run.keys = meta.value("keys", std::vector<std::string>{});
+        return true;
+      }
       for (auto& rel : meta["files"]) {
         auto dst = fs::path(tmp_dir) / rel.get<std::string>();
         fs::create_directories(dst.parent_path());
@@ -1385,6 +1400,14 @@ RunContext::RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult
   threads_ = std::max(1, r.jobs / static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(remaining, r.jobs))));
 }
 const std::string& RunContext::node_id() const { return r_.pn(node_).decl.id; }
+uint64_t RunContext::seed() const {
+  // The cache key holds the seed only for stages that say they use it.
+  const auto& spec = r_.pn(node_).stage->spec;
+  if (!spec.seeded)
+    throw Error("stage " + spec.name + " calls ctx.seed() but its spec does not declare .uses_seed() (without it the cache "
+                "key ignores the graph seed and the node id, and another seed would reuse this result)");
+  return seed_;
+}
 DataPtr RunContext::input_data(const std::string& port) const {
   auto it = single.find(port);
   if (it != single.end()) return it->second;
@@ -1682,7 +1705,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       why = "run: upstream " + join(running_up, ", ") + " will run";
     } else {
       r.runs[k]->key = r.compute_key(k);
-      if (r.try_restore(k)) {
+      if (r.try_restore(k, true)) {
         r.runs[k]->digest = Runner::digest_of(r.runs[k]->key, r.runs[k]->reads);
         why = "reuse: cache entry " + r.runs[k]->key.substr(0, 12);
       } else {

@@ -16,7 +16,7 @@ class Balance : public Stage {
  public:
   static StageSpec spec() {
     return StageSpec("samples.balance",
-                     "All positives plus k x as many random negatives (or a given positive share), from every scene.")
+                     "All positives plus k x as many random negatives (or a given positive share), from every scene.").uses_seed()
         .gather_input("samples", "samples", "labelled samples of the training scenes")
         .output("samples", "samples",
                 "the training set, scene provenance kept; the preprocessing record (Samples::provenance) of every "

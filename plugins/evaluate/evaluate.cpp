@@ -77,7 +77,7 @@ class Evaluate : public Stage {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
                        "(proximity, height, height_wall, geometry), pooled and per scene, with bootstrap intervals and "
-                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.")
+                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.").uses_seed()
                  .gather_input("probabilities", "probabilities", "the held-out scenes' candidate probabilities (with labels)")
                  .gather_input("candidates", "candidates", "the same scenes' candidates")
                  .gather_input("train_candidates", "candidates", "optional: labelled training candidates (height competitor)")

@@ -10,20 +10,25 @@ namespace {
 
 class Scale : public ctx3d::Stage {
  public:
+  // Ports and parameters, declared once: spec() and run() both use these handles.
+  static constexpr ctx3d::In<ctx3d::Scalar> kX{"x"};
+  static constexpr ctx3d::Out<ctx3d::Scalar> kY{"y"};
+  static constexpr ctx3d::Par<double> kFactor{"factor"}, kOffset{"offset"};
+
   static ctx3d::StageSpec spec() {
     return ctx3d::StageSpec("example.scale", "Multiplies a number by a factor, then adds an offset.")
-        .input("x", "scalar", "the number to scale")
-        .output("y", "scalar", "factor * x + offset")
-        .param(ctx3d::Param::Float("factor", 2.0).with_unit("1").range(-1e6, 1e6).describe("multiplier"))
-        .param(ctx3d::Param::Float("offset", 0.0).with_unit("1").describe("added after scaling"));
+        .input(kX, "the number to scale")
+        .output(kY, "factor * x + offset")
+        .param(ctx3d::Param::Float(kFactor, 2.0).with_unit("1").range(-1e6, 1e6).describe("multiplier"))
+        .param(ctx3d::Param::Float(kOffset, 0.0).with_unit("1").describe("added after scaling"));
   }
 
   void run(ctx3d::Context& ctx) override {
-    auto x = ctx.input<ctx3d::Scalar>("x");
-    double y = ctx.get<double>("factor") * x->value + ctx.get<double>("offset");
+    auto x = ctx.in(kX);
+    double y = ctx.get(kFactor) * x->value + ctx.get(kOffset);
     if (!std::isfinite(y)) throw ctx3d::Error("the result is not finite");
     ctx.metric("y", y);
-    ctx.output("y", std::make_shared<ctx3d::Scalar>(y));
+    ctx.out(kY, std::make_shared<ctx3d::Scalar>(y));
   }
 };
 

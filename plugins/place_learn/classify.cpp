@@ -171,7 +171,7 @@ StageSpec Compare::spec() {
                      "Paired comparison of place methods on the same rooms: per pair of methods the accuracies, the "
                      "difference with a paired bootstrap 95% interval over rooms, the discordant rooms b (only A right) "
                      "and c (only B right) and McNemar's exact two-sided p-value, with the verdict in words; writes "
-                     "place_paired.csv.")
+                     "place_paired.csv.").uses_seed()
                .gather_input("places", "table",
                              "one places table per method (place.classify or place.score: scene, true_place, "
                              "predicted_place), in the order of 'methods'")

@@ -20,7 +20,7 @@ StageSpec Train::spec() {
   return StageSpec("place.train",
                    "Multinomial logistic regression (L2 penalty, Newton's method) from per-room features "
                    "(place.features) to the place category; lambda chosen by stratified k-fold cross-validation "
-                   "on the training rooms (by accuracy or log-loss, ties to the larger lambda), then refitted on all of them.")
+                   "on the training rooms (by accuracy or log-loss, ties to the larger lambda), then refitted on all of them.").uses_seed()
       .input("features", "table", "training rooms: scene, place, numeric feature columns (place.features)")
       .output("model", "model", "format ctx3d-place-lr/1: places, columns with their training mean and sd, weights")
       .param(Param::List("columns", "ctx.*").describe(

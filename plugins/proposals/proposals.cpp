@@ -47,7 +47,7 @@ class Proposals : public Stage {
     return StageSpec("search.proposals",
                      "Where to look first: the top K candidates by probability, no two closer than the NMS radius "
                      "(unreached candidates skipped), each with the height of the surface below it. Writes "
-                     "<prefix>proposals/<scene>.json.")
+                     "<prefix>proposals/<scene>.json.").uses_seed()
         .input("candidates", "candidates", "the scene's candidate positions (world frame)")
         .input("probabilities", "probabilities", "per-candidate probability (svm.predict); unreached candidates are skipped")
         .input("scene", "scene", "the scene in the world frame (z up), for the support height")

@@ -41,41 +41,62 @@ class Constant : public Stage {
   void run(Context& ctx) override { ctx.output("out", std::make_shared<Scalar>(ctx.get<double>("value"))); }
 };
 
+// test.scale and test.sum are written with typed handles (stage.hpp); the others with
+// string names, so the kernel tests exercise both.
 class Scale : public Stage {
  public:
+  static constexpr In<Scalar> kX{"x"}, kB{"b"};
+  static constexpr Out<Scalar> kY{"y"};
+  static constexpr Par<double> kFactor{"factor"};
+  static constexpr Par<std::string> kMode{"mode"};
+  static constexpr Par<bool> kVerbose{"verbose"};
+  static constexpr Par<std::vector<std::string>> kTags{"tags"};
   static StageSpec spec() {
     return StageSpec("test.scale", "y = factor * x (+ b when connected).")
-        .input("x", "scalar", "input")
-        .optional_input("b", "scalar", "optional addend (broadcast)")
-        .output("y", "scalar", "output")
-        .param(Param::Float("factor", 2).range(-100, 100).describe("multiplier"))
-        .param(Param::Enum("mode", "plain", {"plain", "negate"}).describe("negate flips the sign"))
-        .param(Param::Bool("verbose", false).describe("log the value"))
-        .param(Param::List("tags", "", ParamType::String).describe("free tags"));
+        .input(kX, "input")
+        .optional_input(kB, "optional addend (broadcast)")
+        .output(kY, "output")
+        .param(Param::Float(kFactor, 2).range(-100, 100).describe("multiplier"))
+        .param(Param::Enum(kMode, "plain", {"plain", "negate"}).describe("negate flips the sign"))
+        .param(Param::Bool(kVerbose, false).describe("log the value"))
+        .param(Param::List(kTags, "", ParamType::String).describe("free tags"));
   }
   void run(Context& ctx) override {
-    double y = ctx.get<double>("factor") * ctx.input<Scalar>("x")->value;
-    if (auto b = ctx.input<Scalar>("b")) y += b->value;
-    if (ctx.get<std::string>("mode") == "negate") y = -y;
-    if (ctx.get<bool>("verbose")) ctx.log("y = " + std::to_string(y));
+    double y = ctx.get(kFactor) * ctx.in(kX)->value;
+    if (auto b = ctx.in(kB)) y += b->value;
+    if (ctx.get(kMode) == "negate") y = -y;
+    if (ctx.get(kVerbose)) ctx.log("y = " + std::to_string(y));
     ctx.metric("y", y);
-    ctx.output("y", std::make_shared<Scalar>(y));
+    ctx.out(kY, std::make_shared<Scalar>(y));
   }
 };
 
 class Sum : public Stage {
  public:
+  static constexpr Gather<Scalar> kX{"x"};
+  static constexpr Out<Scalar> kSum{"sum"};
   static StageSpec spec() {
     return StageSpec("test.sum", "Sum of every item (gather).")
-        .gather_input("x", "scalar", "items")
-        .output("sum", "scalar", "their sum");
+        .gather_input(kX, "items")
+        .output(kSum, "their sum");
   }
   void run(Context& ctx) override {
     double s = 0;
-    for (auto& kv : ctx.gather<Scalar>("x")) s += kv.second->value;
+    for (auto& kv : ctx.all(kX)) s += kv.second->value;
     ctx.metric("sum", s);
-    ctx.output("sum", std::make_shared<Scalar>(s));
+    ctx.out(kSum, std::make_shared<Scalar>(s));
   }
+};
+
+// Reads a float parameter as an int: the kernel names the parameter.
+class WrongType : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.wrong_type", "Reads its float parameter as an int (a bug the kernel names).")
+        .output("y", "scalar", "never")
+        .param(Param::Float("factor", 2).describe("a float"));
+  }
+  void run(Context& ctx) override { ctx.output("y", std::make_shared<Scalar>(ctx.get<int>("factor"))); }
 };
 
 class Slow : public Stage {
@@ -148,7 +169,7 @@ class Fail : public Stage {
 class Random : public Stage {
  public:
   static StageSpec spec() {
-    return StageSpec("test.random", "x plus a number drawn from the run's seed.")
+    return StageSpec("test.random", "x plus a number drawn from the run's seed.").uses_seed()
         .input("x", "scalar", "input")
         .output("y", "scalar", "x + U(0,1)");
   }
@@ -156,6 +177,19 @@ class Random : public Stage {
     std::mt19937_64 rng(ctx.seed());
     std::uniform_real_distribution<double> u(0, 1);
     ctx.output("y", std::make_shared<Scalar>(ctx.input<Scalar>("x")->value + u(rng)));
+  }
+};
+
+// A stage that draws from ctx.seed() without declaring it: the kernel refuses the call.
+class UndeclaredSeed : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.undeclared_seed", "Reads ctx.seed() without .uses_seed() (a bug the kernel catches).")
+        .input("x", "scalar", "input")
+        .output("y", "scalar", "x + seed % 2");
+  }
+  void run(Context& ctx) override {
+    ctx.output("y", std::make_shared<Scalar>(ctx.input<Scalar>("x")->value + static_cast<double>(ctx.seed() % 2)));
   }
 };
 
@@ -210,7 +244,7 @@ class Metric : public Stage {
 class SyntheticSamples : public Stage {
  public:
   static StageSpec spec() {
-    return StageSpec("test.samples", "Random labelled samples of two overlapping classes, seeded.")
+    return StageSpec("test.samples", "Random labelled samples of two overlapping classes, seeded.").uses_seed()
         .output("samples", "samples", "the samples")
         .output("candidates", "candidates", "one labelled candidate per sample")
         .param(Param::Int("n", 400).range(0, 10000000).describe("samples"))
@@ -324,5 +358,5 @@ class Closeness : public Stage {
 
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Spin, Fail, Random, ReadNumber, Write, Metric, SyntheticSamples,
+CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
              GivenProbabilities, LabelProbabilities, Closeness)

@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -17,6 +18,31 @@
 #include "ctx3d/data.hpp"
 
 namespace ctx3d {
+
+// ---- typed handles --------------------------------------------------------------------
+// A port or parameter declared once, as a constant of the stage class, and used both in
+// spec() and in run(), so the two cannot disagree: the port's type comes from T (its
+// kType), a misspelt handle does not compile, and neither does reading it as another type.
+//   static constexpr In<Scalar> kX{"x"};      static constexpr Out<Scalar> kY{"y"};
+//   static constexpr Par<double> kFactor{"factor"};
+//   spec():  .input(kX, "...").output(kY, "...").param(Param::Float(kFactor, 2.0))
+//   run():   ctx.in(kX), ctx.get(kFactor), ctx.out(kY, value)
+template <class T>
+struct In {  // one value per run (optional_input: may be unconnected, ctx.in gives null)
+  const char* name;
+};
+template <class T>
+struct Gather {  // every scene's value at once
+  const char* name;
+};
+template <class T>
+struct Out {  // output / many_output
+  const char* name;
+};
+template <class T>
+struct Par {  // long long, int, std::size_t, double, float, bool, std::string, std::vector<std::string>
+  const char* name;
+};
 
 // ---- parameters --------------------------------------------------------------------
 enum class ParamType { Int, Float, Bool, String, Path, Enum, List };
@@ -63,6 +89,20 @@ inline ParamSpec List(std::string n, std::string d, ParamType element = ParamTyp
   auto p = make(std::move(n), ParamType::List, std::move(d));
   p.element = element;
   return p;
+}
+// The same, from a typed handle: the handle's C++ type must fit the parameter's type.
+template <class I, class = std::enable_if_t<std::is_integral_v<I> && !std::is_same_v<I, bool>>>
+ParamSpec Int(Par<I> h, long long d) { return Int(h.name, d); }
+template <class F, class = std::enable_if_t<std::is_floating_point_v<F>>>
+ParamSpec Float(Par<F> h, double d) { return Float(h.name, d); }
+inline ParamSpec Bool(Par<bool> h, bool d) { return Bool(h.name, d); }
+inline ParamSpec String(Par<std::string> h, std::string d) { return String(h.name, std::move(d)); }
+inline ParamSpec Path(Par<std::string> h, std::string d) { return Path(h.name, std::move(d)); }
+inline ParamSpec Enum(Par<std::string> h, std::string d, std::vector<std::string> choices) {
+  return Enum(h.name, std::move(d), std::move(choices));
+}
+inline ParamSpec List(Par<std::vector<std::string>> h, std::string d, ParamType element = ParamType::String) {
+  return List(h.name, std::move(d), element);
 }
 }  // namespace Param
 
@@ -129,6 +169,10 @@ struct StageSpec {
   std::vector<PortSpec> inputs, outputs;
   std::vector<ParamSpec> params;
   bool cacheable = true;  // false for stages with side effects beyond their outputs
+  // true for stages that draw random numbers from ctx.seed(): only their cache key holds
+  // the graph seed and the node id; every other stage's key is its content (stage,
+  // plugin, parameters, inputs), so a renamed or re-prefixed node reuses its entry.
+  bool seeded = false;
 
   StageSpec() = default;
   StageSpec(std::string n, std::string d) : name(std::move(n)), doc(std::move(d)) {}
@@ -157,12 +201,28 @@ struct StageSpec {
     output(std::move(n), std::move(type), std::move(d)).outputs.back().many = true;
     return *this;
   }
+  // From typed handles (see In/Gather/Out above): the port type is T::kType.
+  template <class T>
+  StageSpec& input(In<T> h, std::string d) { return input(h.name, T::kType, std::move(d)); }
+  template <class T>
+  StageSpec& optional_input(In<T> h, std::string d) { return optional_input(h.name, T::kType, std::move(d)); }
+  template <class T>
+  StageSpec& gather_input(Gather<T> h, std::string d) { return gather_input(h.name, T::kType, std::move(d)); }
+  template <class T>
+  StageSpec& optional_gather_input(Gather<T> h, std::string d) {
+    return optional_gather_input(h.name, T::kType, std::move(d));
+  }
+  template <class T>
+  StageSpec& output(Out<T> h, std::string d) { return output(h.name, T::kType, std::move(d)); }
+  template <class T>
+  StageSpec& many_output(Out<T> h, std::string d) { return many_output(h.name, T::kType, std::move(d)); }
   StageSpec& param(ParamSpec p) {
     params.push_back(std::move(p));
     return *this;
   }
   StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
   StageSpec& not_cacheable() { cacheable = false; return *this; }
+  StageSpec& uses_seed() { seeded = true; return *this; }
 };
 
 // Thrown by Context::progress() when the run is being stopped (another node failed).
@@ -209,7 +269,34 @@ class CTX3D_API Context {
 
   // Typed conveniences.
   template <class T>
-  T get(const std::string& name) const { return param(name).as<T>(); }
+  T get(const std::string& name) const {
+    const auto& v = param(name);
+    try {
+      return v.as<T>();
+    } catch (const std::bad_variant_access&) {
+      throw Error("parameter '" + name + "' (value '" + v.text() + "') is read as another C++ type than its declared one");
+    }
+  }
+  template <class T>
+  T get(Par<T> h) const { return get<T>(h.name); }
+  template <class T>
+  std::shared_ptr<const T> in(In<T> h) const { return input<T>(h.name); }
+  template <class T>
+  bool connected(In<T> h) const { return connected(std::string(h.name)); }
+  template <class T>
+  std::vector<std::pair<std::string, std::shared_ptr<const T>>> all(Gather<T> h) const { return gather<T>(h.name); }
+  template <class T>
+  bool connected(Gather<T> h) const { return connected(std::string(h.name)); }
+  template <class T, class V>
+  void out(Out<T> h, std::shared_ptr<V> value) {
+    static_assert(std::is_base_of_v<T, std::remove_const_t<V>>, "the value is not of the output's type");
+    output(h.name, std::move(value));
+  }
+  template <class T, class V>
+  void out(Out<T> h, const std::string& key, std::shared_ptr<V> value) {
+    static_assert(std::is_base_of_v<T, std::remove_const_t<V>>, "the value is not of the output's type");
+    emit(h.name, key, std::move(value));
+  }
 
   template <class T>
   std::shared_ptr<const T> input(const std::string& port) const {
