@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The kernel's tests under ThreadSanitizer: a separate build (build-tsan) of kernel_tests and
-# what it needs (the kernel, the CLI, and through the CLI every plugin), run with the fast
+# what it needs (the kernel, the example and test plugins; no PCL stage), run with the fast
 # label. Any reported race fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,3 +1,5 @@
+# Test plugins are never installed.
+set(CTX3D_INSTALL_PLUGINS OFF)
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
@@ -26,7 +28,9 @@ target_compile_definitions(kernel_tests PRIVATE
   CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
-add_dependencies(kernel_tests ctx3d ctx3d_test_bad_nomanifest)
+# Only the example and the test plugins: the kernel tests use no real stage, so a
+# sanitizer build (scripts/tsan.sh) compiles no PCL stage.
+add_dependencies(kernel_tests ctx3d_example ctx3d_test_bad_nomanifest)
 foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec)
   add_dependencies(kernel_tests ctx3d_test_${p})
 endforeach()
@@ -61,6 +65,12 @@ set_tests_properties("cli: validate --print" PROPERTIES PASS_REGULAR_EXPRESSION
   "removed_plot : plot.curves.*title = E curve: trash bin context, x.*\n  table <- removed_evaluate.curves")
 add_test(NAME "cli: inspect a missing graph part" COMMAND ${EXPECT_EXIT} 1 "cannot read graph file '.*no_such_part.xml'"
   ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
+# find_package(ctx3d) from an installed prefix, a plugin built out of tree, run by the
+# installed binary (issue #18).
+add_test(NAME "cli: an out-of-tree plugin builds against the installed ctx3d and runs"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/test-runs/out_of_tree)
+set_tests_properties("cli: an out-of-tree plugin builds against the installed ctx3d and runs" PROPERTIES
+  PASS_REGULAR_EXPRESSION "out-of-tree plugin: ok \\(sum 6.75\\)" LABELS "cli")
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)

@@ -92,6 +92,19 @@ struct Args {
   std::vector<std::string> errors;
 };
 
+namespace fs = std::filesystem;
+
+// The bundled graphs: the source tree's, or share/ctx3d/graphs beside an installed binary.
+std::string graph_dir() {
+  std::error_code ec;
+  auto exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    auto installed = (exe.parent_path() / CTX3D_INSTALLED_GRAPH_DIR).lexically_normal();
+    if (fs::is_directory(installed, ec)) return installed.string();
+  }
+  return CTX3D_GRAPH_DIR;
+}
+
 Args parse_args(int argc, char** argv) {
   Args a;
   std::vector<std::string> pos;
@@ -340,7 +353,7 @@ int main(int argc, char** argv) {
       std::cerr << "ctx3d: synthesize takes no graph (set its variables with --set)\n" << h->second;
       return 2;
     }
-    a.target = std::string(CTX3D_GRAPH_DIR) + "/synthesize.xml";
+    a.target = graph_dir() + "/synthesize.xml";
     if (a.out.empty()) a.out = "synthetic";
     a.command = "run";
   }
@@ -395,7 +408,7 @@ int main(int argc, char** argv) {
     a.query["scene"] = std::filesystem::absolute(a.target).lexically_normal().string();
     a.query["model"] = std::filesystem::absolute(a.query["model"]).lexically_normal().string();
     for (auto& [var, val] : a.query) a.ov.vars[var] = val;
-    a.target = std::string(CTX3D_GRAPH_DIR) + "/query.xml";
+    a.target = graph_dir() + "/query.xml";
     a.command = "run";
   }
   if (a.command == "report") {
@@ -466,7 +479,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (query) {  // the files a robot (or a person) wants, found rather than guessed from the scene id
-    namespace fs = std::filesystem;
     for (auto folder : {"proposals", "pictures"}) {
       std::error_code ec;
       std::vector<std::string> files;

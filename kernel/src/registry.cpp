@@ -80,6 +80,14 @@ std::string kernel_fingerprint() { return CTX3D_BUILD_FINGERPRINT; }
 
 std::string default_plugin_dir() {
   if (const char* d = std::getenv("CTX3D_DEFAULT_PLUGIN_DIR")) return d;
+  // Installed (cmake --install): lib/ctx3d/plugins beside this library, wherever the prefix
+  // is; otherwise the build tree's plugins.
+  std::error_code ec;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&default_plugin_dir), &info) && info.dli_fname) {
+    auto installed = fs::path(info.dli_fname).parent_path() / CTX3D_INSTALLED_PLUGIN_SUBDIR;
+    if (fs::is_directory(installed, ec)) return installed.string();
+  }
   return CTX3D_DEFAULT_PLUGIN_DIR;
 }
 
