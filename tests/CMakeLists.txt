@@ -5,7 +5,7 @@ include(Catch)
 
 # Test-only plugins, each in its own folder so the bad ones never reach the default path.
 set(TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/plugins)
-foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec)
+foreach(p testing typed bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec bad_type)
   ctx3d_add_plugin(test_${p} SOURCES plugins/${p}.cpp OUTPUT_DIR ${TEST_PLUGIN_DIR}/${p})
 endforeach()
 # Worlds whose answer is known, for evaluate.context's competitor tests.
@@ -31,7 +31,7 @@ target_compile_definitions(kernel_tests PRIVATE
 # Only the example and the test plugins: the kernel tests use no real stage, so a
 # sanitizer build (scripts/tsan.sh) compiles no PCL stage.
 add_dependencies(kernel_tests ctx3d_example ctx3d_test_bad_nomanifest)
-foreach(p testing bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec)
+foreach(p testing typed bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec bad_type)
   add_dependencies(kernel_tests ctx3d_test_${p})
 endforeach()
 catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast;kernel")

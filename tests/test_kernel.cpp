@@ -277,3 +277,62 @@ TEST_CASE("sweep objective and selection errors name the line and suggest", "[gr
   INFO(p.all());
   CHECK_FALSE(p.ok);
 }
+
+// Issue #18: the port types are open. A plugin defines "test_pair" in its manifest; graphs
+// check against it, and the cache reads it back with that library's loader.
+TEST_CASE("a plugin defines its own port type: planned, run and read back from the cache", "[plugins][cache]") {
+  Registry reg;
+  reg.load_path(test_plugin("testing"));
+  reg.load_path(test_plugin("typed"));
+  INFO(problem_text(reg));
+  REQUIRE(reg.problems().empty());
+  CHECK(is_known_type("test_pair"));
+  TempDir t;
+  auto f = t.file("pair.xml", R"(<graph>
+  <node id="k" stage="test.constant"><param name="value" value="3"/></node>
+  <node id="make" stage="test.make_pair"><input port="x" from="k.out"/></node>
+  <node id="sum" stage="test.pair_sum"><input port="pair" from="make.pair"/></node>
+  <node id="wrong" stage="test.scale"><input port="x" from="make.pair"/></node>
+</graph>)");
+  auto bad = plan_file(f, {}, reg);
+  CHECK(bad.has("type mismatch: 'make.pair' (stage test.make_pair, defined at pair.xml:3) gives 'test_pair', but input 'wrong.x' (stage test.scale) takes 'scalar'"));
+  auto g = t.file("pair_ok.xml", R"(<graph>
+  <node id="k" stage="test.constant"><param name="value" value="3"/></node>
+  <node id="make" stage="test.make_pair"><input port="x" from="k.out"/></node>
+  <node id="sum" stage="test.pair_sum"><param name="scale" value="${scale}"/><input port="pair" from="make.pair"/></node>
+  <var name="scale" value="1"/>
+</graph>)");
+  auto run_with = [&](const std::string& scale, const std::string& out) {
+    Overrides ov;
+    ov.vars["scale"] = scale;
+    auto p = plan_file(g, ov, reg);
+    INFO(p.all());
+    REQUIRE(p.ok);
+    RunOptions opt;
+    opt.out_dir = t / out;
+    opt.cache_dir = t / "cache";
+    opt.progress = 0;
+    std::ostringstream log;
+    opt.log = &log;
+    auto res = run_plan(p.plan, opt);
+    INFO(res.error << log.str());
+    REQUIRE(res.ok);
+    return std::make_pair(res, read_json(res.out_dir + "/manifest.json"));
+  };
+  auto [first, m1] = run_with("1", "a");
+  CHECK(node_of(m1, "sum")["metrics"]["_"]["sum"] == Approx(9));
+  // Another scale: make is a cache hit whose value sum needs, so it is loaded back
+  // through the plugin's loader.
+  auto [second, m2] = run_with("2", "b");
+  CHECK(std::find(second.reused.begin(), second.reused.end(), "make") != second.reused.end());
+  CHECK(node_of(m2, "make")["cache_loaded"] == true);
+  CHECK(node_of(m2, "sum")["metrics"]["_"]["sum"] == Approx(18));
+}
+
+TEST_CASE("a plugin defining a port type the kernel already has is refused", "[plugins]") {
+  Registry reg;
+  CHECK_FALSE(reg.load_file(lib("bad_type", "bad_type")));
+  REQUIRE(reg.problems().size() == 1);
+  CHECK(reg.problems()[0].message == "port type 'scalar' is already defined by the kernel; this library was not loaded");
+  CHECK_FALSE(reg.find("bad.type_user"));
+}

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
 #include <set>
 
 #include <boost/dll/shared_library.hpp>
@@ -23,6 +24,10 @@
 namespace fs = std::filesystem;
 
 namespace ctx3d {
+
+// Plugin-defined port types (below): registered when their library loads.
+std::string register_types(const PluginManifest& m, const std::shared_ptr<LoadedPlugin>& lib);
+void unregister_types(const PluginManifest& m, const std::string& file);
 
 // RTLD_DEEPBIND: a plugin binds to its own dependencies before the host program's.
 // Without it, a host that links PCL's libpcl_ml (which bundles a modified LIBSVM) makes
@@ -194,6 +199,20 @@ bool Registry::load_file(const std::string& file) {
     problems_.push_back({abs, e.what()});
     return false;
   }
+  // The library's own port types first: its stages' specs may use them.
+  if (auto why = register_types(*m, plugin); !why.empty()) {
+    problems_.push_back({abs, why + "; this library was not loaded"});
+    return false;
+  }
+  // Refused below: its types go again (a library that stays loaded keeps them).
+  struct Unregister {
+    const PluginManifest& m;
+    std::string file;
+    bool keep = false;
+    ~Unregister() {
+      if (!keep) unregister_types(m, file);
+    }
+  } unregister{*m, abs};
   std::vector<StageInfo> found;
   std::vector<std::string> spec_errors;
   for (uint32_t k = 0; k < m->n_stages; ++k) {
@@ -225,6 +244,7 @@ bool Registry::load_file(const std::string& file) {
   }
   for (auto& f : found) stages_[f.spec.name] = std::move(f);
   plugins_.push_back(plugin);
+  unregister.keep = true;
   return true;
 }
 
@@ -276,16 +296,79 @@ const std::map<std::string, Loader>& loaders() {
 }
 }  // namespace
 
-bool is_known_type(const std::string& type) { return loaders().count(type) > 0; }
+// Port types defined by plugins (CTX3D_PLUGIN_WITH_TYPES), process-wide like the types
+// above: the cache reads them back with the defining library's loader. A record holds the
+// library weakly; loaded values are pinned to it (nothing from a plugin outlives it).
+namespace {
+struct PluginType {
+  Loader load = nullptr;
+  std::weak_ptr<LoadedPlugin> owner;
+  std::string file;
+};
+std::mutex& plugin_types_m() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::string, PluginType>& plugin_types() {
+  static std::map<std::string, PluginType> m;
+  return m;
+}
+}  // namespace
+
+// Registers a library's types; "" or why not (a name the kernel or another loaded library
+// already defines). Registering the same library again is a no-op.
+std::string register_types(const PluginManifest& m, const std::shared_ptr<LoadedPlugin>& lib) {
+  std::lock_guard<std::mutex> lk(plugin_types_m());
+  auto& table = plugin_types();
+  for (uint32_t k = 0; k < m.n_types; ++k) {
+    const char* name = m.types[k].name;
+    if (!name || !*name || !m.types[k].load) return "type entry " + std::to_string(k) + " has no name or loader";
+    if (loaders().count(name)) return std::string("port type '") + name + "' is already defined by the kernel";
+    auto it = table.find(name);
+    if (it != table.end() && !it->second.owner.expired() && it->second.file != lib->file)
+      return std::string("port type '") + name + "' is already defined by " + it->second.file;
+  }
+  for (uint32_t k = 0; k < m.n_types; ++k) table[m.types[k].name] = {m.types[k].load, lib, lib->file};
+  return "";
+}
+
+void unregister_types(const PluginManifest& m, const std::string& file) {
+  std::lock_guard<std::mutex> lk(plugin_types_m());
+  for (uint32_t k = 0; k < m.n_types; ++k) {
+    auto it = plugin_types().find(m.types[k].name ? m.types[k].name : "");
+    if (it != plugin_types().end() && it->second.file == file) plugin_types().erase(it);
+  }
+}
+
+bool is_known_type(const std::string& type) {
+  if (loaders().count(type)) return true;
+  std::lock_guard<std::mutex> lk(plugin_types_m());
+  auto it = plugin_types().find(type);
+  return it != plugin_types().end() && !it->second.owner.expired();
+}
 std::vector<std::string> known_types() {
   std::vector<std::string> v;
   for (auto& kv : loaders()) v.push_back(kv.first);
+  std::lock_guard<std::mutex> lk(plugin_types_m());
+  for (auto& kv : plugin_types())
+    if (!kv.second.owner.expired()) v.push_back(kv.first);
   return v;
 }
 DataPtr load_data(const std::string& type, std::istream& in) {
   auto it = loaders().find(type);
-  if (it == loaders().end()) throw Error("no loader for port type '" + type + "'");
-  return it->second(in);
+  if (it != loaders().end()) return it->second(in);
+  std::shared_ptr<LoadedPlugin> lib;
+  Loader load = nullptr;
+  {
+    std::lock_guard<std::mutex> lk(plugin_types_m());
+    auto pt = plugin_types().find(type);
+    if (pt != plugin_types().end()) {
+      lib = pt->second.owner.lock();
+      load = pt->second.load;
+    }
+  }
+  if (!lib) throw Error("no loader for port type '" + type + "' (no loaded plugin defines it)");
+  return pin_to_library(load(in), lib);
 }
 
 }  // namespace ctx3d

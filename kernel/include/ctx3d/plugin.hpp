@@ -17,7 +17,7 @@
 #include "ctx3d/stage.hpp"
 
 // Bump when anything in kernel/include/ctx3d changes layout or virtual interface.
-#define CTX3D_ABI_VERSION 2u  // 2: StageSpec::seeded
+#define CTX3D_ABI_VERSION 2u  // 2: StageSpec::seeded, port types defined by plugins
 
 #define CTX3D_STR2(x) #x
 #define CTX3D_STR(x) CTX3D_STR2(x)
@@ -38,6 +38,14 @@ struct StageEntry {
   void (*destroy)(Stage*);
 };
 
+// A port type a plugin defines: its name (T::kType) and how the kernel's cache reads back
+// what T::save wrote. The kernel knows graphs, not point clouds: a new type needs no
+// kernel edit, only this entry in its plugin's manifest (CTX3D_PLUGIN_WITH_TYPES).
+struct TypeEntry {
+  const char* name;
+  DataPtr (*load)(std::istream&);
+};
+
 extern "C" {
 struct PluginManifest {
   uint32_t magic;  // kManifestMagic
@@ -47,6 +55,8 @@ struct PluginManifest {
   const char* plugin_version;
   uint32_t n_stages;
   const StageEntry* stages;
+  uint32_t n_types;         // port types this library defines (may be 0)
+  const TypeEntry* types;
 };
 }
 constexpr uint32_t kManifestMagic = 0x43334450u;  // "C3DP"
@@ -63,6 +73,13 @@ template <class... S>
 struct StageTable {
   static constexpr StageEntry entries[sizeof...(S)] = {{&spec_of<S>, &create_of<S>, &destroy_of<S>}...};
 };
+template <class T>
+DataPtr load_of(std::istream& in) { return T::load(in); }
+template <class... T>
+struct TypeTable {
+  static constexpr uint32_t n = sizeof...(T);
+  static constexpr TypeEntry entries[sizeof...(T) + 1] = {{T::kType, &load_of<T>}..., {nullptr, nullptr}};
+};
 }  // namespace detail
 }  // namespace ctx3d
 
@@ -70,11 +87,19 @@ struct StageTable {
 #define CTX3D_PLUGIN_ABI CTX3D_ABI_VERSION  // tests override this to build a mismatching plugin
 #endif
 
-#define CTX3D_PLUGIN(NAME, VERSION, ...)                                                      \
+#define CTX3D_UNPAREN(...) __VA_ARGS__
+
+// CTX3D_PLUGIN_WITH_TYPES("my_plugin", "1.0", (MyType, MyOtherType), MyStage, ...): the
+// library also defines port types (each a Data with kType, save() and a static load()).
+#define CTX3D_PLUGIN_WITH_TYPES(NAME, VERSION, TYPES, ...)                                     \
   extern "C" BOOST_SYMBOL_EXPORT const ::ctx3d::PluginManifest* ctx3d_plugin_manifest() {     \
     using table = ::ctx3d::detail::StageTable<__VA_ARGS__>;                                    \
+    using types = ::ctx3d::detail::TypeTable<CTX3D_UNPAREN TYPES>;                             \
     static const ::ctx3d::PluginManifest m{                                                    \
         ::ctx3d::kManifestMagic, CTX3D_PLUGIN_ABI, CTX3D_BUILD_FINGERPRINT, NAME, VERSION,     \
-        static_cast<uint32_t>(sizeof(table::entries) / sizeof(table::entries[0])), table::entries}; \
+        static_cast<uint32_t>(sizeof(table::entries) / sizeof(table::entries[0])), table::entries, \
+        types::n, types::entries};                                                             \
     return &m;                                                                                 \
   }
+
+#define CTX3D_PLUGIN(NAME, VERSION, ...) CTX3D_PLUGIN_WITH_TYPES(NAME, VERSION, (), __VA_ARGS__)
