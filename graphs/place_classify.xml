@@ -30,7 +30,7 @@
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
   <var name="object_size" value="0.2"/>
   <var name="normal_radius" value="0.03"/>
-  <var name="place_select" value="accuracy" doc="what chooses the learned methods' penalty by cross-validation on the validation rooms: accuracy or log_loss"/>
+  <var name="place_select" value="log_loss" doc="what chooses the learned methods' penalty by cross-validation on the validation rooms: log_loss (the default since 2026-12-21, confirmed on fresh test rooms; docs/results.md) or accuracy"/>
   <var name="class_1" value="trash bin"/>
   <var name="class_2" value="telephone"/>
   <var name="class_3" value="monitor"/>
