@@ -41,6 +41,7 @@ set(CTX3D_INSTALL_PLUGINS ON)
 # ---- the kernel library and the ctx3d executable ------------------------------------------
 add_library(ctx3d_kernel SHARED
   kernel/src/artifacts.cpp
+  kernel/src/cache.cpp
   kernel/src/graph.cpp
   kernel/src/registry.cpp
   kernel/src/report.cpp

@@ -35,6 +35,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ctx3d/kernel/util.hpp"
+#include "cache.hpp"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -81,28 +82,6 @@ struct Item {
   DataPtr data;
 };
 using Batch = std::vector<Item>;
-
-struct FileRead {
-  std::string path, sha1;
-  uint64_t size = 0;
-  int64_t mtime = 0;
-};
-
-bool stat_file(const std::string& path, uint64_t& size, int64_t& mtime) {
-  struct stat st{};
-  if (::stat(path.c_str(), &st) != 0) return false;
-  size = static_cast<uint64_t>(st.st_size);
-  mtime = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000ll + st.st_mtim.tv_nsec;
-  return true;
-}
-
-FileRead hash_read(const std::string& path) {
-  FileRead f;
-  f.path = fs::absolute(path).lexically_normal().string();
-  if (!stat_file(f.path, f.size, f.mtime)) throw Error("cannot read file '" + path + "'");
-  f.sha1 = file_sha1(f.path);
-  return f;
-}
 
 // ---- logging and progress --------------------------------------------------------------
 class Logger {
@@ -466,7 +445,7 @@ struct Runner {
   const RunOptions& opt;
   Logger& log;
   std::string tmp_dir;  // the run folder while the run is going
-  std::string cache_dir;
+  CacheStore cache;     // the node-output cache (cache.hpp): files by key
   bool use_cache;
   int jobs;
   std::vector<std::unique_ptr<NodeRun>> runs;
@@ -713,11 +692,7 @@ struct Runner {
     return h.hex();
   }
 
-  std::string entry_dir(const std::string& key) const { return cache_dir + "/objects/" + key.substr(0, 2) + "/" + key; }
-  std::string index_file(std::size_t k) const {
-    return cache_dir + "/index/" + sha1_hex(fs::absolute(plan.doc.file).lexically_normal().string()).substr(0, 12) + "/" +
-           pn(k).decl.id + ".json";
-  }
+  std::string index_file(std::size_t k) const { return cache.index_file(plan.doc.file, pn(k).decl.id); }
 
   json key_components(std::size_t k) {
     const auto& node = pn(k);
@@ -732,169 +707,77 @@ struct Runner {
   }
 
   // Reuse a cache entry when it exists and every file it read is unchanged. `probe`
-  // (--explain) only checks: no files copied, no recently-used mark, nothing kept.
+  // (--explain) only checks: no files copied, no recently-used mark, nothing loaded.
   bool try_restore(std::size_t k, bool probe = false) {
     auto& run = *runs[k];
-    auto dir = entry_dir(run.key);
-    json meta;
-    try {
-      std::ifstream in(dir + "/meta.json");
-      if (!in) return false;
-      in >> meta;
-    } catch (...) {
-      return false;
-    }
     std::vector<FileRead> reads;
-    for (auto& f : meta["reads"]) {
-      FileRead fr;
-      fr.path = f["path"];
-      fr.sha1 = f["sha1"];
-      fr.size = f["size"];
-      fr.mtime = f["mtime"];
-      uint64_t size;
-      int64_t mtime;
-      if (!stat_file(fr.path, size, mtime)) return false;
-      if (size != fr.size || mtime != fr.mtime) {
-        try {
-          if (file_sha1(fr.path) != fr.sha1) return false;
-        } catch (...) {
-          return false;
-        }
+    auto meta = cache.find(run.key, reads);
+    if (!meta) return false;
+    if (!probe) {
+      try {
+        run.files_written = cache.restore_files(run.key, *meta, tmp_dir);
+      } catch (const std::exception& e) {
+        log.line("ctx3d: warning: cache entry " + run.key.substr(0, 12) + " of node '" + label(k) + "' is unreadable (" +
+                 e.what() + "); recomputing");
+        run.files_written.clear();
+        return false;
       }
-      reads.push_back(fr);
+      run.outputs.clear();
+      run.lazy = true;
+      run.lazy_dir = cache.entry_dir(run.key);
+      run.lazy_outputs = (*meta)["outputs"];
+      cache.mark_used(run.key);
     }
-    try {
-      for (auto& [port, items] : meta["outputs"].items())
-        for (auto& it : items)
-          if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) return false;
-      if (probe) {
-        for (auto& rel : meta["files"])
-          if (!fs::is_regular_file(fs::path(dir) / "files" / rel.get<std::string>())) return false;
-        run.reads = std::move(reads);
-        run.metrics = meta.value("metrics", json::object());  // a sweep's selection reads them
-        run.infos = meta.value("info", json::object());
-        run.keys = meta.value("keys", std::vector<std::string>{});
-        return true;
-      }
-      for (auto& rel : meta["files"]) {
-        auto dst = fs::path(tmp_dir) / rel.get<std::string>();
-        fs::create_directories(dst.parent_path());
-        fs::copy_file(fs::path(dir) / "files" / rel.get<std::string>(), dst, fs::copy_options::overwrite_existing);
-        run.files_written.push_back(rel);
-      }
-    } catch (const std::exception& e) {
-      log.line("ctx3d: warning: cache entry " + run.key.substr(0, 12) + " of node '" + label(k) + "' is unreadable (" +
-               e.what() + "); recomputing");
-      run.files_written.clear();
-      return false;
-    }
-    run.outputs.clear();
-    run.lazy = true;
-    run.lazy_dir = dir;
-    run.lazy_outputs = meta["outputs"];
     run.reads = std::move(reads);
-    std::error_code tec;
-    fs::last_write_time(dir + "/meta.json", fs::file_time_type::clock::now(), tec);  // recently used (eviction)
-    run.metrics = meta.value("metrics", json::object());
-    run.infos = meta.value("info", json::object());
-    run.keys = meta.value("keys", std::vector<std::string>{});
+    run.metrics = meta->value("metrics", json::object());  // a sweep's selection reads them
+    run.infos = meta->value("info", json::object());
+    run.keys = meta->value("keys", std::vector<std::string>{});
     return true;
   }
 
   void store(std::size_t k) {
     auto& run = *runs[k];
-    auto final_dir = entry_dir(run.key);
-    if (fs::exists(final_dir)) return;
-    static std::atomic<int> counter{0};
-    auto tmp = cache_dir + "/tmp/" + run.key + "." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-    fs::create_directories(tmp);
-    json meta;
-    meta["key"] = run.key;
-    meta["node"] = label(k);
-    meta["stage"] = pn(k).decl.stage;
-    meta["reads"] = json::array();
-    for (auto& f : run.reads) meta["reads"].push_back({{"path", f.path}, {"sha1", f.sha1}, {"size", f.size}, {"mtime", f.mtime}});
-    meta["outputs"] = json::object();
-    for (auto& [port, batch] : run.outputs) {
-      json items = json::array();
-      for (std::size_t i = 0; i < batch.size(); ++i) {
-        std::string file = "out." + port + "." + std::to_string(i) + ".bin";
-        std::ofstream o(tmp + "/" + file, std::ios::binary);
-        batch[i].data->save(o);
-        if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
-        items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
-                         {"summary", batch[i].data->summary()}});
+    uint64_t bytes = 0;
+    auto fill = [&](const std::string& tmp) {
+      json meta;
+      meta["key"] = run.key;
+      meta["node"] = label(k);
+      meta["stage"] = pn(k).decl.stage;
+      meta["reads"] = json::array();
+      for (auto& f : run.reads) meta["reads"].push_back({{"path", f.path}, {"sha1", f.sha1}, {"size", f.size}, {"mtime", f.mtime}});
+      meta["outputs"] = json::object();
+      for (auto& [port, batch] : run.outputs) {
+        json items = json::array();
+        for (std::size_t i = 0; i < batch.size(); ++i) {
+          std::string file = "out." + port + "." + std::to_string(i) + ".bin";
+          std::ofstream o(tmp + "/" + file, std::ios::binary);
+          batch[i].data->save(o);
+          if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
+          items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
+                           {"summary", batch[i].data->summary()}});
+        }
+        meta["outputs"][port] = items;
       }
-      meta["outputs"][port] = items;
-    }
-    meta["files"] = run.files_written;
-    for (auto& rel : run.files_written) {
-      auto dst = fs::path(tmp) / "files" / rel;
-      fs::create_directories(dst.parent_path());
-      fs::copy_file(fs::path(tmp_dir) / rel, dst, fs::copy_options::overwrite_existing);
-    }
-    meta["metrics"] = run.metrics;
-    meta["info"] = run.infos;
-    meta["keys"] = run.keys;
-    {
-      std::ofstream o(tmp + "/meta.json");
-      o << meta.dump(1);
-    }
-    // One entry may take at most a quarter of the cache: a huge sample set is cheaper to
-    // recompute than to let it push everything else out (or fill the disk).
-    uint64_t bytes = dir_bytes(tmp);
-    if (bytes > cache_max_bytes / 4) {
-      std::error_code rec;
-      fs::remove_all(tmp, rec);
-      log.line("ctx3d: " + label(k) + ": not cached (" + std::to_string(bytes >> 20) + " MiB, more than a quarter of the " +
-               std::to_string(cache_max_bytes >> 20) + " MiB cache limit)");
-      return;
-    }
-    fs::create_directories(fs::path(final_dir).parent_path());
-    std::error_code ec;
-    fs::rename(tmp, final_dir, ec);
-    if (ec) fs::remove_all(tmp, ec);  // another process stored it first
-  }
-
-  uint64_t cache_max_bytes = 20ull << 30;
-
-  static uint64_t dir_bytes(const std::string& dir) {
-    uint64_t n = 0;
-    std::error_code ec;
-    for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
-      if (it->is_regular_file(ec)) n += it->file_size(ec);
-    return n;
-  }
-
-  // Least recently used entries go first until the cache fits its limit.
-  void evict() {
-    std::error_code ec;
-    auto objects = fs::path(cache_dir) / "objects";
-    if (!fs::exists(objects, ec)) return;
-    struct Entry {
-      fs::path dir;
-      fs::file_time_type used;
-      uint64_t bytes;
+      meta["files"] = run.files_written;
+      for (auto& rel : run.files_written) {
+        auto dst = fs::path(tmp) / "files" / rel;
+        fs::create_directories(dst.parent_path());
+        fs::copy_file(fs::path(tmp_dir) / rel, dst, fs::copy_options::overwrite_existing);
+      }
+      meta["metrics"] = run.metrics;
+      meta["info"] = run.infos;
+      meta["keys"] = run.keys;
+      return meta;
     };
-    std::vector<Entry> entries;
-    uint64_t total = 0;
-    for (auto& shard : fs::directory_iterator(objects, ec))
-      for (auto& e : fs::directory_iterator(shard.path(), ec)) {
-        Entry en{e.path(), fs::last_write_time(e.path() / "meta.json", ec), dir_bytes(e.path().string())};
-        total += en.bytes;
-        entries.push_back(en);
-      }
-    if (total <= cache_max_bytes) return;
-    std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
-    std::size_t removed = 0;
-    for (auto& en : entries) {
-      if (total <= cache_max_bytes) break;
-      fs::remove_all(en.dir, ec);
-      total -= en.bytes;
-      ++removed;
-    }
-    log.line("ctx3d: cache: evicted " + std::to_string(removed) + " least recently used entries to stay under " +
-             std::to_string(cache_max_bytes >> 20) + " MiB");
+    if (cache.publish(run.key, fill, bytes) == CacheStore::Published::TooBig)
+      log.line("ctx3d: " + label(k) + ": not cached (" + std::to_string(bytes >> 20) + " MiB, more than a quarter of the " +
+               std::to_string(cache.max_bytes() >> 20) + " MiB cache limit)");
+  }
+
+  void evict() {
+    if (auto removed = cache.evict())
+      log.line("ctx3d: cache: evicted " + std::to_string(removed) + " least recently used entries to stay under " +
+               std::to_string(cache.max_bytes() >> 20) + " MiB");
   }
 
   void write_index(std::size_t k) {
@@ -1274,7 +1157,7 @@ struct Runner {
     j["jobs"] = jobs;
     j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
     j["seed"] = plan.doc.seed;
-    j["cache"] = use_cache ? cache_dir : "off";
+    j["cache"] = use_cache ? cache.dir() : "off";
     std::string all;
     json sources = json::array();
     for (auto& s : plan.doc.sources) {
@@ -1566,8 +1449,8 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   Runner r(plan, opt, log);
   r.jobs = opt.jobs > 0 ? opt.jobs : default_jobs();
   r.use_cache = opt.use_cache;
-  r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
-  r.cache_max_bytes = opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes();
+  r.cache = CacheStore(opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir,
+                       opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes());
   r.find_select();
   for (auto& n : plan.nodes)
     if (!n.stage) {
@@ -1581,7 +1464,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   std::error_code ec;
   fs::remove_all(r.tmp_dir, ec);
   fs::create_directories(r.tmp_dir);
-  if (r.use_cache) fs::create_directories(r.cache_dir, ec);
+  if (r.use_cache) fs::create_directories(r.cache.dir(), ec);
   log.open_file(r.tmp_dir + "/run.log");
   std::string started = now_iso();
   auto t0 = Clock::now();
@@ -1662,7 +1545,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
   Runner r(plan, opt, log);
   r.jobs = 1;
   r.use_cache = opt.use_cache;
-  r.cache_dir = opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir;
+  r.cache = CacheStore(opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir, default_cache_max_bytes());
   r.tmp_dir = (fs::temp_directory_path() / ("ctx3d-explain-" + std::to_string(::getpid()))).string();
   fs::create_directories(r.tmp_dir);
   for (std::size_t k = 0; k < plan.nodes.size(); ++k) r.runs.emplace_back(new NodeRun);

@@ -1,0 +1,165 @@
+// ctx3d kernel — the node-output cache on disk (cache.hpp).
+#include "cache.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+
+#include "ctx3d/data.hpp"
+#include "ctx3d/kernel/util.hpp"
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace ctx3d {
+
+bool stat_file(const std::string& path, uint64_t& size, int64_t& mtime) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) return false;
+  size = static_cast<uint64_t>(st.st_size);
+  mtime = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000ll + st.st_mtim.tv_nsec;
+  return true;
+}
+
+FileRead hash_read(const std::string& path) {
+  FileRead f;
+  f.path = fs::absolute(path).lexically_normal().string();
+  if (!stat_file(f.path, f.size, f.mtime)) throw Error("cannot read file '" + path + "'");
+  f.sha1 = file_sha1(f.path);
+  return f;
+}
+
+std::string CacheStore::entry_dir(const std::string& key) const { return dir_ + "/objects/" + key.substr(0, 2) + "/" + key; }
+
+std::string CacheStore::index_file(const std::string& graph_file, const std::string& node) const {
+  return dir_ + "/index/" + sha1_hex(fs::absolute(graph_file).lexically_normal().string()).substr(0, 12) + "/" + node + ".json";
+}
+
+std::optional<json> CacheStore::find(const std::string& key, std::vector<FileRead>& reads) const {
+  auto dir = entry_dir(key);
+  json meta;
+  try {
+    std::ifstream in(dir + "/meta.json");
+    if (!in) return std::nullopt;
+    in >> meta;
+  } catch (...) {
+    return std::nullopt;
+  }
+  reads.clear();
+  try {
+    for (auto& f : meta["reads"]) {
+      FileRead fr;
+      fr.path = f["path"];
+      fr.sha1 = f["sha1"];
+      fr.size = f["size"];
+      fr.mtime = f["mtime"];
+      uint64_t size;
+      int64_t mtime;
+      if (!stat_file(fr.path, size, mtime)) return std::nullopt;
+      if ((size != fr.size || mtime != fr.mtime) && file_sha1(fr.path) != fr.sha1) return std::nullopt;
+      reads.push_back(fr);
+    }
+    for (auto& [port, items] : meta["outputs"].items())
+      for (auto& it : items)
+        if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) return std::nullopt;
+    for (auto& rel : meta["files"])
+      if (!fs::is_regular_file(fs::path(dir) / "files" / rel.get<std::string>())) return std::nullopt;
+  } catch (...) {
+    return std::nullopt;  // an entry another version wrote, or a torn file: not reusable
+  }
+  return meta;
+}
+
+std::vector<std::string> CacheStore::restore_files(const std::string& key, const json& meta, const std::string& into) const {
+  auto dir = entry_dir(key);
+  std::vector<std::string> written;
+  for (auto& rel : meta["files"]) {
+    auto dst = fs::path(into) / rel.get<std::string>();
+    fs::create_directories(dst.parent_path());
+    fs::copy_file(fs::path(dir) / "files" / rel.get<std::string>(), dst, fs::copy_options::overwrite_existing);
+    written.push_back(rel);
+  }
+  return written;
+}
+
+void CacheStore::mark_used(const std::string& key) const {
+  std::error_code ec;
+  fs::last_write_time(entry_dir(key) + "/meta.json", fs::file_time_type::clock::now(), ec);
+}
+
+CacheStore::Published CacheStore::publish(const std::string& key, const std::function<json(const std::string&)>& fill,
+                                          uint64_t& bytes) const {
+  auto final_dir = entry_dir(key);
+  bytes = 0;
+  if (fs::exists(final_dir)) return Published::Exists;
+  static std::atomic<int> counter{0};
+  auto tmp = dir_ + "/tmp/" + key + "." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  fs::create_directories(tmp);
+  try {
+    json meta = fill(tmp);
+    std::ofstream o(tmp + "/meta.json");
+    o << meta.dump(1);
+    if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  // A huge sample set is cheaper to recompute than to let it push everything else out.
+  bytes = dir_bytes(tmp);
+  std::error_code ec;
+  if (bytes > max_bytes_ / 4) {
+    fs::remove_all(tmp, ec);
+    return Published::TooBig;
+  }
+  fs::create_directories(fs::path(final_dir).parent_path());
+  fs::rename(tmp, final_dir, ec);
+  if (ec) {
+    fs::remove_all(tmp, ec);  // another process stored it first
+    return Published::Exists;
+  }
+  return Published::Stored;
+}
+
+uint64_t CacheStore::dir_bytes(const std::string& dir) {
+  uint64_t n = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+    if (it->is_regular_file(ec)) n += it->file_size(ec);
+  return n;
+}
+
+std::size_t CacheStore::evict() const {
+  std::error_code ec;
+  auto objects = fs::path(dir_) / "objects";
+  if (!fs::exists(objects, ec)) return 0;
+  struct Entry {
+    fs::path dir;
+    fs::file_time_type used;
+    uint64_t bytes;
+  };
+  std::vector<Entry> entries;
+  uint64_t total = 0;
+  for (auto& shard : fs::directory_iterator(objects, ec))
+    for (auto& e : fs::directory_iterator(shard.path(), ec)) {
+      Entry en{e.path(), fs::last_write_time(e.path() / "meta.json", ec), dir_bytes(e.path().string())};
+      total += en.bytes;
+      entries.push_back(en);
+    }
+  if (total <= max_bytes_) return 0;
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
+  std::size_t removed = 0;
+  for (auto& en : entries) {
+    if (total <= max_bytes_) break;
+    fs::remove_all(en.dir, ec);
+    total -= en.bytes;
+    ++removed;
+  }
+  return removed;
+}
+
+}  // namespace ctx3d

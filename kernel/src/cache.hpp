@@ -1,0 +1,64 @@
+// ctx3d kernel (internal) — the node-output cache on disk. It knows entries by key, their
+// files and their meta.json; it knows nothing of nodes, graphs or port types (the Runner
+// turns a node into a key and its outputs into files).
+//
+//   DIR/objects/ab/abcd...   one entry: meta.json, out.PORT.I.bin, files/ (what the node wrote)
+//   DIR/tmp/                 entries being written; published by rename, so a reader never
+//                            sees a torn entry and two writers of one key keep the first
+//   DIR/index/G/NODE.json    the last key components of a node of graph file G (--explain)
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace ctx3d {
+
+// A file a node read: checked before its entry is reused (re-hashed when size or mtime differ).
+struct FileRead {
+  std::string path, sha1;
+  uint64_t size = 0;
+  int64_t mtime = 0;
+};
+bool stat_file(const std::string& path, uint64_t& size, int64_t& mtime);
+FileRead hash_read(const std::string& path);  // throws when the file cannot be read
+
+class CacheStore {
+ public:
+  CacheStore() = default;
+  CacheStore(std::string dir, uint64_t max_bytes) : dir_(std::move(dir)), max_bytes_(max_bytes) {}
+  const std::string& dir() const { return dir_; }
+  uint64_t max_bytes() const { return max_bytes_; }
+
+  std::string entry_dir(const std::string& key) const;
+  std::string index_file(const std::string& graph_file, const std::string& node) const;
+
+  // The entry's meta.json when the entry is complete (every output and written file
+  // present) and every file it read is unchanged; `reads` gets those files.
+  std::optional<nlohmann::json> find(const std::string& key, std::vector<FileRead>& reads) const;
+  // Copies the files the entry's node wrote into `into` (a run folder); their paths.
+  std::vector<std::string> restore_files(const std::string& key, const nlohmann::json& meta, const std::string& into) const;
+  // Marks an entry as just used (least-recently-used eviction goes by it).
+  void mark_used(const std::string& key) const;
+
+  enum class Published { Stored, Exists, TooBig };
+  // Writes a new entry: `fill(tmp)` writes its files into tmp and returns its meta.json;
+  // the entry is published by rename. One entry may take at most a quarter of the limit
+  // (TooBig: nothing stored; `bytes` says how much it would have taken).
+  Published publish(const std::string& key, const std::function<nlohmann::json(const std::string& tmp)>& fill,
+                    uint64_t& bytes) const;
+  // Removes least recently used entries until the cache fits its limit; how many.
+  std::size_t evict() const;
+
+  static uint64_t dir_bytes(const std::string& dir);
+
+ private:
+  std::string dir_;
+  uint64_t max_bytes_ = 20ull << 30;
+};
+
+}  // namespace ctx3d
