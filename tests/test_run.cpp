@@ -8,6 +8,7 @@
 #include "helpers.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/kernel/report.hpp"
+#include "../kernel/src/cache.hpp"
 
 using namespace ctx3d;
 
@@ -409,6 +410,34 @@ TEST_CASE("the cache keeps to its size limit: big entries are not stored, old on
   for (auto& e : fs::recursive_directory_iterator(t / "cache/objects"))
     if (e.is_regular_file()) after += e.file_size();
   CHECK(after <= total / 2);
+}
+
+// Issue #17: a shared cache folder. A run holds a lease (a shared flock) on every entry it
+// restored until it ends; eviction, by this process or another, skips leased entries.
+TEST_CASE("eviction never removes an entry a run holds", "[run][cache]") {
+  TempDir t;
+  const std::string dir = t / "cache";
+  CacheStore roomy(dir, 1ull << 30);
+  for (const char* key : {"aa11", "bb22"}) {
+    uint64_t bytes = 0;
+    auto fill = [](const std::string& tmp) {
+      std::ofstream(tmp + "/payload") << "some bytes";
+      return nlohmann::json{{"outputs", nlohmann::json::object()}, {"files", nlohmann::json::array()},
+                            {"reads", nlohmann::json::array()}};
+    };
+    REQUIRE(roomy.publish(key, fill, bytes) == CacheStore::Published::Stored);
+  }
+  CacheStore tight(dir, 1);  // a limit nothing fits under
+  {
+    auto held = tight.lease("aa11");
+    REQUIRE(held);
+    CHECK(tight.evict() == 1);
+    CHECK(fs::exists(tight.entry_dir("aa11")));
+    CHECK_FALSE(fs::exists(tight.entry_dir("bb22")));
+  }
+  CHECK(tight.evict() == 1);  // released: now it may go
+  CHECK_FALSE(fs::exists(tight.entry_dir("aa11")));
+  CHECK_FALSE(tight.lease("aa11"));  // nothing left to hold
 }
 
 TEST_CASE("a changed input file re-runs its reader and what depends on it", "[run][cache]") {

@@ -1,6 +1,8 @@
 // ctx3d kernel — the node-output cache on disk (cache.hpp).
 #include "cache.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -86,6 +88,28 @@ std::vector<std::string> CacheStore::restore_files(const std::string& key, const
   return written;
 }
 
+CacheStore::Lease& CacheStore::Lease::operator=(Lease&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = o.fd_;
+    o.fd_ = -1;
+  }
+  return *this;
+}
+CacheStore::Lease::~Lease() {
+  if (fd_ >= 0) ::close(fd_);  // closing drops the lock
+}
+
+CacheStore::Lease CacheStore::lease(const std::string& key) const {
+  int fd = ::open((entry_dir(key) + "/meta.json").c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return Lease();
+  if (::flock(fd, LOCK_SH) != 0) {
+    ::close(fd);
+    return Lease();
+  }
+  return Lease(fd);
+}
+
 void CacheStore::mark_used(const std::string& key) const {
   std::error_code ec;
   fs::last_write_time(entry_dir(key) + "/meta.json", fs::file_time_type::clock::now(), ec);
@@ -155,7 +179,15 @@ std::size_t CacheStore::evict() const {
   std::size_t removed = 0;
   for (auto& en : entries) {
     if (total <= max_bytes_) break;
+    // An entry a run holds (a Lease) is in use: skip it. The exclusive lock is held while
+    // the entry goes, so no reader can take it half-removed.
+    int fd = ::open((en.dir / "meta.json").c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd);
+      continue;
+    }
     fs::remove_all(en.dir, ec);
+    if (fd >= 0) ::close(fd);
     total -= en.bytes;
     ++removed;
   }

@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ctx3d/data.hpp"  // CTX3D_API
+
 namespace ctx3d {
 
 // A file a node read: checked before its entry is reused (re-hashed when size or mtime differ).
@@ -27,8 +29,25 @@ struct FileRead {
 bool stat_file(const std::string& path, uint64_t& size, int64_t& mtime);
 FileRead hash_read(const std::string& path);  // throws when the file cannot be read
 
-class CacheStore {
+class CTX3D_API CacheStore {
  public:
+  // A shared lock on an entry (flock on its meta.json) for as long as a run may read it:
+  // eviction, in this process or another, skips an entry someone holds.
+  class Lease {
+   public:
+    Lease() = default;
+    explicit Lease(int fd) : fd_(fd) {}
+    Lease(Lease&& o) noexcept : fd_(o.fd_) { o.fd_ = -1; }
+    Lease& operator=(Lease&& o) noexcept;
+    Lease(const Lease&) = delete;
+    Lease& operator=(const Lease&) = delete;
+    ~Lease();
+    explicit operator bool() const { return fd_ >= 0; }
+
+   private:
+    int fd_ = -1;
+  };
+
   CacheStore() = default;
   CacheStore(std::string dir, uint64_t max_bytes) : dir_(std::move(dir)), max_bytes_(max_bytes) {}
   const std::string& dir() const { return dir_; }
@@ -44,6 +63,8 @@ class CacheStore {
   std::vector<std::string> restore_files(const std::string& key, const nlohmann::json& meta, const std::string& into) const;
   // Marks an entry as just used (least-recently-used eviction goes by it).
   void mark_used(const std::string& key) const;
+  // Holds the entry against eviction (an empty lease when it does not exist).
+  Lease lease(const std::string& key) const;
 
   enum class Published { Stored, Exists, TooBig };
   // Writes a new entry: `fill(tmp)` writes its files into tmp and returns its meta.json;
@@ -51,7 +72,8 @@ class CacheStore {
   // (TooBig: nothing stored; `bytes` says how much it would have taken).
   Published publish(const std::string& key, const std::function<nlohmann::json(const std::string& tmp)>& fill,
                     uint64_t& bytes) const;
-  // Removes least recently used entries until the cache fits its limit; how many.
+  // Removes least recently used entries until the cache fits its limit, never one that is
+  // leased (by any process); how many.
   std::size_t evict() const;
 
   static uint64_t dir_bytes(const std::string& dir);

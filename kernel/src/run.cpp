@@ -382,6 +382,7 @@ struct NodeRun {
   bool lazy = false, loaded = false;  // loaded: a cache hit's values were read
   std::string lazy_dir;
   json lazy_outputs;
+  CacheStore::Lease lease;  // holds the entry against eviction by other runs while this one may read it
   std::mutex load_m;
   std::string key, digest;
   Clock::time_point start;
@@ -710,6 +711,8 @@ struct Runner {
   // (--explain) only checks: no files copied, no recently-used mark, nothing loaded.
   bool try_restore(std::size_t k, bool probe = false) {
     auto& run = *runs[k];
+    CacheStore::Lease lease;
+    if (!probe && !(lease = cache.lease(run.key))) return false;  // taken before the checks, so it cannot go in between
     std::vector<FileRead> reads;
     auto meta = cache.find(run.key, reads);
     if (!meta) return false;
@@ -726,6 +729,7 @@ struct Runner {
       run.lazy = true;
       run.lazy_dir = cache.entry_dir(run.key);
       run.lazy_outputs = (*meta)["outputs"];
+      run.lease = std::move(lease);
       cache.mark_used(run.key);
     }
     run.reads = std::move(reads);
@@ -1474,13 +1478,6 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     log.line("ctx3d: left out (run=\"if-used\", nothing reads them): " + join(plan.unused, ", "));
   r.schedule();
   log.finish();
-  if (r.use_cache) {
-    try {
-      r.evict();
-    } catch (const std::exception& e) {
-      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
-    }
-  }
   bool ok = r.first_error.empty();
   double wall = seconds_since(t0);
   for (auto k : plan.order) {
@@ -1496,6 +1493,16 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
         for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
+  }
+  // Evict only now: kept outputs are loaded, and this run's own leases go first (another
+  // run's leases still protect the entries it may read).
+  if (r.use_cache) {
+    for (auto& run : r.runs) run->lease = CacheStore::Lease();
+    try {
+      r.evict();
+    } catch (const std::exception& e) {
+      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
+    }
   }
   if (ok && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
     try {
