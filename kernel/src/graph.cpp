@@ -91,6 +91,7 @@ struct Parser {
   std::vector<Frame> frames;            // every file read, for check_literals
 
   void error(const SrcLoc& loc, const std::string& msg) { diags.push_back({loc, msg, false}); }
+  static std::string loc_text(const SrcLoc& l) { return fs::path(l.file).filename().string() + ":" + std::to_string(l.line); }
 
   static std::vector<std::string> names_of(const Scope& scope) {
     std::vector<std::string> names;
@@ -448,8 +449,7 @@ struct Parser {
         for (std::size_t n = f.prefix.size(); n-- > 0 && !all.count(l.node);)
           if (all.count(f.prefix.substr(0, n) + raw)) {
             auto& at = all.at(f.prefix.substr(0, n) + raw);
-            error(l.loc, "node '" + f.prefix.substr(0, n) + raw + "' (defined at " + fs::path(at.file).filename().string() +
-                             ":" + std::to_string(at.line) +
+            error(l.loc, "node '" + f.prefix.substr(0, n) + raw + "' (defined at " + loc_text(at) +
                              ") is out of this file's scope: a part reads its includer's nodes only through a declared"
                              " <input name=... type=...>");
             doc.unresolved.insert(l.node);
@@ -465,7 +465,7 @@ struct Parser {
         error(l.loc, "'" + shown + "' is not an output of the include that defines node '" + rel(l.node) +
                          "' (its outputs: " + outs + "); declare it there with <output name=... from=...>");
       else
-        error(l.loc, "node '" + l.node + "' (defined at " + fs::path(all.at(l.node).file).filename().string() + ":" + std::to_string(all.at(l.node).line) + ") is out of this file's scope" +
+        error(l.loc, "node '" + l.node + "' (defined at " + loc_text(all.at(l.node)) + ") is out of this file's scope" +
                          did_you_mean(rel(l.node), names) +
                          ": a part reads its includer's nodes only through a declared <input name=... type=...>, and an"
                          " includer reads a part's nodes only through the part's <output name=... from=...>");
@@ -1091,6 +1091,7 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
   }
 
   // A part's declared <input name type>: what its include connected gives that type.
+  const auto types = doc.interface_checks.empty() ? std::vector<std::string>{} : known_types();
   for (auto& ic : doc.interface_checks) {
     std::istringstream ws(ic.wires);
     for (std::string w; ws >> w;) {
@@ -1103,7 +1104,6 @@ bool build_plan(const GraphDoc& doc, const Registry& reg, const Overrides& ov, P
         error(ic.loc, "type mismatch: '" + w + "' (stage " + src.stage->spec.name + ", defined at " + where(src.decl.loc) +
                           ") gives '" + out->type + "', but input '" + ic.name + "' of " + ic.part + " takes '" + ic.type + "'");
     }
-    auto types = known_types();
     if (ic.type != "any" && std::find(types.begin(), types.end(), ic.type) == types.end())
       error(ic.loc, "input '" + ic.name + "' of " + ic.part + ": unknown type '" + ic.type + "'" + did_you_mean(ic.type, types));
   }
