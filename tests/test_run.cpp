@@ -298,7 +298,7 @@ TEST_CASE("after a parameter edit only that node and its dependents re-run", "[r
   INFO(all);
   CHECK(all.find("b (test.scale): run: parameter 'factor' changed (10 -> 5)") != std::string::npos);
   CHECK(all.find("sum_b (test.sum): run: upstream b will run") != std::string::npos);
-  CHECK(all.find("a (test.scale): reuse: cache entry") != std::string::npos);
+  CHECK(all.find("a (test.scale): reuse: the cache entries of its 4 scenes") != std::string::npos);
 
   auto edited = run(f, t, 2, true, ov);
   REQUIRE(edited.res.ok);
@@ -342,7 +342,7 @@ TEST_CASE("cache keys are by content: renamed nodes, other prefixes and seeds re
     opt.cache_dir = t / "cache";
     std::string all = join(explain_plan(p.plan, opt), "\n");
     INFO(all);
-    CHECK(all.find("tenfold (test.scale): reuse: cache entry") != std::string::npos);
+    CHECK(all.find("tenfold (test.scale): reuse: the cache entries of its 4 scenes") != std::string::npos);
     CHECK(all.find("noise (test.random): run: no earlier run of this node in the cache") != std::string::npos);
   }
   auto second = run(renamed, t, 2, true, {}, "out2");
@@ -760,4 +760,122 @@ TEST_CASE("report: a clear error for a folder that is not a finished run", "[run
   CHECK_THROWS_WITH(write_report(t / "empty"), Catch::Contains("no manifest.json"));
   t.file("bad/manifest.json", "{ not json");
   CHECK_THROWS_WITH(write_report(t / "bad"), Catch::Contains("not valid JSON"));
+}
+
+// ---- item-by-item caching and --shard ---------------------------------------------------
+namespace {
+const char* kShardGraph = R"(<graph name="shards" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="${n}"/><param name="base" value="1"/></node>
+  <var name="n" value="8"/>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="10"/><input port="x" from="a.y"/></node>
+  <node id="w" stage="test.write"><input port="x" from="b.y"/></node>
+  <node id="sum_b" stage="test.sum"><input port="x" from="w.y"/></node>
+  <node id="twice" stage="test.scale"><param name="factor" value="2"/><input port="x" from="sum_b.sum"/></node>
+  <node id="slow" stage="test.slow"><param name="ms" value="100"/><input port="x" from="b.y"/></node>
+  <node id="late" stage="test.scale"><input port="x" from="slow.y"/><input port="b" from="sum_b.sum"/></node>
+</graph>)";
+
+Ran run_shard(const std::string& graph, const TempDir& t, int index, int count, const std::string& out,
+              const Overrides& ov = {}) {
+  auto p = plan_file(graph, ov);
+  REQUIRE(p.ok);
+  RunOptions opt;
+  opt.out_dir = t / out;
+  opt.jobs = 2;
+  opt.cache_dir = t / "cache";
+  opt.shard_index = index;
+  opt.shard_count = count;
+  std::ostringstream log;
+  opt.log = &log;
+  opt.progress = 0;
+  Ran r;
+  r.res = run_plan(p.plan, opt);
+  r.log = log.str();
+  if (fs::exists(r.res.out_dir + "/manifest.json")) r.manifest = read_json(r.res.out_dir + "/manifest.json");
+  return r;
+}
+}  // namespace
+
+TEST_CASE("a mapped node is cached scene by scene: more scenes compute only the new ones", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("s.xml", kShardGraph);
+  Overrides four;
+  four.vars["n"] = "4";
+  REQUIRE(run(f, t, 2, true, four, "four").res.ok);
+  auto six = run(f, t, 2, true, {}, "eight");
+  INFO(six.log);
+  REQUIRE(six.res.ok);
+  CHECK(six.log.find("a: 4 of 8 scenes from the cache") != std::string::npos);
+  CHECK(node_of(six.manifest, "a")["items_reused"] == 4);
+  CHECK(node_of(six.manifest, "a")["item_origin"]["s5"] == "this run");
+  CHECK(node_of(six.manifest, "a")["item_origin"]["s0"].contains("host"));
+  // The same numbers as a run that computes everything, and every scene's file is there.
+  auto fresh = run(f, t, 2, false, {}, "fresh");
+  REQUIRE(fresh.res.ok);
+  CHECK(node_of(six.manifest, "sum_b")["metrics"] == node_of(fresh.manifest, "sum_b")["metrics"]);
+  for (int i = 0; i < 8; ++i) CHECK(fs::exists(t / ("eight/values/s" + std::to_string(i) + ".txt")));
+  // Run again: every mapped node is reused whole, nothing is loaded.
+  auto again = run(f, t, 2, true, {}, "again");
+  REQUIRE(again.res.ok);
+  CHECK(again.res.ran.empty());
+  CHECK(node_of(again.manifest, "b")["cache_loaded"] == false);
+}
+
+TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every scene and gives the same numbers",
+          "[run][cache][shard]") {
+  TempDir t;
+  auto f = t.file("s.xml", kShardGraph);
+  const int n = 3;
+  std::map<std::string, std::string> shard_of_scene;
+  for (int i = 0; i < n; ++i) {
+    auto s = run_shard(f, t, i, n, "shard" + std::to_string(i));
+    INFO(s.log);
+    REQUIRE(s.res.ok);
+    // What needs every scene is left to the gather run, and says so; also a per-scene node
+    // whose other input (slow) finishes after the left one (sum_b).
+    CHECK(s.res.deferred == std::vector<std::string>{"sum_b", "late", "twice"});  // plan order
+    CHECK(s.manifest["shard"] == std::to_string(i) + "/" + std::to_string(n));
+    CHECK(node_of(s.manifest, "sum_b")["status"] == "deferred");
+    const auto origin = node_of(s.manifest, "b")["item_origin"];
+    for (auto& [scene, o] : origin.items()) {
+      CHECK(o == "this run");
+      CHECK(!shard_of_scene.count(scene));  // each scene in one shard only
+      shard_of_scene[scene] = std::to_string(i) + "/" + std::to_string(n);
+    }
+  }
+  CHECK(shard_of_scene.size() == 8);
+  auto gather = run(f, t, 2, true, {}, "gather");
+  INFO(gather.log);
+  REQUIRE(gather.res.ok);
+  std::sort(gather.res.ran.begin(), gather.res.ran.end());
+  CHECK(gather.res.ran == std::vector<std::string>{"late", "sum_b", "twice"});
+  // The gather's manifest names the shard that computed each scene.
+  for (auto id : {"a", "b", "w"}) {
+    const auto node = node_of(gather.manifest, id);
+    CHECK(node["status"] == "reused");
+    CHECK(node["items_reused"] == 8);
+    for (auto& [scene, o] : node["item_origin"].items()) CHECK(o["shard"] == shard_of_scene[scene]);
+  }
+  for (int i = 0; i < 8; ++i) CHECK(fs::exists(t / ("gather/values/s" + std::to_string(i) + ".txt")));
+  auto local = run(f, t, 2, false, {}, "local");
+  REQUIRE(local.res.ok);
+  for (auto id : {"sum_b", "twice"}) CHECK(node_of(gather.manifest, id)["metrics"] == node_of(local.manifest, id)["metrics"]);
+  CHECK(node_of(gather.manifest, "late")["outputs"] == node_of(local.manifest, "late")["outputs"]);
+}
+
+TEST_CASE("a --shard index out of range, or a --shard run without the cache, is refused", "[run][shard]") {
+  TempDir t;
+  auto f = t.file("s.xml", kShardGraph);
+  auto bad = run_shard(f, t, 3, 3, "bad");
+  CHECK(!bad.res.ok);
+  CHECK(bad.res.error.find("the shard index runs from 0 to 2") != std::string::npos);
+  auto p = plan_file(f);
+  RunOptions opt;
+  opt.out_dir = t / "nocache";
+  opt.use_cache = false;
+  opt.shard_count = 2;
+  auto r = run_plan(p.plan, opt);
+  CHECK(!r.ok);
+  CHECK(r.error.find("--shard needs the cache") != std::string::npos);
 }

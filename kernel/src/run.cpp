@@ -346,9 +346,17 @@ struct TaskResult {
   std::vector<std::pair<std::string, double>> metrics;
   std::vector<std::pair<std::string, std::string>> infos;
   std::vector<std::string> warnings;
+  // A mapped node's item: its cache key, and its digest once computed or restored.
+  std::string key, digest;
+  bool hit = false;                    // restored from its item entry, not run
+  json meta;                           // a hit: the entry's meta.json
+  CacheStore::Lease lease;             // a hit: held against eviction while the run may read it
+  std::vector<FileRead> read_files;    // hashed files it read
+  std::vector<std::string> restored;   // a hit: the files it wrote, copied back (relative)
 };
 
-enum class Status { Pending, Running, Ran, Reused, Failed, NotRun };
+// Deferred: a --shard run leaves the node to the gather run (it needs other shards' items).
+enum class Status { Pending, Running, Ran, Reused, Failed, NotRun, Deferred };
 const char* status_name(Status s) {
   switch (s) {
     case Status::Pending: return "pending";
@@ -357,6 +365,7 @@ const char* status_name(Status s) {
     case Status::Reused: return "reused";
     case Status::Failed: return "failed";
     case Status::NotRun: return "not run";
+    case Status::Deferred: return "deferred";
   }
   return "?";
 }
@@ -396,6 +405,17 @@ struct NodeRun {
   json metrics = json::object(), infos = json::object();
   std::vector<std::string> warnings;
   // mapping
+  // A mapped node (one run per scene) is cached item by item: each scene's outputs are an
+  // entry of their own, keyed by that scene's inputs only, so a run that adds scenes
+  // computes only the new ones and the shards of a --shard run fill one shared cache that a
+  // later run gathers from.
+  bool mapped = false;
+  bool partial = false;  // --shard: holds only this shard's scenes (mapped) or follows such a node
+  // What the node's outputs hold without loading them: port -> (scene key, item digest),
+  // in output order. Item keys of mapped users derive from it.
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> index;
+  std::vector<CacheStore::Lease> item_leases;  // a fully reused mapped node: its items' entries
+  json origin = json::object();                // scene key -> who computed it (manifest)
   std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
   std::vector<TaskResult> tasks;
   std::atomic<std::size_t> left{0};
@@ -557,6 +577,7 @@ struct Runner {
       const auto& w = wires.at(best);
       ensure_loaded(w.node);
       run.outputs[port] = runs[w.node]->outputs[w.port];
+      if (auto ix = runs[w.node]->index.find(w.port); ix != runs[w.node]->index.end()) run.index[port] = ix->second;
       h.add(port).add(runs[w.node]->digest).add(w.port);
       run.infos["_"][port + ".from"] = label(w.node) + "." + w.port;  // '.' never clashes with "variant"
     }
@@ -634,7 +655,8 @@ struct Runner {
     for (auto& [port, items] : run.lazy_outputs.items()) {
       Batch b;
       for (auto& it : items) {
-        auto file = run.lazy_dir + "/" + it["file"].get<std::string>();
+        // A mapped node's items live in entries of their own (an absolute "path").
+        auto file = it.contains("path") ? it["path"].get<std::string>() : run.lazy_dir + "/" + it["file"].get<std::string>();
         std::ifstream in(file, std::ios::binary);
         if (!in) throw Error("cache entry of node '" + label(k) + "' lost its file " + file + " (run again, or with --no-cache)");
         try {
@@ -667,10 +689,185 @@ struct Runner {
   }
 
   std::string compute_key(std::size_t k) {
+    Hasher h;
+    h.add(std::string("ctx3d-cache-4"));
+    add_identity(h, k);
+    for (auto& kv : pn(k).inputs) {
+      h.add(kv.first);
+      for (auto& w : kv.second) h.add(runs[w.node]->digest).add(w.port);
+    }
+    return h.hex();
+  }
+
+  bool is_gather(std::size_t k, const std::string& port) const {
+    for (auto& in : pn(k).stage->spec.inputs)
+      if (in.name == port) return in.gather;
+    return false;
+  }
+  static bool is_single(const std::vector<std::pair<std::string, std::string>>& ix) {
+    return ix.size() == 1 && ix[0].first.empty();
+  }
+
+  // The key of scene `scene` of mapped node k: the stage and its parameters, and of its
+  // inputs only what that scene reads - the same scene's item of a per-scene input, the
+  // whole of a gathered or single one. So it does not change when other scenes are added,
+  // removed or computed elsewhere (another shard).
+  std::string item_key(std::size_t k, const std::string& scene) {
+    Hasher h;
+    h.add(std::string("ctx3d-item-1"));
+    add_identity(h, k);
+    for (auto& [port, wires] : pn(k).inputs) {
+      h.add(port);
+      bool gather = is_gather(k, port);
+      for (auto& w : wires) {
+        const auto& src = *runs[w.node];
+        auto ix = src.index.find(w.port);
+        if (gather || ix == src.index.end() || is_single(ix->second)) {
+          h.add(src.digest).add(w.port);
+          continue;
+        }
+        auto e = std::find_if(ix->second.begin(), ix->second.end(), [&](const auto& x) { return x.first == scene; });
+        if (e == ix->second.end())
+          throw Error("input '" + port + "' from '" + label(w.node) + "' holds no scene '" + scene + "'");
+        h.add(e->second);
+      }
+    }
+    h.add(scene);
+    return h.hex();
+  }
+
+  // An item's digest as a user sees it through one port.
+  static std::string port_digest(const std::string& digest, const std::string& port, const std::string& key) {
+    Hasher h;
+    h.add(digest).add(port).add(key);
+    return h.hex();
+  }
+
+  // An unmapped node's index. An item's digest is its content (the sha1 of its bytes, as
+  // stored in the cache), so a reader that lists more scenes leaves the old ones' digests,
+  // and the keys of what is computed from them, unchanged; without an entry, the node's.
+  void index_unmapped(std::size_t k, const json& outputs_meta) {
+    auto& run = *runs[k];
+    run.index.clear();
+    for (auto& [port, items] : outputs_meta.items())
+      for (auto& it : items) {
+        std::string key = it["key"];
+        if (!it.contains("sha1")) {
+          run.index[port].emplace_back(key, port_digest(run.digest, port, key));
+          continue;
+        }
+        Hasher h;
+        h.add(std::string("content")).add(it["type"].get<std::string>()).add(key).add(it["sha1"].get<std::string>());
+        run.index[port].emplace_back(key, h.hex());
+      }
+  }
+  void index_unmapped(std::size_t k) {
+    auto& run = *runs[k];
+    run.index.clear();
+    for (auto& [port, b] : run.outputs)
+      for (auto& it : b) run.index[port].emplace_back(it.key, port_digest(run.digest, port, it.key));
+  }
+
+  // A mapped node's key and digest follow from its items' (in scene order).
+  void seal_mapped(std::size_t k) {
+    auto& run = *runs[k];
+    Hasher d;
+    d.add(run.key);
+    for (std::size_t i = 0; i < run.keys.size(); ++i) d.add(run.keys[i]).add(run.tasks[i].digest);
+    run.digest = d.hex();
+  }
+  void key_mapped(std::size_t k) {
+    auto& run = *runs[k];
+    run.tasks.resize(run.keys.size());
+    Hasher h;
+    h.add(std::string("ctx3d-mapped-1"));
+    for (std::size_t i = 0; i < run.keys.size(); ++i) {
+      run.tasks[i].key = item_key(k, run.keys[i]);
+      h.add(run.keys[i]).add(run.tasks[i].key);
+    }
+    run.key = h.hex();
+  }
+
+  // Which shard a scene belongs to: a stable hash of its key, so the shards and the gather
+  // run agree without talking to each other.
+  static int shard_of(const std::string& key, int n) {
+    return static_cast<int>(std::stoull(sha1_hex(key).substr(0, 15), nullptr, 16) % static_cast<uint64_t>(n));
+  }
+  bool sharded() const { return opt.shard_count > 0; }
+  std::string shard_name() const { return std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count); }
+
+  // Who computed an item (the gather run's manifest names it for every reused item).
+  json computed_here() const {
+    json j;
+    char host[256] = {0};
+    ::gethostname(host, sizeof host - 1);
+    j["host"] = host;
+    j["pid"] = static_cast<long long>(::getpid());
+    j["at"] = now_iso();
+    if (sharded()) j["shard"] = shard_name();
+    const char* aj = std::getenv("SLURM_ARRAY_JOB_ID");
+    const char* at = std::getenv("SLURM_ARRAY_TASK_ID");
+    const char* jid = std::getenv("SLURM_JOB_ID");
+    if (aj && at) j["slurm_job"] = std::string(aj) + "_" + at;
+    else if (jid) j["slurm_job"] = jid;
+    return j;
+  }
+
+  // Reuse item i's entry when it exists and every file it read is unchanged (probe: only check).
+  bool try_restore_item(std::size_t k, std::size_t i, bool probe) {
+    auto& t = runs[k]->tasks[i];
+    CacheStore::Lease lease;
+    if (!probe && !(lease = cache.lease(t.key))) return false;
+    std::vector<FileRead> reads;
+    auto meta = cache.find(t.key, reads);
+    if (!meta) return false;
+    t.hit = true;
+    t.meta = std::move(*meta);
+    t.lease = std::move(lease);
+    t.read_files = std::move(reads);
+    t.digest = digest_of(t.key, t.read_files);
+    return true;
+  }
+
+  // Every item of mapped node k was a hit: restored lazily, like a node entry.
+  void reuse_mapped(std::size_t k, bool probe) {
+    auto& run = *runs[k];
+    run.lazy_outputs = json::object();
+    run.index.clear();
+    std::set<std::string> read_paths;
+    for (std::size_t i = 0; i < run.tasks.size(); ++i) {
+      auto& t = run.tasks[i];
+      const auto dir = cache.entry_dir(t.key);
+      for (auto& [port, items] : t.meta["outputs"].items())
+        for (auto it : items) {
+          run.index[port].emplace_back(it["key"], port_digest(t.digest, port, it["key"]));
+          it["path"] = dir + "/" + it["file"].get<std::string>();
+          run.lazy_outputs[port].push_back(it);
+        }
+      const json metrics = t.meta.value("metrics", json::object()), infos = t.meta.value("info", json::object());
+      for (auto& [scene, m] : metrics.items()) run.metrics[scene] = m;
+      for (auto& [scene, m] : infos.items()) run.infos[scene] = m;
+      for (auto& f : t.read_files)
+        if (read_paths.insert(f.path).second) run.reads.push_back(f);
+      run.origin[run.keys[i]] = t.meta.value("computed_by", json::object());
+      if (probe) continue;
+      for (auto& w : t.meta.value("warnings", std::vector<std::string>{})) run.warnings.push_back(w);
+      auto files = cache.restore_files(t.key, t.meta, tmp_dir);
+      run.files_written.insert(run.files_written.end(), files.begin(), files.end());
+      cache.mark_used(t.key);
+      run.item_leases.push_back(std::move(t.lease));
+      t.meta = json();
+    }
+    run.lazy = !probe;
+    seal_mapped(k);
+  }
+
+  // The stage, its version, its library and its parameters (the seed and node id only for
+  // stages that draw random numbers): the part of a key that is not its inputs.
+  void add_identity(Hasher& h, std::size_t k) const {
     const auto& node = pn(k);
     const auto& st = *node.stage;
-    Hasher h;
-    h.add(std::string("ctx3d-cache-4")).add(st.spec.name).add(st.spec.version);
+    h.add(st.spec.name).add(st.spec.version);
     h.add(st.plugin->name).add(st.plugin->version).add(st.plugin->fingerprint).add(st.plugin->file_sha1);
     // By content: the node id and graph seed only where the stage draws random numbers
     // (its seed derives from them). A sweep clone's variant ("@v03") always, since its
@@ -679,11 +876,6 @@ struct Runner {
     auto at = node.decl.id.find('@');
     h.add(at == std::string::npos ? std::string() : node.decl.id.substr(at));
     for (auto& kv : node.params) h.add(kv.first).add(kv.second.text());
-    for (auto& kv : node.inputs) {
-      h.add(kv.first);
-      for (auto& w : kv.second) h.add(runs[w.node]->digest).add(w.port);
-    }
-    return h.hex();
   }
 
   static std::string digest_of(const std::string& key, const std::vector<FileRead>& reads) {
@@ -736,46 +928,89 @@ struct Runner {
     run.metrics = meta->value("metrics", json::object());  // a sweep's selection reads them
     run.infos = meta->value("info", json::object());
     run.keys = meta->value("keys", std::vector<std::string>{});
+    run.digest = digest_of(run.key, run.reads);
+    index_unmapped(k, (*meta)["outputs"]);
     return true;
   }
 
-  void store(std::size_t k) {
-    auto& run = *runs[k];
+  // Writes one cache entry: a node's outputs (or one scene's, for a mapped node), the
+  // files it read and wrote, and what it reported.
+  // Returns what it says of the outputs (each item with the sha1 of its bytes), or of the
+  // entry already there.
+  json write_entry(std::size_t k, const std::string& key, const std::vector<FileRead>& reads,
+                   const std::map<std::string, Batch>& outputs, const std::vector<std::string>& files, const json& metrics,
+                   const json& infos, const std::vector<std::string>& keys, const json& extra) {
     uint64_t bytes = 0;
+    json written;
     auto fill = [&](const std::string& tmp) {
-      json meta;
-      meta["key"] = run.key;
+      json meta = extra;
+      meta["key"] = key;
       meta["node"] = label(k);
       meta["stage"] = pn(k).decl.stage;
       meta["reads"] = json::array();
-      for (auto& f : run.reads) meta["reads"].push_back({{"path", f.path}, {"sha1", f.sha1}, {"size", f.size}, {"mtime", f.mtime}});
+      for (auto& f : reads) meta["reads"].push_back({{"path", f.path}, {"sha1", f.sha1}, {"size", f.size}, {"mtime", f.mtime}});
       meta["outputs"] = json::object();
-      for (auto& [port, batch] : run.outputs) {
+      for (auto& [port, batch] : outputs) {
         json items = json::array();
         for (std::size_t i = 0; i < batch.size(); ++i) {
           std::string file = "out." + port + "." + std::to_string(i) + ".bin";
           std::ofstream o(tmp + "/" + file, std::ios::binary);
           batch[i].data->save(o);
           if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
+          o.close();
           items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
-                           {"summary", batch[i].data->summary()}});
+                           {"summary", batch[i].data->summary()}, {"sha1", file_sha1(tmp + "/" + file)}});
         }
         meta["outputs"][port] = items;
       }
-      meta["files"] = run.files_written;
-      for (auto& rel : run.files_written) {
+      meta["files"] = files;
+      for (auto& rel : files) {
         auto dst = fs::path(tmp) / "files" / rel;
         fs::create_directories(dst.parent_path());
         fs::copy_file(fs::path(tmp_dir) / rel, dst, fs::copy_options::overwrite_existing);
       }
-      meta["metrics"] = run.metrics;
-      meta["info"] = run.infos;
-      meta["keys"] = run.keys;
+      meta["metrics"] = metrics;
+      meta["info"] = infos;
+      meta["keys"] = keys;
+      written = meta["outputs"];
       return meta;
     };
-    if (cache.publish(run.key, fill, bytes) == CacheStore::Published::TooBig)
-      log.line("ctx3d: " + label(k) + ": not cached (" + std::to_string(bytes >> 20) + " MiB, more than a quarter of the " +
-               std::to_string(cache.max_bytes() >> 20) + " MiB cache limit)");
+    auto published = cache.publish(key, fill, bytes);
+    if (published == CacheStore::Published::TooBig)
+      log.line("ctx3d: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") + ": not cached (" +
+               std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
+               " MiB cache limit)");
+    if (published == CacheStore::Published::Exists) {
+      std::ifstream in(cache.entry_dir(key) + "/meta.json");
+      try {
+        written = json::parse(in).value("outputs", json());
+      } catch (...) {
+      }
+    }
+    return written;
+  }
+
+  void store(std::size_t k) {
+    auto& run = *runs[k];
+    auto written = write_entry(k, run.key, run.reads, run.outputs, run.files_written, run.metrics, run.infos, run.keys,
+                               json::object());
+    if (written.is_object()) index_unmapped(k, written);
+  }
+
+  // One scene of a mapped node, as soon as it is done: an interrupted run keeps its
+  // finished scenes, and a shard's scenes are in the shared cache for the gather run.
+  void store_item(std::size_t k, std::size_t i, const std::vector<std::string>& files) {
+    auto& run = *runs[k];
+    auto& t = run.tasks[i];
+    const auto& scene = run.keys[i];
+    json metrics = json::object(), infos = json::object();
+    for (auto& m : t.metrics) metrics[scene][m.first] = m.second;
+    for (auto& m : t.infos) infos[scene][m.first] = m.second;
+    json extra;
+    extra["item"] = scene;
+    extra["warnings"] = t.warnings;
+    extra["computed_by"] = computed_here();
+    write_entry(k, t.key, t.read_files, t.out, files, metrics, infos, {scene}, extra);
   }
 
   void evict() {
@@ -881,18 +1116,45 @@ struct Runner {
       return node_done(k);
     }
     try {
-      run.key = compute_key(k);
       bool cacheable = use_cache && pn(k).stage->spec.cacheable;
-      if (cacheable && try_restore(k)) {
-        run.digest = digest_of(run.key, run.reads);
-        run.status = Status::Reused;
-        run.wall = seconds_since(run.start);
+      // (A source left to the gather run has no items to plan from.)
+      bool left = sharded() && defer(k, false);
+      if (!left) plan_items(k);
+      if (left || (sharded() && defer(k, true))) {
+        run.keys.clear();
+        run.status = Status::Deferred;
         run.active = false;
-        write_index(k);
-        log.line("ctx3d: " + label(k) + ": reused from cache (" + run.key.substr(0, 12) + ")");
         return node_done(k);
       }
-      plan_items(k);
+      if (run.mapped) {
+        key_mapped(k);
+        std::size_t hits = 0;
+        if (cacheable)
+          for (std::size_t i = 0; i < run.tasks.size(); ++i) hits += try_restore_item(k, i, false);
+        if (hits > 0 && hits == run.tasks.size()) {
+          reuse_mapped(k, false);
+          run.status = Status::Reused;
+          run.wall = seconds_since(run.start);
+          run.active = false;
+          write_index(k);
+          log.line("ctx3d: " + label(k) + ": reused from cache (" + std::to_string(hits) + " scenes)");
+          return node_done(k);
+        }
+        if (hits > 0)
+          log.line("ctx3d: " + label(k) + ": " + std::to_string(hits) + " of " + std::to_string(run.tasks.size()) +
+                   " scenes from the cache");
+      } else {
+        run.key = compute_key(k);
+        if (cacheable && try_restore(k)) {
+          run.status = Status::Reused;
+          run.wall = seconds_since(run.start);
+          run.active = false;
+          write_index(k);
+          log.line("ctx3d: " + label(k) + ": reused from cache (" + run.key.substr(0, 12) + ")");
+          return node_done(k);
+        }
+        run.tasks.resize(1);
+      }
     } catch (const std::exception& e) {
       fail(k, "", e.what());
       run.status = Status::Failed;
@@ -900,26 +1162,52 @@ struct Runner {
       return node_done(k);
     }
     if (run.keys.empty()) return finish_node(k);
-    run.tasks.resize(run.keys.size());
     run.item_progress.assign(run.keys.size(), 0.0);
     run.left = run.keys.size();
     for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); }, depth[k]);
   }
 
-  // Decide the map: one run per scene key of the per-scene inputs, or a single run.
+  // A --shard run leaves a node to the gather run when it would read scenes this shard
+  // does not compute: it gathers (or reads whole) the output of a node that holds only this
+  // shard's scenes, or follows a node that was itself left. `planned`: the node's map is
+  // decided (plan_items), so whether it is mapped is known.
+  bool defer(std::size_t k, bool planned) {
+    auto& run = *runs[k];
+    for (auto& [port, wires] : pn(k).inputs)
+      for (auto& w : wires) {
+        const auto& src = *runs[w.node];
+        if (src.status == Status::Deferred) return true;
+        if (planned && src.partial && (!run.mapped || is_gather(k, port))) return true;
+      }
+    return false;
+  }
+
+  // Decide the map: one run per scene key of the per-scene inputs, or a single run. Read
+  // from the inputs' indexes, so nothing is loaded. A --shard run keeps its own scenes.
   void plan_items(std::size_t k) {
     auto& run = *runs[k];
-    auto batches = input_batches(k);
     std::vector<std::string> keys;
     std::string keys_from;
-    bool mapped = false;
+    bool mapped = false, partial = false;
     for (auto& in : pn(k).stage->spec.inputs) {
-      if (in.gather || !batches.count(in.name)) continue;
-      auto& b = batches[in.name];
-      bool single = b.size() == 1 && b[0].key.empty();
-      if (single) continue;
+      auto wit = pn(k).inputs.find(in.name);
+      if (in.gather || wit == pn(k).inputs.end()) continue;
       std::vector<std::string> ks;
-      for (auto& it : b) ks.push_back(it.key);
+      for (auto& w : wit->second) {
+        const auto& src = *runs[w.node];
+        partial = partial || src.partial;
+        auto ix = src.index.find(w.port);
+        if (ix != src.index.end())
+          for (auto& e : ix->second) ks.push_back(e.first);
+      }
+      if (ks.size() == 1 && ks[0].empty()) continue;
+      if (sharded()) {
+        auto n = ks.size();
+        ks.erase(std::remove_if(ks.begin(), ks.end(),
+                                [&](const std::string& s) { return shard_of(s, opt.shard_count) != opt.shard_index; }),
+                 ks.end());
+        partial = partial || ks.size() < n;
+      }
       if (!mapped) {
         keys = ks;
         keys_from = in.name;
@@ -929,8 +1217,32 @@ struct Runner {
                     std::to_string(ks.size()) + " scenes) do not carry the same scenes in the same order");
       }
     }
+    run.mapped = mapped;
+    run.partial = sharded() && partial;
     run.keys = mapped ? keys : std::vector<std::string>{""};
-    if (mapped && keys.empty()) log.line("ctx3d: warning: " + label(k) + ": its inputs hold no scenes; nothing to do");
+    if (mapped && keys.empty() && !run.partial) log.line("ctx3d: warning: " + label(k) + ": its inputs hold no scenes; nothing to do");
+  }
+
+  // A hit among a mapped node's scenes that also runs others: its values are read now.
+  void load_item(std::size_t k, std::size_t i) {
+    auto& t = runs[k]->tasks[i];
+    const auto dir = cache.entry_dir(t.key);
+    for (auto& [port, items] : t.meta["outputs"].items())
+      for (auto& it : items) {
+        std::ifstream in(dir + "/" + it["file"].get<std::string>(), std::ios::binary);
+        if (!in) throw Error("cache entry " + t.key.substr(0, 12) + " lost its file " + it["file"].get<std::string>());
+        t.out[port].push_back({it["key"], load_data(it["type"], in)});
+      }
+    const json metrics = t.meta.value("metrics", json::object()), infos = t.meta.value("info", json::object());
+    for (auto& [scene, m] : metrics.items())
+      for (auto& [name, v] : m.items())
+        if (v.is_number()) t.metrics.emplace_back(name, v.get<double>());
+        else t.metrics.emplace_back(name, std::nan(""));
+    for (auto& [scene, m] : infos.items())
+      for (auto& [name, v] : m.items()) t.infos.emplace_back(name, v.get<std::string>());
+    t.warnings = t.meta.value("warnings", std::vector<std::string>{});
+    t.restored = cache.restore_files(t.key, t.meta, tmp_dir);
+    cache.mark_used(t.key);
   }
 
   void item(std::size_t k, std::size_t i) {
@@ -939,7 +1251,19 @@ struct Runner {
     if (!cancel) {
       auto& res = run.tasks[i];
       const auto& key = run.keys[i];
-      try {
+      if (res.hit) {
+        try {
+          load_item(k, i);
+        } catch (const std::exception& e) {
+          log.line("ctx3d: warning: " + label(k) + " [" + key + "]: cache entry " + res.key.substr(0, 12) +
+                   " is unreadable (" + e.what() + "); recomputing");
+          res.out.clear(), res.metrics.clear(), res.infos.clear(), res.warnings.clear(), res.restored.clear();
+          res.hit = false;
+        }
+        res.meta = json{{"computed_by", res.meta.value("computed_by", json::object())}};  // for the manifest
+        res.lease = CacheStore::Lease();
+      }
+      if (!res.hit) try {
         RunContext ctx(*this, k, i, res);
         cpu->set_helpers(ctx.threads() - 1);
         auto batches = input_batches(k);
@@ -950,8 +1274,12 @@ struct Runner {
             for (auto& x : it->second) ctx.gathered[in.name].emplace_back(x.key, x.data);
           } else if (it->second.size() == 1 && it->second[0].key.empty()) {
             ctx.single[in.name] = it->second[0].data;
-          } else {
-            ctx.single[in.name] = it->second.at(i).data;
+          } else if (i < it->second.size() && it->second[i].key == key) {
+            ctx.single[in.name] = it->second[i].data;
+          } else {  // a --shard run maps over some of the input's scenes
+            auto x = std::find_if(it->second.begin(), it->second.end(), [&](const Item& y) { return y.key == key; });
+            if (x == it->second.end()) throw Error("input '" + in.name + "' holds no scene '" + key + "'");
+            ctx.single[in.name] = x->data;
           }
         }
         auto stage = Registry::create(*pn(k).stage);
@@ -980,6 +1308,17 @@ struct Runner {
           auto dst = fs::path(tmp_dir) / f.first;
           fs::rename(f.second, dst);
         }
+        if (run.mapped) {
+          std::set<std::string> seen;
+          for (auto& p : res.reads)
+            if (seen.insert(p).second) res.read_files.push_back(hash_read(p));
+          res.digest = digest_of(res.key, res.read_files);
+          if (use_cache && pn(k).stage->spec.cacheable) {
+            std::vector<std::string> files;
+            for (auto& f : res.files) files.push_back(f.first);
+            store_item(k, i, files);
+          }
+        }
       } catch (const Cancelled&) {
       } catch (const std::exception& e) {
         fail(k, key, e.what());
@@ -1001,15 +1340,26 @@ struct Runner {
         return node_done(k);
       }
       std::set<std::string> read_paths;
+      if (run.mapped) run.index.clear();
       for (std::size_t i = 0; i < run.tasks.size(); ++i) {
         auto& t = run.tasks[i];
         const auto& key = run.keys[i];
         for (auto& [port, items] : t.out) {
           auto& b = run.outputs[port];
-          for (auto& it : items) b.push_back(it);
+          for (auto& it : items) {
+            b.push_back(it);
+            if (run.mapped) run.index[port].emplace_back(it.key, port_digest(t.digest, port, it.key));
+          }
         }
         t.out.clear();  // run.outputs holds them now; release() must be able to drop the last reference
-        for (auto& p : t.reads) read_paths.insert(p);
+        if (run.mapped) {
+          for (auto& f : t.read_files)
+            if (read_paths.insert(f.path).second) run.reads.push_back(f);
+          run.origin[key] = t.hit ? t.meta.value("computed_by", json::object()) : json("this run");
+          run.files_written.insert(run.files_written.end(), t.restored.begin(), t.restored.end());
+        } else {
+          for (auto& p : t.reads) read_paths.insert(p);
+        }
         for (auto& f : t.files) run.files_written.push_back(f.first);
         for (auto& m : t.metrics) run.metrics[key.empty() ? "_" : key][m.first] = m.second;
         for (auto& m : t.infos) run.infos[key.empty() ? "_" : key][m.first] = m.second;
@@ -1021,11 +1371,17 @@ struct Runner {
         for (auto& it : b)
           if (!seen.insert(it.key).second) throw Error("output '" + out.name + "' holds scene '" + it.key + "' twice");
       }
-      for (auto& p : read_paths) run.reads.push_back(hash_read(p));
-      run.digest = digest_of(run.key, run.reads);
-      if (use_cache && pn(k).stage->spec.cacheable) {
-        store(k);
-        write_index(k);
+      if (run.mapped) {
+        seal_mapped(k);  // its scenes are stored one by one, as they finish (store_item)
+        if (use_cache && pn(k).stage->spec.cacheable) write_index(k);
+      } else {
+        for (auto& p : read_paths) run.reads.push_back(hash_read(p));
+        run.digest = digest_of(run.key, run.reads);
+        index_unmapped(k);  // by the node's digest; by content once stored
+        if (use_cache && pn(k).stage->spec.cacheable) {
+          store(k);
+          write_index(k);
+        }
       }
       run.status = Status::Ran;
       run.wall = seconds_since(run.start);
@@ -1124,9 +1480,11 @@ struct Runner {
               if (runs[k]->status == Status::Ran || runs[k]->status == Status::Reused) {
                 pool.submit([this, &pool, u] { prepare(pool, u); }, depth[u]);
               } else {
-                // An upstream node failed: everything below it is not run.
+                // An upstream node failed: everything below it is not run (or, below a
+                // node a --shard run left to the gather run, left too).
+                const Status below = runs[k]->status == Status::Deferred ? Status::Deferred : Status::NotRun;
                 std::function<void(std::size_t)> skip = [&](std::size_t v) {
-                  runs[v]->status = Status::NotRun;
+                  runs[v]->status = below;
                   ++done;
                   user_finished(v);
                   for (auto w : users[v])
@@ -1162,6 +1520,12 @@ struct Runner {
     j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
     j["seed"] = plan.doc.seed;
     j["cache"] = use_cache ? cache.dir() : "off";
+    if (sharded()) {
+      j["shard"] = shard_name();
+      j["deferred_nodes"] = json::array();
+      for (auto k : plan.order)
+        if (runs[k]->status == Status::Deferred) j["deferred_nodes"].push_back(label(k));
+    }
     std::string all;
     json sources = json::array();
     for (auto& s : plan.doc.sources) {
@@ -1236,6 +1600,14 @@ struct Runner {
       jn["seed_base"] = mix_seed(plan.doc.seed, n.decl.id);
       if (!r.key.empty()) jn["cache_key"] = r.key;
       jn["items"] = r.keys.size();
+      if (r.mapped && !r.origin.empty()) {
+        // Per scene, who computed it: "this run", or the host, shard and Slurm job of the
+        // run that stored its cache entry.
+        std::size_t reused = 0;
+        for (auto& [scene, o] : r.origin.items()) reused += o.is_object();
+        jn["items_reused"] = reused;
+        jn["item_origin"] = r.origin;
+      }
       jn["wall_s"] = r.wall;
       jn["run_s"] = r.run_s.load();
       // CPU time for the node and cores_used = cpu_s / wall_s (wall_s includes time its
@@ -1456,6 +1828,16 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.cache = CacheStore(opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir,
                        opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes());
   r.find_select();
+  if (opt.shard_count > 0) {
+    if (opt.shard_index < 0 || opt.shard_index >= opt.shard_count) {
+      result.error = "--shard " + r.shard_name() + ": the shard index runs from 0 to " + std::to_string(opt.shard_count - 1);
+      return result;
+    }
+    if (!opt.use_cache) {
+      result.error = "--shard needs the cache (its scenes go there for the gather run); drop --no-cache";
+      return result;
+    }
+  }
   for (auto& n : plan.nodes)
     if (!n.stage) {
       result.error = "the plan is not valid (node '" + n.decl.id + "' has no stage)";
@@ -1493,18 +1875,26 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
         for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
+    if (r.runs[k]->status == Status::Deferred) result.deferred.push_back(plan.nodes[k].decl.id);
   }
   // Evict only now: kept outputs are loaded, and this run's own leases go first (another
   // run's leases still protect the entries it may read).
   if (r.use_cache) {
-    for (auto& run : r.runs) run->lease = CacheStore::Lease();
+    for (auto& run : r.runs) {
+      run->lease = CacheStore::Lease();
+      run->item_leases.clear();
+      for (auto& t : run->tasks) t.lease = CacheStore::Lease();
+    }
     try {
       r.evict();
     } catch (const std::exception& e) {
       log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
     }
   }
-  if (ok && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
+  if (ok && r.sharded())
+    log.line("ctx3d: shard " + r.shard_name() + ": its scenes are in the cache " + r.cache.dir() + "; " +
+             std::to_string(result.deferred.size()) + " nodes left for the gather run (the same command without --shard)");
+  if (ok && !r.sharded() && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
     try {
       write_file_atomic(r.tmp_dir + "/sweep.csv", sweep_table(plan, r, opt.variants));
     } catch (const std::exception& e) {
@@ -1594,10 +1984,33 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       running_up.erase(std::unique(running_up.begin(), running_up.end()), running_up.end());
       why = "run: upstream " + join(running_up, ", ") + " will run";
     } else {
-      r.runs[k]->key = r.compute_key(k);
-      if (r.try_restore(k, true)) {
-        r.runs[k]->digest = Runner::digest_of(r.runs[k]->key, r.runs[k]->reads);
-        why = "reuse: cache entry " + r.runs[k]->key.substr(0, 12);
+      std::size_t hits = 0, items = 0;
+      bool reused = false;
+      try {
+        r.plan_items(k);
+        if (r.runs[k]->mapped) {
+          r.key_mapped(k);
+          items = r.runs[k]->tasks.size();
+          for (std::size_t i = 0; i < items; ++i) hits += r.try_restore_item(k, i, true);
+          if (hits > 0 && hits == items) {
+            r.reuse_mapped(k, true);
+            reused = true;
+            why = "reuse: the cache entries of its " + std::to_string(items) + " scenes";
+          }
+        } else {
+          r.runs[k]->key = r.compute_key(k);
+          if (r.try_restore(k, true)) {
+            reused = true;
+            why = "reuse: cache entry " + r.runs[k]->key.substr(0, 12);
+          }
+        }
+      } catch (const std::exception& e) {
+        why = std::string("run (and fail): ") + e.what();
+      }
+      if (reused || !why.empty()) {
+      } else if (hits > 0) {
+        why = "run: " + std::to_string(items - hits) + " of its " + std::to_string(items) +
+              " scenes are not in the cache (the others are reused)";
       } else {
         // Say what changed since the last run of this node.
         json now = r.key_components(k), before;

@@ -24,6 +24,10 @@ struct RunOptions {
   bool keep_outputs = false;    // return every node's outputs in RunResult (tests, embedding)
   std::vector<Variant> variants;  // from expand_sweep: written as sweep.csv with the best marked
   uint64_t cache_max_bytes = 0;   // 0: default ($CTX3D_CACHE_MAX_GB, else 20 GiB); LRU eviction above it
+  // --shard I/N: compute only the scenes of mapped nodes whose key hashes to shard I (of N)
+  // into the cache; nodes that need other shards' scenes are left ("deferred") to a later
+  // run without --shard, which gathers every shard's scenes from the shared cache.
+  int shard_index = 0, shard_count = 0;  // shard_count 0: not sharded
 };
 
 struct RunResult {
@@ -31,6 +35,7 @@ struct RunResult {
   std::string error;    // first failure: node, stage, scene and message
   std::string out_dir;  // where the results are (or the .failed folder)
   std::vector<std::string> ran, reused;  // node ids
+  std::vector<std::string> deferred;     // --shard: nodes left to the gather run
   // With keep_outputs: node id -> port -> (key, value). Values keep their plugin loaded.
   std::map<std::string, std::map<std::string, std::vector<std::pair<std::string, DataPtr>>>> outputs;
 };
