@@ -845,11 +845,22 @@ TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every
     }
   }
   CHECK(shard_of_scene.size() == 8);
+  // The source made only each shard's own scenes (Context::wanted): 8 in all.
+  std::size_t emitted = 0;
+  for (int i = 0; i < n; ++i)
+    emitted += node_of(read_json(t / ("shard" + std::to_string(i) + "/manifest.json")), "src")["outputs"]["out"].size();
+  CHECK(emitted == 8);
   auto gather = run(f, t, 2, true, {}, "gather");
   INFO(gather.log);
   REQUIRE(gather.res.ok);
   std::sort(gather.res.ran.begin(), gather.res.ran.end());
+  // Only what needs every scene runs; the source is put together from the shards' shares,
+  // in its own order.
   CHECK(gather.res.ran == std::vector<std::string>{"late", "sum_b", "twice"});
+  CHECK(node_of(gather.manifest, "src")["cache_shares"] == n);
+  const auto whole = run(f, t, 2, false, {}, "whole");
+  CHECK(node_of(gather.manifest, "src")["outputs"] == node_of(whole.manifest, "src")["outputs"]);
+  CHECK(node_of(gather.manifest, "src")["metrics"] == node_of(whole.manifest, "src")["metrics"]);  // counts summed
   // The gather's manifest names the shard that computed each scene.
   for (auto id : {"a", "b", "w"}) {
     const auto node = node_of(gather.manifest, id);

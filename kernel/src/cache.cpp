@@ -37,6 +37,37 @@ FileRead hash_read(const std::string& path) {
 
 std::string CacheStore::entry_dir(const std::string& key) const { return dir_ + "/objects/" + key.substr(0, 2) + "/" + key; }
 
+void CacheStore::note_part(const std::string& whole, int i, int n, const std::string& part) const {
+  auto f = dir_ + "/parts/" + whole + "/" + std::to_string(n) + "/" + std::to_string(i);
+  fs::create_directories(fs::path(f).parent_path());
+  write_file_atomic(f, part);
+}
+
+std::vector<std::vector<std::string>> CacheStore::parts(const std::string& whole) const {
+  std::vector<std::pair<int, std::vector<std::string>>> sets;
+  std::error_code ec;
+  for (auto& d : fs::directory_iterator(dir_ + "/parts/" + whole, ec)) {
+    int n = 0;
+    try {
+      n = std::stoi(d.path().filename().string());
+    } catch (...) {
+      continue;
+    }
+    std::vector<std::string> keys;
+    for (int i = 0; i < n; ++i) {
+      std::ifstream in(d.path() / std::to_string(i));
+      std::string key;
+      if (!(in >> key)) break;
+      keys.push_back(key);
+    }
+    if (n > 0 && static_cast<int>(keys.size()) == n) sets.emplace_back(n, std::move(keys));
+  }
+  std::sort(sets.begin(), sets.end());
+  std::vector<std::vector<std::string>> out;
+  for (auto& s : sets) out.push_back(std::move(s.second));
+  return out;
+}
+
 std::string CacheStore::index_file(const std::string& graph_file, const std::string& node) const {
   return dir_ + "/index/" + sha1_hex(fs::absolute(graph_file).lexically_normal().string()).substr(0, 12) + "/" + node + ".json";
 }

@@ -6,6 +6,8 @@
 //   DIR/tmp/                 entries being written; published by rename, so a reader never
 //                            sees a torn entry and two writers of one key keep the first
 //   DIR/index/G/NODE.json    the last key components of a node of graph file G (--explain)
+//   DIR/parts/W/N/I          the key of the entry holding part I of N of the output keyed W
+//                            (a --shard run's share of a reader's scenes)
 #pragma once
 
 #include <cstdint>
@@ -75,6 +77,11 @@ class CTX3D_API CacheStore {
   // Removes least recently used entries until the cache fits its limit, never one that is
   // leased (by any process); how many.
   std::size_t evict() const;
+
+  // Part I of N of the output keyed `whole` is the entry `part` (shards of one node).
+  void note_part(const std::string& whole, int i, int n, const std::string& part) const;
+  // Every complete set of parts noted for `whole`, each in part order, fewest parts first.
+  std::vector<std::vector<std::string>> parts(const std::string& whole) const;
 
   static uint64_t dir_bytes(const std::string& dir);
 

@@ -353,6 +353,9 @@ struct TaskResult {
   CacheStore::Lease lease;             // a hit: held against eviction while the run may read it
   std::vector<FileRead> read_files;    // hashed files it read
   std::vector<std::string> restored;   // a hit: the files it wrote, copied back (relative)
+  // Context::wanted's calls in order: key -> its place among every item the stage would
+  // emit (a --shard run's share keeps them, so a gather can merge the shares in order).
+  std::map<std::string, long long> wanted_order;
 };
 
 // Deferred: a --shard run leaves the node to the gather run (it needs other shards' items).
@@ -416,6 +419,7 @@ struct NodeRun {
   std::map<std::string, std::vector<std::pair<std::string, std::string>>> index;
   std::vector<CacheStore::Lease> item_leases;  // a fully reused mapped node: its items' entries
   json origin = json::object();                // scene key -> who computed it (manifest)
+  std::size_t shares = 0;                      // reused from this many --shard runs' shares (try_restore_parts)
   std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
   std::vector<TaskResult> tasks;
   std::atomic<std::size_t> left{0};
@@ -447,6 +451,7 @@ class RunContext final : public Context {
   void warn(const std::string& message) override;
   void metric(const std::string& name, double value) override;
   void info(const std::string& name, const std::string& value) override;
+  bool wanted(const std::string& key) const override;
 
   std::map<std::string, DataPtr> single;
   std::map<std::string, std::vector<std::pair<std::string, DataPtr>>> gathered;
@@ -459,6 +464,7 @@ class RunContext final : public Context {
   std::string key_;
   uint64_t seed_;
   int threads_;
+  mutable std::mutex wanted_m;
 };
 
 struct Runner {
@@ -688,10 +694,12 @@ struct Runner {
     return in;
   }
 
-  std::string compute_key(std::size_t k) {
+  // `share`: a --shard run's emitter holds only its shard's scenes, and its key says so.
+  std::string compute_key(std::size_t k, bool share = true) {
     Hasher h;
     h.add(std::string("ctx3d-cache-4"));
     add_identity(h, k);
+    if (share && shard_emit[k]) h.add("only shard " + shard_name());
     for (auto& kv : pn(k).inputs) {
       h.add(kv.first);
       for (auto& w : kv.second) h.add(runs[w.node]->digest).add(w.port);
@@ -794,6 +802,30 @@ struct Runner {
     return static_cast<int>(std::stoull(sha1_hex(key).substr(0, 15), nullptr, 16) % static_cast<uint64_t>(n));
   }
   bool sharded() const { return opt.shard_count > 0; }
+
+  // In a --shard run, the unmapped nodes every user of which reads scene by scene: what
+  // they emit for other shards' scenes would be dropped, so Context::wanted tells them to
+  // skip it, and their output (and cache key) is this shard's only.
+  std::vector<char> shard_emit;
+  void find_shard_emitters() {
+    const std::size_t n = plan.nodes.size();
+    shard_emit.assign(n, 0);
+    if (!sharded()) return;
+    std::vector<int> users(n, 0), per_scene(n, 0);
+    for (std::size_t u = 0; u < n; ++u)
+      for (auto& [port, wires] : pn(u).inputs)
+        for (auto& w : wires) {
+          ++users[w.node];
+          if (u != select_k && pn(u).stage && !is_gather(u, port)) ++per_scene[w.node];
+        }
+    for (std::size_t k = 0; k < n; ++k) {
+      bool emits = false;
+      if (k != select_k && pn(k).stage)
+        for (auto& o : pn(k).stage->spec.outputs) emits = emits || o.many;
+      shard_emit[k] = emits && users[k] > 0 && users[k] == per_scene[k];
+      runs[k]->partial = shard_emit[k];
+    }
+  }
   std::string shard_name() const { return std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count); }
 
   // Who computed an item (the gather run's manifest names it for every reused item).
@@ -939,7 +971,8 @@ struct Runner {
   // entry already there.
   json write_entry(std::size_t k, const std::string& key, const std::vector<FileRead>& reads,
                    const std::map<std::string, Batch>& outputs, const std::vector<std::string>& files, const json& metrics,
-                   const json& infos, const std::vector<std::string>& keys, const json& extra) {
+                   const json& infos, const std::vector<std::string>& keys, const json& extra,
+                   const std::map<std::string, long long>* ordinals = nullptr) {
     uint64_t bytes = 0;
     json written;
     auto fill = [&](const std::string& tmp) {
@@ -960,6 +993,7 @@ struct Runner {
           o.close();
           items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
                            {"summary", batch[i].data->summary()}, {"sha1", file_sha1(tmp + "/" + file)}});
+          if (ordinals && ordinals->count(batch[i].key)) items.back()["ordinal"] = ordinals->at(batch[i].key);
         }
         meta["outputs"][port] = items;
       }
@@ -992,9 +1026,98 @@ struct Runner {
 
   void store(std::size_t k) {
     auto& run = *runs[k];
+    const bool share = sharded() && shard_emit[k] && run.tasks.size() == 1;
     auto written = write_entry(k, run.key, run.reads, run.outputs, run.files_written, run.metrics, run.infos, run.keys,
-                               json::object());
+                               json::object(), share ? &run.tasks[0].wanted_order : nullptr);
     if (written.is_object()) index_unmapped(k, written);
+    // A later run without --shard can put the shards' shares together (try_restore_parts).
+    if (share) cache.note_part(compute_key(k, false), opt.shard_index, opt.shard_count, run.key);
+  }
+
+  // A node whose --shard runs each stored their share of its scenes: when every share of
+  // one shard count is in the cache, they are its output, merged in the order the stage
+  // emits them (each share records its items' places), so a gather run reads no scene the
+  // shards read already.
+  bool try_restore_parts(std::size_t k, bool probe) {
+    auto& run = *runs[k];
+    for (auto& parts : cache.parts(run.key)) {
+      std::vector<CacheStore::Lease> leases;
+      std::vector<json> metas;
+      std::vector<FileRead> reads;
+      bool ok = true;
+      for (auto& pk : parts) {
+        CacheStore::Lease lease;
+        if (!probe && !(lease = cache.lease(pk))) ok = false;
+        std::vector<FileRead> r;
+        auto meta = ok ? cache.find(pk, r) : std::nullopt;
+        if (!meta) ok = false;
+        if (!ok) break;
+        metas.push_back(std::move(*meta));
+        leases.push_back(std::move(lease));
+        reads.insert(reads.end(), r.begin(), r.end());
+      }
+      if (!ok) continue;
+      // Merge the shares' items by their place in the stage's full sequence.
+      std::map<std::string, std::vector<std::pair<long long, json>>> items;
+      std::set<std::string> seen;
+      for (std::size_t p = 0; p < parts.size() && ok; ++p)
+        for (auto& [port, list] : metas[p]["outputs"].items())
+          for (auto it : list) {
+            if (!it.contains("ordinal") || !seen.insert(port + "\n" + it["key"].get<std::string>()).second) ok = false;
+            if (!ok) break;
+            it["path"] = cache.entry_dir(parts[p]) + "/" + it["file"].get<std::string>();
+            items[port].emplace_back(it["ordinal"].get<long long>(), it);
+          }
+      if (!ok) continue;  // a stage that does not ask wanted(): each share holds every scene
+      json outputs = json::object();
+      for (auto& [port, list] : items) {
+        std::stable_sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        outputs[port] = json::array();
+        for (auto& x : list) outputs[port].push_back(x.second);
+      }
+      std::sort(reads.begin(), reads.end(), [](const FileRead& a, const FileRead& b) { return a.path < b.path; });
+      reads.erase(std::unique(reads.begin(), reads.end(), [](const FileRead& a, const FileRead& b) { return a.path == b.path; }),
+                  reads.end());
+      // A metric several shares report is a count over their scenes (scenes, nan_dropped):
+      // summed. Per-scene metrics ("<scene>.points") come from one share each. Texts that
+      // differ are joined.
+      json metrics = json::object(), infos = json::object();
+      for (auto& m : metas) {
+        const json mm = m.value("metrics", json::object()), mi = m.value("info", json::object());
+        for (auto& [scene, v] : mm.items())
+          for (auto& [name, x] : v.items()) {
+            auto& dst = metrics[scene][name];
+            dst = dst.is_number() && x.is_number() ? json(dst.get<double>() + x.get<double>()) : x;
+          }
+        for (auto& [scene, v] : mi.items())
+          for (auto& [name, x] : v.items()) {
+            auto& dst = infos[scene][name];
+            if (dst.is_string() && x.is_string() && dst != x) dst = dst.get<std::string>() + "; " + x.get<std::string>();
+            else if (!dst.is_string()) dst = x;
+          }
+      }
+      if (!probe) {
+        run.files_written.clear();
+        for (std::size_t p = 0; p < parts.size(); ++p) {
+          auto files = cache.restore_files(parts[p], metas[p], tmp_dir);
+          run.files_written.insert(run.files_written.end(), files.begin(), files.end());
+          cache.mark_used(parts[p]);
+        }
+        run.outputs.clear();
+        run.lazy = true;
+        run.lazy_outputs = outputs;
+        run.item_leases = std::move(leases);
+      }
+      run.reads = std::move(reads);
+      run.metrics = metrics;
+      run.infos = infos;
+      run.keys = metas[0].value("keys", std::vector<std::string>{});
+      run.digest = digest_of(run.key, run.reads);
+      index_unmapped(k, outputs);
+      run.shares = parts.size();
+      return true;
+    }
+    return false;
   }
 
   // One scene of a mapped node, as soon as it is done: an interrupted run keeps its
@@ -1145,12 +1268,13 @@ struct Runner {
                    " scenes from the cache");
       } else {
         run.key = compute_key(k);
-        if (cacheable && try_restore(k)) {
+        if (cacheable && (try_restore(k) || (!sharded() && try_restore_parts(k, false)))) {
           run.status = Status::Reused;
           run.wall = seconds_since(run.start);
           run.active = false;
           write_index(k);
-          log.line("ctx3d: " + label(k) + ": reused from cache (" + run.key.substr(0, 12) + ")");
+          log.line("ctx3d: " + label(k) + ": reused from cache (" +
+                   (run.shares ? "the " + std::to_string(run.shares) + " shards' shares" : run.key.substr(0, 12)) + ")");
           return node_done(k);
         }
         run.tasks.resize(1);
@@ -1218,7 +1342,7 @@ struct Runner {
       }
     }
     run.mapped = mapped;
-    run.partial = sharded() && partial;
+    run.partial = sharded() && (partial || shard_emit[k]);
     run.keys = mapped ? keys : std::vector<std::string>{""};
     if (mapped && keys.empty() && !run.partial) log.line("ctx3d: warning: " + label(k) + ": its inputs hold no scenes; nothing to do");
   }
@@ -1411,6 +1535,7 @@ struct Runner {
     const std::size_t n = plan.nodes.size();
     runs.clear();
     for (std::size_t k = 0; k < n; ++k) runs.emplace_back(new NodeRun);
+    find_shard_emitters();
     cpu.reset(new CpuTracker(n));
     std::vector<std::size_t> deps(n, 0);
     std::vector<std::vector<std::size_t>> users(n), sources(n);
@@ -1621,6 +1746,7 @@ struct Runner {
         jn["items_dropped_early"] = dropped;
       }
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
+      if (r.shares) jn["cache_shares"] = r.shares;  // put together from this many --shard runs' shares
       if (r.released || r.lazy) {
         auto o = r.lazy ? Runner::lazy_summary(r) : r.output_summary;
         if (!o.empty()) jn["outputs"] = o;
@@ -1766,6 +1892,14 @@ void RunContext::warn(const std::string& message) {
 }
 void RunContext::metric(const std::string& name, double value) { res_.metrics.emplace_back(name, value); }
 void RunContext::info(const std::string& name, const std::string& value) { res_.infos.emplace_back(name, value); }
+bool RunContext::wanted(const std::string& key) const {
+  if (key.empty()) return false;
+  {
+    std::lock_guard<std::mutex> lk(wanted_m);
+    res_.wanted_order.emplace(key, static_cast<long long>(res_.wanted_order.size()));
+  }
+  return !r_.shard_emit[node_] || Runner::shard_of(key, r_.opt.shard_count) == r_.opt.shard_index;
+}
 
 bool stderr_is_tty() { return ::isatty(2) != 0; }
 
@@ -1947,6 +2081,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
   fs::create_directories(r.tmp_dir);
   for (std::size_t k = 0; k < plan.nodes.size(); ++k) r.runs.emplace_back(new NodeRun);
   r.find_select();
+  r.find_shard_emitters();
   std::vector<std::string> lines;
   std::vector<bool> will_run(plan.nodes.size(), false);
   for (auto k : plan.order) {
@@ -2002,6 +2137,9 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
           if (r.try_restore(k, true)) {
             reused = true;
             why = "reuse: cache entry " + r.runs[k]->key.substr(0, 12);
+          } else if (!r.sharded() && r.try_restore_parts(k, true)) {
+            reused = true;
+            why = "reuse: the shares of " + std::to_string(r.runs[k]->shares) + " --shard runs";
           }
         }
       } catch (const std::exception& e) {

@@ -185,7 +185,6 @@ class Read : public Stage {
       ctx.read_file(p);
       places_.read(p, "dataset_place", "ctx3d_place");
     }
-    files_.assign(entries.size(), {});
     if (int m = ctx.get<int>("max_scenes"); m > 0 && static_cast<int>(entries.size()) > m) entries.resize(m);
     std::map<std::string, int> used;
     for (auto& e : entries) {
@@ -193,6 +192,10 @@ class Read : public Stage {
         e.id = e.layout != datasets::Layout::None ? datasets::default_id(e.layout, e.path) : fs::path(e.path).stem().string();
       if (used[e.id]++) e.id += "_" + std::to_string(used[e.id]);
     }
+    // Another shard's scenes (a --shard run) are not read here.
+    entries.erase(std::remove_if(entries.begin(), entries.end(), [&](const auto& e) { return !ctx.wanted(e.id); }),
+                  entries.end());
+    files_.assign(entries.size(), {});
     std::vector<std::shared_ptr<Scene>> scenes(entries.size());
     std::vector<std::string> errors(entries.size());
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())

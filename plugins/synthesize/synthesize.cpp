@@ -365,6 +365,12 @@ class Synthesize : public Stage {
       std::mt19937_64 rng(splitmix(seed * 1000003ull + static_cast<uint64_t>(index)));
       synth::Layout L;
       std::string place = places[index % places.size()];
+      std::ostringstream id;
+      id << ctx.get<std::string>("id_prefix") << "_" << std::setw(3) << std::setfill('0') << index << "_"
+         << (per == 1 ? place : "floor");
+      // Another shard's room (a --shard run): not made here. Each room has its own random
+      // streams, so the others come out the same without it.
+      if (!ctx.wanted(id.str())) continue;
       std::string style_text;
       for (int k = 0; k < per; ++k) {
         std::string pk = per == 1 ? place : places[(index * per + k) % places.size()];
@@ -376,9 +382,6 @@ class Synthesize : public Stage {
       }
       for (auto& o : L.objects)
         if (std::find(remove.begin(), remove.end(), o.cls) != remove.end()) o.removed = true;
-      std::ostringstream id;
-      id << ctx.get<std::string>("id_prefix") << "_" << std::setw(3) << std::setfill('0') << index << "_"
-         << (per == 1 ? place : "floor");
       Rays rays;
       build(rays, L);
       // The trajectory: turning on the spot at each standing point, looking down a little.

@@ -26,8 +26,14 @@ class Source : public Stage {
         .param(Param::Float("base", 0).describe("value of the first item"));
   }
   void run(Context& ctx) override {
+    double emitted = 0;
     for (int k = 0; k < ctx.get<int>("count"); ++k)
-      ctx.emit("out", "s" + std::to_string(k), std::make_shared<Scalar>(ctx.get<double>("base") + k));
+      if (ctx.wanted("s" + std::to_string(k))) {  // a --shard run: only this shard's
+        ctx.emit("out", "s" + std::to_string(k), std::make_shared<Scalar>(ctx.get<double>("base") + k));
+        ctx.metric("s" + std::to_string(k) + ".value", ctx.get<double>("base") + k);
+        ++emitted;
+      }
+    ctx.metric("emitted", emitted);
   }
 };
 

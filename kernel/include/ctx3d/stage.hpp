@@ -267,6 +267,12 @@ class CTX3D_API Context {
   virtual void metric(const std::string& name, double value) = 0;
   virtual void info(const std::string& name, const std::string& value) = 0;
 
+  // Whether anything will read the item emit(port, key, ...) would give. False only in a
+  // --shard run, for a scene of another shard, when every user of this node reads it scene
+  // by scene: a reader or generator skips making such a scene, so a shard reads or makes
+  // only its own.
+  virtual bool wanted(const std::string& key) const { return !key.empty(); }
+
   // Typed conveniences.
   template <class T>
   T get(const std::string& name) const {
