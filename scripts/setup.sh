@@ -14,6 +14,7 @@ PACKAGES=(
   chromium xvfb pcl-tools xdotool
   python3
   libxgboost-dev
+  slurm-wlm munge
 )
 
 missing=()

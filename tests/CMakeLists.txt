@@ -71,6 +71,19 @@ add_test(NAME "cli: an out-of-tree plugin builds against the installed ctx3d and
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${CMAKE_BINARY_DIR}/test-runs/out_of_tree)
 set_tests_properties("cli: an out-of-tree plugin builds against the installed ctx3d and runs" PROPERTIES
   PASS_REGULAR_EXPRESSION "out-of-tree plugin: ok \\(sum 6.75\\)" LABELS "cli")
+# A private single-node Slurm (scripts/slurm_local.sh; slurm-wlm and munge from
+# scripts/setup.sh) and the demo graph on it as a 4-task shard array plus a gather job,
+# against a local run (issue #17). Exit 77: no Slurm, or not root.
+add_test(NAME "slurm: a private single-node cluster runs a job array and a job that depends on it"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_smoke.sh)
+add_test(NAME "slurm: the demo graph as 4 shards plus a gather job equals a local run bit for bit"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_demo.sh ${CLI})
+set_tests_properties("slurm: a private single-node cluster runs a job array and a job that depends on it" PROPERTIES
+  SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "PASS: array" LABELS "slurm")
+# Alone: it times the Slurm run against a local one (docs/scale.md).
+set_tests_properties("slurm: the demo graph as 4 shards plus a gather job equals a local run bit for bit" PROPERTIES
+  SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "PASS: the Slurm run equals the local run" LABELS "slurm;slow"
+  RUN_SERIAL TRUE TIMEOUT 2400)
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)

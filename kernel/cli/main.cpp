@@ -31,6 +31,7 @@ const char* kUsage =
     "  inspect STAGE    a stage's ports and parameters (types, defaults, units, docs); FILE.xml: a graph part's interface\n"
     "  plugins          every stage with its library and version, and load problems\n"
     "  dot GRAPH        the graph in Graphviz format\n"
+    "  slurm GRAPH      a Slurm job array that runs the graph in shards, and a job that gathers them\n"
     "  report RUN_DIR   one self-contained HTML page of a run: graph, timings, metrics, pictures\n"
     "  synthesize       synthetic scanned rooms with ground truth (runs graphs/synthesize.xml)\n"
     "  query SCENE      where should I look first? ranked places for an object (runs graphs/query.xml)\n"
@@ -49,8 +50,19 @@ const std::map<std::string, std::string> kHelp = {
      "  --cache DIR        node-output cache (default: $CTX3D_CACHE or ~/.cache/ctx3d)\n"
      "  --no-cache         compute every node, store nothing\n"
      "  --explain          say for each node whether it would run or be reused, and why; run nothing\n"
+     "  --shard I/N        compute only shard I (0..N-1) of the scenes of per-scene nodes into the\n"
+     "                     cache, leaving what needs every scene; the same command without --shard\n"
+     "                     then gathers them (see 'ctx3d slurm' and docs/scale.md)\n"
      "  --plugin-path P    load plugins from P too (a folder or a file; also $CTX3D_PLUGIN_PATH)\n"
      "  --progress / --no-progress   force progress bars on or off\n"},
+    {"slurm",
+     "usage: ctx3d slurm GRAPH --tasks N [--cache DIR] [--out DIR] [--scripts DIR] [--partition P]\n"
+     "                   [--time T] [--cpus C] [--mem M] [--sbatch OPTION]... [--set NAME=VALUE]... [--seed N]\n"
+     "  Writes a Slurm job array of N tasks, each running 'ctx3d run GRAPH --shard I/N' into the\n"
+     "  shared cache, and a gather job (--dependency=afterok on the array) running the graph\n"
+     "  without --shard, which reuses every shard's scenes and runs the rest into --out.\n"
+     "  DIR/submit.sh submits both. The cache must be on a file system every node sees.\n"
+     "  --cpus: cores per task (default 2); --scripts: where the scripts go (default slurm/<graph name>).\n"},
     {"validate",
      "usage: ctx3d validate GRAPH [--print] [--set NAME=VALUE]... [--plugin-path P]\n"
      "  Checks the graph and its includes against the loaded stages; reports every error\n"
@@ -86,6 +98,11 @@ struct Args {
   Overrides ov;
   std::vector<std::string> plugin_paths;
   int jobs = 0;
+  int shard_index = 0, shard_count = 0;  // --shard I/N
+  // ctx3d slurm: array size, sbatch settings, where the scripts go
+  int tasks = 0, cpus = 2;
+  std::string partition, time_limit, mem, script_dir;
+  std::vector<std::string> sbatch_extra;
   long long seed = -1;
   bool no_cache = false, explain = false, help = false, print = false;
   int progress = -1;
@@ -138,6 +155,37 @@ Args parse_args(int argc, char** argv) {
       auto v = value("a number");
       try { a.jobs = std::stoi(v); } catch (...) { a.errors.push_back("--jobs needs a number, got '" + v + "'"); }
       if (a.jobs < 1) a.errors.push_back("--jobs must be at least 1");
+    } else if (a.command == "slurm" && (s == "--tasks" || s == "--cpus")) {
+      auto v = value("a number");
+      int n = 0;
+      try { n = std::stoi(v); } catch (...) { n = 0; }
+      if (n < 1) a.errors.push_back(s + " needs a whole number of at least 1, got '" + v + "'");
+      (s == "--tasks" ? a.tasks : a.cpus) = n;
+    } else if (a.command == "slurm" && s == "--partition") {
+      a.partition = value("a partition");
+    } else if (a.command == "slurm" && s == "--time") {
+      a.time_limit = value("a time limit (e.g. 2:00:00)");
+    } else if (a.command == "slurm" && s == "--mem") {
+      a.mem = value("a memory size (e.g. 8G)");
+    } else if (a.command == "slurm" && s == "--scripts") {
+      a.script_dir = value("a folder");
+    } else if (a.command == "slurm" && s == "--sbatch") {
+      a.sbatch_extra.push_back(value("an sbatch option (e.g. --account=lab)"));
+    } else if (s == "--shard") {
+      auto v = value("I/N");
+      auto slash = v.find('/');
+      try {
+        if (slash == std::string::npos) throw 0;
+        std::size_t used = 0;
+        a.shard_index = std::stoi(v.substr(0, slash), &used);
+        if (used != slash) throw 0;
+        a.shard_count = std::stoi(v.substr(slash + 1), &used);
+        if (used != v.size() - slash - 1) throw 0;
+      } catch (...) {
+        a.errors.push_back("--shard needs I/N (shard I of N, counted from 0), got '" + v + "'");
+      }
+      if (a.shard_count < 0 || (slash != std::string::npos && a.shard_count == 0))
+        a.errors.push_back("--shard I/N needs N of at least 1");
     } else if (s == "--seed") {
       auto v = value("a number");
       try { a.seed = std::stoll(v); } catch (...) { a.errors.push_back("--seed needs a number, got '" + v + "'"); }
@@ -152,9 +200,11 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain", "--shard",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
+      if (a.command == "slurm")
+        known.insert(known.end(), {"--tasks", "--cpus", "--partition", "--time", "--mem", "--scripts", "--sbatch"});
       if (a.command == "query")
         known.insert(known.end(), {"--model", "--top", "--object-class", "--object-size", "--reference"});
       a.errors.push_back("unknown option '" + s + "'" + did_you_mean(s, known));
@@ -285,6 +335,77 @@ int cmd_plugins(const Registry& reg) {
   }
   if (reg.stage_names().empty()) std::cout << "(no stages loaded; plugin folder: " << default_plugin_dir() << ")\n";
   for (auto& p : reg.problems()) std::cout << "not loaded: " << p.file << ": " << p.message << "\n";
+  return 0;
+}
+
+// A word for sh: single-quoted, so nothing in it is expanded.
+std::string sh_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// ctx3d slurm: the array script (one shard per task), the gather script and submit.sh.
+// Every path is absolute: the jobs start in whatever folder Slurm gives them.
+int cmd_slurm(const Args& a, const Plan& plan) {
+  namespace fs = std::filesystem;
+  if (a.tasks < 1) {
+    std::cerr << "ctx3d: slurm needs --tasks N (the number of shards)\n" << kHelp.at("slurm");
+    return 2;
+  }
+  if (a.no_cache) {
+    std::cerr << "ctx3d: slurm: the shards hand their scenes to the gather job through the cache; drop --no-cache\n";
+    return 2;
+  }
+  std::error_code ec;
+  auto abs = [](const std::string& p) { return fs::absolute(p).lexically_normal().string(); };
+  const std::string exe = fs::read_symlink("/proc/self/exe", ec).string();
+  const std::string graph = abs(a.target);
+  const std::string cache = abs(a.cache.empty() ? default_cache_dir() : a.cache);
+  const std::string out = abs(a.out.empty() ? "runs/" + plan.doc.name : a.out);
+  const std::string dir = abs(a.script_dir.empty() ? "slurm/" + plan.doc.name : a.script_dir);
+  fs::create_directories(dir + "/logs");
+  std::string common;
+  for (auto& p : a.plugin_paths) common += " --plugin-path " + sh_quote(abs(p));
+  for (auto& [k, v] : a.ov.vars) common += " --set " + sh_quote(k + "=" + v);
+  for (auto& [k, v] : a.ov.params) common += " --set " + sh_quote(k + "=" + v);
+  if (a.seed >= 0) common += " --seed " + std::to_string(a.seed);
+  common += " --cache " + sh_quote(cache) + " --jobs \"${SLURM_CPUS_PER_TASK:-" + std::to_string(a.cpus) + "}\" --no-progress";
+  auto header = [&](const std::string& name, const std::string& log) {
+    std::string h = "#!/bin/sh\n";
+    h += "#SBATCH --job-name=" + name + "\n";
+    h += "#SBATCH --output=" + dir + "/logs/" + log + "\n";
+    h += "#SBATCH --cpus-per-task=" + std::to_string(a.cpus) + "\n";
+    if (!a.partition.empty()) h += "#SBATCH --partition=" + a.partition + "\n";
+    if (!a.time_limit.empty()) h += "#SBATCH --time=" + a.time_limit + "\n";
+    if (!a.mem.empty()) h += "#SBATCH --mem=" + a.mem + "\n";
+    for (auto& x : a.sbatch_extra) h += "#SBATCH " + x + "\n";
+    return h;
+  };
+  const std::string name = "ctx3d-" + plan.doc.name;
+  std::string array = header(name + "-shards", "shard-%a.log");
+  array += "#SBATCH --array=0-" + std::to_string(a.tasks - 1) + "\n";
+  array += "# Written by ctx3d slurm: shard $SLURM_ARRAY_TASK_ID of " + std::to_string(a.tasks) +
+           " computes its scenes into the shared cache.\n";
+  array += "exec " + sh_quote(exe) + " run " + sh_quote(graph) + " --shard \"$SLURM_ARRAY_TASK_ID/" +
+           std::to_string(a.tasks) + "\" --out " + sh_quote(out + ".shards") + "/\"shard-$SLURM_ARRAY_TASK_ID\"" + common + "\n";
+  std::string gather = header(name + "-gather", "gather.log");
+  gather += "# Written by ctx3d slurm: runs the graph again; every shard's scenes are reused from the cache.\n";
+  gather += "exec " + sh_quote(exe) + " run " + sh_quote(graph) + " --out " + sh_quote(out) + common + "\n";
+  std::string submit = "#!/bin/sh\n# Written by ctx3d slurm: submits the shards, then the gather once every shard succeeded.\nset -e\n";
+  submit += "array=$(sbatch --parsable " + sh_quote(dir + "/array.sbatch") + ")\n";
+  submit += "array=${array%%;*}\n";
+  submit += "gather=$(sbatch --parsable --dependency=afterok:$array " + sh_quote(dir + "/gather.sbatch") + ")\n";
+  submit += "gather=${gather%%;*}\n";
+  submit += "echo \"submitted: shards $array (" + std::to_string(a.tasks) + " tasks), gather $gather; results in " + out + "\"\n";
+  write_file_atomic(dir + "/array.sbatch", array);
+  write_file_atomic(dir + "/gather.sbatch", gather);
+  write_file_atomic(dir + "/submit.sh", submit);
+  for (auto f : {"/array.sbatch", "/gather.sbatch", "/submit.sh"})
+    fs::permissions(dir + f, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
+  std::cout << "ctx3d: " << a.tasks << " shards of " << plan.doc.name << " into the cache " << cache << "\n"
+            << "scripts: " << dir << "/array.sbatch, " << dir << "/gather.sbatch\n"
+            << "submit: sh " << dir << "/submit.sh\n";
   return 0;
 }
 
@@ -448,6 +569,7 @@ int main(int argc, char** argv) {
     std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
     return 0;
   }
+  if (a.command == "slurm") return cmd_slurm(a, plan);
   if (a.command == "dot") {
     auto dot = to_dot(plan);
     if (a.dot_out.empty()) {
@@ -461,6 +583,10 @@ int main(int argc, char** argv) {
   // run
   RunOptions opt;
   opt.out_dir = a.out.empty() ? "runs/" + plan.doc.name : a.out;
+  if (a.out.empty() && a.shard_count > 0)  // shards of one graph must not share a run folder
+    opt.out_dir += ".shard-" + std::to_string(a.shard_index) + "-of-" + std::to_string(a.shard_count);
+  opt.shard_index = a.shard_index;
+  opt.shard_count = a.shard_count;
   opt.jobs = a.jobs;
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;
