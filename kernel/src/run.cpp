@@ -72,8 +72,10 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 
 std::string now_iso() {
   std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  ::gmtime_r(&t, &tm);  // not gmtime: items are stored from several threads at once
   char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
 }
 
