@@ -70,6 +70,8 @@ for i, n in ln.items():
     g = gn[i]
     if timeless(n["metrics"]) != timeless(g["metrics"]):
         print(f"node {i}: metrics differ"); ok = False
+    if n["info"] != g["info"]:
+        print(f"node {i}: info differs"); ok = False
     if "item_origin" in g and i not in deferred:  # per-scene work of the shards: reused, never redone
         if g["status"] != "reused":
             print(f"node {i}: {g['status']}, not reused from the shards"); ok = False
@@ -82,9 +84,11 @@ print(f"{len(ln)} nodes with equal metrics; {len(deferred)} left to the gather; 
 sys.exit(0 if ok and len(shards) >= 2 else 1)
 PY
 # The result files too, byte for byte (the model, the tables, the heat maps).
-(cd "$work/local" && find . -name '*.json' -o -name '*.csv' -o -name '*.ctx3d' -o -name '*.ply') | grep -v manifest.json |
+(cd "$work/local" && find . -name '*.json' -o -name '*.csv' -o -name '*.ctx3d' -o -name '*.ply' -o -name '*.txt') |
+  grep -v 'manifest.json\|run.log' |
   while read -r f; do cmp "$work/local/$f" "$work/gather/$f" || fail "$f differs"; done
 echo "result files equal: $(cd "$work/local" && find . -name '*.csv' -o -name '*.ctx3d' -o -name '*.ply' -o -name 'metrics.json' | wc -l)"
+echo "shared cache: $(du -sh "$work/cache" | cut -f1)"
 for f in "$work"/scripts/logs/*.log; do echo "$(basename "$f" .log): $(grep -o 'done in [0-9.]* s' "$f")"; done
 python3 -c "import sys; l, s = float(sys.argv[2]) - float(sys.argv[1]), float(sys.argv[3]) - float(sys.argv[2]); print(f'local run {l:.1f} s; 4 shards + gather on Slurm {s:.1f} s ({s / l:.2f}x)')" "$t0" "$t1" "$t2"
 echo "PASS: the Slurm run equals the local run"

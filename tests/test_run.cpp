@@ -890,3 +890,29 @@ TEST_CASE("a --shard index out of range, or a --shard run without the cache, is 
   CHECK(!r.ok);
   CHECK(r.error.find("--shard needs the cache") != std::string::npos);
 }
+
+TEST_CASE("a reader re-run on a changed file gives its users the new value, though its old entry is still stored",
+          "[run][cache]") {
+  TempDir t;
+  auto num = t.file("n.txt", "1\n");
+  auto f = t.file("r.xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="n" stage="test.read"><param name="file" value=")" + num + R"("/></node>
+  <node id="a" stage="test.scale"><input port="x" from="src.out"/><input port="b" from="n.out"/></node>
+  <node id="total" stage="test.sum"><input port="x" from="a.y"/></node>
+</graph>)");
+  auto one = run(f, t, 2, true, {}, "one");
+  REQUIRE(one.res.ok);
+  CHECK(node_of(one.manifest, "total")["metrics"]["_"]["sum"] == Approx(2 * (0 + 1 + 2) + 3 * 1));
+  t.file("n.txt", "5\n");  // the same key (no parameter changed); the entry's read file did
+  auto two = run(f, t, 2, true, {}, "two");
+  INFO(two.log);
+  REQUIRE(two.res.ok);
+  CHECK(contains(two.res.ran, "n"));
+  CHECK(contains(two.res.ran, "a"));  // not its scenes from the first run
+  CHECK(node_of(two.manifest, "total")["metrics"]["_"]["sum"] == Approx(2 * (0 + 1 + 2) + 3 * 5));
+  // The stale entry was replaced: a third run reuses everything.
+  auto three = run(f, t, 2, true, {}, "three");
+  REQUIRE(three.res.ok);
+  CHECK(three.res.ran.empty());
+}

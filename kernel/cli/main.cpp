@@ -364,6 +364,18 @@ int cmd_slurm(const Args& a, const Plan& plan) {
   const std::string cache = abs(a.cache.empty() ? default_cache_dir() : a.cache);
   const std::string out = abs(a.out.empty() ? "runs/" + plan.doc.name : a.out);
   const std::string dir = abs(a.script_dir.empty() ? "slurm/" + plan.doc.name : a.script_dir);
+  const std::string cwd = fs::current_path().string();
+  if (ec || exe.empty()) {
+    std::cerr << "ctx3d: slurm: cannot find this program's own path (/proc/self/exe)\n";
+    return 1;
+  }
+  // #SBATCH lines are not shell words: a path with a space or a '%' (a Slurm file-name
+  // pattern) would be cut or rewritten there.
+  for (auto& p : {dir, cwd})
+    if (p.find_first_of(" \t%\n") != std::string::npos) {
+      std::cerr << "ctx3d: slurm: the folder '" << p << "' holds a space or '%', which #SBATCH lines cannot carry\n";
+      return 2;
+    }
   fs::create_directories(dir + "/logs");
   std::string common;
   for (auto& p : a.plugin_paths) common += " --plugin-path " + sh_quote(abs(p));
@@ -375,6 +387,7 @@ int cmd_slurm(const Args& a, const Plan& plan) {
     std::string h = "#!/bin/sh\n";
     h += "#SBATCH --job-name=" + name + "\n";
     h += "#SBATCH --output=" + dir + "/logs/" + log + "\n";
+    h += "#SBATCH --chdir=" + cwd + "\n";  // where ctx3d slurm ran: relative --set values mean the same
     h += "#SBATCH --cpus-per-task=" + std::to_string(a.cpus) + "\n";
     if (!a.partition.empty()) h += "#SBATCH --partition=" + a.partition + "\n";
     if (!a.time_limit.empty()) h += "#SBATCH --time=" + a.time_limit + "\n";
@@ -395,9 +408,12 @@ int cmd_slurm(const Args& a, const Plan& plan) {
   std::string submit = "#!/bin/sh\n# Written by ctx3d slurm: submits the shards, then the gather once every shard succeeded.\nset -e\n";
   submit += "array=$(sbatch --parsable " + sh_quote(dir + "/array.sbatch") + ")\n";
   submit += "array=${array%%;*}\n";
-  submit += "gather=$(sbatch --parsable --dependency=afterok:$array " + sh_quote(dir + "/gather.sbatch") + ")\n";
+  // Cancelled, not left pending forever, when a shard fails.
+  submit += "gather=$(sbatch --parsable --dependency=afterok:$array --kill-on-invalid-dep=yes " +
+            sh_quote(dir + "/gather.sbatch") + ")\n";
   submit += "gather=${gather%%;*}\n";
-  submit += "echo \"submitted: shards $array (" + std::to_string(a.tasks) + " tasks), gather $gather; results in " + out + "\"\n";
+  submit += "echo \"submitted: shards $array (" + std::to_string(a.tasks) + " tasks), gather $gather; results in\" " +
+            sh_quote(out) + "\n";
   write_file_atomic(dir + "/array.sbatch", array);
   write_file_atomic(dir + "/gather.sbatch", gather);
   write_file_atomic(dir + "/submit.sh", submit);

@@ -150,7 +150,21 @@ CacheStore::Published CacheStore::publish(const std::string& key, const std::fun
                                           uint64_t& bytes) const {
   auto final_dir = entry_dir(key);
   bytes = 0;
-  if (fs::exists(final_dir)) return Published::Exists;
+  if (fs::exists(final_dir)) {
+    // A stale entry (a file it read has changed, or it is incomplete) is replaced, unless
+    // a run holds it; a valid one stays (it holds the same result).
+    std::vector<FileRead> reads;
+    if (find(key, reads)) return Published::Exists;
+    int fd = ::open((final_dir + "/meta.json").c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd);
+      return Published::Exists;
+    }
+    std::error_code ec;
+    fs::remove_all(final_dir, ec);
+    if (fd >= 0) ::close(fd);
+    if (fs::exists(final_dir)) return Published::Exists;
+  }
   static std::atomic<int> counter{0};
   auto tmp = dir_ + "/tmp/" + key + "." + std::to_string(::getpid()) + "." + std::to_string(counter++);
   fs::create_directories(tmp);

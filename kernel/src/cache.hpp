@@ -70,7 +70,8 @@ class CTX3D_API CacheStore {
 
   enum class Published { Stored, Exists, TooBig };
   // Writes a new entry: `fill(tmp)` writes its files into tmp and returns its meta.json;
-  // the entry is published by rename. One entry may take at most a quarter of the limit
+  // the entry is published by rename. A stale entry under the key (find() refuses it) is
+  // replaced unless someone holds it; a valid one stays (Exists, fill not called). One entry may take at most a quarter of the limit
   // (TooBig: nothing stored; `bytes` says how much it would have taken).
   Published publish(const std::string& key, const std::function<nlohmann::json(const std::string& tmp)>& fill,
                     uint64_t& bytes) const;

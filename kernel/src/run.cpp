@@ -10,6 +10,7 @@
 #include "ctx3d/kernel/run.hpp"
 
 #include <pthread.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -586,6 +587,7 @@ struct Runner {
       ensure_loaded(w.node);
       run.outputs[port] = runs[w.node]->outputs[w.port];
       if (auto ix = runs[w.node]->index.find(w.port); ix != runs[w.node]->index.end()) run.index[port] = ix->second;
+      run.partial = run.partial || runs[w.node]->partial;
       h.add(port).add(runs[w.node]->digest).add(w.port);
       run.infos["_"][port + ".from"] = label(w.node) + "." + w.port;  // '.' never clashes with "variant"
     }
@@ -678,6 +680,7 @@ struct Runner {
     run.outputs = std::move(outputs);
     run.lazy = false;
     run.loaded = true;
+    run.item_leases.clear();  // read: eviction may have them now (one open file per scene otherwise)
   }
 
   // Inputs of node k as batches: port -> items (gather inputs concatenated).
@@ -791,6 +794,7 @@ struct Runner {
     run.tasks.resize(run.keys.size());
     Hasher h;
     h.add(std::string("ctx3d-mapped-1"));
+    add_identity(h, k);  // so two nodes with no scenes still differ
     for (std::size_t i = 0; i < run.keys.size(); ++i) {
       run.tasks[i].key = item_key(k, run.keys[i]);
       h.add(run.keys[i]).add(run.tasks[i].key);
@@ -1017,11 +1021,14 @@ struct Runner {
                std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
                " MiB cache limit)");
     if (published == CacheStore::Published::Exists) {
-      std::ifstream in(cache.entry_dir(key) + "/meta.json");
-      try {
-        written = json::parse(in).value("outputs", json());
-      } catch (...) {
-      }
+      // Another run stored this key first: describe what this run made, not that entry.
+      written = json::object();
+      for (auto& [port, batch] : outputs)
+        for (auto& it : batch) {
+          std::ostringstream bytes_of;
+          it.data->save(bytes_of);
+          written[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"sha1", sha1_hex(bytes_of.str())}});
+        }
     }
     return written;
   }
@@ -1029,8 +1036,17 @@ struct Runner {
   void store(std::size_t k) {
     auto& run = *runs[k];
     const bool share = sharded() && shard_emit[k] && run.tasks.size() == 1;
+    json extra = json::object();
+    if (share) {  // every scene the stage would emit, in order: shares of other lists never merge
+      std::vector<std::pair<long long, std::string>> seq;
+      for (auto& [key, at] : run.tasks[0].wanted_order) seq.emplace_back(at, key);
+      std::sort(seq.begin(), seq.end());
+      Hasher h;
+      for (auto& x : seq) h.add(x.second);
+      extra["wanted"] = {{"count", seq.size()}, {"sha1", h.hex()}};
+    }
     auto written = write_entry(k, run.key, run.reads, run.outputs, run.files_written, run.metrics, run.infos, run.keys,
-                               json::object(), share ? &run.tasks[0].wanted_order : nullptr);
+                               extra, share ? &run.tasks[0].wanted_order : nullptr);
     if (written.is_object()) index_unmapped(k, written);
     // A later run without --shard can put the shards' shares together (try_restore_parts).
     if (share) cache.note_part(compute_key(k, false), opt.shard_index, opt.shard_count, run.key);
@@ -1058,6 +1074,12 @@ struct Runner {
         leases.push_back(std::move(lease));
         reads.insert(reads.end(), r.begin(), r.end());
       }
+      // Shares of one scene list (the stage asked wanted() of the same keys in the same order).
+      for (auto& m : metas) ok = ok && m.contains("wanted") && m["wanted"] == metas[0]["wanted"];
+      // Files two shares both wrote (a scene list of its own scenes) cannot be put together.
+      std::set<std::string> files;
+      for (auto& m : metas)
+        for (auto& f : m.value("files", std::vector<std::string>{})) ok = ok && files.insert(f).second;
       if (!ok) continue;
       // Merge the shares' items by their place in the stage's full sequence.
       std::map<std::string, std::vector<std::pair<long long, json>>> items;
@@ -1080,23 +1102,32 @@ struct Runner {
       std::sort(reads.begin(), reads.end(), [](const FileRead& a, const FileRead& b) { return a.path < b.path; });
       reads.erase(std::unique(reads.begin(), reads.end(), [](const FileRead& a, const FileRead& b) { return a.path == b.path; }),
                   reads.end());
-      // A metric several shares report is a count over their scenes (scenes, nan_dropped):
-      // summed. Per-scene metrics ("<scene>.points") come from one share each. Texts that
-      // differ are joined.
+      // What the shares report: per-scene metrics ("<scene>.points") come from one share
+      // each. One that several report is summed when its values are whole numbers (a count
+      // over their scenes: scenes, nan_dropped), else kept when they agree; anything else
+      // (a mean, differing texts) cannot be put together, and the node runs instead.
       json metrics = json::object(), infos = json::object();
+      auto whole = [](const json& x) { return x.is_number() && std::floor(x.get<double>()) == x.get<double>(); };
       for (auto& m : metas) {
         const json mm = m.value("metrics", json::object()), mi = m.value("info", json::object());
         for (auto& [scene, v] : mm.items())
           for (auto& [name, x] : v.items()) {
             auto& dst = metrics[scene][name];
-            dst = dst.is_number() && x.is_number() ? json(dst.get<double>() + x.get<double>()) : x;
+            if (dst.is_null()) dst = x;
+            else if (whole(dst) && whole(x)) dst = dst.get<double>() + x.get<double>();
+            else if (dst != x) ok = false;
           }
         for (auto& [scene, v] : mi.items())
           for (auto& [name, x] : v.items()) {
             auto& dst = infos[scene][name];
-            if (dst.is_string() && x.is_string() && dst != x) dst = dst.get<std::string>() + "; " + x.get<std::string>();
-            else if (!dst.is_string()) dst = x;
+            if (dst.is_null()) dst = x;
+            else if (dst != x) ok = false;
           }
+      }
+      if (!ok) {
+        log.line("ctx3d: " + label(k) + ": the " + std::to_string(parts.size()) + " shards' shares report values that "
+                 "cannot be put together; running it instead");
+        continue;
       }
       if (!probe) {
         run.files_written.clear();
@@ -1200,6 +1231,7 @@ struct Runner {
       run.output_summary = lazy_summary(run);
       run.lazy = false;
       run.released = true;
+      run.item_leases.clear();
       return;
     }
     std::lock_guard<std::mutex> lk(values_m);
@@ -1384,6 +1416,7 @@ struct Runner {
           log.line("ctx3d: warning: " + label(k) + " [" + key + "]: cache entry " + res.key.substr(0, 12) +
                    " is unreadable (" + e.what() + "); recomputing");
           res.out.clear(), res.metrics.clear(), res.infos.clear(), res.warnings.clear(), res.restored.clear();
+          res.read_files.clear(), res.digest.clear();
           res.hit = false;
         }
         res.meta = json{{"computed_by", res.meta.value("computed_by", json::object())}};  // for the manifest
@@ -1955,6 +1988,13 @@ std::string sweep_table(const Plan& plan, Runner& r, const std::vector<Variant>&
 
 RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   RunResult result;
+  {  // a run may hold one lease (an open file) per reused scene until it has read them
+    rlimit rl{};
+    if (::getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
+      rl.rlim_cur = rl.rlim_max;
+      ::setrlimit(RLIMIT_NOFILE, &rl);
+    }
+  }
   std::ostream& out = opt.log ? *opt.log : std::cerr;
   bool tty = opt.progress == 1 || (opt.progress == -1 && !opt.log && stderr_is_tty());
   Logger log(out, tty);
