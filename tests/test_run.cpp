@@ -21,7 +21,7 @@ struct Ran {
 };
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
-        const std::string& out = "out", uint64_t cache_max_bytes = 0) {
+        const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -31,6 +31,8 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.cache_dir = t / "cache";
   opt.use_cache = cache;
   opt.cache_max_bytes = cache_max_bytes;
+  opt.shard_index = shard_index;
+  opt.shard_count = shard_count;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -778,22 +780,7 @@ const char* kShardGraph = R"(<graph name="shards" seed="3">
 
 Ran run_shard(const std::string& graph, const TempDir& t, int index, int count, const std::string& out,
               const Overrides& ov = {}) {
-  auto p = plan_file(graph, ov);
-  REQUIRE(p.ok);
-  RunOptions opt;
-  opt.out_dir = t / out;
-  opt.jobs = 2;
-  opt.cache_dir = t / "cache";
-  opt.shard_index = index;
-  opt.shard_count = count;
-  std::ostringstream log;
-  opt.log = &log;
-  opt.progress = 0;
-  Ran r;
-  r.res = run_plan(p.plan, opt);
-  r.log = log.str();
-  if (fs::exists(r.res.out_dir + "/manifest.json")) r.manifest = read_json(r.res.out_dir + "/manifest.json");
-  return r;
+  return run(graph, t, 2, true, ov, out, 0, index, count);
 }
 }  // namespace
 
@@ -845,6 +832,17 @@ TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every
     }
   }
   CHECK(shard_of_scene.size() == 8);
+  {  // --explain --shard says what a shard leaves to the gather
+    auto p = plan_file(f);
+    RunOptions opt;
+    opt.cache_dir = t / "cache";
+    opt.shard_count = n;
+    auto all = join(explain_plan(p.plan, opt), "\n");
+    INFO(all);
+    CHECK(all.find("sum_b (test.sum): deferred: it needs other shards' scenes") != std::string::npos);
+    CHECK(all.find("late (test.scale): deferred") != std::string::npos);
+    CHECK(all.find("b (test.scale): reuse") != std::string::npos);
+  }
   // The source made only each shard's own scenes (Context::wanted): 8 in all.
   std::size_t emitted = 0;
   for (int i = 0; i < n; ++i)

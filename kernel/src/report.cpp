@@ -112,8 +112,8 @@ std::string timing_svg(const json& nodes, int jobs) {
     std::string status = n.value("status", "");
     o << "<text x=\"" << label - 6 << "\" y=\"" << y + 12 << "\" text-anchor=\"end\" font-size=\"12\">"
       << esc(n.value("id", "")) << "</text>";
-    std::string fill = status == "reused" ? "#9bb" : "#37a";
-    std::string note = status == "reused" ? " (cached)" : "";
+    std::string fill = status == "reused" ? "#9bb" : status == "deferred" ? "#ccc" : "#37a";
+    std::string note = status == "reused" ? " (cached)" : status == "deferred" ? " (left to the gather run)" : "";
     // (Below 50 ms the sampled helper CPU makes the ratio meaningless: no fill, no ratio.)
     if (cpu && status != "reused" && n.value("wall_s", 0.0) >= 0.05) {
       double cores = n.value("cores_used", 0.0), busy = std::min(1.0, std::max(0.0, cores / jobs));
@@ -335,7 +335,8 @@ std::string write_report(const std::string& run_dir, const std::string& out_file
     h << "<details><summary>" << esc(n.value("id", "")) << ": parameters";
     if (n.contains("warnings") && !n["warnings"].empty()) h << " and warnings";
     h << "</summary><table><tbody>";
-    for (auto& [k, v] : n["params"].items()) h << "<tr><td>" << esc(k) << "</td><td>" << json_cell(v) << "</td></tr>";
+    const json params = n.value("params", json::object());  // (a stage may have none: no key)
+    for (auto& [k, v] : params.items()) h << "<tr><td>" << esc(k) << "</td><td>" << json_cell(v) << "</td></tr>";
     h << "</tbody></table>";
     if (n.contains("warnings"))
       for (auto& w : n["warnings"]) h << "<p class=\"note\">warning: " << json_cell(w) << "</p>";

@@ -1753,6 +1753,7 @@ struct Runner {
       jn["plugin"] = is_sweep_select(n) ? std::string("(kernel)") : n.stage->plugin->file;
       jn["defined_at"] = n.decl.loc.file + ":" + std::to_string(n.decl.loc.line);
       jn["status"] = status_name(r.status);
+      jn["params"] = json::object();
       for (auto& kv : n.params) jn["params"][kv.first] = kv.second.text();
       for (auto& kv : n.inputs)
         for (auto& w : kv.second)
@@ -2152,7 +2153,22 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       lines.push_back(n.decl.id + " (" + n.decl.stage + "): " + why);
       continue;
     }
-    if (!opt.use_cache) {
+    bool left_for_gather = false;
+    if (r.sharded()) {  // what a --shard run leaves to the gather (as prepare decides it)
+      for (auto& kv : n.inputs)
+        for (auto& w : kv.second) left_for_gather = left_for_gather || r.runs[w.node]->status == Status::Deferred;
+      if (!left_for_gather) {
+        try {
+          r.plan_items(k);
+          left_for_gather = r.defer(k, true);
+        } catch (const std::exception&) {
+        }
+      }
+    }
+    if (left_for_gather) {
+      r.runs[k]->status = Status::Deferred;
+      why = "deferred: it needs other shards' scenes (the run without --shard does it)";
+    } else if (!opt.use_cache) {
       why = "run: the cache is off (--no-cache)";
     } else if (!n.stage->spec.cacheable) {
       why = "run: stage " + n.stage->spec.name + " is not cacheable";
