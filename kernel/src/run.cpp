@@ -973,11 +973,11 @@ struct Runner {
 
   // Writes one cache entry: a node's outputs (or one scene's, for a mapped node), the
   // files it read and wrote, and what it reported.
-  // Returns what it says of the outputs (each item with the sha1 of its bytes), or of the
-  // entry already there.
+  // Returns what it says of the outputs (with `content`, each item with the SHA-1 of its
+  // bytes: an unmapped node's items are digested by content), or of the entry already there.
   json write_entry(std::size_t k, const std::string& key, const std::vector<FileRead>& reads,
                    const std::map<std::string, Batch>& outputs, const std::vector<std::string>& files, const json& metrics,
-                   const json& infos, const std::vector<std::string>& keys, const json& extra,
+                   const json& infos, const std::vector<std::string>& keys, const json& extra, bool content,
                    const std::map<std::string, long long>* ordinals = nullptr) {
     uint64_t bytes = 0;
     json written;
@@ -998,7 +998,9 @@ struct Runner {
           if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
           o.close();
           items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
-                           {"summary", batch[i].data->summary()}, {"sha1", file_sha1(tmp + "/" + file)}});
+                           {"summary", batch[i].data->summary()}});
+          // Read back only where it is used: a mapped node's items are digested by their keys.
+          if (content) items.back()["sha1"] = file_sha1(tmp + "/" + file);
           if (ordinals && ordinals->count(batch[i].key)) items.back()["ordinal"] = ordinals->at(batch[i].key);
         }
         meta["outputs"][port] = items;
@@ -1020,7 +1022,7 @@ struct Runner {
       log.line("ctx3d: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") + ": not cached (" +
                std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
                " MiB cache limit)");
-    if (published == CacheStore::Published::Exists) {
+    if (published == CacheStore::Published::Exists && content) {
       // Another run stored this key first: describe what this run made, not that entry.
       written = json::object();
       for (auto& [port, batch] : outputs)
@@ -1046,7 +1048,7 @@ struct Runner {
       extra["wanted"] = {{"count", seq.size()}, {"sha1", h.hex()}};
     }
     auto written = write_entry(k, run.key, run.reads, run.outputs, run.files_written, run.metrics, run.infos, run.keys,
-                               extra, share ? &run.tasks[0].wanted_order : nullptr);
+                               extra, true, share ? &run.tasks[0].wanted_order : nullptr);
     if (written.is_object()) index_unmapped(k, written);
     // A later run without --shard can put the shards' shares together (try_restore_parts).
     if (share) cache.note_part(compute_key(k, false), opt.shard_index, opt.shard_count, run.key);
@@ -1166,7 +1168,7 @@ struct Runner {
     extra["item"] = scene;
     extra["warnings"] = t.warnings;
     extra["computed_by"] = computed_here();
-    write_entry(k, t.key, t.read_files, t.out, files, metrics, infos, {scene}, extra);
+    write_entry(k, t.key, t.read_files, t.out, files, metrics, infos, {scene}, extra, false);
   }
 
   void evict() {
