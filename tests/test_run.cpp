@@ -21,7 +21,8 @@ struct Ran {
 };
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
-        const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0) {
+        const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
+        bool stream = true) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -33,6 +34,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.cache_max_bytes = cache_max_bytes;
   opt.shard_index = shard_index;
   opt.shard_count = shard_count;
+  opt.stream = stream;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -106,6 +108,80 @@ TEST_CASE("a port read scene by scene is dropped scene by scene; gathered or kep
   CHECK(node_of(bc.manifest, "k")["items_dropped_early"] == 0);
   CHECK(node_of(bc.manifest, "src")["items_dropped_early"] == 3);
   CHECK(node_of(bc.manifest, "sum")["metrics"]["_"]["sum"] == Approx(303));
+}
+
+namespace {
+const char* kStream = R"(<graph name="stream" seed="3">
+  <var name="n" value="12"/>
+  <var name="fail_on" value="none"/>
+  <node id="src" stage="test.source"><param name="count" value="${n}"/></node>
+  <node id="a" stage="test.slow"><param name="ms" value="30"/><input port="x" from="src.out"/></node>
+  <node id="f" stage="test.fail"><param name="on" value="${fail_on}"/><input port="x" from="a.y"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="3"/><input port="x" from="f.y"/></node>
+  <node id="k" stage="test.constant"><param name="value" value="1"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="b.y"/><input port="b" from="k.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="c.y"/></node>
+</graph>)";
+}  // namespace
+
+TEST_CASE("scenes stream through a chain of per-scene nodes: a few are held at once, the results are the same", "[run]") {
+  TempDir t;
+  auto f = t.file("stream.xml", kStream);
+  auto s = run(f, t, 2, false, {}, "streamed");
+  INFO(s.log);
+  REQUIRE(s.res.ok);
+  auto w = run(f, t, 2, false, {}, "whole", 0, 0, 0, false);
+  INFO(w.log);
+  REQUIRE(w.res.ok);
+  // sum over k < 12 of 3k + 1
+  CHECK(node_of(s.manifest, "sum")["metrics"]["_"]["sum"] == Approx(210));
+  CHECK(node_of(w.manifest, "sum")["metrics"]["_"]["sum"] == Approx(210));
+  for (auto id : {"f", "b", "c"}) {
+    CHECK(node_of(s.manifest, id)["streamed"] == true);
+    CHECK_FALSE(node_of(w.manifest, id).contains("streamed"));
+    CHECK(node_of(s.manifest, id)["metrics"] == node_of(w.manifest, id)["metrics"]);
+  }
+  // a's scene i is read by f right after it is made and dropped: with two workers a few are
+  // alive at once. Node after node, all twelve are (f starts when a has finished).
+  CHECK(node_of(s.manifest, "a")["items_held_peak"].get<int>() <= 4);
+  CHECK(node_of(s.manifest, "f")["items_held_peak"].get<int>() <= 4);
+  CHECK(node_of(w.manifest, "a")["items_held_peak"] == 12);
+  // c's outputs are gathered by sum: held whole either way.
+  CHECK(node_of(s.manifest, "c")["items_held_peak"] == 12);
+}
+
+TEST_CASE("a streamed node's scenes have the keys they would have node after node", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("stream.xml", kStream);
+  REQUIRE(run(f, t, 2, true, {}, "one", 0, 0, 0, false).res.ok);  // cached node after node
+  Overrides more;
+  more.vars["n"] = "14";
+  auto r = run(f, t, 2, true, more, "two");  // streamed: 12 of 14 scenes are hits
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  CHECK(node_of(r.manifest, "b")["streamed"] == true);
+  for (auto id : {"a", "f", "b", "c"}) {
+    INFO(id);
+    CHECK(r.log.find(std::string(id) + ": 12 of 14 scenes from the cache") != std::string::npos);
+  }
+  CHECK(node_of(r.manifest, "sum")["metrics"]["_"]["sum"] == Approx(3 * 91 + 14));
+  auto again = run(f, t, 2, true, more, "three");
+  REQUIRE(again.res.ok);
+  CHECK(node_of(again.manifest, "c")["status"] == "reused");
+}
+
+TEST_CASE("a failure inside a streamed chain ends the run and names the scene", "[run]") {
+  TempDir t;
+  Overrides ov;
+  ov.vars["fail_on"] = "s5";
+  auto r = run(t.file("stream.xml", kStream), t, 2, false, ov);
+  INFO(r.log);
+  CHECK_FALSE(r.res.ok);
+  CHECK(r.res.error.find("node 'f'") != std::string::npos);
+  CHECK(r.res.error.find("scene 's5'") != std::string::npos);
+  CHECK(node_of(r.manifest, "f")["status"] == "failed");
+  CHECK(node_of(r.manifest, "sum")["status"] == "not run");
 }
 
 TEST_CASE("a single value is broadcast to every scene of a mapped stage", "[run]") {

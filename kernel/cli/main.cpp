@@ -49,6 +49,8 @@ const std::map<std::string, std::string> kHelp = {
      "  --seed N           the graph seed (default: the graph's seed attribute, or 0)\n"
      "  --cache DIR        node-output cache (default: $CTX3D_CACHE or ~/.cache/ctx3d)\n"
      "  --no-cache         compute every node, store nothing\n"
+     "  --no-stream        run node after node (a per-scene node waits for every scene of the\n"
+     "                     one before it; more memory, the same results)\n"
      "  --explain          say for each node whether it would run or be reused, and why; run nothing\n"
      "  --shard I/N        compute only shard I (0..N-1) of the scenes of per-scene nodes into the\n"
      "                     cache, leaving what needs every scene; the same command without --shard\n"
@@ -104,7 +106,7 @@ struct Args {
   std::string partition, time_limit, mem, script_dir;
   std::vector<std::string> sbatch_extra;
   long long seed = -1;
-  bool no_cache = false, explain = false, help = false, print = false;
+  bool no_cache = false, no_stream = false, explain = false, help = false, print = false;
   int progress = -1;
   std::vector<std::string> errors;
 };
@@ -138,6 +140,7 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--out" || s == "-o") (a.command == "dot" || a.command == "report" ? a.dot_out : a.out) = value("a folder");
     else if (s == "--cache") a.cache = value("a folder");
     else if (s == "--no-cache") a.no_cache = true;
+    else if (s == "--no-stream") a.no_stream = true;
     else if (s == "--explain") a.explain = true;
     else if (s == "--print" && a.command == "validate") a.print = true;
     else if (s == "--progress") a.progress = 1;
@@ -200,7 +203,7 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--explain", "--shard",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--explain", "--shard",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
       if (a.command == "slurm")
@@ -606,6 +609,7 @@ int main(int argc, char** argv) {
   opt.jobs = a.jobs;
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;
+  opt.stream = !a.no_stream;
   opt.progress = a.progress;
   opt.command_line = command_line(argc, argv);
   opt.overrides = a.ov;

@@ -429,6 +429,19 @@ struct NodeRun {
   std::atomic<std::size_t> started{0};  // items that have begun (threads per item)
   std::mutex m;
   std::vector<double> item_progress;
+  // Streaming (Runner::try_stream; RunOptions::stream): the node started before each of its
+  // per-scene sources had finished; stream_ports are the ports read from such a source,
+  // whose scene i is taken from that source's task i as soon as it is made. waiting: per
+  // item, source items still to come; submitted: per item. keyed: a mapped node whose
+  // scene list is final and whose items are submitted (it may feed streaming users); done:
+  // the scheduler has seen it finish; seen: per item, the scheduler has seen it made.
+  // These six are the scheduler thread's (Runner::m).
+  bool streaming = false, keyed = false, done = false;
+  std::set<std::string> stream_ports;
+  std::vector<int> waiting;
+  std::vector<char> submitted, seen;
+  // Items of the node's outputs in memory now, and at most (Runner::values_m).
+  std::size_t live = 0, live_peak = 0;
 };
 
 // ---- the stage's view ----------------------------------------------------------------------
@@ -677,7 +690,12 @@ struct Runner {
       }
       outputs[port] = std::move(b);
     }
-    run.outputs = std::move(outputs);
+    {
+      std::lock_guard<std::mutex> vl(values_m);
+      for (auto& [port, b] : outputs) run.live += b.size();
+      run.live_peak = std::max(run.live_peak, run.live);
+      run.outputs = std::move(outputs);
+    }
     run.lazy = false;
     run.loaded = true;
     run.item_leases.clear();  // read: eviction may have them now (one open file per scene otherwise)
@@ -687,6 +705,7 @@ struct Runner {
   std::map<std::string, Batch> input_batches(std::size_t k) {
     std::map<std::string, Batch> in;
     for (auto& kv : pn(k).inputs) {
+      if (runs[k]->stream_ports.count(kv.first)) continue;  // stream_input, item by item
       Batch b;
       for (auto& w : kv.second) {
         ensure_loaded(w.node);
@@ -697,6 +716,30 @@ struct Runner {
       in[kv.first] = std::move(b);
     }
     return in;
+  }
+
+  // Scene i of a streamed port: in the source's task until the source finishes, then in
+  // its outputs at the same place (finish_node moves it, under values_m).
+  Item* streamed_item(std::size_t k, const std::string& port, std::size_t i, std::size_t* at = nullptr) {
+    const auto& w = pn(k).inputs.at(port)[0];
+    auto& src = *runs[w.node];
+    const auto& key = runs[k]->keys[i];
+    auto j = static_cast<std::size_t>(std::find(src.keys.begin(), src.keys.end(), key) - src.keys.begin());
+    if (j >= src.keys.size() || j >= src.tasks.size()) return nullptr;
+    if (at) *at = j;
+    auto o = src.tasks[j].out.find(w.port);
+    if (o != src.tasks[j].out.end() && o->second.size() == 1 && o->second[0].key == key) return &o->second[0];
+    auto b = src.outputs.find(w.port);
+    if (b != src.outputs.end() && j < b->second.size() && b->second[j].key == key) return &b->second[j];
+    return nullptr;
+  }
+  DataPtr stream_input(std::size_t k, const std::string& port, std::size_t i) {
+    std::lock_guard<std::mutex> lk(values_m);
+    auto* it = streamed_item(k, port, i);
+    if (!it || !it->data)
+      throw Error("input '" + port + "' from '" + label(pn(k).inputs.at(port)[0].node) + "' holds no scene '" +
+                  runs[k]->keys[i] + "'");
+    return it->data;
   }
 
   // `share`: a --shard run's emitter holds only its shard's scenes, and its key says so.
@@ -734,6 +777,13 @@ struct Runner {
       bool gather = is_gather(k, port);
       for (auto& w : wires) {
         const auto& src = *runs[w.node];
+        if (runs[k]->stream_ports.count(port)) {  // the source is still running: its task's digest
+          auto j = std::find(src.keys.begin(), src.keys.end(), scene);
+          if (j == src.keys.end())
+            throw Error("input '" + port + "' from '" + label(w.node) + "' holds no scene '" + scene + "'");
+          h.add(port_digest(src.tasks[j - src.keys.begin()].digest, w.port, scene));
+          continue;
+        }
         auto ix = src.index.find(w.port);
         if (gather || ix == src.index.end() || is_single(ix->second)) {
           h.add(src.digest).add(w.port);
@@ -792,13 +842,16 @@ struct Runner {
   void key_mapped(std::size_t k) {
     auto& run = *runs[k];
     run.tasks.resize(run.keys.size());
+    for (std::size_t i = 0; i < run.keys.size(); ++i) run.tasks[i].key = item_key(k, run.keys[i]);
+    node_key_mapped(k);
+  }
+  // From the items' keys (a streaming node's are made item by item, this once they all are).
+  void node_key_mapped(std::size_t k) {
+    auto& run = *runs[k];
     Hasher h;
     h.add(std::string("ctx3d-mapped-1"));
     add_identity(h, k);  // so two nodes with no scenes still differ
-    for (std::size_t i = 0; i < run.keys.size(); ++i) {
-      run.tasks[i].key = item_key(k, run.keys[i]);
-      h.add(run.keys[i]).add(run.tasks[i].key);
-    }
+    for (std::size_t i = 0; i < run.keys.size(); ++i) h.add(run.keys[i]).add(run.tasks[i].key);
     run.key = h.hex();
   }
 
@@ -1215,13 +1268,24 @@ struct Runner {
       auto& src = *runs[wires[0].node];
       auto users = src.item_users.find(wires[0].port);
       if (users == src.item_users.end() || src.released || src.lazy) continue;
-      auto& b = src.outputs[wires[0].port];
-      if (b.size() != runs[u]->keys.size() || i >= b.size() || (b.size() == 1 && b[0].key.empty())) continue;
+      Item* it = nullptr;
+      std::size_t at = i, n = 0;
+      if (runs[u]->stream_ports.count(port)) {  // the source may still be running
+        it = streamed_item(u, port, i, &at);
+        n = src.keys.size();
+      } else {
+        auto& b = src.outputs[wires[0].port];
+        if (b.size() != runs[u]->keys.size() || i >= b.size() || (b.size() == 1 && b[0].key.empty())) continue;
+        it = &b[i];
+        n = b.size();
+      }
+      if (!it) continue;
       auto& left = src.item_left[wires[0].port];
-      if (left.empty()) left.assign(b.size(), users->second);
-      if (left[i] <= 0 || --left[i] > 0 || !b[i].data) continue;
-      src.dropped[wires[0].port][i] = item_summary(src, wires[0].port, i, b[i]);
-      b[i].data.reset();
+      if (left.empty()) left.assign(n, users->second);
+      if (at >= left.size() || left[at] <= 0 || --left[at] > 0 || !it->data) continue;
+      src.dropped[wires[0].port][at] = item_summary(src, wires[0].port, at, *it);
+      it->data.reset();
+      if (src.live > 0) --src.live;
     }
   }
 
@@ -1241,12 +1305,30 @@ struct Runner {
       for (std::size_t i = 0; i < b.size(); ++i) run.output_summary[port].push_back(item_summary(run, port, i, b[i]));
     run.outputs.clear();
     run.released = true;
+    run.live = 0;
   }
 
   void node_done(std::size_t k) {
     {
       std::lock_guard<std::mutex> lk(m);
       finished.push_back(k);
+    }
+    cv.notify_all();
+  }
+  // For streaming (try_stream): a mapped node's scene list is final; its item i is made.
+  std::deque<std::size_t> keyed_events;                          // guarded by m
+  std::deque<std::pair<std::size_t, std::size_t>> item_events;  // guarded by m
+  void node_keyed(std::size_t k) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      keyed_events.push_back(k);
+    }
+    cv.notify_all();
+  }
+  void item_made(std::size_t k, std::size_t i) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      item_events.emplace_back(k, i);
     }
     cv.notify_all();
   }
@@ -1324,6 +1406,7 @@ struct Runner {
     if (run.keys.empty()) return finish_node(k);
     run.item_progress.assign(run.keys.size(), 0.0);
     run.left = run.keys.size();
+    if (run.mapped) node_keyed(k);  // before its items: its users may stream from it
     for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); }, depth[k]);
   }
 
@@ -1356,6 +1439,10 @@ struct Runner {
       for (auto& w : wit->second) {
         const auto& src = *runs[w.node];
         partial = partial || src.partial;
+        if (run.stream_ports.count(in.name)) {  // still running: one item per scene (try_stream)
+          ks.insert(ks.end(), src.keys.begin(), src.keys.end());
+          continue;
+        }
         auto ix = src.index.find(w.port);
         if (ix != src.index.end())
           for (auto& e : ix->second) ks.push_back(e.first);
@@ -1429,6 +1516,10 @@ struct Runner {
         cpu->set_helpers(ctx.threads() - 1);
         auto batches = input_batches(k);
         for (auto& in : pn(k).stage->spec.inputs) {
+          if (run.stream_ports.count(in.name)) {
+            ctx.single[in.name] = stream_input(k, in.name, i);
+            continue;
+          }
           auto it = batches.find(in.name);
           if (it == batches.end()) continue;
           if (in.gather) {
@@ -1484,9 +1575,25 @@ struct Runner {
       } catch (const std::exception& e) {
         fail(k, key, e.what());
       }
+      std::lock_guard<std::mutex> lk(values_m);
+      for (auto& kv : res.out) run.live += kv.second.size();
+      run.live_peak = std::max(run.live_peak, run.live);
     }
     item_read(k, i);
-    if (--run.left == 0) finish_node(k);
+    if (--run.left == 0) return finish_node(k);
+    if (run.mapped) item_made(k, i);  // (the last item's is its node's end)
+  }
+
+  // A streamed node's item: its key needs its sources' scene i, made just now.
+  void stream_item(std::size_t k, std::size_t i) {
+    auto& run = *runs[k];
+    if (!cancel) try {
+        run.tasks[i].key = item_key(k, run.keys[i]);
+        if (use_cache && pn(k).stage->spec.cacheable) try_restore_item(k, i, false);
+      } catch (const std::exception& e) {
+        fail(k, run.keys[i], e.what());
+      }
+    item(k, i);
   }
 
   void finish_node(std::size_t k) {
@@ -1502,6 +1609,7 @@ struct Runner {
       }
       std::set<std::string> read_paths;
       if (run.mapped) run.index.clear();
+      std::unique_lock<std::mutex> vl(values_m);  // streamed users read the tasks' values as they move
       for (std::size_t i = 0; i < run.tasks.size(); ++i) {
         auto& t = run.tasks[i];
         const auto& key = run.keys[i];
@@ -1526,6 +1634,7 @@ struct Runner {
         for (auto& m : t.infos) run.infos[key.empty() ? "_" : key][m.first] = m.second;
         for (auto& w : t.warnings) run.warnings.push_back(w);
       }
+      vl.unlock();
       for (auto& out : pn(k).stage->spec.outputs) {
         auto& b = run.outputs[out.name];
         std::set<std::string> seen;
@@ -1533,6 +1642,14 @@ struct Runner {
           if (!seen.insert(it.key).second) throw Error("output '" + out.name + "' holds scene '" + it.key + "' twice");
       }
       if (run.mapped) {
+        if (run.streaming) {
+          node_key_mapped(k);
+          std::size_t hits = 0;
+          for (auto& t : run.tasks) hits += t.hit;
+          if (hits > 0)
+            log.line("ctx3d: " + label(k) + ": " + std::to_string(hits) + " of " + std::to_string(run.tasks.size()) +
+                     " scenes from the cache");
+        }
         seal_mapped(k);  // its scenes are stored one by one, as they finish (store_item)
         if (use_cache && pn(k).stage->spec.cacheable) write_index(k);
       } else {
@@ -1589,6 +1706,32 @@ struct Runner {
     depth.assign(n, 0);
     for (auto k : plan.order)
       for (auto s : sources[k]) depth[k] = std::max(depth[k], depth[s] + 1);
+    // Before depth, what a broadcast waits for: a per-scene node that also reads one whole
+    // value (a model) cannot start its scenes until that value is made, so the chain that
+    // makes it goes first and the scenes waiting for it are not made (and held) meanwhile.
+    // level: the most such broadcast wires on a path down from the node; mapped: whether
+    // the node runs per scene, as far as the graph says (plan_items decides for sure).
+    {
+      std::vector<char> mapped(n, 0);
+      auto many = [&](std::size_t k, const std::string& port) {
+        if (k == select_k || !pn(k).stage) return false;
+        for (auto& o : pn(k).stage->spec.outputs)
+          if (o.name == port) return o.many;
+        return false;
+      };
+      auto per_scene = [&](std::size_t u, const std::string& port) { return u != select_k && pn(u).stage && !is_gather(u, port); };
+      for (auto k : plan.order)
+        for (auto& [port, wires] : pn(k).inputs)
+          for (auto& w : wires) mapped[k] = mapped[k] || (per_scene(k, port) && (mapped[w.node] || many(w.node, w.port)));
+      std::vector<std::size_t> level(n, 0);
+      for (auto it = plan.order.rbegin(); it != plan.order.rend(); ++it)
+        for (auto& [port, wires] : pn(*it).inputs)
+          for (auto& w : wires) {
+            bool broadcast = per_scene(*it, port) && mapped[*it] && !mapped[w.node] && !many(w.node, w.port);
+            level[w.node] = std::max(level[w.node], level[*it] + (broadcast ? 1 : 0));
+          }
+      for (std::size_t k = 0; k < n; ++k) depth[k] += level[k] * 100000;
+    }
     std::vector<std::size_t> users_left(n);
     for (std::size_t k = 0; k < n; ++k) users_left[k] = users[k].size();
     // Ports read one scene per item by every user can drop scene by scene (NodeRun::item_users).
@@ -1627,18 +1770,124 @@ struct Runner {
     {
       Pool pool(jobs);
       std::size_t done = 0;
+      // Streaming (RunOptions::stream), all on this thread under m. A mapped node u starts
+      // before its sources have finished when each unfinished source is a mapped node whose
+      // scene list is final (keyed) and u reads it one scene per item through a port that
+      // holds one value per scene; its item i is submitted once every such source has made
+      // its item i. Deeper nodes go first (Pool), so scene i runs down the chain before the
+      // next scene is started, and the drop-by-item rule keeps a few scenes in memory.
+      auto submit_item = [&](std::size_t u, std::size_t j) {
+        auto& ur = *runs[u];
+        if (ur.submitted[j]) return;
+        ur.submitted[j] = 1;
+        pool.submit([this, u, j] { stream_item(u, j); }, depth[u]);
+      };
+      auto streamed_wires = [&](std::size_t u, std::size_t k) {
+        int c = 0;
+        for (auto& p : runs[u]->stream_ports) c += pn(u).inputs.at(p)[0].node == k;
+        return c;
+      };
+      auto mark_seen = [&](std::size_t k, std::size_t j) {
+        auto& kr = *runs[k];
+        if (j >= kr.seen.size() || kr.seen[j]) return;
+        kr.seen[j] = 1;
+        for (auto u : users[k]) {
+          auto& ur = *runs[u];
+          if (!ur.streaming || ur.waiting.empty()) continue;
+          int c = streamed_wires(u, k);
+          if (c > 0 && (ur.waiting[j] -= c) == 0) submit_item(u, j);
+        }
+      };
+      auto try_stream = [&](std::size_t u) {
+        auto& ur = *runs[u];
+        if (!opt.stream || sharded() || u == select_k || !pn(u).stage || ur.streaming || ur.status != Status::Pending ||
+            deps[u] == 0)
+          return;
+        std::set<std::string> ports;
+        for (auto& [port, wires] : pn(u).inputs)
+          for (auto& w : wires) {
+            const auto& sr = *runs[w.node];
+            if (sr.done) {
+              if (sr.status == Status::Ran || sr.status == Status::Reused) continue;
+              return;
+            }
+            if (!sr.keyed || wires.size() != 1 || is_gather(u, port)) return;
+            const auto& outs = pn(w.node).stage->spec.outputs;
+            auto o = std::find_if(outs.begin(), outs.end(), [&](const auto& x) { return x.name == w.port; });
+            if (o == outs.end() || o->optional || o->many) return;
+            ports.insert(port);
+          }
+        if (ports.empty()) return;
+        ur.streaming = true;
+        ur.stream_ports = ports;
+        ur.start = Clock::now();
+        ur.status = Status::Running;
+        ur.active = true;
+        std::size_t items = 0;
+        try {
+          plan_items(u);
+          items = ur.keys.size();
+          for (auto& p : ports)
+            if (runs[pn(u).inputs.at(p)[0].node]->keys.size() != items || !ur.mapped || items == 0)
+              throw Error("internal: streamed input '" + p + "' does not hold one value per scene");
+        } catch (const std::exception& e) {
+          std::string msg = e.what();
+          pool.submit([this, u, msg] {
+            fail(u, "", msg);
+            runs[u]->status = Status::Failed;
+            runs[u]->active = false;
+            node_done(u);
+          }, depth[u]);
+          return;
+        }
+        ur.tasks.resize(items);
+        ur.item_progress.assign(items, 0.0);
+        ur.left = items;
+        ur.submitted.assign(items, 0);
+        ur.waiting.assign(items, 0);
+        for (auto& p : ports) {
+          const auto& sr = *runs[pn(u).inputs.at(p)[0].node];
+          for (std::size_t j = 0; j < items; ++j) ur.waiting[j] += sr.seen[j] ? 0 : 1;
+        }
+        ur.keyed = true;
+        ur.seen.assign(items, 0);
+        keyed_events.push_back(u);  // its own users may stream from it
+        for (std::size_t j = 0; j < items; ++j)
+          if (ur.waiting[j] == 0) submit_item(u, j);
+      };
       for (auto k : plan.order)
         if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); }, depth[k]);
       std::unique_lock<std::mutex> lk(m);
       while (done < n) {
-        cv.wait(lk, [this] { return !finished.empty(); });
-        while (!finished.empty()) {
+        cv.wait(lk, [this] { return !finished.empty() || !keyed_events.empty() || !item_events.empty(); });
+        for (;;) {
+          if (!keyed_events.empty()) {
+            auto k = keyed_events.front();
+            keyed_events.pop_front();
+            auto& kr = *runs[k];
+            if (!kr.keyed) {
+              kr.keyed = true;
+              kr.seen.assign(kr.keys.size(), 0);
+            }
+            for (auto u : users[k]) try_stream(u);
+            continue;
+          }
+          if (!item_events.empty()) {
+            auto [k, j] = item_events.front();
+            item_events.pop_front();
+            mark_seen(k, j);
+            continue;
+          }
+          if (finished.empty()) break;
           auto k = finished.front();
           finished.pop_front();
           ++done;
+          runs[k]->done = true;
+          for (std::size_t j = 0; j < runs[k]->seen.size(); ++j) mark_seen(k, j);
           user_finished(k);
           for (auto u : users[k])
             if (--deps[u] == 0) {
+              if (runs[u]->streaming) continue;  // started already; it ends by itself
               if (runs[k]->status == Status::Ran || runs[k]->status == Status::Reused) {
                 pool.submit([this, &pool, u] { prepare(pool, u); }, depth[u]);
               } else {
@@ -1647,13 +1896,16 @@ struct Runner {
                 const Status below = runs[k]->status == Status::Deferred ? Status::Deferred : Status::NotRun;
                 std::function<void(std::size_t)> skip = [&](std::size_t v) {
                   runs[v]->status = below;
+                  runs[v]->done = true;
                   ++done;
                   user_finished(v);
                   for (auto w : users[v])
-                    if (--deps[w] == 0) skip(w);
+                    if (--deps[w] == 0 && !runs[w]->streaming) skip(w);
                 };
                 skip(u);
               }
+            } else {
+              try_stream(u);  // one of its sources is done; the others may be streaming
             }
         }
       }
@@ -1783,6 +2035,10 @@ struct Runner {
         for (auto& kv : r.dropped) dropped += kv.second.size();
         jn["items_dropped_early"] = dropped;
       }
+      // At most this many of its output items were in memory at once (a streamed chain
+      // holds a few; a node run after its source holds all its scenes).
+      jn["items_held_peak"] = r.live_peak;
+      if (r.streaming) jn["streamed"] = true;
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
       if (r.shares) jn["cache_shares"] = r.shares;  // put together from this many --shard runs' shares
       if (r.released || r.lazy) {

@@ -28,6 +28,11 @@ struct RunOptions {
   // into the cache; nodes that need other shards' scenes are left ("deferred") to a later
   // run without --shard, which gathers every shard's scenes from the shared cache.
   int shard_index = 0, shard_count = 0;  // shard_count 0: not sharded
+  // Stream scenes through chains of per-scene nodes: a mapped node starts its scene i as
+  // soon as the scene i of each per-scene input is made, instead of after every scene of
+  // the node before it, so a chain holds a few scenes at a time, not all of them. Results
+  // are the same either way (false: node after node, for comparison).
+  bool stream = true;
 };
 
 struct RunResult {
