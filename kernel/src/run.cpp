@@ -342,8 +342,67 @@ class CpuTracker {
 };
 
 // ---- per-node and per-task state -------------------------------------------------------------
+// A chunked wire's queue for one scene (RunOptions::chunk_rows): the writer's item pushes,
+// the reader's item (on a thread of its own, so a full queue cannot starve the pool) pops.
+// Bounded, so the writer waits while the reader is behind; both give up when the run is
+// cancelled. close(): the writer is done (ok: every chunk is in; digest set).
+class Channel {
+ public:
+  Channel(std::size_t capacity, const std::atomic<bool>& cancel) : cap_(capacity), cancel_(cancel) {}
+  void push(DataPtr v) {
+    std::unique_lock<std::mutex> lk(m_);
+    while (q_.size() >= cap_ && !reader_gone_) wait(lk);
+    if (!reader_gone_) q_.push_back(std::move(v));
+    cv_.notify_all();
+  }
+  DataPtr pop() {
+    std::unique_lock<std::mutex> lk(m_);
+    while (q_.empty() && !closed_) wait(lk);
+    if (!q_.empty()) {
+      auto v = std::move(q_.front());
+      q_.pop_front();
+      cv_.notify_all();
+      return v;
+    }
+    if (!ok_) throw Error("the input's writer failed before it had written every chunk");
+    return nullptr;
+  }
+  void close(bool ok) {
+    std::lock_guard<std::mutex> lk(m_);
+    if (closed_) return;
+    closed_ = true;
+    ok_ = ok;
+    cv_.notify_all();
+  }
+  // The reader ends (returned or threw): later pushes are dropped. Returns once the writer
+  // has closed, with whether it succeeded.
+  bool reader_done() {
+    std::unique_lock<std::mutex> lk(m_);
+    reader_gone_ = true;
+    q_.clear();
+    cv_.notify_all();
+    while (!closed_) wait(lk, false);
+    return ok_;
+  }
+
+ private:
+  void wait(std::unique_lock<std::mutex>& lk, bool cancellable = true) {
+    cv_.wait_for(lk, std::chrono::milliseconds(50));
+    if (cancellable && cancel_) throw Cancelled();
+  }
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::deque<DataPtr> q_;
+  std::size_t cap_;
+  const std::atomic<bool>& cancel_;
+  bool closed_ = false, ok_ = false, reader_gone_ = false;
+};
+
 struct TaskResult {
   std::map<std::string, std::vector<Item>> out;
+  // Chunked wires of this item: output port -> the queue to its reader; input port -> the
+  // queue from its writer.
+  std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
   std::vector<std::string> reads;
   std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
   std::vector<std::pair<std::string, double>> metrics;
@@ -442,6 +501,7 @@ struct NodeRun {
   std::vector<char> submitted, seen;
   // Items of the node's outputs in memory now, and at most (Runner::values_m).
   std::size_t live = 0, live_peak = 0;
+  std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
 };
 
 // ---- the stage's view ----------------------------------------------------------------------
@@ -468,6 +528,10 @@ class RunContext final : public Context {
   void metric(const std::string& name, double value) override;
   void info(const std::string& name, const std::string& value) override;
   bool wanted(const std::string& key) const override;
+  std::size_t chunk_rows(const std::string& port) const override;
+  void output_chunk(const std::string& port, DataPtr value) override;
+  bool chunked(const std::string& port) const override;
+  DataPtr next_chunk(const std::string& port) override;
 
   std::map<std::string, DataPtr> single;
   std::map<std::string, std::vector<std::pair<std::string, DataPtr>>> gathered;
@@ -1406,7 +1470,9 @@ struct Runner {
     if (run.keys.empty()) return finish_node(k);
     run.item_progress.assign(run.keys.size(), 0.0);
     run.left = run.keys.size();
-    if (run.mapped) node_keyed(k);  // before its items: its users may stream from it
+    // A mapped node's items are submitted by the scheduler once its users have had the
+    // chance to start streaming from it (and to take its scenes in chunks).
+    if (run.mapped) return node_keyed(k);
     for (std::size_t i = 0; i < run.keys.size(); ++i) pool.submit([this, k, i] { item(k, i); }, depth[k]);
   }
 
@@ -1517,7 +1583,7 @@ struct Runner {
         auto batches = input_batches(k);
         for (auto& in : pn(k).stage->spec.inputs) {
           if (run.stream_ports.count(in.name)) {
-            ctx.single[in.name] = stream_input(k, in.name, i);
+            if (!res.in_ch.count(in.name)) ctx.single[in.name] = stream_input(k, in.name, i);
             continue;
           }
           auto it = batches.find(in.name);
@@ -1534,6 +1600,23 @@ struct Runner {
             ctx.single[in.name] = x->data;
           }
         }
+        open_chunks(k, i, res);
+        struct Closer {  // the writer's queues close however this ends (ok once the digest is set)
+          TaskResult& r;
+          bool ok = false;
+          ~Closer() {
+            for (auto& c : r.out_ch) c.second->close(ok);
+          }
+        } closer{res};
+        struct ReaderDone {  // the reader's queues: drained or not, wait for their writers
+          TaskResult& r;
+          bool ok = true;
+          void finish() {
+            for (auto& c : r.in_ch) ok = c.second->reader_done() && ok;
+            r.in_ch.clear();
+          }
+          ~ReaderDone() { finish(); }
+        } reader_done{res};
         auto stage = Registry::create(*pn(k).stage);
         auto t0 = Clock::now();
         try {
@@ -1553,9 +1636,22 @@ struct Runner {
         for (auto& kv : res.out)
           for (auto& it : kv.second) it.data = pin_to_library(it.data, pn(k).stage->plugin);
         stage.reset();
+        for (auto& [port, ch] : res.out_ch) {  // a chunked output given whole: one chunk
+          auto o = res.out.find(port);
+          if (o == res.out.end()) continue;
+          for (auto& it : o->second) ch->push(it.data);
+          res.out.erase(o);
+        }
         for (auto& out : pn(k).stage->spec.outputs)
-          if (!out.optional && !out.many && !res.out.count(out.name))
+          if (!out.optional && !out.many && !res.out.count(out.name) && !res.out_ch.count(out.name))
             throw Error("the stage finished without producing its output '" + out.name + "'");
+        if (!res.in_ch.empty()) {
+          reader_done.finish();
+          if (!reader_done.ok) throw Error("an input given in chunks was not complete: its writer failed");
+          res.key = item_key(k, key);  // its writer's digest is known now
+          ++run.chunked;
+        }
+        if (!res.out_ch.empty()) ++run.chunked;
         for (auto& f : res.files) {
           auto dst = fs::path(tmp_dir) / f.first;
           fs::rename(f.second, dst);
@@ -1565,7 +1661,9 @@ struct Runner {
           for (auto& p : res.reads)
             if (seen.insert(p).second) res.read_files.push_back(hash_read(p));
           res.digest = digest_of(res.key, res.read_files);
-          if (use_cache && pn(k).stage->spec.cacheable) {
+          closer.ok = true;
+          // (An item whose output went in chunks has no value to store for it.)
+          if (use_cache && pn(k).stage->spec.cacheable && res.out_ch.empty()) {
             std::vector<std::string> files;
             for (auto& f : res.files) files.push_back(f.first);
             store_item(k, i, files);
@@ -1582,6 +1680,42 @@ struct Runner {
     item_read(k, i);
     if (--run.left == 0) return finish_node(k);
     if (run.mapped) item_made(k, i);  // (the last item's is its node's end)
+  }
+
+  // Chunked wires (RunOptions::chunk_rows), per writer node: output port -> (reader, its
+  // port). Decided once (schedule): both ends chunkable, the output's only reader, read
+  // one scene per item; both nodes per scene; streaming on; not a --shard run.
+  std::vector<std::map<std::string, std::pair<std::size_t, std::string>>> chunk_wires;
+  std::vector<std::thread> chunk_threads;  // guarded by m: readers' items (joined by schedule)
+
+  // Writer k is about to run scene i: where its reader has started streaming and has every
+  // other input of scene i, the reader's item starts now on a thread of its own, reading
+  // this item's output chunk by chunk as it is written.
+  void open_chunks(std::size_t k, std::size_t i, TaskResult& res) {
+    if (k >= chunk_wires.size() || chunk_wires[k].empty()) return;
+    std::lock_guard<std::mutex> lk(m);
+    for (auto& [port, reader] : chunk_wires[k]) {
+      const auto& [u, uport] = reader;
+      auto& ur = *runs[u];
+      if (!ur.streaming || !ur.stream_ports.count(uport) || i >= ur.submitted.size() || ur.submitted[i] ||
+          ur.keys[i] != runs[k]->keys[i])
+        continue;
+      bool ready = true;
+      for (auto& [p, wires] : pn(u).inputs) {
+        if (p == uport) continue;
+        for (auto& w : wires) {
+          const auto& sr = *runs[w.node];
+          if (sr.done) ready = ready && (sr.status == Status::Ran || sr.status == Status::Reused);
+          else ready = ready && ur.stream_ports.count(p) && i < sr.seen.size() && sr.seen[i];
+        }
+      }
+      if (!ready) continue;
+      ur.submitted[i] = 1;
+      auto ch = std::make_shared<Channel>(2, cancel);
+      res.out_ch[port] = ch;
+      ur.tasks[i].in_ch[uport] = ch;
+      chunk_threads.emplace_back([this, u, i] { item(u, i); });
+    }
   }
 
   // A streamed node's item: its key needs its sources' scene i, made just now.
@@ -1711,8 +1845,8 @@ struct Runner {
     // makes it goes first and the scenes waiting for it are not made (and held) meanwhile.
     // level: the most such broadcast wires on a path down from the node; mapped: whether
     // the node runs per scene, as far as the graph says (plan_items decides for sure).
+    std::vector<char> mapped(n, 0);
     {
-      std::vector<char> mapped(n, 0);
       auto many = [&](std::size_t k, const std::string& port) {
         if (k == select_k || !pn(k).stage) return false;
         for (auto& o : pn(k).stage->spec.outputs)
@@ -1731,6 +1865,27 @@ struct Runner {
             level[w.node] = std::max(level[w.node], level[*it] + (broadcast ? 1 : 0));
           }
       for (std::size_t k = 0; k < n; ++k) depth[k] += level[k] * 100000;
+    }
+    chunk_wires.assign(n, {});
+    chunk_threads.clear();
+    if (opt.chunk_rows > 0 && opt.stream && !sharded() && !opt.keep_outputs) {
+      std::map<std::pair<std::size_t, std::string>, std::vector<std::pair<std::size_t, std::string>>> readers;
+      for (std::size_t u = 0; u < n; ++u)
+        for (auto& [port, wires] : pn(u).inputs)
+          for (auto& w : wires) readers[{w.node, w.port}].emplace_back(u, wires.size() == 1 ? port : std::string());
+      auto chunkable = [](const std::vector<PortSpec>& ports, const std::string& name) {
+        for (auto& p : ports)
+          if (p.name == name) return p.chunks && !p.gather && !p.many && !p.optional;
+        return false;
+      };
+      for (auto& [src, rs] : readers) {
+        auto [k, port] = src;
+        if (rs.size() != 1 || rs[0].second.empty() || k == select_k || rs[0].first == select_k || !pn(k).stage ||
+            !pn(rs[0].first).stage || !mapped[k] || !mapped[rs[0].first])
+          continue;
+        if (chunkable(pn(k).stage->spec.outputs, port) && chunkable(pn(rs[0].first).stage->spec.inputs, rs[0].second))
+          chunk_wires[k][port] = rs[0];
+      }
     }
     std::vector<std::size_t> users_left(n);
     for (std::size_t k = 0; k < n; ++k) users_left[k] = users[k].size();
@@ -1851,9 +2006,7 @@ struct Runner {
         }
         ur.keyed = true;
         ur.seen.assign(items, 0);
-        keyed_events.push_back(u);  // its own users may stream from it
-        for (std::size_t j = 0; j < items; ++j)
-          if (ur.waiting[j] == 0) submit_item(u, j);
+        keyed_events.push_back(u);  // its own users may stream from it; then its ready items go
       };
       for (auto k : plan.order)
         if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); }, depth[k]);
@@ -1870,6 +2023,13 @@ struct Runner {
               kr.seen.assign(kr.keys.size(), 0);
             }
             for (auto u : users[k]) try_stream(u);
+            // Its items go now that its users had the chance to stream (or take chunks).
+            if (kr.streaming) {
+              for (std::size_t j = 0; j < kr.waiting.size(); ++j)
+                if (kr.waiting[j] == 0) submit_item(k, j);
+            } else {
+              for (std::size_t j = 0; j < kr.keys.size(); ++j) pool.submit([this, k, j] { item(k, j); }, depth[k]);
+            }
             continue;
           }
           if (!item_events.empty()) {
@@ -1910,6 +2070,7 @@ struct Runner {
         }
       }
       lk.unlock();
+      for (auto& t : chunk_threads) t.join();  // (done: every node ended, so no more are made)
       pool.wait_idle();
       cpu->freeze();  // before the pool's threads (and their clocks) end
     }
@@ -2039,6 +2200,7 @@ struct Runner {
       // holds a few; a node run after its source holds all its scenes).
       jn["items_held_peak"] = r.live_peak;
       if (r.streaming) jn["streamed"] = true;
+      if (r.chunked) jn["items_chunked"] = r.chunked.load();
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
       if (r.shares) jn["cache_shares"] = r.shares;  // put together from this many --shard runs' shares
       if (r.released || r.lazy) {
@@ -2186,6 +2348,23 @@ void RunContext::warn(const std::string& message) {
 }
 void RunContext::metric(const std::string& name, double value) { res_.metrics.emplace_back(name, value); }
 void RunContext::info(const std::string& name, const std::string& value) { res_.infos.emplace_back(name, value); }
+std::size_t RunContext::chunk_rows(const std::string& port) const {
+  return res_.out_ch.count(port) ? r_.opt.chunk_rows : 0;
+}
+void RunContext::output_chunk(const std::string& port, DataPtr value) {
+  const PortSpec* o = out_port(port, false);
+  auto ch = res_.out_ch.find(port);
+  if (ch == res_.out_ch.end()) throw Error("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
+  if (!value || o->type != value->type_name())
+    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" + (value ? value->type_name() : "null") + "'");
+  ch->second->push(std::move(value));
+}
+bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0; }
+DataPtr RunContext::next_chunk(const std::string& port) {
+  auto ch = res_.in_ch.find(port);
+  if (ch == res_.in_ch.end()) throw Error("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
+  return ch->second->pop();
+}
 bool RunContext::wanted(const std::string& key) const {
   if (key.empty()) return false;
   {

@@ -159,6 +159,9 @@ struct PortSpec {
   bool optional = false;  // input may stay unconnected / output may stay empty
   bool gather = false;    // input: receive every scene's value at once (no mapping)
   bool many = false;      // output: the stage emits one value per key (a scene source)
+  // Chunks (Context::chunk_rows): an output the stage can hand over in parts, or an input
+  // it can read in parts; the kernel uses them where both ends of a wire can.
+  bool chunks = false;
 };
 
 // ---- the stage's declaration --------------------------------------------------------
@@ -220,9 +223,22 @@ struct StageSpec {
     params.push_back(std::move(p));
     return *this;
   }
+  // The named output (or input) may go in chunks: see Context::chunk_rows / next_chunk.
+  StageSpec& chunkable_output(const std::string& port) { return mark_chunks(outputs, port); }
+  StageSpec& chunkable_input(const std::string& port) { return mark_chunks(inputs, port); }
   StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
   StageSpec& not_cacheable() { cacheable = false; return *this; }
   StageSpec& uses_seed() { seeded = true; return *this; }
+
+ private:
+  StageSpec& mark_chunks(std::vector<PortSpec>& ports, const std::string& port) {
+    for (auto& p : ports)
+      if (p.name == port) {
+        p.chunks = true;
+        return *this;
+      }
+    throw Error("stage " + name + ": no port '" + port + "' to mark chunkable");
+  }
 };
 
 // Thrown by Context::progress() when the run is being stopped (another node failed).
@@ -272,6 +288,24 @@ class CTX3D_API Context {
   // by scene: a reader or generator skips making such a scene, so a shard reads or makes
   // only its own.
   virtual bool wanted(const std::string& key) const { return !key.empty(); }
+
+  // Chunks (`ctx3d run --chunks N`): a scene's value handed from one stage to the next in
+  // parts, so neither holds it whole (a big scene's samples). Used only where the output
+  // and its one reader are both chunkable (StageSpec::chunkable_output/_input).
+  // Writer: chunk_rows(port) > 0 means "give this output as output_chunk() calls of about
+  // this many rows, in order" (output() then is not called for it; a stage that calls it
+  // anyway hands one chunk). 0: output() as usual.
+  virtual std::size_t chunk_rows(const std::string& /*port*/) const { return 0; }
+  virtual void output_chunk(const std::string& port, DataPtr value) {
+    throw Error("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
+  }
+  // Reader: chunked(port) true means "read this input with next_chunk() until it returns
+  // null" (input_data() is null for it); the chunks concatenated are the value it would
+  // have had whole.
+  virtual bool chunked(const std::string& /*port*/) const { return false; }
+  virtual DataPtr next_chunk(const std::string& port) {
+    throw Error("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
+  }
 
   // Typed conveniences.
   template <class T>

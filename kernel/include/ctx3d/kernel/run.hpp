@@ -33,6 +33,10 @@ struct RunOptions {
   // the node before it, so a chain holds a few scenes at a time, not all of them. Results
   // are the same either way (false: node after node, for comparison).
   bool stream = true;
+  // --chunks N: where a per-scene output and its one reader are both chunkable, the value
+  // goes from writer to reader in chunks of about N rows through a bounded queue while both
+  // run, and is never held whole (nor cached: neither end's scene is stored). 0: off.
+  std::size_t chunk_rows = 0;
 };
 
 struct RunResult {
