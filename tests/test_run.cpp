@@ -184,6 +184,99 @@ TEST_CASE("a failure inside a streamed chain ends the run and names the scene", 
   CHECK(node_of(r.manifest, "sum")["status"] == "not run");
 }
 
+namespace {
+const char* kChunks = R"(<graph name="chunks" seed="3">
+  <var name="fail_at" value="-1"/>
+  <var name="fail_after" value="-1"/>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="1"/><input port="x" from="src.out"/></node>
+  <node id="r" stage="test.rows"><param name="rows" value="10"/><param name="fail_at" value="${fail_at}"/>
+    <input port="x" from="a.y"/></node>
+  <node id="s" stage="test.rowsum"><param name="fail_after" value="${fail_after}"/><input port="samples" from="r.samples"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="s.y"/></node>
+</graph>)";
+Ran run_chunks(const std::string& graph, const TempDir& t, std::size_t chunk_rows, const std::string& out,
+               bool cache = false, const Overrides& ov = {}) {
+  auto p = plan_file(graph, ov);
+  REQUIRE(p.ok);
+  RunOptions opt;
+  opt.out_dir = t / out;
+  opt.jobs = 2;
+  opt.cache_dir = t / "cache";
+  opt.use_cache = cache;
+  opt.chunk_rows = chunk_rows;
+  std::ostringstream log;
+  opt.log = &log;
+  opt.progress = 0;
+  Ran r;
+  r.res = run_plan(p.plan, opt);
+  r.log = log.str();
+  auto mf = r.res.out_dir + "/manifest.json";
+  if (fs::exists(mf)) r.manifest = read_json(mf);
+  return r;
+}
+}  // namespace
+
+TEST_CASE("--chunks: a chunkable output and its reader pass each scene in parts; the results are the same", "[run]") {
+  TempDir t;
+  auto f = t.file("chunks.xml", kChunks);
+  auto whole = run_chunks(f, t, 0, "whole");
+  INFO(whole.log);
+  REQUIRE(whole.res.ok);
+  auto parts = run_chunks(f, t, 3, "parts");
+  INFO(parts.log);
+  REQUIRE(parts.res.ok);
+  // scenes 0, 1, 2: rows x*1000 + r, r < 10: 10 * 1000 * (0 + 1 + 2) + 3 * 45
+  CHECK(node_of(whole.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+  CHECK(node_of(parts.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+  for (auto scene : {"s0", "s1", "s2"}) {
+    CHECK(node_of(whole.manifest, "s")["metrics"][scene]["parts_read"] == 1);
+    CHECK(node_of(parts.manifest, "s")["metrics"][scene]["parts_read"] == 4);  // 3 + 3 + 3 + 1
+    CHECK(node_of(parts.manifest, "r")["metrics"][scene]["parts_written"] == 4);
+    CHECK(node_of(parts.manifest, "s")["metrics"][scene]["rows"] == 10);
+  }
+  CHECK(node_of(parts.manifest, "r")["items_chunked"] == 3);
+  CHECK(node_of(parts.manifest, "s")["items_chunked"] == 3);
+  CHECK(node_of(parts.manifest, "r")["items_held_peak"] == 0);  // never whole
+  CHECK_FALSE(node_of(whole.manifest, "r").contains("items_chunked"));
+}
+
+TEST_CASE("--chunks: the reader's scenes are cached under the keys they have whole; the writer's are not stored", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chunks.xml", kChunks);
+  auto first = run_chunks(f, t, 4, "first", true);
+  INFO(first.log);
+  REQUIRE(first.res.ok);
+  auto again = run_chunks(f, t, 0, "again", true);  // whole: r has no entries, s has
+  INFO(again.log);
+  REQUIRE(again.res.ok);
+  CHECK(node_of(again.manifest, "r")["status"] == "ran");
+  CHECK(again.log.find("s: 3 of 3 scenes from the cache") != std::string::npos);
+  CHECK(node_of(again.manifest, "sum")["status"] == "reused");
+  CHECK(node_of(again.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+}
+
+TEST_CASE("--chunks: a writer or a reader failing mid-scene ends the run with its own message", "[run]") {
+  TempDir t;
+  auto f = t.file("chunks.xml", kChunks);
+  Overrides w;
+  w.vars["fail_at"] = "5";
+  auto writer = run_chunks(f, t, 2, "writer", false, w);
+  INFO(writer.log);
+  CHECK_FALSE(writer.res.ok);
+  CHECK(writer.res.error.find("node 'r'") != std::string::npos);
+  CHECK(writer.res.error.find("row 5 is bad") != std::string::npos);
+  CHECK(node_of(writer.manifest, "r")["status"] == "failed");
+  CHECK(node_of(writer.manifest, "s")["status"] != "ran");
+  Overrides r;
+  r.vars["fail_after"] = "2";
+  auto reader = run_chunks(f, t, 2, "reader", false, r);
+  INFO(reader.log);
+  CHECK_FALSE(reader.res.ok);
+  CHECK(reader.res.error.find("node 's'") != std::string::npos);
+  CHECK(reader.res.error.find("gave up after 2 chunks") != std::string::npos);
+}
+
 TEST_CASE("a single value is broadcast to every scene of a mapped stage", "[run]") {
   TempDir t;
   auto f = t.file("bc.xml", R"(<graph>

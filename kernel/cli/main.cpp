@@ -51,6 +51,9 @@ const std::map<std::string, std::string> kHelp = {
      "  --no-cache         compute every node, store nothing\n"
      "  --no-stream        run node after node (a per-scene node waits for every scene of the\n"
      "                     one before it; more memory, the same results)\n"
+     "  --chunks N         hand a big scene's samples from features to prediction in chunks of\n"
+     "                     about N rows while both run, never whole (the same results; the two\n"
+     "                     ends of such a wire are not cached; e.g. 200000 for a whole floor)\n"
      "  --explain          say for each node whether it would run or be reused, and why; run nothing\n"
      "  --shard I/N        compute only shard I (0..N-1) of the scenes of per-scene nodes into the\n"
      "                     cache, leaving what needs every scene; the same command without --shard\n"
@@ -100,6 +103,7 @@ struct Args {
   Overrides ov;
   std::vector<std::string> plugin_paths;
   int jobs = 0;
+  long long chunk_rows = 0;  // --chunks N
   int shard_index = 0, shard_count = 0;  // --shard I/N
   // ctx3d slurm: array size, sbatch settings, where the scripts go
   int tasks = 0, cpus = 2;
@@ -158,6 +162,10 @@ Args parse_args(int argc, char** argv) {
       auto v = value("a number");
       try { a.jobs = std::stoi(v); } catch (...) { a.errors.push_back("--jobs needs a number, got '" + v + "'"); }
       if (a.jobs < 1) a.errors.push_back("--jobs must be at least 1");
+    } else if (s == "--chunks") {
+      auto v = value("a number of rows");
+      try { a.chunk_rows = std::stoll(v); } catch (...) { a.chunk_rows = -1; }
+      if (a.chunk_rows < 1) a.errors.push_back("--chunks needs a whole number of rows of at least 1, got '" + v + "'");
     } else if (a.command == "slurm" && (s == "--tasks" || s == "--cpus")) {
       auto v = value("a number");
       int n = 0;
@@ -203,7 +211,7 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--explain", "--shard",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--chunks", "--explain", "--shard",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
       if (a.command == "slurm")
@@ -610,6 +618,7 @@ int main(int argc, char** argv) {
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;
   opt.stream = !a.no_stream;
+  opt.chunk_rows = static_cast<std::size_t>(std::max(0LL, a.chunk_rows));
   opt.progress = a.progress;
   opt.command_line = command_line(argc, argv);
   opt.overrides = a.ov;

@@ -364,7 +364,7 @@ class Channel {
       cv_.notify_all();
       return v;
     }
-    if (!ok_) throw Error("the input's writer failed before it had written every chunk");
+    if (!ok_) throw Cancelled();  // the writer failed (and has said why: Runner::fail)
     return nullptr;
   }
   void close(bool ok) {
@@ -374,18 +374,26 @@ class Channel {
     ok_ = ok;
     cv_.notify_all();
   }
-  // The reader ends (returned or threw): later pushes are dropped. Returns once the writer
-  // has closed, with whether it succeeded.
+  // The reader has returned: later pushes are dropped. Returns once the writer has closed,
+  // with whether it succeeded.
   bool reader_done() {
     std::unique_lock<std::mutex> lk(m_);
-    reader_gone_ = true;
-    q_.clear();
-    cv_.notify_all();
+    abandon_locked();
     while (!closed_) wait(lk, false);
     return ok_;
   }
+  // The reader threw: later pushes are dropped, and it does not wait.
+  void abandon() {
+    std::lock_guard<std::mutex> lk(m_);
+    abandon_locked();
+  }
 
  private:
+  void abandon_locked() {
+    reader_gone_ = true;
+    q_.clear();
+    cv_.notify_all();
+  }
   void wait(std::unique_lock<std::mutex>& lk, bool cancellable = true) {
     cv_.wait_for(lk, std::chrono::milliseconds(50));
     if (cancellable && cancel_) throw Cancelled();
@@ -1601,21 +1609,26 @@ struct Runner {
           }
         }
         open_chunks(k, i, res);
-        struct Closer {  // the writer's queues close however this ends (ok once the digest is set)
+        // The writer's queues close ok once its digest is set; on a failure only after
+        // Runner::fail (the catches below), so its reader ends as cancelled, not as failed.
+        struct Closer {
           TaskResult& r;
           bool ok = false;
           ~Closer() {
-            for (auto& c : r.out_ch) c.second->close(ok);
+            if (ok)
+              for (auto& c : r.out_ch) c.second->close(true);
           }
         } closer{res};
-        struct ReaderDone {  // the reader's queues: drained or not, wait for their writers
+        struct ReaderDone {  // the reader's queues: on success wait for their writers' digests
           TaskResult& r;
           bool ok = true;
           void finish() {
             for (auto& c : r.in_ch) ok = c.second->reader_done() && ok;
             r.in_ch.clear();
           }
-          ~ReaderDone() { finish(); }
+          ~ReaderDone() {
+            for (auto& c : r.in_ch) c.second->abandon();
+          }
         } reader_done{res};
         auto stage = Registry::create(*pn(k).stage);
         auto t0 = Clock::now();
@@ -1647,7 +1660,7 @@ struct Runner {
             throw Error("the stage finished without producing its output '" + out.name + "'");
         if (!res.in_ch.empty()) {
           reader_done.finish();
-          if (!reader_done.ok) throw Error("an input given in chunks was not complete: its writer failed");
+          if (!reader_done.ok) throw Cancelled();  // its writer failed, and says why
           res.key = item_key(k, key);  // its writer's digest is known now
           ++run.chunked;
         }
@@ -1670,8 +1683,10 @@ struct Runner {
           }
         }
       } catch (const Cancelled&) {
+        close_chunks(res);
       } catch (const std::exception& e) {
         fail(k, key, e.what());
+        close_chunks(res);
       }
       std::lock_guard<std::mutex> lk(values_m);
       for (auto& kv : res.out) run.live += kv.second.size();
@@ -1716,6 +1731,11 @@ struct Runner {
       ur.tasks[i].in_ch[uport] = ch;
       chunk_threads.emplace_back([this, u, i] { item(u, i); });
     }
+  }
+
+  // A writer's item failed (or was cancelled; Runner::fail has been called): its readers end.
+  static void close_chunks(TaskResult& res) {
+    for (auto& c : res.out_ch) c.second->close(false);
   }
 
   // A streamed node's item: its key needs its sources' scene i, made just now.

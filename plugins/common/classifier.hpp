@@ -125,7 +125,8 @@ inline void correct_prior(Context& ctx, const Model& model, std::vector<double>&
 inline std::shared_ptr<Probabilities> to_candidates(Context& ctx, const Samples& s, const Candidates& cand,
                                                     const std::vector<double>& p, const std::string& id, bool mean,
                                                     const std::string& object_class) {
-  const std::size_t n = s.rows();
+  const std::size_t n = s.candidate.size();  // (rows(): the features, which a chunked reader does not keep)
+  if (p.size() != n) throw Error("scene '" + id + "': " + std::to_string(p.size()) + " probabilities for " + std::to_string(n) + " samples");
   auto out = std::make_shared<Probabilities>();
   out->scene_id = cand.scene_id.empty() ? id : cand.scene_id;
   out->object_class = object_class;

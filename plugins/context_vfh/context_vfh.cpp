@@ -220,6 +220,7 @@ class ContextVfh : public Stage {
                 "OPoint within S; exactly pcl::VFHEstimation's values, with the shape part computed once per blob.");
     context::declare(s);
     s.with_version("2");  // 2: samples carry their provenance
+    s.chunkable_output("samples");
     s.param(Param::Bool("simd", true).describe("AVX2 for the shape bins where the CPU has it (false: baseline code; the samples are identical)"));
     return s;
   }
@@ -255,65 +256,82 @@ class ContextVfh : public Stage {
     });
     std::size_t rows = 0;
     for (auto& q : qs) { q.first = rows; rows += q.ops.size(); }
-    auto out = std::make_shared<Samples>();
-    out->dim = L.dim;
-    out->blocks = L.blocks;
-    out->scene_ids = {in.scene->id};
-    provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get<double>("object_size"),
-                                p.blob_radius, p.search_radius, L.blocks);
-    out->x.resize(rows * L.dim);  // every element is written below
-    out->y.resize(rows);
-    out->scene.assign(rows, 0);
-    out->qpoint.resize(rows);
-    out->candidate.resize(rows);
-    // Pass 2: every blob's samples, written straight into the output.
-    parallel_for(ctx, nq, [&](std::size_t k) {
-      auto& q = qs[k];
-      if (q.ops.empty()) return;
-      const auto& b = q.blob;
-      float h, theta;
-      context::head(in, b, h, theta);
-      Eigen::Vector4f c;
-      pcl::compute3DCentroid(cloud, b, c);
-      Eigen::Vector4f nc = Eigen::Vector4f::Zero();
-      for (int i : b) nc.noalias() += normals[i].getNormalVector4fMap();
-      nc /= static_cast<float>(b.size());
-      const std::size_t n = b.size();
-      BlobPoints bp;  // one gather of the blob for both parts
-      bp.gather(cloud, normals, b);
-      float shape[4 * kShapeBins];
-      if (L.shape)
-        shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), simd, shape, q.exact_atan2);
-      const auto& nx = bp.nx;
-      const auto& ny = bp.ny;
-      const auto& nz = bp.nz;
-      std::vector<int> bins(n);
-      const auto sums = repeated_sums(static_cast<float>(100.0 / static_cast<double>(n)), n);
-      for (std::size_t s = 0; s < q.ops.size(); ++s) {
-        const std::size_t row = q.first + s;
-        const int j = q.ops[s];
-        const auto& v = in.candidates->points[j];
-        float* r = out->x.data() + row * L.dim;
-        if (L.height) r[L.o_height] = h;
-        if (L.orientation) r[L.o_orient] = theta;
-        if (L.shape) std::copy(shape, shape + 4 * kShapeBins, r + L.o_shape);
-        if (L.offset)
-          for (int d = 0; d < 3; ++d) r[L.o_offset + d] = v[d] - c[d];
-        if (L.viewpoint) {
-          Eigen::Vector4f d = Eigen::Vector4f(v[0], v[1], v[2], 0) - c;
-          if (d[0] == 0 && d[1] == 0 && d[2] == 0) ++q.c.opoint_at_centroid;  // PCL's w = -1 keeps d finite
-          d.normalize();
-          const float dd[3] = {d[0], d[1], d[2]};
-          // 16-bit lane counters while a lane cannot overflow them, else 32-bit.
-          if (n < 4 * 65535) viewpoint_histogram<uint16_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
-          else viewpoint_histogram<uint32_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
+    // The output whole, or (ctx3d run --chunks) in chunks of whole QPoints of about
+    // chunk_rows rows each, made and handed over one after another: the same rows in the
+    // same order either way.
+    const std::size_t chunk_rows = ctx.chunk_rows("samples");
+    std::vector<std::size_t> cut{0};  // QPoint k0 of each part, then nq
+    for (std::size_t k = 0, part_rows = 0; chunk_rows > 0 && k < nq; ++k) {
+      part_rows += qs[k].ops.size();
+      if (part_rows >= chunk_rows && k + 1 < nq) cut.push_back(k + 1), part_rows = 0;
+    }
+    cut.push_back(nq);
+    for (std::size_t part = 0; part + 1 < cut.size(); ++part) {
+      const std::size_t k0 = cut[part], k1 = cut[part + 1];
+      const std::size_t row0 = k0 < nq ? qs[k0].first : rows, part_rows = (k1 < nq ? qs[k1].first : rows) - row0;
+      auto out = std::make_shared<Samples>();
+      out->dim = L.dim;
+      out->blocks = L.blocks;
+      out->scene_ids = {in.scene->id};
+      provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get<double>("object_size"),
+                                  p.blob_radius, p.search_radius, L.blocks);
+      out->x.resize(part_rows * L.dim);  // every element is written below
+      out->y.resize(part_rows);
+      out->scene.assign(part_rows, 0);
+      out->qpoint.resize(part_rows);
+      out->candidate.resize(part_rows);
+      // Pass 2: every blob's samples, written straight into the output.
+      parallel_for(ctx, k1 - k0, [&](std::size_t kk) {
+        const std::size_t k = k0 + kk;
+        auto& q = qs[k];
+        if (q.ops.empty()) return;
+        const auto& b = q.blob;
+        float h, theta;
+        context::head(in, b, h, theta);
+        Eigen::Vector4f c;
+        pcl::compute3DCentroid(cloud, b, c);
+        Eigen::Vector4f nc = Eigen::Vector4f::Zero();
+        for (int i : b) nc.noalias() += normals[i].getNormalVector4fMap();
+        nc /= static_cast<float>(b.size());
+        const std::size_t n = b.size();
+        BlobPoints bp;  // one gather of the blob for both parts
+        bp.gather(cloud, normals, b);
+        float shape[4 * kShapeBins];
+        if (L.shape)
+          shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), simd, shape, q.exact_atan2);
+        const auto& nx = bp.nx;
+        const auto& ny = bp.ny;
+        const auto& nz = bp.nz;
+        std::vector<int> bins(n);
+        const auto sums = repeated_sums(static_cast<float>(100.0 / static_cast<double>(n)), n);
+        for (std::size_t s = 0; s < q.ops.size(); ++s) {
+          const std::size_t row = q.first - row0 + s;
+          const int j = q.ops[s];
+          const auto& v = in.candidates->points[j];
+          float* r = out->x.data() + row * L.dim;
+          if (L.height) r[L.o_height] = h;
+          if (L.orientation) r[L.o_orient] = theta;
+          if (L.shape) std::copy(shape, shape + 4 * kShapeBins, r + L.o_shape);
+          if (L.offset)
+            for (int d = 0; d < 3; ++d) r[L.o_offset + d] = v[d] - c[d];
+          if (L.viewpoint) {
+            Eigen::Vector4f d = Eigen::Vector4f(v[0], v[1], v[2], 0) - c;
+            if (d[0] == 0 && d[1] == 0 && d[2] == 0) ++q.c.opoint_at_centroid;  // PCL's w = -1 keeps d finite
+            d.normalize();
+            const float dd[3] = {d[0], d[1], d[2]};
+            // 16-bit lane counters while a lane cannot overflow them, else 32-bit.
+            if (n < 4 * 65535) viewpoint_histogram<uint16_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
+            else viewpoint_histogram<uint32_t>(nx.data(), ny.data(), nz.data(), n, dd, sums, bins.data(), r + L.o_vp);
+          }
+          out->y[row] = in.candidates->label.empty() ? 0 : in.candidates->label[j];
+          out->qpoint[row] = static_cast<uint32_t>(k);
+          out->candidate[row] = static_cast<uint32_t>(j);
         }
-        out->y[row] = in.candidates->label.empty() ? 0 : in.candidates->label[j];
-        out->qpoint[row] = static_cast<uint32_t>(k);
-        out->candidate[row] = static_cast<uint32_t>(j);
-      }
-      std::vector<int>().swap(q.blob);
-    });
+        std::vector<int>().swap(q.blob);
+      });
+      if (chunk_rows > 0) ctx.output_chunk("samples", out);
+      else ctx.output("samples", out);
+    }
     context::Counters total;
     std::size_t exact_atan2 = 0;
     for (auto& q : qs) {
@@ -323,7 +341,6 @@ class ContextVfh : public Stage {
     ctx.metric("shape_points_binned_by_atan2f", static_cast<double>(exact_atan2));
     total.report(ctx);
     ctx.metric("samples", static_cast<double>(rows));
-    ctx.output("samples", out);
   }
 };
 

@@ -26,34 +26,92 @@ class Predict : public Stage {
         .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
                    .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
         .param(classifier::prior_param())
+        .chunkable_input("samples")
         .with_version("3");  // 2: refuses samples made with another preprocessing than the model's; 3: prior
   }
 
   void run(Context& ctx) override {
     auto model = ctx.input<Model>("model");
-    auto s = ctx.input<Samples>("samples");
     auto cand = ctx.input<Candidates>("candidates");
     if (model->format != svm::kFormat)
       throw Error("model format '" + model->format + "' is not '" + svm::kFormat + "'" +
                   (model->format.rfind("ctx3d-gbt", 0) == 0 ? std::string(": a gbt.train model, predict it with gbt.predict (classifier=gbt)")
                                                             : std::string(" (not made by svm.train?)")));
     auto m = svm::ModelData::deserialize(model->payload);
-    const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
-    m.check_layout(*s, "scene '" + id + "'");
-    classifier::check_preprocessing(ctx, *model, *s, id);
-    if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
-    const std::size_t n = s->rows(), dim = m.dim;
-    classifier::check_candidates(*s, *cand, id);
-    std::vector<double> p(n);
-    const std::size_t block = 1024;
+    const bool use_libsvm = ctx.get<std::string>("method") == "libsvm";
+    const bool exact = ctx.get<std::string>("method") == "exact";
+    std::unique_ptr<svm::FastPredictor> fast;
+    svm_model* lib = nullptr;
+    // The samples whole, or chunk after chunk (ctx3d run --chunks): each row's probability
+    // depends on that row only, so both give the same numbers. What is kept of a chunk is
+    // its rows' candidates (for to_candidates), not their features.
+    Samples kept;
+    std::vector<double> p;
+    std::string id;
+    std::size_t bad = 0;
+    // Rows are scored in blocks of kBlock counted from the scene's first row, chunked or not
+    // (a block's product may round differently than the same rows split otherwise), so a
+    // chunk's rows wait here until their block is complete.
+    std::vector<float> pending;
+    auto score = [&](const float* x, std::size_t n) {
+      const std::size_t r_first = p.size();
+      p.resize(r_first + n);
+      bad += probabilities(ctx, m, x, n, fast.get(), lib, p.data() + r_first);
+    };
+    auto take = [&](const Samples& s, bool chunk) {
+      if (id.empty()) {
+        id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
+        m.check_layout(s, "scene '" + id + "'");
+        classifier::check_preprocessing(ctx, *model, s, id);
+        if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
+        if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
+        if (use_libsvm) lib = svm::load_libsvm(m);
+      }
+      classifier::check_candidates(s, *cand, id);
+      kept.candidate.insert(kept.candidate.end(), s.candidate.begin(), s.candidate.end());
+      if (!chunk) return score(s.x.data(), s.rows());
+      pending.insert(pending.end(), s.x.data(), s.x.data() + s.rows() * m.dim);
+      const std::size_t full = pending.size() / m.dim / kBlock * kBlock;
+      if (full == 0) return;
+      score(pending.data(), full);
+      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * m.dim));
+    };
+    try {
+      if (ctx.chunked("samples")) {
+        while (auto d = ctx.next_chunk("samples")) {
+          auto c = data_cast<Samples>(d);
+          if (!c) throw Error(std::string("a chunk of input 'samples' holds a '") + d->type_name() + "'");
+          take(*c, true);
+        }
+        if (!pending.empty()) score(pending.data(), pending.size() / m.dim);
+      } else {
+        take(*ctx.input<Samples>("samples"), false);
+      }
+    } catch (...) {
+      if (lib) svm_free_and_destroy_model(&lib);
+      throw;
+    }
+    if (lib) svm_free_and_destroy_model(&lib);
+    if (id.empty()) throw Error("input 'samples' came as no chunk at all");
+    if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
+    // Samples to candidates.
+    classifier::correct_prior(ctx, *model, p);
+    auto out = classifier::to_candidates(ctx, kept, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
+                                         ctx.get<std::string>("object_class"));
+    ctx.output("probabilities", out);
+  }
+
+ private:
+  // The positive-class probability of each of n rows (n x dim) into p; returns the number of
+  // non-finite features (the blocks holding them are left unscored).
+  static constexpr std::size_t kBlock = 1024;
+  static std::size_t probabilities(Context& ctx, const svm::ModelData& m, const float* rows, std::size_t n,
+                                   const svm::FastPredictor* fast, svm_model* lib, double* p) {
+    const std::size_t dim = m.dim;
+    const std::size_t block = kBlock;
     std::size_t blocks = (n + block - 1) / block;
-    bool use_libsvm = ctx.get<std::string>("method") == "libsvm";
-    svm_model* lib = use_libsvm ? svm::load_libsvm(m) : nullptr;
     std::size_t bad = 0;
     std::mutex bad_m;
-    std::unique_ptr<svm::FastPredictor> fast;
-    bool exact = ctx.get<std::string>("method") == "exact";
-    if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
     parallel_for(ctx, blocks, [&](std::size_t b) {
       std::size_t r0 = b * block, nb = std::min(block, n - r0);
       // Per-thread buffers, reused block after block (no allocation in the loop).
@@ -64,7 +122,7 @@ class Predict : public Stage {
       Xf.resize(fast ? nb * dim : 0);
       std::size_t nonfinite = 0;
       for (std::size_t r = 0; r < nb; ++r) {
-        const float* x = s->row(r0 + r);
+        const float* x = rows + (r0 + r) * dim;
         for (std::size_t k = 0; k < dim; ++k) nonfinite += !std::isfinite(x[k]);
         m.scaling.apply(x, X.data() + r * dim, static_cast<uint32_t>(dim));
       }
@@ -94,13 +152,7 @@ class Predict : public Stage {
         for (std::size_t r = 0; r < nb; ++r) p[r0 + r] = svm::positive_probability(m, dec[r]);
       }
     });
-    if (lib) svm_free_and_destroy_model(&lib);
-    if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
-    // Samples to candidates.
-    classifier::correct_prior(ctx, *model, p);
-    auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
-                                         ctx.get<std::string>("object_class"));
-    ctx.output("probabilities", out);
+    return bad;
   }
 };
 

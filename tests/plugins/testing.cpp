@@ -362,7 +362,78 @@ class Closeness : public Stage {
   }
 };
 
+// test.rows and test.rowsum: a chunkable samples wire (Context::chunk_rows / next_chunk).
+// rows makes `rows` one-column rows x*1000 + r, whole or in chunks (fails at row fail_at
+// when it is not negative); rowsum adds them up, chunk by chunk when they come so (fails
+// after fail_after chunks when it is not negative). Each reports how many parts it saw.
+class Rows : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.rows", "rows one-column samples x*1000 + r, whole or in chunks.")
+        .input("x", "scalar", "input")
+        .output("samples", "samples", "the rows")
+        .chunkable_output("samples")
+        .param(Param::Int("rows", 10).range(0, 10000000).describe("number of rows"))
+        .param(Param::Int("fail_at", -1).range(-1, 10000000).describe("throw when making this row (-1: never)"));
+  }
+  void run(Context& ctx) override {
+    const double x = ctx.input<Scalar>("x")->value;
+    const std::size_t n = static_cast<std::size_t>(ctx.get<int>("rows")), per = ctx.chunk_rows("samples");
+    const int fail_at = ctx.get<int>("fail_at");
+    std::size_t parts = 0;
+    for (std::size_t r0 = 0; r0 < n || (r0 == 0 && n == 0); r0 += per ? per : n) {
+      const std::size_t m = per ? std::min(per, n - r0) : n;
+      auto s = std::make_shared<Samples>();
+      s->dim = 1;
+      s->blocks = {{"v", 0, 1}};
+      s->scene_ids = {ctx.key()};
+      for (std::size_t r = r0; r < r0 + m; ++r) {
+        if (static_cast<int>(r) == fail_at) throw std::runtime_error("row " + std::to_string(r) + " is bad");
+        s->x.push_back(static_cast<float>(x * 1000 + static_cast<double>(r)));
+        s->y.push_back(1);
+        s->scene.push_back(0);
+        s->qpoint.push_back(static_cast<uint32_t>(r));
+        s->candidate.push_back(static_cast<uint32_t>(r));
+      }
+      ++parts;
+      if (per) ctx.output_chunk("samples", s);
+      else ctx.output("samples", s);
+      if (n == 0) break;
+    }
+    ctx.metric("parts_written", static_cast<double>(parts));
+  }
+};
+
+class RowSum : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.rowsum", "Sum of the rows' values, read whole or chunk by chunk.")
+        .input("samples", "samples", "rows")
+        .chunkable_input("samples")
+        .output("y", "scalar", "their sum")
+        .param(Param::Int("fail_after", -1).range(-1, 1000000).describe("throw after this many chunks (-1: never)"));
+  }
+  void run(Context& ctx) override {
+    double sum = 0;
+    std::size_t parts = 0, rows = 0;
+    auto add = [&](const Samples& s) {
+      for (float v : s.x) sum += v;
+      rows += s.candidate.size();
+      if (static_cast<int>(++parts) == ctx.get<int>("fail_after")) throw std::runtime_error("gave up after " + std::to_string(parts) + " chunks");
+    };
+    if (ctx.chunked("samples")) {
+      if (ctx.input_data("samples")) throw std::runtime_error("a chunked input also has a whole value");
+      while (auto d = ctx.next_chunk("samples")) add(*data_cast<Samples>(d));
+    } else {
+      add(*ctx.input<Samples>("samples"));
+    }
+    ctx.metric("parts_read", static_cast<double>(parts));
+    ctx.metric("rows", static_cast<double>(rows));
+    ctx.output("y", std::make_shared<Scalar>(sum));
+  }
+};
+
 }  // namespace
 
 CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
-             GivenProbabilities, LabelProbabilities, Closeness)
+             GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum)
