@@ -85,9 +85,9 @@ set_tests_properties("slurm: the demo graph as 4 shards plus a gather job equals
   SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "PASS: the Slurm run equals the local run" LABELS "slurm;slow"
   RUN_SERIAL TRUE TIMEOUT 2400)
 # Streaming scenes through chains changes nothing but memory (docs/architecture.md).
-add_test(NAME "cli: a graph streamed and node after node gives the same result files, holding fewer values"
+add_test(NAME "cli: a graph streamed in chunks and node after node gives the same result files, holding fewer values"
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stream_same.sh ${CLI})
-set_tests_properties("cli: a graph streamed and node after node gives the same result files, holding fewer values"
+set_tests_properties("cli: a graph streamed in chunks and node after node gives the same result files, holding fewer values"
   PROPERTIES PASS_REGULAR_EXPRESSION "PASS: streamed and node-after-node runs are equal" LABELS "cli;slow")
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")

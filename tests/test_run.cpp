@@ -75,7 +75,7 @@ TEST_CASE("a per-scene stage is mapped over every scene and gathered", "[run]") 
   CHECK(b["outputs"]["y"].size() == 4);
 }
 
-TEST_CASE("a port read scene by scene is dropped scene by scene; gathered or kept outputs are not", "[run]") {
+TEST_CASE("a port read scene by scene is dropped scene by scene, gathered or kept outputs are not", "[run]") {
   TempDir t;
   auto f = t.file("chain.xml", kChain);
   auto r = run(f, t);
@@ -217,7 +217,7 @@ Ran run_chunks(const std::string& graph, const TempDir& t, std::size_t chunk_row
 }
 }  // namespace
 
-TEST_CASE("--chunks: a chunkable output and its reader pass each scene in parts; the results are the same", "[run]") {
+TEST_CASE("chunks (run --chunks): a chunkable output and its reader pass each scene in parts, with the same results", "[run]") {
   TempDir t;
   auto f = t.file("chunks.xml", kChunks);
   auto whole = run_chunks(f, t, 0, "whole");
@@ -241,7 +241,7 @@ TEST_CASE("--chunks: a chunkable output and its reader pass each scene in parts;
   CHECK_FALSE(node_of(whole.manifest, "r").contains("items_chunked"));
 }
 
-TEST_CASE("--chunks: the reader's scenes are cached under the keys they have whole; the writer's are not stored", "[run][cache]") {
+TEST_CASE("chunks (run --chunks): the reader's scenes are cached under the keys they have whole, the writer's are not stored", "[run][cache]") {
   TempDir t;
   auto f = t.file("chunks.xml", kChunks);
   auto first = run_chunks(f, t, 4, "first", true);
@@ -256,7 +256,7 @@ TEST_CASE("--chunks: the reader's scenes are cached under the keys they have who
   CHECK(node_of(again.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
 }
 
-TEST_CASE("--chunks: a writer or a reader failing mid-scene ends the run with its own message", "[run]") {
+TEST_CASE("chunks (run --chunks): a writer or a reader failing mid-scene ends the run with its own message", "[run]") {
   TempDir t;
   auto f = t.file("chunks.xml", kChunks);
   Overrides w;

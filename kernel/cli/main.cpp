@@ -324,11 +324,11 @@ int cmd_inspect(const Args& a, const Registry& reg) {
   if (sp.inputs.empty()) std::cout << "  (none: a source)\n";
   for (auto& p : sp.inputs)
     std::cout << "  " << p.name << " : " << p.type << (p.gather ? "  [gathers every scene]" : "  [per scene]")
-              << (p.optional ? "  (optional)" : "") << "\n      " << p.doc << "\n";
+              << (p.optional ? "  (optional)" : "") << (p.chunks ? "  [may come in chunks]" : "") << "\n      " << p.doc << "\n";
   std::cout << "\noutputs:\n";
   for (auto& p : sp.outputs)
     std::cout << "  " << p.name << " : " << p.type << (p.many ? "  [one per scene]" : "") << (p.optional ? "  (optional)" : "")
-              << "\n      " << p.doc << "\n";
+              << (p.chunks ? "  [may go in chunks]" : "") << "\n      " << p.doc << "\n";
   std::cout << "\nparameters:\n";
   if (sp.params.empty()) std::cout << "  (none)\n";
   for (auto& p : sp.params) std::cout << param_line(p) << "\n";
