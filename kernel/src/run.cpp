@@ -1884,7 +1884,23 @@ struct Runner {
             bool broadcast = per_scene(*it, port) && mapped[*it] && !mapped[w.node] && !many(w.node, w.port);
             level[w.node] = std::max(level[w.node], level[*it] + (broadcast ? 1 : 0));
           }
-      for (std::size_t k = 0; k < n; ++k) depth[k] += level[k] * 100000;
+      // Then, what a node works towards: the first gather (in plan order) it feeds, so the
+      // chains that feed different gathers run one after another, not scene for scene side
+      // by side (six classes' training samples would then all wait for their balancing at
+      // once); a node that feeds no gather follows its sources.
+      std::vector<std::size_t> pos(n, 0), group(n, n);
+      for (std::size_t o = 0; o < plan.order.size(); ++o) pos[plan.order[o]] = o;
+      for (auto it = plan.order.rbegin(); it != plan.order.rend(); ++it)
+        for (auto& [port, wires] : pn(*it).inputs)
+          for (auto& w : wires) {
+            if (!per_scene(*it, port)) group[w.node] = std::min(group[w.node], pos[*it]);
+            group[w.node] = std::min(group[w.node], group[*it]);
+          }
+      for (auto k : plan.order)
+        if (group[k] == n)
+          for (auto src : sources[k]) group[k] = std::min(group[k], group[src] == n ? n : group[src]);
+      for (std::size_t k = 0; k < n; ++k)
+        depth[k] += level[k] * 1000000000000ull + (n - std::min(group[k], n)) * 1000000ull;
     }
     chunk_wires.assign(n, {});
     chunk_threads.clear();
