@@ -411,6 +411,7 @@ struct TaskResult {
   // Chunked wires of this item: output port -> the queue to its reader; input port -> the
   // queue from its writer.
   std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
+  std::set<std::string> chunked_in;  // input ports that came in chunks (item_read: nothing to drop)
   std::vector<std::string> reads;
   std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
   std::vector<std::pair<std::string, double>> metrics;
@@ -1343,6 +1344,7 @@ struct Runner {
       Item* it = nullptr;
       std::size_t at = i, n = 0;
       if (runs[u]->stream_ports.count(port)) {  // the source may still be running
+        if (runs[u]->tasks[i].chunked_in.count(port)) continue;  // never held whole
         it = streamed_item(u, port, i, &at);
         n = src.keys.size();
       } else {
@@ -1693,8 +1695,22 @@ struct Runner {
       run.live_peak = std::max(run.live_peak, run.live);
     }
     item_read(k, i);
-    if (--run.left == 0) return finish_node(k);
+    if (--run.left == 0) {
+      // A reader of chunks can end before its writer node has (its last scene's queue
+      // closes when that scene is written): it ends after the writer (schedule).
+      if (chunk_reader.size() > k && chunk_reader[k]) return finish_later(k);
+      return finish_node(k);
+    }
     if (run.mapped) item_made(k, i);  // (the last item's is its node's end)
+  }
+  std::vector<char> chunk_reader;       // per node: some input of it may come in chunks
+  std::deque<std::size_t> finish_wait;  // guarded by m: readers whose items are done
+  void finish_later(std::size_t k) {
+    {
+      std::lock_guard<std::mutex> lk(m);
+      finish_wait.push_back(k);
+    }
+    cv.notify_all();
   }
 
   // Chunked wires (RunOptions::chunk_rows), per writer node: output port -> (reader, its
@@ -1729,6 +1745,7 @@ struct Runner {
       auto ch = std::make_shared<Channel>(2, cancel);
       res.out_ch[port] = ch;
       ur.tasks[i].in_ch[uport] = ch;
+      ur.tasks[i].chunked_in.insert(uport);
       chunk_threads.emplace_back([this, u, i] { item(u, i); });
     }
   }
@@ -1790,9 +1807,10 @@ struct Runner {
       }
       vl.unlock();
       for (auto& out : pn(k).stage->spec.outputs) {
-        auto& b = run.outputs[out.name];
+        auto b = run.outputs.find(out.name);  // (find: streamed readers look outputs up under values_m)
+        if (b == run.outputs.end()) continue;
         std::set<std::string> seen;
-        for (auto& it : b)
+        for (auto& it : b->second)
           if (!seen.insert(it.key).second) throw Error("output '" + out.name + "' holds scene '" + it.key + "' twice");
       }
       if (run.mapped) {
@@ -1903,6 +1921,8 @@ struct Runner {
         depth[k] += level[k] * 1000000000000ull + (n - std::min(group[k], n)) * 1000000ull;
     }
     chunk_wires.assign(n, {});
+    chunk_reader.assign(n, 0);
+    finish_wait.clear();
     chunk_threads.clear();
     if (opt.chunk_rows > 0 && opt.stream && !sharded() && !opt.keep_outputs) {
       std::map<std::pair<std::size_t, std::string>, std::vector<std::pair<std::size_t, std::string>>> readers;
@@ -1919,8 +1939,10 @@ struct Runner {
         if (rs.size() != 1 || rs[0].second.empty() || k == select_k || rs[0].first == select_k || !pn(k).stage ||
             !pn(rs[0].first).stage || !mapped[k] || !mapped[rs[0].first])
           continue;
-        if (chunkable(pn(k).stage->spec.outputs, port) && chunkable(pn(rs[0].first).stage->spec.inputs, rs[0].second))
+        if (chunkable(pn(k).stage->spec.outputs, port) && chunkable(pn(rs[0].first).stage->spec.inputs, rs[0].second)) {
           chunk_wires[k][port] = rs[0];
+          chunk_reader[rs[0].first] = 1;
+        }
       }
     }
     std::vector<std::size_t> users_left(n);
@@ -1967,6 +1989,7 @@ struct Runner {
       // holds one value per scene; its item i is submitted once every such source has made
       // its item i. Deeper nodes go first (Pool), so scene i runs down the chain before the
       // next scene is started, and the drop-by-item rule keeps a few scenes in memory.
+      std::vector<std::size_t> held_finish;  // from finish_wait: readers waiting for their writers
       auto submit_item = [&](std::size_t u, std::size_t j) {
         auto& ur = *runs[u];
         if (ur.submitted[j]) return;
@@ -2048,8 +2071,22 @@ struct Runner {
         if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); }, depth[k]);
       std::unique_lock<std::mutex> lk(m);
       while (done < n) {
-        cv.wait(lk, [this] { return !finished.empty() || !keyed_events.empty() || !item_events.empty(); });
+        cv.wait(lk, [this] { return !finished.empty() || !keyed_events.empty() || !item_events.empty() || !finish_wait.empty(); });
         for (;;) {
+          // Readers of chunks whose items are done end once every node they read is done.
+          held_finish.insert(held_finish.end(), finish_wait.begin(), finish_wait.end());
+          finish_wait.clear();
+          for (auto it = held_finish.begin(); it != held_finish.end();) {
+            bool ready = true;
+            for (auto src : sources[*it]) ready = ready && runs[src]->done;
+            if (!ready) {
+              ++it;
+              continue;
+            }
+            auto k = *it;
+            it = held_finish.erase(it);
+            pool.submit([this, k] { finish_node(k); }, depth[k]);
+          }
           if (!keyed_events.empty()) {
             auto k = keyed_events.front();
             keyed_events.pop_front();
