@@ -1917,8 +1917,11 @@ struct Runner {
       for (auto k : plan.order)
         if (group[k] == n)
           for (auto src : sources[k]) group[k] = std::min(group[k], group[src] == n ? n : group[src]);
+      // Only above level 0: chains that make a broadcast value (several classes' training
+      // sets, each gathered for its balancing); the rest keeps scene-major order, which
+      // keeps both cores busy.
       for (std::size_t k = 0; k < n; ++k)
-        depth[k] += level[k] * 1000000000000ull + (n - std::min(group[k], n)) * 1000000ull;
+        depth[k] += level[k] * 1000000000000ull + (level[k] > 0 ? (n - std::min(group[k], n)) * 1000000ull : 0);
     }
     chunk_wires.assign(n, {});
     chunk_reader.assign(n, 0);
