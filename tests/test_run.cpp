@@ -22,7 +22,7 @@ struct Ran {
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
         const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
-        bool stream = true) {
+        bool stream = true, std::size_t chunk_rows = 0) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -35,6 +35,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.shard_index = shard_index;
   opt.shard_count = shard_count;
   opt.stream = stream;
+  opt.chunk_rows = chunk_rows;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -197,23 +198,7 @@ const char* kChunks = R"(<graph name="chunks" seed="3">
 </graph>)";
 Ran run_chunks(const std::string& graph, const TempDir& t, std::size_t chunk_rows, const std::string& out,
                bool cache = false, const Overrides& ov = {}) {
-  auto p = plan_file(graph, ov);
-  REQUIRE(p.ok);
-  RunOptions opt;
-  opt.out_dir = t / out;
-  opt.jobs = 2;
-  opt.cache_dir = t / "cache";
-  opt.use_cache = cache;
-  opt.chunk_rows = chunk_rows;
-  std::ostringstream log;
-  opt.log = &log;
-  opt.progress = 0;
-  Ran r;
-  r.res = run_plan(p.plan, opt);
-  r.log = log.str();
-  auto mf = r.res.out_dir + "/manifest.json";
-  if (fs::exists(mf)) r.manifest = read_json(mf);
-  return r;
+  return run(graph, t, 2, cache, ov, out, 0, 0, 0, true, chunk_rows);
 }
 }  // namespace
 
