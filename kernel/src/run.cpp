@@ -353,7 +353,12 @@ class Channel {
     std::unique_lock<std::mutex> lk(m_);
     while (q_.size() >= cap_ && !reader_gone_) wait(lk);
     if (!reader_gone_) q_.push_back(std::move(v));
+    ++pushed_;
     cv_.notify_all();
+  }
+  std::size_t pushed() {
+    std::lock_guard<std::mutex> lk(m_);
+    return pushed_;
   }
   DataPtr pop() {
     std::unique_lock<std::mutex> lk(m_);
@@ -404,6 +409,7 @@ class Channel {
   std::size_t cap_;
   const std::atomic<bool>& cancel_;
   bool closed_ = false, ok_ = false, reader_gone_ = false;
+  std::size_t pushed_ = 0;
 };
 
 struct TaskResult {
@@ -803,7 +809,13 @@ struct Runner {
     auto o = src.tasks[j].out.find(w.port);
     if (o != src.tasks[j].out.end() && o->second.size() == 1 && o->second[0].key == key) return &o->second[0];
     auto b = src.outputs.find(w.port);
-    if (b != src.outputs.end() && j < b->second.size() && b->second[j].key == key) return &b->second[j];
+    if (b == src.outputs.end()) return nullptr;
+    if (j < b->second.size() && b->second[j].key == key) return &b->second[j];
+    for (std::size_t x = 0; x < b->second.size(); ++x)
+      if (b->second[x].key == key) {
+        if (at) *at = x;
+        return &b->second[x];
+      }
     return nullptr;
   }
   DataPtr stream_input(std::size_t k, const std::string& port, std::size_t i) {
@@ -1657,9 +1669,12 @@ struct Runner {
           for (auto& it : o->second) ch->push(it.data);
           res.out.erase(o);
         }
-        for (auto& out : pn(k).stage->spec.outputs)
-          if (!out.optional && !out.many && !res.out.count(out.name) && !res.out_ch.count(out.name))
-            throw Error("the stage finished without producing its output '" + out.name + "'");
+        for (auto& out : pn(k).stage->spec.outputs) {
+          auto ch = res.out_ch.find(out.name);
+          if (!out.optional && !out.many && !res.out.count(out.name) && (ch == res.out_ch.end() || ch->second->pushed() == 0))
+            throw Error("the stage finished without producing its output '" + out.name + "'" +
+                        (ch == res.out_ch.end() ? "" : " (it was to give it in chunks: output_chunk)"));
+        }
         if (!res.in_ch.empty()) {
           reader_done.finish();
           if (!reader_done.ok) throw Cancelled();  // its writer failed, and says why
@@ -1741,12 +1756,20 @@ struct Runner {
         }
       }
       if (!ready) continue;
-      ur.submitted[i] = 1;
       auto ch = std::make_shared<Channel>(2, cancel);
-      res.out_ch[port] = ch;
-      ur.tasks[i].in_ch[uport] = ch;
-      ur.tasks[i].chunked_in.insert(uport);
-      chunk_threads.emplace_back([this, u, i] { item(u, i); });
+      try {
+        chunk_threads.reserve(chunk_threads.size() + 1);  // (a throw here leaves everything as it was)
+        ur.submitted[i] = 1;
+        res.out_ch[port] = ch;
+        ur.tasks[i].in_ch[uport] = ch;
+        ur.tasks[i].chunked_in.insert(uport);
+        chunk_threads.emplace_back([this, u, i] { item(u, i); });
+      } catch (const std::exception&) {  // no thread: this scene goes whole
+        ur.submitted[i] = 0;
+        res.out_ch.erase(port);
+        ur.tasks[i].in_ch.erase(uport);
+        ur.tasks[i].chunked_in.erase(uport);
+      }
     }
   }
 
@@ -1790,6 +1813,14 @@ struct Runner {
             b.push_back(it);
             if (run.mapped) run.index[port].emplace_back(it.key, port_digest(t.digest, port, it.key));
           }
+        }
+        // A scene handed over in chunks keeps its place (an empty value), so the outputs'
+        // positions stay those of the tasks (streamed_item, the drop bookkeeping).
+        for (auto& [port, ch] : t.out_ch) {
+          auto& b = run.outputs[port];
+          b.push_back({key, nullptr});
+          run.dropped[port][b.size() - 1] = json{{"key", key}, {"type", "?"}, {"summary", "handed over in chunks"}};
+          if (run.mapped) run.index[port].emplace_back(key, port_digest(t.digest, port, key));
         }
         t.out.clear();  // run.outputs holds them now; release() must be able to drop the last reference
         if (run.mapped) {
@@ -2047,14 +2078,13 @@ struct Runner {
           for (auto& p : ports)
             if (runs[pn(u).inputs.at(p)[0].node]->keys.size() != items || !ur.mapped || items == 0)
               throw Error("internal: streamed input '" + p + "' does not hold one value per scene");
-        } catch (const std::exception& e) {
-          std::string msg = e.what();
-          pool.submit([this, u, msg] {
-            fail(u, "", msg);
-            runs[u]->status = Status::Failed;
-            runs[u]->active = false;
-            node_done(u);
-          }, depth[u]);
+        } catch (const std::exception&) {
+          // Not streamed: prepared once its sources are done, which reports the error then
+          // (ending it now could release a source that is still running).
+          ur.streaming = false;
+          ur.stream_ports.clear();
+          ur.status = Status::Pending;
+          ur.active = false;
           return;
         }
         ur.tasks.resize(items);
@@ -2433,7 +2463,7 @@ void RunContext::output_chunk(const std::string& port, DataPtr value) {
   if (ch == res_.out_ch.end()) throw Error("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
   if (!value || o->type != value->type_name())
     throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" + (value ? value->type_name() : "null") + "'");
-  ch->second->push(std::move(value));
+  ch->second->push(pin_to_library(std::move(value), r_.pn(node_).stage->plugin));
 }
 bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0; }
 DataPtr RunContext::next_chunk(const std::string& port) {

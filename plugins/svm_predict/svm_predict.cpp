@@ -59,9 +59,9 @@ class Predict : public Stage {
       bad += probabilities(ctx, m, x, n, fast.get(), lib, p.data() + r_first);
     };
     auto take = [&](const Samples& s, bool chunk) {
+      m.check_layout(s, "scene '" + (id.empty() ? (s.scene_ids.empty() ? ctx.key() : s.scene_ids[0]) : id) + "'");  // every chunk
       if (id.empty()) {
         id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
-        m.check_layout(s, "scene '" + id + "'");
         classifier::check_preprocessing(ctx, *model, s, id);
         if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
         if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
