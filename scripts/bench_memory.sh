@@ -36,13 +36,12 @@ row() {  # label target_gib target_s name args...
   read -r kb wall < <(measure "$name" "$@")
   local before="-"
   if [ "$compare" = 1 ]; then
-    local plain=()
-    for a in "$@"; do plain+=("$a"); done
     # node after node, without chunks
-    local i=0 args=()
-    while [ $i -lt ${#plain[@]} ]; do
-      if [ "${plain[$i]}" = --chunks ]; then i=$((i + 2)); continue; fi
-      args+=("${plain[$i]}"); i=$((i + 1))
+    local args=() skip=0
+    for a in "$@"; do
+      if [ $skip = 1 ]; then skip=0; continue; fi
+      if [ "$a" = --chunks ]; then skip=1; continue; fi
+      args+=("$a")
     done
     read -r kb0 wall0 < <(measure "${name}_whole" "${args[@]}" --no-stream)
     before="$(gib "$kb0") GiB, ${wall0} s"
