@@ -22,7 +22,7 @@ struct Ran {
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
         const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
-        bool stream = true, std::size_t chunk_rows = 0) {
+        bool stream = true, std::size_t chunk_rows = 0, int window = -1) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -36,6 +36,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.shard_count = shard_count;
   opt.stream = stream;
   opt.chunk_rows = chunk_rows;
+  opt.window = window;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -150,6 +151,63 @@ TEST_CASE("scenes stream through a chain of per-scene nodes: a few are held at o
   CHECK(node_of(w.manifest, "a")["items_held_peak"] == 12);
   // c's outputs are gathered by sum: held whole either way.
   CHECK(node_of(s.manifest, "c")["items_held_peak"] == 12);
+}
+
+// c needs a slow whole value (m, a model's stand-in) besides a's scenes: without a window a
+// makes every scene while m is made, and they all wait in memory for c.
+const char* kAhead = R"(<graph name="ahead" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="24"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="k" stage="test.constant"><param name="value" value="1"/></node>
+  <node id="m" stage="test.slow"><param name="ms" value="400"/><input port="x" from="k.out"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="a.y"/><input port="b" from="m.y"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="c.y"/></node>
+</graph>)";
+
+TEST_CASE("a chain runs at most a window of scenes ahead of a reader that waits for a whole value", "[run]") {
+  TempDir t;
+  auto f = t.file("ahead.xml", kAhead);
+  auto w = run(f, t, 2, false, {}, "window", 0, 0, 0, true, 0, 3);
+  INFO(w.log);
+  REQUIRE(w.res.ok);
+  auto u = run(f, t, 2, false, {}, "unlimited", 0, 0, 0, true, 0, 0);
+  INFO(u.log);
+  REQUIRE(u.res.ok);
+  // sum over k < 24 of (2k + 1)
+  CHECK(node_of(w.manifest, "sum")["metrics"]["_"]["sum"] == Approx(576));
+  CHECK(node_of(u.manifest, "sum")["metrics"]["_"]["sum"] == Approx(576));
+  CHECK(w.manifest["window"] == 3);
+  CHECK(u.manifest["window"] == 0);
+  // While m sleeps, a makes 3 scenes and holds the other 21 back; then c takes them as a
+  // makes them. Without the window a makes all 24 while m sleeps.
+  CHECK(node_of(w.manifest, "a")["items_held_peak"].get<int>() <= 5);
+  CHECK(node_of(w.manifest, "a")["items_held_back_peak"].get<int>() >= 18);
+  CHECK(node_of(u.manifest, "a")["items_held_peak"] == 24);
+  CHECK_FALSE(node_of(u.manifest, "a").contains("items_held_back_peak"));
+}
+
+// c waits for g, which gathers b, which reads a scene by scene: holding a back for c would
+// wait for ever (g needs every scene of a), so c does not hold it back.
+const char* kAheadLoop = R"(<graph name="ahead_loop" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="12"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="1"/><input port="x" from="a.y"/></node>
+  <node id="g" stage="test.sum"><input port="x" from="b.y"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="1"/>
+    <input port="x" from="a.y"/><input port="b" from="g.sum"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="c.y"/></node>
+</graph>)";
+
+TEST_CASE("a reader waiting for a value made from the chain itself does not hold the chain back", "[run]") {
+  TempDir t;
+  auto f = t.file("loop.xml", kAheadLoop);
+  auto w = run(f, t, 2, false, {}, "window", 0, 0, 0, true, 0, 1);
+  INFO(w.log);
+  REQUIRE(w.res.ok);
+  // g: sum over k < 12 of 2k; sum: that of (2k + 132)
+  CHECK(node_of(w.manifest, "g")["metrics"]["_"]["sum"] == Approx(132));
+  CHECK(node_of(w.manifest, "sum")["metrics"]["_"]["sum"] == Approx(132 + 12 * 132));
 }
 
 TEST_CASE("a streamed node's scenes have the keys they would have node after node", "[run][cache]") {

@@ -51,6 +51,9 @@ const std::map<std::string, std::string> kHelp = {
      "  --no-cache         compute every node, store nothing\n"
      "  --no-stream        run node after node (a per-scene node waits for every scene of the\n"
      "                     one before it; more memory, the same results)\n"
+     "  --window N         a streamed chain runs at most about N scenes ahead of a per-scene\n"
+     "                     node that cannot start yet (waiting for a model), so memory does not\n"
+     "                     grow with the number of scenes (default: 2 x jobs; 0: no limit)\n"
      "  --chunks N         hand a big scene's samples from features to prediction in chunks of\n"
      "                     about N rows while both run, never whole (the same results; the two\n"
      "                     ends of such a wire are not cached; e.g. 200000 for a whole floor)\n"
@@ -104,6 +107,7 @@ struct Args {
   std::vector<std::string> plugin_paths;
   int jobs = 0;
   long long chunk_rows = 0;  // --chunks N
+  int window = -1;           // --window N
   int shard_index = 0, shard_count = 0;  // --shard I/N
   // ctx3d slurm: array size, sbatch settings, where the scripts go
   int tasks = 0, cpus = 2;
@@ -166,6 +170,10 @@ Args parse_args(int argc, char** argv) {
       auto v = value("a number of rows");
       try { a.chunk_rows = std::stoll(v); } catch (...) { a.chunk_rows = -1; }
       if (a.chunk_rows < 1) a.errors.push_back("--chunks needs a whole number of rows of at least 1, got '" + v + "'");
+    } else if (s == "--window") {
+      auto v = value("a number of scenes");
+      try { a.window = std::stoi(v); } catch (...) { a.window = -2; }
+      if (a.window < 0) a.errors.push_back("--window needs a whole number of scenes (0: no limit), got '" + v + "'");
     } else if (a.command == "slurm" && (s == "--tasks" || s == "--cpus")) {
       auto v = value("a number");
       int n = 0;
@@ -211,7 +219,7 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--chunks", "--explain", "--shard",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--window", "--chunks", "--explain", "--shard",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
       if (a.command == "slurm")
@@ -618,6 +626,7 @@ int main(int argc, char** argv) {
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;
   opt.stream = !a.no_stream;
+  opt.window = a.window;
   opt.chunk_rows = static_cast<std::size_t>(std::max(0LL, a.chunk_rows));
   opt.progress = a.progress;
   opt.command_line = command_line(argc, argv);

@@ -164,6 +164,10 @@ class Pool {
     }
     cv_.notify_one();
   }
+  std::size_t pending() {  // tasks queued or running
+    std::lock_guard<std::mutex> lk(m_);
+    return pending_;
+  }
   void wait_idle() {
     std::unique_lock<std::mutex> lk(m_);
     idle_.wait(lk, [this] { return pending_ == 0; });
@@ -514,6 +518,11 @@ struct NodeRun {
   std::set<std::string> stream_ports;
   std::vector<int> waiting;
   std::vector<char> submitted, seen;
+  // The window (RunOptions::window; Runner::allowed): items held back until the node's
+  // per-scene readers catch up, in scene order; submitted counts its submitted items.
+  std::deque<std::size_t> held_back;
+  std::size_t nsubmitted = 0, held_back_peak = 0;
+  bool no_stream = false;  // tried to stream and could not: prepared once its sources are done
   // Items of the node's outputs in memory now, and at most (Runner::values_m).
   std::size_t live = 0, live_peak = 0;
   std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
@@ -1720,6 +1729,7 @@ struct Runner {
   }
   std::vector<char> chunk_reader;       // per node: some input of it may come in chunks
   std::deque<std::size_t> finish_wait;  // guarded by m: readers whose items are done
+  std::size_t window_forced = 0;        // guarded by m: held-back items let go with nothing else to run
   void finish_later(std::size_t k) {
     {
       std::lock_guard<std::mutex> lk(m);
@@ -1760,12 +1770,14 @@ struct Runner {
       try {
         chunk_threads.reserve(chunk_threads.size() + 1);  // (a throw here leaves everything as it was)
         ur.submitted[i] = 1;
+        ++ur.nsubmitted;
         res.out_ch[port] = ch;
         ur.tasks[i].in_ch[uport] = ch;
         ur.tasks[i].chunked_in.insert(uport);
         chunk_threads.emplace_back([this, u, i] { item(u, i); });
       } catch (const std::exception&) {  // no thread: this scene goes whole
         ur.submitted[i] = 0;
+        --ur.nsubmitted;
         res.out_ch.erase(port);
         ur.tasks[i].in_ch.erase(uport);
         ur.tasks[i].chunked_in.erase(uport);
@@ -1915,6 +1927,12 @@ struct Runner {
     // level: the most such broadcast wires on a path down from the node; mapped: whether
     // the node runs per scene, as far as the graph says (plan_items decides for sure).
     std::vector<char> mapped(n, 0);
+    // The window: gate[k], the per-scene readers whose progress bounds how far node k may
+    // run ahead (only where every reader of k reads it scene by scene over a port that can
+    // stream, so a held-back scene never starves a gather); below[k][v]: v depends on k.
+    std::vector<std::vector<std::size_t>> gate(n), streamed_from(n);  // streamed_from[u]: sources u can stream
+    std::vector<std::vector<char>> below;
+    const std::size_t window = opt.window < 0 ? 2 * static_cast<std::size_t>(jobs) : static_cast<std::size_t>(opt.window);
     {
       auto many = [&](std::size_t k, const std::string& port) {
         if (k == select_k || !pn(k).stage) return false;
@@ -1953,6 +1971,27 @@ struct Runner {
       // keeps both cores busy.
       for (std::size_t k = 0; k < n; ++k)
         depth[k] += level[k] * 1000000000000ull + (level[k] > 0 ? (n - std::min(group[k], n)) * 1000000ull : 0);
+      if (window > 0 && opt.stream && !sharded()) {
+        below.assign(n, std::vector<char>(n, 0));
+        for (auto it = plan.order.rbegin(); it != plan.order.rend(); ++it)
+          for (auto u : users[*it]) {
+            below[*it][u] = 1;
+            for (std::size_t v = 0; v < n; ++v) below[*it][v] = below[*it][v] || below[u][v];
+          }
+        std::vector<char> whole(n, 0);
+        for (std::size_t u = 0; u < n; ++u)
+          for (auto& [port, wires] : pn(u).inputs)
+            for (auto& w : wires) {
+              bool streams = per_scene(u, port) && mapped[u] && mapped[w.node] && wires.size() == 1 && !many(w.node, w.port);
+              if (streams && pn(w.node).stage)
+                for (auto& o : pn(w.node).stage->spec.outputs) streams = streams && (o.name != w.port || !o.optional);
+              if (!streams) whole[w.node] = 1;
+              else if (std::find(gate[w.node].begin(), gate[w.node].end(), u) == gate[w.node].end()) gate[w.node].push_back(u);
+              if (streams) streamed_from[u].push_back(w.node);
+            }
+        for (std::size_t k = 0; k < n; ++k)
+          if (whole[k] || !mapped[k]) gate[k].clear();
+      }
     }
     chunk_wires.assign(n, {});
     chunk_reader.assign(n, 0);
@@ -2024,11 +2063,75 @@ struct Runner {
       // its item i. Deeper nodes go first (Pool), so scene i runs down the chain before the
       // next scene is started, and the drop-by-item rule keeps a few scenes in memory.
       std::vector<std::size_t> held_finish;  // from finish_wait: readers waiting for their writers
+      // The window: item j of node k may start while each per-scene reader u of k (gate)
+      // has been given more than j - window scenes. A reader that cannot start yet has been
+      // given none, unless what it waits for (a source it does not read scene by scene)
+      // shares an unfinished ancestor with k, k included: holding k back would then hold
+      // back what that source needs, for ever. If the pool has nothing left to do with
+      // items held back (a longer loop than this sees), they all go (window_forced).
+      auto entangled = [&](std::size_t k, std::size_t s) {
+        for (std::size_t x = 0; x < n; ++x)
+          if (!runs[x]->done && (x == k || below[x][k]) && (x == s || below[x][s])) return true;
+        return false;
+      };
+      auto allowed = [&](std::size_t k, std::size_t j) {
+        if (gate.empty() || gate[k].empty() || cancel) return true;
+        for (auto u : gate[k]) {
+          const auto& ur = *runs[u];
+          if (ur.done || ur.no_stream) continue;
+          std::size_t given = 0;
+          if (ur.streaming) {
+            given = ur.nsubmitted;
+          } else if (ur.status == Status::Pending) {
+            bool stuck = false;
+            for (auto s : sources[u]) {
+              const auto& sf = streamed_from[u];
+              if (s == k || runs[s]->done || std::find(sf.begin(), sf.end(), s) != sf.end()) continue;
+              stuck = stuck || entangled(k, s);
+            }
+            if (stuck) continue;
+          } else {
+            continue;
+          }
+          if (j >= given + window) return false;
+        }
+        return true;
+      };
+      auto launch = [&](std::size_t k, std::size_t j) {
+        auto& kr = *runs[k];
+        if (kr.streaming) {
+          if (kr.submitted[j]) return;
+          kr.submitted[j] = 1;
+          ++kr.nsubmitted;
+          pool.submit([this, k, j] { stream_item(k, j); }, depth[k]);
+        } else {
+          ++kr.nsubmitted;
+          pool.submit([this, k, j] { item(k, j); }, depth[k]);
+        }
+      };
+      auto offer = [&](std::size_t k, std::size_t j) {
+        auto& kr = *runs[k];
+        if (kr.held_back.empty() && allowed(k, j)) return launch(k, j);
+        kr.held_back.push_back(j);
+        kr.held_back_peak = std::max(kr.held_back_peak, kr.held_back.size());
+      };
+      auto release_held = [&](bool force) {
+        bool any = false;
+        for (std::size_t k = 0; k < n; ++k) {
+          auto& q = runs[k]->held_back;
+          if (force && !q.empty()) ++window_forced;
+          while (!q.empty() && (force || allowed(k, q.front()))) {
+            auto j = q.front();
+            q.pop_front();
+            launch(k, j);
+          }
+          any = any || !q.empty();
+        }
+        return any;
+      };
       auto submit_item = [&](std::size_t u, std::size_t j) {
-        auto& ur = *runs[u];
-        if (ur.submitted[j]) return;
-        ur.submitted[j] = 1;
-        pool.submit([this, u, j] { stream_item(u, j); }, depth[u]);
+        if (runs[u]->submitted[j]) return;
+        offer(u, j);
       };
       auto streamed_wires = [&](std::size_t u, std::size_t k) {
         int c = 0;
@@ -2081,6 +2184,7 @@ struct Runner {
         } catch (const std::exception&) {
           // Not streamed: prepared once its sources are done, which reports the error then
           // (ending it now could release a source that is still running).
+          ur.no_stream = true;
           ur.streaming = false;
           ur.stream_ports.clear();
           ur.status = Status::Pending;
@@ -2103,8 +2207,17 @@ struct Runner {
       for (auto k : plan.order)
         if (deps[k] == 0) pool.submit([this, &pool, k] { prepare(pool, k); }, depth[k]);
       std::unique_lock<std::mutex> lk(m);
+      bool holding = false;  // some item is held back (release_held)
       while (done < n) {
-        cv.wait(lk, [this] { return !finished.empty() || !keyed_events.empty() || !item_events.empty() || !finish_wait.empty(); });
+        auto event = [this] { return !finished.empty() || !keyed_events.empty() || !item_events.empty() || !finish_wait.empty(); };
+        if (!holding) {
+          cv.wait(lk, event);
+        } else if (!cv.wait_for(lk, std::chrono::milliseconds(50), event)) {
+          // Nothing has happened: with nothing queued or running, nothing would open the
+          // window (a reader waiting for what the window holds back), so every item goes.
+          if (pool.pending() == 0) holding = release_held(true);
+          continue;
+        }
         for (;;) {
           // Readers of chunks whose items are done end once every node they read is done.
           held_finish.insert(held_finish.end(), finish_wait.begin(), finish_wait.end());
@@ -2134,7 +2247,7 @@ struct Runner {
               for (std::size_t j = 0; j < kr.waiting.size(); ++j)
                 if (kr.waiting[j] == 0) submit_item(k, j);
             } else {
-              for (std::size_t j = 0; j < kr.keys.size(); ++j) pool.submit([this, k, j] { item(k, j); }, depth[k]);
+              for (std::size_t j = 0; j < kr.keys.size(); ++j) offer(k, j);
             }
             continue;
           }
@@ -2144,7 +2257,10 @@ struct Runner {
             mark_seen(k, j);
             continue;
           }
-          if (finished.empty()) break;
+          if (finished.empty()) {
+            holding = release_held(false);  // readers have moved on: held-back items whose window opened go
+            break;
+          }
           auto k = finished.front();
           finished.pop_front();
           ++done;
@@ -2198,6 +2314,8 @@ struct Runner {
     j["cores_used"] = wall > 0 ? cpu_total / wall : 0.0;
     j["command"] = opt.command_line;
     j["jobs"] = jobs;
+    j["window"] = opt.window < 0 ? 2 * jobs : opt.window;  // RunOptions::window (0: no limit)
+    if (window_forced) j["window_released"] = window_forced;  // nodes whose held-back items went with nothing else to run
     j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
     j["seed"] = plan.doc.seed;
     j["cache"] = use_cache ? cache.dir() : "off";
@@ -2305,6 +2423,7 @@ struct Runner {
       // At most this many of its output items were in memory at once (a streamed chain
       // holds a few; a node run after its source holds all its scenes).
       jn["items_held_peak"] = r.live_peak;
+      if (r.held_back_peak) jn["items_held_back_peak"] = r.held_back_peak;
       if (r.streaming) jn["streamed"] = true;
       if (r.chunked) jn["items_chunked"] = r.chunked.load();
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;

@@ -33,6 +33,11 @@ struct RunOptions {
   // the node before it, so a chain holds a few scenes at a time, not all of them. Results
   // are the same either way (false: node after node, for comparison).
   bool stream = true;
+  // --window N: how many scenes a streamed chain may run ahead of a per-scene reader that
+  // cannot start yet (waiting for a model, say): each node of the chain holds at most about
+  // N scenes the reader has not taken, however many scenes there are. -1: 2 x jobs; 0: no
+  // limit. Order only: results are the same for every N.
+  int window = -1;
   // --chunks N: where a per-scene output and its one reader are both chunkable, the value
   // goes from writer to reader in chunks of about N rows through a bounded queue while both
   // run, and is never held whole (nor cached: neither end's scene is stored). 0: off.
