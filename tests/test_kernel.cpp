@@ -55,7 +55,7 @@ TEST_CASE("a plugin with another ABI version is refused", "[plugins]") {
   REQUIRE(reg.problems().size() == 1);
   auto& p = reg.problems()[0];
   CHECK(p.file.find("ctx3d_test_bad_abi.so") != std::string::npos);
-  CHECK(p.message.find("ABI version mismatch: plugin built for ctx3d ABI 999, this kernel has ABI 4") != std::string::npos);
+  CHECK(p.message.find("ABI version mismatch: plugin built for ctx3d ABI 999, this kernel has ABI 5") != std::string::npos);
   CHECK_FALSE(reg.find("bad.abi"));
 }
 

@@ -210,6 +210,56 @@ TEST_CASE("a reader waiting for a value made from the chain itself does not hold
   CHECK(node_of(w.manifest, "sum")["metrics"]["_"]["sum"] == Approx(132 + 12 * 132));
 }
 
+TEST_CASE("scenes emitted for later are made when a per-scene reader first needs them, once each", "[run][cache]") {
+  TempDir t;
+  const std::string log = t / "made.txt";
+  auto graph = [&](const std::string& on, bool gathered) {
+    return std::string(R"(<graph name="later" seed="3">
+  <node id="src" stage="test.later"><param name="count" value="6"/><param name="on" value=")") + on +
+           R"("/><param name="log" value=")" + log + R"("/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from=")" + (gathered ? "src.out" : "a.y") + R"("/></node>
+</graph>)";
+  };
+  auto made = [&] {
+    std::vector<std::string> keys;
+    std::ifstream in(log);
+    for (std::string k; std::getline(in, k);) keys.push_back(k);
+    std::sort(keys.begin(), keys.end());
+    return keys;
+  };
+  const std::vector<std::string> all{"s0", "s1", "s2", "s3", "s4", "s5"};
+  auto f = t.file("later.xml", graph("", false));
+  auto r = run(f, t, 2, true, {}, "first");
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  CHECK(node_of(r.manifest, "src")["metrics"]["_"]["later"] == 1);
+  CHECK(node_of(r.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30));
+  CHECK(made() == all);  // each once, by a's task for it
+  CHECK(node_of(r.manifest, "src")["outputs"]["out"][0]["summary"].get<std::string>().find("made when read") != std::string::npos);
+  // Not stored (storing would make them all); run again, src lists them with the same
+  // digest and a's scenes come from the cache: nothing is made.
+  auto again = run(f, t, 2, true, {}, "again");
+  INFO(again.log);
+  REQUIRE(again.res.ok);
+  CHECK(node_of(again.manifest, "a")["status"] == "reused");
+  CHECK(made() == all);
+  // Gathered whole, they are made at once, as emit() would give them.
+  fs::remove(log);
+  auto g = run(t.file("gathered.xml", graph("", true)), t, 2, false, {}, "gathered");
+  REQUIRE(g.res.ok);
+  CHECK(node_of(g.manifest, "src")["metrics"]["_"]["later"] == 0);
+  CHECK(node_of(g.manifest, "sum")["metrics"]["_"]["sum"] == Approx(15));
+  CHECK(made() == all);
+  // Failing to make one fails its reader, naming the source, the scene and the reason.
+  auto bad = run(t.file("bad.xml", graph("s3", false)), t, 2, false, {}, "bad");
+  CHECK_FALSE(bad.res.ok);
+  INFO(bad.res.error);
+  CHECK(bad.res.error.find("node 'a'") != std::string::npos);
+  CHECK(bad.res.error.find("node 'src' (stage test.later), scene 's3'") != std::string::npos);
+  CHECK(bad.res.error.find("cannot make s3") != std::string::npos);
+}
+
 TEST_CASE("a streamed node's scenes have the keys they would have node after node", "[run][cache]") {
   TempDir t;
   auto f = t.file("stream.xml", kStream);

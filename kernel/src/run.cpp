@@ -84,6 +84,43 @@ struct Item {
   std::string key;
   DataPtr data;
 };
+
+// A value emitted for later (Context::emit_later): made when a reader's task first needs
+// it (Runner::item, make_now), pinned to the library whose code makes it. Saving one (the
+// cache) makes it too.
+class Later final : public Data {
+ public:
+  Later(std::string type, std::function<DataPtr()> make, std::string summary, std::string who,
+        std::shared_ptr<LoadedPlugin> lib)
+      : lib_(std::move(lib)), type_(std::move(type)), make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
+  const char* type_name() const override { return type_.c_str(); }
+  void save(std::ostream& out) const override { make()->save(out); }
+  std::string summary() const override { return summary_; }
+  DataPtr make() const {
+    DataPtr v;
+    try {
+      v = make_();
+    } catch (const std::exception& e) {
+      throw Error(who_ + ": " + e.what());  // (the message copied: the exception is the plugin's)
+    } catch (...) {
+      throw Error(who_ + ": unknown exception");
+    }
+    if (!v || type_ != v->type_name())
+      throw Error(who_ + ": made a '" + std::string(v ? v->type_name() : "null") + "', not the '" + type_ + "' it emitted");
+    return pin_to_library(std::move(v), lib_);
+  }
+  // A Later is made; anything else is itself.
+  static DataPtr made(DataPtr d) {
+    if (auto l = dynamic_cast<const Later*>(d.get())) return l->make();
+    return d;
+  }
+
+ private:
+  std::shared_ptr<LoadedPlugin> lib_;  // first: it outlives make_ (the plugin's code)
+  std::string type_;
+  std::function<DataPtr()> make_;
+  std::string summary_, who_;
+};
 using Batch = std::vector<Item>;
 
 // ---- logging and progress --------------------------------------------------------------
@@ -418,6 +455,7 @@ class Channel {
 
 struct TaskResult {
   std::map<std::string, std::vector<Item>> out;
+  bool later = false;  // some of out are Later values (Context::emit_later): not stored
   // Chunked wires of this item: output port -> the queue to its reader; input port -> the
   // queue from its writer.
   std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
@@ -552,6 +590,9 @@ class RunContext final : public Context {
   void metric(const std::string& name, double value) override;
   void info(const std::string& name, const std::string& value) override;
   bool wanted(const std::string& key) const override;
+  bool emits_later(const std::string& port) const override;
+  void emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
+                  const std::string& summary) override;
   std::size_t chunk_rows(const std::string& port) const override;
   void output_chunk(const std::string& port, DataPtr value) override;
   bool chunked(const std::string& port) const override;
@@ -1631,6 +1672,10 @@ struct Runner {
             ctx.single[in.name] = x->data;
           }
         }
+        // Values emitted for later are made now, once for this task.
+        for (auto& kv : ctx.single) kv.second = Later::made(kv.second);
+        for (auto& kv : ctx.gathered)
+          for (auto& x : kv.second) x.second = Later::made(x.second);
         open_chunks(k, i, res);
         // The writer's queues close ok once its digest is set; on a failure only after
         // Runner::fail (the catches below), so its reader ends as cancelled, not as failed.
@@ -1871,7 +1916,11 @@ struct Runner {
         for (auto& p : read_paths) run.reads.push_back(hash_read(p));
         run.digest = digest_of(run.key, run.reads);
         index_unmapped(k);  // by the node's digest; by content once stored
-        if (use_cache && pn(k).stage->spec.cacheable) {
+        // Values emitted for later are not stored: storing would make every one of them now,
+        // and a run that reads them again computes the same digest (its read files).
+        bool later = false;
+        for (auto& t : run.tasks) later = later || t.later;
+        if (use_cache && pn(k).stage->spec.cacheable && !later) {
           store(k);
           write_index(k);
         }
@@ -2599,6 +2648,27 @@ bool RunContext::wanted(const std::string& key) const {
   return !r_.shard_emit[node_] || Runner::shard_of(key, r_.opt.shard_count) == r_.opt.shard_index;
 }
 
+// Later: only where every reader takes the port scene by scene (a gather would make every
+// scene at once anyway), in a streamed run without --shard (shards record what they emit)
+// that hands no outputs back (keep_outputs).
+bool RunContext::emits_later(const std::string& port) const {
+  const auto& run = *r_.runs[node_];
+  return key_.empty() && r_.opt.stream && !r_.sharded() && !r_.opt.keep_outputs && run.item_users.count(port) &&
+         out_port(port, true)->many;
+}
+void RunContext::emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
+                            const std::string& summary) {
+  if (!emits_later(port)) return emit(port, key, make());
+  const PortSpec* o = out_port(port, true);
+  if (key.empty()) throw Error("emit_later() needs a non-empty key");
+  if (!make) throw Error("emit_later('" + port + "', '" + key + "'): no function to make it");
+  const auto& node = r_.pn(node_);
+  auto who = "node '" + r_.label(node_) + "' (stage " + node.decl.stage + "), scene '" + key + "' (made when first read)";
+  res_.out[port].push_back({key, std::make_shared<Later>(o->type, std::move(make), summary.empty() ? "made when read" : summary,
+                                                         who, node.stage->plugin)});
+  res_.later = true;
+}
+
 bool stderr_is_tty() { return ::isatty(2) != 0; }
 
 // One row per sweep variant: its parameter values and every metric its cloned nodes
@@ -2711,7 +2781,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     }
     if (opt.keep_outputs)
       for (auto& [port, batch] : r.runs[k]->outputs)
-        for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, it.data);
+        for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, Later::made(it.data));
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Deferred) result.deferred.push_back(plan.nodes[k].decl.id);

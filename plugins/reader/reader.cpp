@@ -175,16 +175,23 @@ class Read : public Stage {
   void run(Context& ctx) override {
     auto entries = list_entries(ctx, ctx.get<std::string>("path"), ctx.get<std::string>("glob"),
                                 ctx.get<std::string>("select"), ctx.get<std::string>("format"));
-    classes_ = LabelMap();
-    places_ = LabelMap();
+    auto maps = std::make_shared<Maps>();
     if (auto p = ctx.get<std::string>("label_map"); !p.empty()) {
       ctx.read_file(p);
-      classes_.read(p, "dataset_class", "ctx3d_class");
+      maps->classes.read(p, "dataset_class", "ctx3d_class");
     }
     if (auto p = ctx.get<std::string>("place_map"); !p.empty()) {
       ctx.read_file(p);
-      places_.read(p, "dataset_place", "ctx3d_place");
+      maps->places.read(p, "dataset_place", "ctx3d_place");
     }
+    Settings st;
+    st.o.sample_mesh = ctx.get<std::string>("mesh") == "sample";
+    st.o.sample_spacing = ctx.get<double>("sample_spacing");
+    st.o.max_points = static_cast<std::size_t>(ctx.get<int>("max_points"));
+    st.min_points = ctx.get<int>("min_points");
+    st.max_points = ctx.get<int>("max_points");
+    st.labels = ctx.get<std::string>("labels");
+    st.room_type = ctx.get<std::string>("room_type");
     if (int m = ctx.get<int>("max_scenes"); m > 0 && static_cast<int>(entries.size()) > m) entries.resize(m);
     std::map<std::string, int> used;
     for (auto& e : entries) {
@@ -195,13 +202,37 @@ class Read : public Stage {
     // Another shard's scenes (a --shard run) are not read here.
     entries.erase(std::remove_if(entries.begin(), entries.end(), [&](const auto& e) { return !ctx.wanted(e.id); }),
                   entries.end());
-    files_.assign(entries.size(), {});
+    // Files one by one (not dataset folders, whose files are known only once read): where
+    // every reader takes the scenes one at a time, each is read when first used, so a run
+    // never holds every scene of a long list (the files are hashed now, for the cache).
+    bool files_only = std::all_of(entries.begin(), entries.end(), [](const Entry& e) { return e.layout == datasets::Layout::None; });
+    if (files_only && ctx.emits_later("scenes")) {
+      for (auto& e : entries) {
+        ctx.read_file(e.path);
+        if (!e.annotations.empty()) ctx.read_file(e.annotations);
+        if (!e.pose.empty()) ctx.read_file(e.pose);
+        auto side = fs::path(e.path).replace_extension(".txt");
+        if (fs::exists(side) && side.string() != e.path) ctx.read_file(side.string());
+        ctx.emit_later("scenes", e.id, [st, maps, e]() -> DataPtr {
+          std::vector<std::string> files;
+          try {
+            return load(st, *maps, e, files);
+          } catch (const std::exception& ex) {
+            throw Error("scene '" + e.id + "' (" + e.path + "): " + ex.what());
+          }
+        }, e.path + " (read when first used)");
+      }
+      ctx.metric("scenes", static_cast<double>(entries.size()));
+      ctx.log("listed " + std::to_string(entries.size()) + " scenes; each is read when first used");
+      return;
+    }
+    std::vector<std::vector<std::string>> files_(entries.size());
     std::vector<std::shared_ptr<Scene>> scenes(entries.size());
     std::vector<std::string> errors(entries.size());
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
     for (std::size_t k = 0; k < entries.size(); ++k) {
       try {
-        scenes[k] = load(ctx, entries[k], files_[k]);
+        scenes[k] = load(st, *maps, entries[k], files_[k]);
       } catch (const std::exception& ex) {
         errors[k] = "scene '" + entries[k].id + "' (" + entries[k].path + "): " + ex.what();
       }
@@ -237,45 +268,48 @@ class Read : public Stage {
   }
 
  private:
-  LabelMap classes_, places_;
-  std::vector<std::vector<std::string>> files_;  // per entry: the files a dataset reader read
+  // What reading a scene needs, copied out of the Context (a scene read when first used is
+  // read after run() has returned).
+  struct Maps {
+    LabelMap classes, places;
+  };
+  struct Settings {
+    datasets::Options o;  // classes and places: set per read
+    long long min_points = 0, max_points = 0;
+    std::string labels, room_type;
+  };
 
-  std::shared_ptr<Scene> finish(Context& ctx, std::shared_ptr<Scene> s, const Entry& e) const {
-    if (static_cast<long long>(s->cloud->size()) < ctx.get<int>("min_points"))
-      throw Error("only " + std::to_string(s->cloud->size()) + " points (min_points " +
-                  std::to_string(ctx.get<int>("min_points")) + ")");
-    if (static_cast<long long>(s->cloud->size()) > ctx.get<int>("max_points"))
-      throw Error(std::to_string(s->cloud->size()) + " points, more than max_points " + std::to_string(ctx.get<int>("max_points")));
+  static std::shared_ptr<Scene> finish(const Settings& st, std::shared_ptr<Scene> s, const Entry& e) {
+    if (static_cast<long long>(s->cloud->size()) < st.min_points)
+      throw Error("only " + std::to_string(s->cloud->size()) + " points (min_points " + std::to_string(st.min_points) + ")");
+    if (static_cast<long long>(s->cloud->size()) > st.max_points)
+      throw Error(std::to_string(s->cloud->size()) + " points, more than max_points " + std::to_string(st.max_points));
     if (!e.id.empty()) s->id = e.id;
     if (!e.room.empty()) s->room_type = e.room;
-    if (s->room_type.empty()) s->room_type = ctx.get<std::string>("room_type");
+    if (s->room_type.empty()) s->room_type = st.room_type;
     if (!e.annotations.empty()) s->info["annotations"] = e.annotations;
     if (!e.pose.empty()) s->info["pose_file"] = e.pose;
     return s;
   }
 
-  std::shared_ptr<Scene> load(Context& ctx, const Entry& e, std::vector<std::string>& files) const {
-    datasets::Options o;
-    o.sample_mesh = ctx.get<std::string>("mesh") == "sample";
-    o.sample_spacing = ctx.get<double>("sample_spacing");
-    o.max_points = static_cast<std::size_t>(ctx.get<int>("max_points"));
-    o.classes = &classes_;
-    o.places = &places_;
+  static std::shared_ptr<Scene> load(const Settings& st, const Maps& maps, const Entry& e, std::vector<std::string>& files) {
+    datasets::Options o = st.o;
+    o.classes = &maps.classes;
+    o.places = &maps.places;
     if (e.layout != datasets::Layout::None) {
       auto l = datasets::load(e.layout, e.path, o);
       files = l.files;
-      return finish(ctx, l.scene, e);
+      return finish(st, l.scene, e);
     }
     auto ext = fs::path(e.path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
     if (ext == ".ply" && o.sample_mesh && fs::exists(e.path) && mesh::ply_face_count(e.path) > 0)
-      return finish(ctx, load_mesh(e, o), e);
+      return finish(st, load_mesh(e, o), e);
     auto r = cloudio::read_cloud(e.path);
     if (r.cloud->empty())
       throw Error(r.total == 0 ? "the cloud is empty" : "all " + std::to_string(r.total) + " points are NaN");
-    if (static_cast<long long>(r.cloud->size()) < ctx.get<int>("min_points"))
-      throw Error("only " + std::to_string(r.cloud->size()) + " valid points (min_points " +
-                  std::to_string(ctx.get<int>("min_points")) + ")");
+    if (static_cast<long long>(r.cloud->size()) < st.min_points)
+      throw Error("only " + std::to_string(r.cloud->size()) + " valid points (min_points " + std::to_string(st.min_points) + ")");
     auto s = std::make_shared<Scene>();
     s->id = e.id;
     s->source = fs::absolute(e.path).lexically_normal().string();
@@ -300,7 +334,7 @@ class Read : public Stage {
     if (!e.annotations.empty()) s->info["annotations"] = e.annotations;
     if (!e.pose.empty()) s->info["pose_file"] = e.pose;
 
-    std::string scheme = e.labels.empty() ? ctx.get<std::string>("labels") : e.labels;
+    std::string scheme = e.labels.empty() ? st.labels : e.labels;
     std::map<uint32_t, std::string> legend;
     std::string side_room, side_dataset;
     bool has_side = read_sidecar(e.path, legend, side_room, side_dataset);
@@ -332,16 +366,16 @@ class Read : public Stage {
     // NYU sidecars name NYU40 classes; a sidecar's "dataset" line may say otherwise.
     std::string dataset = scheme == "nyu" ? (side_dataset.empty() ? "nyu40" : side_dataset) : scheme;
     s->info["dataset"] = dataset;
-    datasets::apply_class_map(*s, dataset, &classes_);
+    datasets::apply_class_map(*s, dataset, &maps.classes);
     s->room_type = !e.room.empty() ? e.room
-                   : !side_room.empty() ? datasets::map_place(dataset, side_room, &places_)
-                                        : ctx.get<std::string>("room_type");
+                   : !side_room.empty() ? datasets::map_place(dataset, side_room, &maps.places)
+                                        : st.room_type;
     return s;
   }
 
   // Any PLY with faces (a reconstructed room): its surface sampled; a per-vertex "label"
   // property is not read (PCL drops it from meshes), so such a scene is unlabelled.
-  std::shared_ptr<Scene> load_mesh(const Entry& e, const datasets::Options& o) const {
+  static std::shared_ptr<Scene> load_mesh(const Entry& e, const datasets::Options& o) {
     auto m = mesh::read_ply(e.path);
     uint64_t seed = 1469598103934665603ull;
     for (unsigned char c : e.path) seed = (seed ^ c) * 1099511628211ull;

@@ -37,6 +37,31 @@ class Source : public Stage {
   }
 };
 
+// Emits its scalars for later (Context::emit_later) where the kernel allows it; each value
+// made counts itself in a file (a value made twice for one reader would show).
+class LaterSource : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.later", "Emits count scalars s0.. (value k) made when first read; on: the key whose making fails.")
+        .many_output("out", "scalar", "one scalar per key")
+        .param(Param::Int("count", 3).range(0, 100000).describe("number of items"))
+        .param(Param::String("on", "").describe("key whose making throws ('': none)"))
+        .param(Param::String("log", "").describe("file each made key is appended to ('': none)"));
+  }
+  void run(Context& ctx) override {
+    ctx.metric("later", ctx.emits_later("out") ? 1 : 0);
+    const std::string on = ctx.get<std::string>("on"), log = ctx.get<std::string>("log");
+    for (int k = 0; k < ctx.get<int>("count"); ++k) {
+      std::string key = "s" + std::to_string(k);
+      ctx.emit_later("out", key, [k, key, on, log]() -> DataPtr {
+        if (key == on) throw Error("cannot make " + key);
+        if (!log.empty()) std::ofstream(log, std::ios::app) << key << "\n";
+        return std::make_shared<Scalar>(k);
+      }, "scalar " + key + ", made when read");
+    }
+  }
+};
+
 class Constant : public Stage {
  public:
   static StageSpec spec() {
@@ -435,5 +460,5 @@ class RowSum : public Stage {
 
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, Constant, Scale, Sum, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
+CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Sum, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
              GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum)

@@ -17,7 +17,7 @@
 #include "ctx3d/stage.hpp"
 
 // Bump when anything in kernel/include/ctx3d changes layout or virtual interface.
-#define CTX3D_ABI_VERSION 4u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks
+#define CTX3D_ABI_VERSION 5u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks; 5: emit_later
 
 #define CTX3D_STR2(x) #x
 #define CTX3D_STR(x) CTX3D_STR2(x)

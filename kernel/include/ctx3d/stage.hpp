@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -288,6 +289,19 @@ class CTX3D_API Context {
   // by scene: a reader or generator skips making such a scene, so a shard reads or makes
   // only its own.
   virtual bool wanted(const std::string& key) const { return !key.empty(); }
+
+  // Scenes made when first read (a source of many scenes, such as a reader). emits_later
+  // (port) true means the kernel keeps emit_later() items as recipes and makes each when a
+  // per-scene reader first needs it, so a run holds the scenes being worked on, not every
+  // scene; false (the default, and where a node gathers the port whole): emit_later makes
+  // the value now, as emit() would. `make` runs after run() has returned, on the reading
+  // task's thread, perhaps once per reader: it must not use the Context and must give the
+  // same value each time. `summary` stands for the value in logs and the manifest.
+  virtual bool emits_later(const std::string& /*port*/) const { return false; }
+  virtual void emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
+                          const std::string& /*summary*/ = "") {
+    emit(port, key, make());
+  }
 
   // Chunks (`ctx3d run --chunks N`): a scene's value handed from one stage to the next in
   // parts, so neither holds it whole (a big scene's samples). Used only where the output
