@@ -59,10 +59,17 @@ SR=(graphs/synthetic_removed.xml --set test_styles=open --set test_first=5000 --
 row "place_classify.xml" 4 - place graphs/place_classify.xml
 row "held-out, one 0.2 m class, 15 rooms (telephone)" 4 - tel15 "${SR[@]}" --set object_class=telephone \
   --set object_size=0.2 --set places=office,conference_room --set test_rooms=15
-read -r kb5 _ < <(measure sr5 "${SR[@]}" --set test_rooms=5)
-read -r kb50 _ < <(measure sr50 "${SR[@]}" --set test_rooms=50)
+# evaluate_context.xml on synthetic rooms: 10 training rooms, then 5 and 50 test rooms (the
+# first 5 of the same 50), trash bins, at the rooms' 2 cm spacing.
+[ -f "$B/train10/scenes.txt" ] || "$ctx3d" synthesize --out "$B/train10" --set rooms=10 --no-progress >"$B/train10.log" 2>&1
+[ -f "$B/test50/scenes.txt" ] || "$ctx3d" synthesize --out "$B/test50" --set rooms=50 --set first=5000 --no-progress >"$B/test50.log" 2>&1
+grep -v '^#' "$B/test50/scenes.txt" | head -5 >"$B/test50/first5.txt"
+EV=(graphs/evaluate_context.xml --set train="$B/train10/scenes.txt" --set labels=auto --set object_class="trash bin"
+    --set object_size=0.3 --set reference=floor --set spacing=0.02 --set normal_radius=0.05 --set train_negative_share=0.1)
+read -r kb5 _ < <(measure ev5 "${EV[@]}" --set test="$B/test50/first5.txt")
+read -r kb50 _ < <(measure ev50 "${EV[@]}" --set test="$B/test50/scenes.txt")
 growth=$(python3 -c "print(f'{100 * ($kb50 / $kb5 - 1):.1f}')")
-rows+=("| the same, 5 → 50 test rooms | $(gib "$kb5") → $(gib "$kb50") GiB (+$growth%) | | < +20% | $(python3 -c "print('met' if $growth < 20 else 'not met')") |")
+rows+=("| evaluate_context.xml, 5 → 50 synthetic test rooms | $(gib "$kb5") → $(gib "$kb50") GiB (+$growth%) | | < +20% | $(python3 -c "print('met' if $growth < 20 else 'not met')") |")
 echo "${rows[-1]}"
 # The 5.2-million-point floor: 28 rooms side by side as one scene, a demo-trained model.
 [ -f "$B/floor28/scenes.txt" ] || "$ctx3d" synthesize --out "$B/floor28" --set rooms=1 --set rooms_per_scene=28 >"$B/floor28.log" 2>&1

@@ -500,3 +500,35 @@ TEST_CASE("a transform after the removal moves removed points with the cloud", "
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
   CHECK(z[z.size() / 2] > 0.02);
 }
+
+TEST_CASE("scene.objects keeps a class's points, removed ones included, and the same instances as the whole scene",
+          "[remove]") {
+  TempDir t;
+  auto path = write_scene(t, "boxes", scene_cloud({kBoxA, kBoxB}));
+  // Box 1 taken out, box 2 left in the cloud: the evaluator's instances are both.
+  auto g = run_graph(t, graph(path, p("object_class", "box") + p("instances", "1"), false,
+                              "<node id=\"obj\" stage=\"scene.objects\">" + p("classes", "box, wall") +
+                                  "<input port=\"scene\" from=\"rm.scene\"/></node>\n"));
+  INFO(g.res.error << g.log);
+  REQUIRE(g.res.ok);
+  auto whole = g.get<Scene>("rm", "scene");
+  auto objects = g.get<Scene>("obj", "objects");
+  REQUIRE(whole);
+  REQUIRE(objects);
+  CHECK(objects->cloud->size() == count_label(*whole->cloud, kBox) + count_label(*whole->cloud, kWall));
+  CHECK(count_label(*objects->cloud, kFloor) == 0);
+  CHECK(keys_of(*objects->cloud, kBox) == keys_of(*whole->cloud, kBox));
+  CHECK(keys_of(*objects->removed, kBox) == keys_of(*whole->removed, kBox));
+  CHECK(objects->removed->size() == whole->removed->size());
+  CHECK(objects->classes == whole->classes);
+  CHECK(objects->id == whole->id);
+  CHECK(objects->world_frame == whole->world_frame);
+  auto a = instances::of_class(*whole, "box"), b = instances::of_class(*objects, "box");
+  REQUIRE(a.size() == 2);
+  REQUIRE(b.size() == a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].removed == b[i].removed);
+    CHECK(a[i].points == b[i].points);
+  }
+  CHECK(objects->cloud->size() < whole->cloud->size() / 2);  // the floor (most of the scene) is gone
+}

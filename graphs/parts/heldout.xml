@@ -28,13 +28,18 @@
   <var name="prior" value="training" doc="see predict_core.xml"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files"/>
   <include file="predict_core.xml" pass="test_source model_source reference object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
+  <!-- The evaluation gathers every held-out scene's objects, not the whole scenes. -->
+  <node id="test_objects" stage="scene.objects">
+    <param name="classes" value="${object_class}"/>
+    <input port="scene" from="test_remove.scene"/>
+  </node>
   <node id="evaluate" stage="evaluate.context">
     <param name="prefix" value="${files_prefix}"/>
     <input port="probabilities" from="predict.probabilities"/>
     <input port="candidates" from="test_candidates.candidates"/>
     <param name="object_size" value="${object_size}"/>
     <input port="train_candidates" from="${train_candidates}"/>
-    <input port="scenes" from="test_remove.scene"/>
+    <input port="scenes" from="test_objects.objects"/>
     <input port="geometry" from="test_geometry.geometry"/>
     <input port="train_geometry" from="${train_geometry}"/>
   </node>
