@@ -532,3 +532,44 @@ TEST_CASE("scene.objects keeps a class's points, removed ones included, and the 
   }
   CHECK(objects->cloud->size() < whole->cloud->size() / 2);  // the floor (most of the scene) is gone
 }
+
+TEST_CASE("scene.read reads each file when first used; a scene added to the folder leaves the others' keys",
+          "[remove][cache]") {
+  TempDir t;
+  fs::create_directories(t / "scans");
+  auto add = [&](const std::string& name, const std::vector<Box>& boxes) {
+    REQUIRE(pcl::io::savePCDFileBinary(t / ("scans/" + name + ".pcd"), scene_cloud(boxes)) == 0);
+    t.file("scans/" + name + ".txt", "label 1 floor\nlabel 2 box\nlabel 3 wall\n");
+  };
+  add("a", {kBoxA});
+  add("b", {kBoxB});
+  auto file = t.file("g.xml", "<graph>\n<node id=\"read\" stage=\"scene.read\">" + p("path", t / "scans") +
+                                  "</node>\n<node id=\"obj\" stage=\"scene.objects\">" + p("classes", "box") +
+                                  "<input port=\"scene\" from=\"read.scenes\"/></node>\n</graph>\n");
+  auto go = [&](const std::string& out, bool stream) {
+    auto planned = plan_file(file, {}, stage_registry());
+    REQUIRE(planned.ok);
+    RunOptions opt;
+    opt.out_dir = t / out;
+    opt.cache_dir = t / (stream ? "cache" : "cache_whole");
+    opt.stream = stream;
+    opt.progress = 0;
+    std::ostringstream log;
+    opt.log = &log;
+    auto res = run_plan(planned.plan, opt);
+    INFO(log.str() << res.error);
+    REQUIRE(res.ok);
+    return std::make_pair(log.str(), read_json(res.out_dir + "/manifest.json"));
+  };
+  auto first = go("first", true);
+  CHECK(first.first.find("read: listed 2 scenes; each is read when first used") != std::string::npos);
+  auto whole = go("whole", false);  // node after node: read at once, as before
+  CHECK(whole.first.find("read 2 scenes") != std::string::npos);
+  CHECK(node_of(first.second, "obj")["metrics"] == node_of(whole.second, "obj")["metrics"]);
+  add("c", {kBoxA, kBoxB});
+  auto again = go("again", true);
+  INFO(again.first);
+  CHECK(again.first.find("obj: 2 of 3 scenes from the cache") != std::string::npos);
+  CHECK(node_of(again.second, "obj")["metrics"]["c"]["points"].get<double>() >
+        node_of(again.second, "obj")["metrics"]["a"]["points"].get<double>());
+}

@@ -184,6 +184,7 @@ TEST_CASE("a chain runs at most a window of scenes ahead of a reader that waits 
   CHECK(node_of(w.manifest, "a")["items_held_peak"].get<int>() <= 5);
   CHECK(node_of(w.manifest, "a")["items_held_back_peak"].get<int>() >= 18);
   CHECK(node_of(u.manifest, "a")["items_held_peak"] == 24);
+  CHECK_FALSE(w.manifest.contains("window_released"));
   CHECK_FALSE(node_of(u.manifest, "a").contains("items_held_back_peak"));
 }
 
@@ -208,6 +209,7 @@ TEST_CASE("a reader waiting for a value made from the chain itself does not hold
   // g: sum over k < 12 of 2k; sum: that of (2k + 132)
   CHECK(node_of(w.manifest, "g")["metrics"]["_"]["sum"] == Approx(132));
   CHECK(node_of(w.manifest, "sum")["metrics"]["_"]["sum"] == Approx(132 + 12 * 132));
+  CHECK_FALSE(w.manifest.contains("window_released"));  // never held back, so never let go for want of work
 }
 
 TEST_CASE("scenes emitted for later are made when a per-scene reader first needs them, once each", "[run][cache]") {

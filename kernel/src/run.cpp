@@ -91,8 +91,12 @@ struct Item {
 class Later final : public Data {
  public:
   Later(std::string type, std::function<DataPtr()> make, std::string summary, std::string who,
-        std::shared_ptr<LoadedPlugin> lib)
-      : lib_(std::move(lib)), type_(std::move(type)), make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
+        std::shared_ptr<LoadedPlugin> lib, std::vector<std::string> files, std::string recipe)
+      : files(std::move(files)), recipe(std::move(recipe)), lib_(std::move(lib)), type_(std::move(type)),
+        make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
+  static const Later* of(const DataPtr& d) { return dynamic_cast<const Later*>(d.get()); }
+  const std::vector<std::string> files;  // what it is made from (Runner::index_unmapped)
+  const std::string recipe;
   const char* type_name() const override { return type_.c_str(); }
   void save(std::ostream& out) const override { make()->save(out); }
   std::string summary() const override { return summary_; }
@@ -111,7 +115,7 @@ class Later final : public Data {
   }
   // A Later is made; anything else is itself.
   static DataPtr made(DataPtr d) {
-    if (auto l = dynamic_cast<const Later*>(d.get())) return l->make();
+    if (auto l = of(d)) return l->make();
     return d;
   }
 
@@ -592,7 +596,7 @@ class RunContext final : public Context {
   bool wanted(const std::string& key) const override;
   bool emits_later(const std::string& port) const override;
   void emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
-                  const std::string& summary) override;
+                  const std::string& summary, const std::vector<std::string>& files, const std::string& recipe) override;
   std::size_t chunk_rows(const std::string& port) const override;
   void output_chunk(const std::string& port, DataPtr value) override;
   bool chunked(const std::string& port) const override;
@@ -962,8 +966,20 @@ struct Runner {
   void index_unmapped(std::size_t k) {
     auto& run = *runs[k];
     run.index.clear();
+    std::map<std::string, std::string> sha;
+    for (auto& f : run.reads) sha[f.path] = f.sha1;
     for (auto& [port, b] : run.outputs)
-      for (auto& it : b) run.index[port].emplace_back(it.key, port_digest(run.digest, port, it.key));
+      for (auto& it : b) {
+        // A value made later: by what it is made from, not by everything the node read.
+        if (auto l = Later::of(it.data)) {
+          Hasher h;
+          h.add(std::string("later")).add(run.key).add(port).add(it.key).add(l->recipe);
+          for (auto& f : l->files) h.add(f).add(sha.at(f));
+          run.index[port].emplace_back(it.key, h.hex());
+          continue;
+        }
+        run.index[port].emplace_back(it.key, port_digest(run.digest, port, it.key));
+      }
   }
 
   // A mapped node's key and digest follow from its items' (in scene order).
@@ -2134,8 +2150,9 @@ struct Runner {
           } else if (ur.status == Status::Pending) {
             bool stuck = false;
             for (auto s : sources[u]) {
+              // (A source it will stream from is no wait once its scene list is known.)
               const auto& sf = streamed_from[u];
-              if (s == k || runs[s]->done || std::find(sf.begin(), sf.end(), s) != sf.end()) continue;
+              if (s == k || runs[s]->done || (runs[s]->keyed && std::find(sf.begin(), sf.end(), s) != sf.end())) continue;
               stuck = stuck || entangled(k, s);
             }
             if (stuck) continue;
@@ -2657,15 +2674,21 @@ bool RunContext::emits_later(const std::string& port) const {
          out_port(port, true)->many;
 }
 void RunContext::emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
-                            const std::string& summary) {
+                            const std::string& summary, const std::vector<std::string>& files, const std::string& recipe) {
   if (!emits_later(port)) return emit(port, key, make());
   const PortSpec* o = out_port(port, true);
   if (key.empty()) throw Error("emit_later() needs a non-empty key");
   if (!make) throw Error("emit_later('" + port + "', '" + key + "'): no function to make it");
   const auto& node = r_.pn(node_);
   auto who = "node '" + r_.label(node_) + "' (stage " + node.decl.stage + "), scene '" + key + "' (made when first read)";
+  std::vector<std::string> from;  // as read_file records them
+  for (auto& f : files) {
+    from.push_back(fs::absolute(f).lexically_normal().string());
+    if (std::find(res_.reads.begin(), res_.reads.end(), from.back()) == res_.reads.end())
+      throw Error("emit_later('" + port + "', '" + key + "'): file '" + f + "' was not declared with read_file()");
+  }
   res_.out[port].push_back({key, std::make_shared<Later>(o->type, std::move(make), summary.empty() ? "made when read" : summary,
-                                                         who, node.stage->plugin)});
+                                                         who, node.stage->plugin, std::move(from), recipe)});
   res_.later = true;
 }
 

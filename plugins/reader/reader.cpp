@@ -207,12 +207,20 @@ class Read : public Stage {
     // never holds every scene of a long list (the files are hashed now, for the cache).
     bool files_only = std::all_of(entries.begin(), entries.end(), [](const Entry& e) { return e.layout == datasets::Layout::None; });
     if (files_only && ctx.emits_later("scenes")) {
+      std::vector<std::string> shared;  // what every scene depends on
+      for (auto name : {"label_map", "place_map"})
+        if (auto p = ctx.get<std::string>(name); !p.empty()) shared.push_back(p);
       for (auto& e : entries) {
-        ctx.read_file(e.path);
-        if (!e.annotations.empty()) ctx.read_file(e.annotations);
-        if (!e.pose.empty()) ctx.read_file(e.pose);
+        auto files = shared;
+        files.push_back(e.path);
+        if (!e.annotations.empty()) files.push_back(e.annotations);
+        if (!e.pose.empty()) files.push_back(e.pose);
         auto side = fs::path(e.path).replace_extension(".txt");
-        if (fs::exists(side) && side.string() != e.path) ctx.read_file(side.string());
+        if (fs::exists(side) && side.string() != e.path) files.push_back(side.string());
+        for (std::size_t f = shared.size(); f < files.size(); ++f) ctx.read_file(files[f]);
+        // Its list line, beside the files: what else decides the scene.
+        const std::string recipe = "id=" + e.id + " room=" + e.room + " labels=" + e.labels + " annotations=" +
+                                   e.annotations + " pose=" + e.pose;
         ctx.emit_later("scenes", e.id, [st, maps, e]() -> DataPtr {
           std::vector<std::string> files;
           try {
@@ -220,7 +228,7 @@ class Read : public Stage {
           } catch (const std::exception& ex) {
             throw Error("scene '" + e.id + "' (" + e.path + "): " + ex.what());
           }
-        }, e.path + " (read when first used)");
+        }, e.path + " (read when first used)", files, recipe);
       }
       ctx.metric("scenes", static_cast<double>(entries.size()));
       ctx.log("listed " + std::to_string(entries.size()) + " scenes; each is read when first used");

@@ -295,11 +295,16 @@ class CTX3D_API Context {
   // per-scene reader first needs it, so a run holds the scenes being worked on, not every
   // scene; false (the default, and where a node gathers the port whole): emit_later makes
   // the value now, as emit() would. `make` runs after run() has returned, on the reading
-  // task's thread, perhaps once per reader: it must not use the Context and must give the
-  // same value each time. `summary` stands for the value in logs and the manifest.
+  // task's thread, perhaps once per reader: it must not use the Context or the Stage
+  // (copy what it needs) and must give the same value each time. `summary` stands for the
+  // value in logs and the manifest. `files` (each declared with read_file too) and `recipe`
+  // (whatever else decides the value: its scene-list line, say) are what the value is made
+  // from: its digest is theirs and the node's parameters', so adding a scene to a list
+  // leaves the other scenes' digests, and what is computed from them, as they were.
   virtual bool emits_later(const std::string& /*port*/) const { return false; }
   virtual void emit_later(const std::string& port, const std::string& key, std::function<DataPtr()> make,
-                          const std::string& /*summary*/ = "") {
+                          const std::string& /*summary*/ = "", const std::vector<std::string>& /*files*/ = {},
+                          const std::string& /*recipe*/ = "") {
     emit(port, key, make());
   }
 
