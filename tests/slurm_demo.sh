@@ -4,11 +4,14 @@
 # array); the gather's metrics must equal a local run's bit for bit, every per-scene node of
 # the gather must be reused from the shards, and its manifest must name the shard that
 # computed each scene. Prints the wall times of both (docs/scale.md quotes them).
-#   tests/slurm_demo.sh CTX3D [GRAPH]      exit 0 pass, 1 fail, 77 skip (no Slurm or not root)
+#   tests/slurm_demo.sh CTX3D [GRAPH [--set NAME=VALUE ...]]
+#                                          exit 0 pass, 1 fail, 77 skip (no Slurm or not root)
 set -euo pipefail
 ctx3d=$(realpath "$1")
 root=$(cd "$(dirname "$0")/.." && pwd)
 graph=$(realpath "${2:-$root/graphs/demo.xml}")
+shift $(($# < 2 ? $# : 2))
+sets=("$@")  # graph variables for both runs (a bigger demo: --set train_rooms=20 --set test_rooms=20)
 harness=$root/scripts/slurm_local.sh
 work=$(mktemp -d /tmp/ctx3d-slurm.XXXXXX)  # short: the munge socket's path must fit a socket name
 chmod 711 "$work"  # munged wants every folder above its socket searchable by all
@@ -32,12 +35,12 @@ eval "$(bash "$harness" env "$work/s")"
 
 # The reference: one local run on both cores, computing everything.
 t0=$(date +%s.%N)
-"$ctx3d" run "$graph" --no-cache --no-progress --out "$work/local" >"$work/local.log" 2>&1 || { cat "$work/local.log"; fail "local run"; }
+"$ctx3d" run "$graph" ${sets[@]+"${sets[@]}"} --no-cache --no-progress --out "$work/local" >"$work/local.log" 2>&1 || { cat "$work/local.log"; fail "local run"; }
 t1=$(date +%s.%N)
 
 # Two cores per task (CTX3D_SLURM_CPUS), as the local run has: on a 2-core machine the
 # shards then run one after another.
-"$ctx3d" slurm "$graph" --tasks 4 --cpus "${CTX3D_SLURM_CPUS:-2}" --cache "$work/cache" --out "$work/gather" --scripts "$work/scripts"
+"$ctx3d" slurm "$graph" ${sets[@]+"${sets[@]}"} --tasks 4 --cpus "${CTX3D_SLURM_CPUS:-2}" --cache "$work/cache" --out "$work/gather" --scripts "$work/scripts"
 submitted=$(sh "$work/scripts/submit.sh") || fail "submit"
 echo "$submitted"
 gather=$(echo "$submitted" | sed -n 's/.*gather \([0-9]*\);.*/\1/p')
