@@ -37,7 +37,14 @@ wn = {n["id"]: n for n in w["nodes"]}
 ok = sn.keys() == wn.keys()
 held_s = held_w = streamed = chunked = 0
 for i, n in sn.items():
-    if timeless(n["metrics"]) != timeless(wn[i]["metrics"]) or n["info"] != wn[i]["info"]:
+    sm, wm = timeless(n["metrics"]), timeless(wn[i]["metrics"])
+    if n.get("items_made_later"):
+        # A source whose scenes its readers made (Context::emit_later) has not seen them:
+        # what it reports must agree with the other run, which made them itself.
+        same = all(k in wm and all(wm[k].get(x) == y for x, y in v.items()) for k, v in sm.items())
+        if not same or any(n["info"].get(k) != v for k, v in n["info"].items() if k in wn[i]["info"]):
+            print(f"node {i}: metrics or info differ"); ok = False
+    elif sm != wm or n["info"] != wn[i]["info"]:
         print(f"node {i}: metrics or info differ"); ok = False
     streamed += bool(n.get("streamed"))
     chunked += n.get("items_chunked", 0)

@@ -236,6 +236,7 @@ TEST_CASE("scenes emitted for later are made when a per-scene reader first needs
   INFO(r.log);
   REQUIRE(r.res.ok);
   CHECK(node_of(r.manifest, "src")["metrics"]["_"]["later"] == 1);
+  CHECK(node_of(r.manifest, "src")["items_made_later"] == 6);
   CHECK(node_of(r.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30));
   CHECK(made() == all);  // each once, by a's task for it
   CHECK(node_of(r.manifest, "src")["outputs"]["out"][0]["summary"].get<std::string>().find("made when read") != std::string::npos);

@@ -568,6 +568,7 @@ struct NodeRun {
   // Items of the node's outputs in memory now, and at most (Runner::values_m).
   std::size_t live = 0, live_peak = 0;
   std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
+  std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
 };
 
 // ---- the stage's view ----------------------------------------------------------------------
@@ -2490,6 +2491,7 @@ struct Runner {
       // holds a few; a node run after its source holds all its scenes).
       jn["items_held_peak"] = r.live_peak;
       if (r.held_back_peak) jn["items_held_back_peak"] = r.held_back_peak;
+      if (r.made_later) jn["items_made_later"] = r.made_later.load();  // made by their readers (emit_later)
       if (r.streaming) jn["streamed"] = true;
       if (r.chunked) jn["items_chunked"] = r.chunked.load();
       if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
@@ -2690,6 +2692,7 @@ void RunContext::emit_later(const std::string& port, const std::string& key, std
   res_.out[port].push_back({key, std::make_shared<Later>(o->type, std::move(make), summary.empty() ? "made when read" : summary,
                                                          who, node.stage->plugin, std::move(from), recipe)});
   res_.later = true;
+  ++r_.runs[node_]->made_later;
 }
 
 bool stderr_is_tty() { return ::isatty(2) != 0; }

@@ -10,6 +10,7 @@
 // on the number of threads.
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -323,6 +324,167 @@ class Synthesize : public Stage {
                              "parts, scene%04d_00/; s3dis: the scan, Area_1/ROOM_N/), with the dataset's own names"));
   }
 
+  // One room (or floor) from its index alone, with every setting copied in: a room can
+  // then be made after run() has returned (Context::emit_later) just as inside it.
+  struct Recipe {
+    synth::Heights heights;
+    std::vector<std::string> places, style_list, remove, files;
+    std::vector<synth::Style> styles;
+    SensorModel S;
+    int n_scenes = 0, per = 1, views = 0, first = 0;
+    bool reg = true;
+    double leaf = 0;
+    uint64_t seed = 0;
+    std::string id_prefix;
+    std::string id(int s) const {
+      int index = first + s;
+      std::ostringstream id;
+      id << id_prefix << "_" << std::setw(3) << std::setfill('0') << index << "_"
+         << (per == 1 ? places[index % places.size()] : "floor");
+      return id.str();
+    }
+  };
+  struct Room {
+    std::shared_ptr<Scene> scene;
+    synth::Layout L;
+    std::vector<Hit> pts;
+    Pose P0;
+    std::string place, style_text, objects, removed;
+    int index = 0, n_removed = 0;
+    std::size_t returns = 0, shadowed = 0, grazing = 0, views = 0;
+    double seconds = 0;
+  };
+  static Room make(const Recipe& R, int s, int threads, const std::function<void(double, double)>& progress) {
+    const auto& heights = R.heights;
+    const auto& places = R.places;
+    const auto& style_list = R.style_list;
+    const auto& styles = R.styles;
+    const auto& remove = R.remove;
+    const SensorModel& S = R.S;
+    const int n_scenes = R.n_scenes, per = R.per, views = R.views, first = R.first;
+    const bool reg = R.reg;
+    const double leaf = R.leaf;
+    const uint64_t seed = R.seed;
+    auto t0 = std::chrono::steady_clock::now();
+    int index = first + s;
+    std::mt19937_64 rng(splitmix(seed * 1000003ull + static_cast<uint64_t>(index)));
+    synth::Layout L;
+    std::string place = places[index % places.size()];
+    const std::string id = R.id(s);
+    std::string style_text;
+    for (int k = 0; k < per; ++k) {
+      std::string pk = per == 1 ? place : places[(index * per + k) % places.size()];
+      // The style comes from its own hash of (seed, scene, room), not from the layout's
+      // stream, so a walls room is the same room whatever else the list holds.
+      std::size_t si = styles.size() == 1 ? 0 : splitmix(seed ^ splitmix(0x57e1e5ull + index * 401ull + k)) % styles.size();
+      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si]);
+      style_text += (k ? "," : "") + style_list[si];
+    }
+    for (auto& o : L.objects)
+      if (std::find(remove.begin(), remove.end(), o.cls) != remove.end()) o.removed = true;
+    Rays rays;
+    build(rays, L);
+    // The trajectory: turning on the spot at each standing point, looking down a little.
+    std::vector<Pose> poses;
+    for (auto& room : L.rooms) {
+      int nv = std::max(1, views / static_cast<int>(room.viewpoints.size()));
+      for (auto& vp : room.viewpoints)
+        for (int k = 0; k < nv; ++k) {
+          double yaw = 2 * M_PI * (k + 0.5 * std::uniform_real_distribution<double>(0, 1)(rng)) / nv;
+          double pitch = -(k % 2 ? 40.0 : 18.0) * M_PI / 180;
+          poses.push_back(make_pose({vp[0], vp[1], vp[2]}, yaw, pitch));
+        }
+    }
+    if (!reg) poses.resize(1);
+    std::vector<Hit> all;
+    std::size_t shadowed = 0, grazing = 0;
+    for (std::size_t v = 0; v < poses.size(); ++v) {
+      if (progress) progress(static_cast<double>(s * poses.size() + v), static_cast<double>(n_scenes * poses.size()));
+      auto h = scan_view(rays, L, poses[v], S, splitmix(seed ^ splitmix(index * 7919ull + v)), threads, shadowed, grazing);
+      all.insert(all.end(), h.begin(), h.end());
+    }
+    std::size_t returns = all.size();
+    auto pts = reg ? voxelise(all, leaf) : all;
+    if (pts.empty()) throw Error("scene '" + id + "': the sensor saw nothing");
+    // Into the first pose's sensor frame: p_s = R^T (p_w - t).
+    const Pose& P0 = poses[0];
+    auto scene = std::make_shared<Scene>();
+    scene->id = id;
+    scene->source = "scene.synthesize seed " + std::to_string(seed) + " index " + std::to_string(index);
+    scene->room_type = per == 1 ? place : "";
+    scene->cloud->reserve(pts.size());
+    for (auto& h : pts) {
+      double w[3] = {h.x - P0.t[0], h.y - P0.t[1], h.z - P0.t[2]};
+      pcl::PointXYZRGBL q;
+      q.x = static_cast<float>(P0.R[0] * w[0] + P0.R[3] * w[1] + P0.R[6] * w[2]);
+      q.y = static_cast<float>(P0.R[1] * w[0] + P0.R[4] * w[1] + P0.R[7] * w[2]);
+      q.z = static_cast<float>(P0.R[2] * w[0] + P0.R[5] * w[1] + P0.R[8] * w[2]);
+      q.r = h.r, q.g = h.g, q.b = h.b, q.a = 255;
+      q.label = h.label;
+      scene->cloud->push_back(q);
+    }
+    scene->cloud->width = static_cast<uint32_t>(scene->cloud->size());
+    scene->cloud->height = 1;
+    std::set<uint32_t> present;
+    for (auto& p : *scene->cloud) present.insert(p.label);
+    for (uint32_t k = 0; k < L.objects.size(); ++k)
+      if (present.count(k + 1)) scene->classes[k + 1] = L.objects[k].cls;
+    Mat4 vp = identity4();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) vp[r * 4 + c] = static_cast<float>(P0.R[r * 3 + c]);
+      vp[r * 4 + 3] = static_cast<float>(P0.t[r]);
+    }
+    std::ostringstream vps;
+    for (int k = 0; k < 16; ++k) vps << (k ? " " : "") << vp[k];
+    scene->info["viewpoint"] = vps.str();
+    scene->info["label_scheme"] = "synthetic";
+    scene->info["style"] = style_text;
+    scene->info["views"] = std::to_string(poses.size());
+    // Removed objects: their centres in the file frame, for scene.annotate.
+    std::ostringstream removed;
+    int n_removed = 0;
+    auto to_sensor = [&](const V3& w) {
+      double d[3] = {w[0] - P0.t[0], w[1] - P0.t[1], w[2] - P0.t[2]};
+      return V3{P0.R[0] * d[0] + P0.R[3] * d[1] + P0.R[6] * d[2], P0.R[1] * d[0] + P0.R[4] * d[1] + P0.R[7] * d[2],
+                P0.R[2] * d[0] + P0.R[5] * d[1] + P0.R[8] * d[2]};
+    };
+    std::ostringstream objects;
+    // Centres in the file (sensor) frame; sizes, world centres and parts in the world frame.
+    objects << "label,class,removed,x,y,z,size_x,size_y,size_z,world_x,world_y,world_z,points\n";
+    std::map<uint32_t, std::size_t> count;
+    for (auto& p : *scene->cloud) ++count[p.label];
+    for (uint32_t k = 0; k < L.objects.size(); ++k) {
+      auto& o = L.objects[k];
+      auto c = to_sensor(o.centre());
+      objects << k + 1 << "," << o.cls << "," << (o.removed ? 1 : 0) << "," << fmt(c[0]) << "," << fmt(c[1]) << "," << fmt(c[2])
+              << "," << fmt(o.hi[0] - o.lo[0]) << "," << fmt(o.hi[1] - o.lo[1]) << "," << fmt(o.hi[2] - o.lo[2]) << ","
+              << fmt(o.centre()[0]) << "," << fmt(o.centre()[1]) << "," << fmt(o.centre()[2]) << "," << count[k + 1] << "\n";
+      if (o.removed) {
+        double r = 0.5 * std::sqrt(std::pow(o.hi[0] - o.lo[0], 2) + std::pow(o.hi[1] - o.lo[1], 2) + std::pow(o.hi[2] - o.lo[2], 2)) + 0.02;
+        removed << fmt(c[0]) << " " << fmt(c[1]) << " " << fmt(c[2]) << " " << o.cls << " " << fmt(r) << "\n";
+        ++n_removed;
+      }
+    }
+    if (n_removed) scene->info["annotations_text"] = removed.str();
+    Room room;
+    room.P0 = P0;
+    room.scene = scene;
+    room.L = std::move(L);
+    room.pts = std::move(pts);
+    room.place = place;
+    room.style_text = style_text;
+    room.objects = objects.str();
+    room.removed = removed.str();
+    room.index = index;
+    room.n_removed = n_removed;
+    room.returns = returns;
+    room.shadowed = shadowed;
+    room.grazing = grazing;
+    room.views = poses.size();
+    room.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return room;
+  }
+
   void run(Context& ctx) override {
     synth::Heights heights;
     auto kb = ctx.get<std::string>("kb");
@@ -359,112 +521,38 @@ class Synthesize : public Stage {
     uint64_t seed = static_cast<uint64_t>(ctx.get<long long>("seed"));
     std::ostringstream list;
     list << "# scenes made by scene.synthesize (seed " << seed << ")\n";
+    auto R = std::make_shared<Recipe>();
+    R->heights = heights;
+    R->places = places;
+    R->style_list = style_list;
+    R->styles = styles;
+    R->remove = remove;
+    R->S = S;
+    R->n_scenes = n_scenes, R->per = per, R->views = views, R->first = first;
+    R->reg = reg, R->leaf = leaf, R->seed = seed;
+    R->id_prefix = ctx.get<std::string>("id_prefix");
+    if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
+    // Nothing to write: where every reader takes the rooms one at a time, each is made when
+    // its first reader needs it (on one thread: two readers make two rooms at once).
+    const bool later = !write && ctx.get<std::string>("export") == "none" && ctx.emits_later("scenes");
     for (int s = 0; s < n_scenes; ++s) {
-      auto t0 = std::chrono::steady_clock::now();
-      int index = first + s;
-      std::mt19937_64 rng(splitmix(seed * 1000003ull + static_cast<uint64_t>(index)));
-      synth::Layout L;
-      std::string place = places[index % places.size()];
-      std::ostringstream id;
-      id << ctx.get<std::string>("id_prefix") << "_" << std::setw(3) << std::setfill('0') << index << "_"
-         << (per == 1 ? place : "floor");
+      const std::string id = R->id(s);
       // Another shard's room (a --shard run): not made here. Each room has its own random
       // streams, so the others come out the same without it.
-      if (!ctx.wanted(id.str())) continue;
-      std::string style_text;
-      for (int k = 0; k < per; ++k) {
-        std::string pk = per == 1 ? place : places[(index * per + k) % places.size()];
-        // The style comes from its own hash of (seed, scene, room), not from the layout's
-        // stream, so a walls room is the same room whatever else the list holds.
-        std::size_t si = styles.size() == 1 ? 0 : splitmix(seed ^ splitmix(0x57e1e5ull + index * 401ull + k)) % styles.size();
-        synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si]);
-        style_text += (k ? "," : "") + style_list[si];
+      if (!ctx.wanted(id)) continue;
+      if (later) {
+        ctx.emit_later("scenes", id, [R, s]() -> DataPtr { return make(*R, s, 1, nullptr).scene; },
+                       id + " (made when first read)", R->files, "index " + std::to_string(first + s));
+        continue;
       }
-      for (auto& o : L.objects)
-        if (std::find(remove.begin(), remove.end(), o.cls) != remove.end()) o.removed = true;
-      Rays rays;
-      build(rays, L);
-      // The trajectory: turning on the spot at each standing point, looking down a little.
-      std::vector<Pose> poses;
-      for (auto& room : L.rooms) {
-        int nv = std::max(1, views / static_cast<int>(room.viewpoints.size()));
-        for (auto& vp : room.viewpoints)
-          for (int k = 0; k < nv; ++k) {
-            double yaw = 2 * M_PI * (k + 0.5 * std::uniform_real_distribution<double>(0, 1)(rng)) / nv;
-            double pitch = -(k % 2 ? 40.0 : 18.0) * M_PI / 180;
-            poses.push_back(make_pose({vp[0], vp[1], vp[2]}, yaw, pitch));
-          }
-      }
-      if (!reg) poses.resize(1);
-      std::vector<Hit> all;
-      std::size_t shadowed = 0, grazing = 0;
-      for (std::size_t v = 0; v < poses.size(); ++v) {
-        ctx.progress(static_cast<double>(s * poses.size() + v), static_cast<double>(n_scenes * poses.size()));
-        auto h = scan_view(rays, L, poses[v], S, splitmix(seed ^ splitmix(index * 7919ull + v)), ctx.threads(), shadowed, grazing);
-        all.insert(all.end(), h.begin(), h.end());
-      }
-      std::size_t returns = all.size();
-      auto pts = reg ? voxelise(all, leaf) : all;
-      if (pts.empty()) throw Error("scene '" + id.str() + "': the sensor saw nothing");
-      // Into the first pose's sensor frame: p_s = R^T (p_w - t).
-      const Pose& P0 = poses[0];
-      auto scene = std::make_shared<Scene>();
-      scene->id = id.str();
-      scene->source = "scene.synthesize seed " + std::to_string(seed) + " index " + std::to_string(index);
-      scene->room_type = per == 1 ? place : "";
-      scene->cloud->reserve(pts.size());
-      for (auto& h : pts) {
-        double w[3] = {h.x - P0.t[0], h.y - P0.t[1], h.z - P0.t[2]};
-        pcl::PointXYZRGBL q;
-        q.x = static_cast<float>(P0.R[0] * w[0] + P0.R[3] * w[1] + P0.R[6] * w[2]);
-        q.y = static_cast<float>(P0.R[1] * w[0] + P0.R[4] * w[1] + P0.R[7] * w[2]);
-        q.z = static_cast<float>(P0.R[2] * w[0] + P0.R[5] * w[1] + P0.R[8] * w[2]);
-        q.r = h.r, q.g = h.g, q.b = h.b, q.a = 255;
-        q.label = h.label;
-        scene->cloud->push_back(q);
-      }
-      scene->cloud->width = static_cast<uint32_t>(scene->cloud->size());
-      scene->cloud->height = 1;
-      std::set<uint32_t> present;
-      for (auto& p : *scene->cloud) present.insert(p.label);
-      for (uint32_t k = 0; k < L.objects.size(); ++k)
-        if (present.count(k + 1)) scene->classes[k + 1] = L.objects[k].cls;
-      Mat4 vp = identity4();
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) vp[r * 4 + c] = static_cast<float>(P0.R[r * 3 + c]);
-        vp[r * 4 + 3] = static_cast<float>(P0.t[r]);
-      }
-      std::ostringstream vps;
-      for (int k = 0; k < 16; ++k) vps << (k ? " " : "") << vp[k];
-      scene->info["viewpoint"] = vps.str();
-      scene->info["label_scheme"] = "synthetic";
-      scene->info["style"] = style_text;
-      scene->info["views"] = std::to_string(poses.size());
-      // Removed objects: their centres in the file frame, for scene.annotate.
-      std::ostringstream removed;
-      int n_removed = 0;
-      auto to_sensor = [&](const V3& w) {
-        double d[3] = {w[0] - P0.t[0], w[1] - P0.t[1], w[2] - P0.t[2]};
-        return V3{P0.R[0] * d[0] + P0.R[3] * d[1] + P0.R[6] * d[2], P0.R[1] * d[0] + P0.R[4] * d[1] + P0.R[7] * d[2],
-                  P0.R[2] * d[0] + P0.R[5] * d[1] + P0.R[8] * d[2]};
-      };
-      std::ostringstream objects;
-      // Centres in the file (sensor) frame; sizes, world centres and parts in the world frame.
-      objects << "label,class,removed,x,y,z,size_x,size_y,size_z,world_x,world_y,world_z,points\n";
-      std::map<uint32_t, std::size_t> count;
-      for (auto& p : *scene->cloud) ++count[p.label];
-      for (uint32_t k = 0; k < L.objects.size(); ++k) {
-        auto& o = L.objects[k];
-        auto c = to_sensor(o.centre());
-        objects << k + 1 << "," << o.cls << "," << (o.removed ? 1 : 0) << "," << fmt(c[0]) << "," << fmt(c[1]) << "," << fmt(c[2])
-                << "," << fmt(o.hi[0] - o.lo[0]) << "," << fmt(o.hi[1] - o.lo[1]) << "," << fmt(o.hi[2] - o.lo[2]) << ","
-                << fmt(o.centre()[0]) << "," << fmt(o.centre()[1]) << "," << fmt(o.centre()[2]) << "," << count[k + 1] << "\n";
-        if (o.removed) {
-          double r = 0.5 * std::sqrt(std::pow(o.hi[0] - o.lo[0], 2) + std::pow(o.hi[1] - o.lo[1], 2) + std::pow(o.hi[2] - o.lo[2], 2)) + 0.02;
-          removed << fmt(c[0]) << " " << fmt(c[1]) << " " << fmt(c[2]) << " " << o.cls << " " << fmt(r) << "\n";
-          ++n_removed;
-        }
-      }
+      auto room = make(*R, s, ctx.threads(), [&](double done, double total) { ctx.progress(done, total); });
+      auto& scene = room.scene;
+      const auto& L = room.L;
+      const auto& pts = room.pts;
+      const Pose& P0 = room.P0;
+      const std::string& place = room.place;
+      const std::string& style_text = room.style_text;
+      const int index = room.index, n_removed = room.n_removed;
       if (write) {
         std::string base = "scenes/" + scene->id;
         pcl::PointCloud<pcl::PointXYZRGBL> out = *scene->cloud;
@@ -478,7 +566,7 @@ class Synthesize : public Stage {
         side << "scene_type " << (per == 1 ? place : "floor") << "\nsource scene.synthesize seed " << seed << " index " << index << "\n";
         side << "style " << style_text << "\n";
         for (auto& [label, cls] : scene->classes) side << "label " << label << " " << cls << "\n";
-        std::ofstream(ctx.output_file(base + ".objects.csv")) << objects.str();
+        std::ofstream(ctx.output_file(base + ".objects.csv")) << room.objects;
         std::ofstream parts(ctx.output_file(base + ".parts.csv"));  // the exact geometry, world frame
         parts << "label,kind,x0,y0,z0,x1,y1,z1\n";
         for (auto& p : L.parts)
@@ -486,12 +574,11 @@ class Synthesize : public Stage {
                 << fmt(p.lo[1]) << "," << fmt(p.lo[2]) << "," << fmt(p.hi[0]) << "," << fmt(p.hi[1]) << "," << fmt(p.hi[2]) << "\n";
         list << base << ".pcd room=" << (per == 1 ? place : "floor");
         if (n_removed) {
-          std::ofstream(ctx.output_file(base + ".removed.txt")) << "# x y z class radius (sensor frame): objects left out\n" << removed.str();
+          std::ofstream(ctx.output_file(base + ".removed.txt")) << "# x y z class radius (sensor frame): objects left out\n" << room.removed;
           list << " annotations=" << base << ".removed.txt";
         }
         list << "\n";
       }
-      if (n_removed) scene->info["annotations_text"] = removed.str();
       if (auto ex = ctx.get<std::string>("export"); ex != "none") {
         std::string dir = "export";
         auto path_for = [&](const std::string& rel) { return ctx.output_file(rel); };
@@ -514,13 +601,12 @@ class Synthesize : public Stage {
         }
         ctx.log(scene->id + ": exported " + std::to_string(written.size()) + " files (" + ex + ")");
       }
-      double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       ctx.metric(scene->id + ".points", static_cast<double>(scene->cloud->size()));
-      ctx.metric(scene->id + ".returns", static_cast<double>(returns));
-      ctx.metric(scene->id + ".shadowed", static_cast<double>(shadowed));
-      ctx.metric(scene->id + ".grazing_dropped", static_cast<double>(grazing));
-      ctx.metric(scene->id + ".seconds", secs);
-      ctx.log(scene->id + ": " + std::to_string(scene->cloud->size()) + " points from " + std::to_string(poses.size()) + " views in " + fmt(secs) + " s");
+      ctx.metric(scene->id + ".returns", static_cast<double>(room.returns));
+      ctx.metric(scene->id + ".shadowed", static_cast<double>(room.shadowed));
+      ctx.metric(scene->id + ".grazing_dropped", static_cast<double>(room.grazing));
+      ctx.metric(scene->id + ".seconds", room.seconds);
+      ctx.log(scene->id + ": " + std::to_string(scene->cloud->size()) + " points from " + std::to_string(room.views) + " views in " + fmt(room.seconds) + " s");
       ctx.emit("scenes", scene->id, scene);
     }
     if (write) std::ofstream(ctx.output_file(ctx.get<std::string>("list_file"))) << list.str();
