@@ -71,7 +71,14 @@ gn = {n["id"]: n for n in gather["nodes"]}
 shards = set()
 for i, n in ln.items():
     g = gn[i]
-    if timeless(n["metrics"]) != timeless(g["metrics"]):
+    lm, gm = timeless(n["metrics"]), timeless(g["metrics"])
+    if n.get("items_made_later") or g.get("items_made_later"):
+        # A source whose scenes its readers made (Context::emit_later; the local run, not a
+        # shard's) has not seen them: what it reports must agree with the other run's.
+        few, full = (lm, gm) if n.get("items_made_later") else (gm, lm)
+        if not all(k in full and all(full[k].get(x) == y for x, y in v.items()) for k, v in few.items()):
+            print(f"node {i}: metrics differ"); ok = False
+    elif lm != gm:
         print(f"node {i}: metrics differ"); ok = False
     if n["info"] != g["info"]:
         print(f"node {i}: info differs"); ok = False
