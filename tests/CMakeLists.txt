@@ -84,6 +84,12 @@ set_tests_properties("slurm: a private single-node cluster runs a job array and 
 set_tests_properties("slurm: the demo graph as 4 shards plus a gather job equals a local run bit for bit" PROPERTIES
   SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "PASS: the Slurm run equals the local run" LABELS "slurm;slow"
   RUN_SERIAL TRUE TIMEOUT 2400)
+# A sweep: scene shards, then its variants shared out (--shard-by variant), then the gather.
+add_test(NAME "slurm: a sweep as scene shards, variant shards and a gather job equals a local run bit for bit"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_demo.sh ${CLI} ${CMAKE_SOURCE_DIR}/graphs/sweep.xml)
+set_tests_properties("slurm: a sweep as scene shards, variant shards and a gather job equals a local run bit for bit" PROPERTIES
+  SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "PASS: the Slurm run equals the local run" LABELS "slurm;slow"
+  RUN_SERIAL TRUE TIMEOUT 2400)
 # Streaming scenes through chains changes nothing but memory (docs/architecture.md).
 add_test(NAME "cli: a graph streamed in chunks and node after node gives the same result files, holding fewer values"
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stream_same.sh ${CLI})

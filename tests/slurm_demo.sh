@@ -4,6 +4,9 @@
 # array); the gather's metrics must equal a local run's bit for bit, every per-scene node of
 # the gather must be reused from the shards, and its manifest must name the shard that
 # computed each scene. Prints the wall times of both (docs/scale.md quotes them).
+# A graph with a <sweep> (graphs/sweep.xml) also gets the variant array between them: every
+# variant's nodes must then be reused in the gather, each named with the variant shard
+# that computed it, and sweep.csv must equal the local run's.
 #   tests/slurm_demo.sh CTX3D [GRAPH [--set NAME=VALUE ...]]
 #                                          exit 0 pass, 1 fail, 77 skip (no Slurm or not root)
 set -euo pipefail
@@ -56,12 +59,29 @@ t2=$(date +%s.%N)
 [ "$state" = COMPLETED ] || fail "gather job $gather: ${state:-unknown state} after up to 30 min"
 [ -f "$work/gather/manifest.json" ] || fail "the gather job wrote no run folder"
 
-python3 - "$work/local/manifest.json" "$work/gather/manifest.json" "$work"/gather.shards/shard-*/manifest.json <<'PY' || fail "the gather differs from the local run"
+python3 - "$work/local/manifest.json" "$work/gather/manifest.json" "$work"/gather.shards/*/manifest.json <<'PY' || fail "the gather differs from the local run"
 import json, sys
 local, gather = (json.load(open(p)) for p in sys.argv[1:3])
-shard_runs = [json.load(open(p)) for p in sys.argv[3:]]
+runs = [json.load(open(p)) for p in sys.argv[3:]]
+shard_runs = [r for r in runs if not r["shard"].endswith("by variant")]
+variant_runs = [r for r in runs if r["shard"].endswith("by variant")]
 deferred = set(shard_runs[0]["deferred_nodes"]) if shard_runs else set()
 ok = gather["status"] == "complete" and len(shard_runs) == 4
+variants = [v["name"] for v in gather.get("sweep", {}).get("variants", [])]
+if len(variants) > 1:  # a sweep: min(4, variants) variant shards, each variant's nodes from one
+    ok = ok and len(variant_runs) == min(4, len(variants))
+    if len(variant_runs) != min(4, len(variants)):
+        print(f"{len(variant_runs)} variant shards for {len(variants)} variants")
+    by_variant = set()
+    for n in gather["nodes"]:
+        if "@" not in n["id"]:
+            continue
+        whos = list(n["item_origin"].values()) if "item_origin" in n else [n.get("computed_by")]
+        if n["status"] != "reused" or not all(isinstance(o, dict) and o.get("shard", "").endswith("by variant") and "slurm_job" in o for o in whos):
+            print(f"node {n['id']}: {n['status']}, computed by {whos}"); ok = False
+        else:
+            by_variant |= {o["shard"] for o in whos}
+    print(f"{len(variants)} variants, computed by variant shards {sorted(by_variant)}")
 def timeless(m):  # metrics without the timings (seconds, train_s), which no two runs share
     if isinstance(m, dict):
         return {k: timeless(v) for k, v in m.items() if not (k.endswith("seconds") or k.endswith("_s"))}
@@ -86,6 +106,8 @@ for i, n in ln.items():
         if g["status"] != "reused":
             print(f"node {i}: {g['status']}, not reused from the shards"); ok = False
         for scene, o in g["item_origin"].items():
+            if "@" in i:  # a variant's node: checked above
+                continue
             if not (isinstance(o, dict) and o.get("shard", "").endswith("/4") and "slurm_job" in o):
                 print(f"node {i} scene {scene}: computed by {o}"); ok = False
             else:
@@ -95,8 +117,21 @@ sys.exit(0 if ok and len(shards) >= 2 else 1)
 PY
 # The result files too, byte for byte (the model, the tables, the heat maps).
 (cd "$work/local" && find . -name '*.json' -o -name '*.csv' -o -name '*.ctx3d' -o -name '*.ply' -o -name '*.txt') |
-  grep -v 'manifest.json\|run.log' |
+  grep -v 'manifest.json\|run.log\|^\./sweep.csv$' |
   while read -r f; do cmp "$work/local/$f" "$work/gather/$f" || fail "$f differs"; done
+# A sweep's table holds each variant's training time: equal but for the timing columns.
+if [ -f "$work/local/sweep.csv" ]; then
+  python3 - "$work/local/sweep.csv" "$work/gather/sweep.csv" <<'PY' || fail "sweep.csv differs"
+import csv, sys
+def timeless(p):
+    rows = list(csv.reader(open(p)))
+    keep = [i for i, h in enumerate(rows[0]) if not (h.endswith("_s") or h.endswith("seconds"))]
+    return [[r[i] for i in keep] for r in rows]
+a, b = (timeless(p) for p in sys.argv[1:3])
+print(f"sweep.csv: {len(a) - 1} variants, equal but for timings" if a == b else "sweep.csv differs")
+sys.exit(0 if a == b else 1)
+PY
+fi
 echo "result files equal: $(cd "$work/local" && find . -name '*.csv' -o -name '*.ctx3d' -o -name '*.ply' -o -name 'metrics.json' | wc -l)"
 echo "shared cache: $(du -sh "$work/cache" | cut -f1)"
 for f in "$work"/scripts/logs/*.log; do echo "$(basename "$f" .log): $(grep -o 'done in [0-9.]* s' "$f")"; done

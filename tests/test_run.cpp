@@ -887,7 +887,8 @@ struct SweepRan {
   std::size_t nodes = 0;
 };
 
-SweepRan run_sweep(const std::string& graph, const TempDir& t, int jobs, const std::string& out, bool cache = false) {
+SweepRan run_sweep(const std::string& graph, const TempDir& t, int jobs, const std::string& out, bool cache = false,
+                   int shard = 0, int shards = 0, bool by_variant = false) {
   auto p = plan_file(graph);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -900,6 +901,9 @@ SweepRan run_sweep(const std::string& graph, const TempDir& t, int jobs, const s
   opt.cache_dir = t / "cache";
   opt.use_cache = cache;
   opt.variants = r.variants;
+  opt.shard_index = shard;
+  opt.shard_count = shards;
+  opt.shard_by_variant = by_variant;
   opt.progress = 0;
   opt.keep_outputs = true;
   std::ostringstream log;
@@ -1136,6 +1140,82 @@ TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every
   REQUIRE(local.res.ok);
   for (auto id : {"sum_b", "twice"}) CHECK(node_of(gather.manifest, id)["metrics"] == node_of(local.manifest, id)["metrics"]);
   CHECK(node_of(gather.manifest, "late")["outputs"] == node_of(local.manifest, "late")["outputs"]);
+}
+
+TEST_CASE("shards by variant (--shard-by variant) share a sweep's variants out; the gather reuses them all and chooses as one run does",
+          "[run][sweep][shard]") {
+  TempDir t;
+  auto f = t.file("select.xml", select_graph("max"));
+  auto sorted = [](std::vector<std::string> v) {
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  std::map<std::string, std::string> shard_of_node;
+  for (int i = 0; i < 2; ++i) {
+    auto s = run_sweep(f, t, 2, "variants" + std::to_string(i), true, i, 2, true);
+    INFO(s.res.error << "\n" << s.log);
+    REQUIRE(s.res.ok);
+    // Shard i computes variants i+1, i+3, i+5 whole; the others, the choice and the test
+    // side are left to the gather.
+    std::vector<std::string> mine, left{"sweep", "test", "test_scale"};
+    for (int v = 1; v <= 6; ++v)
+      for (auto base : {"fit", "train", "val"})
+        ((v - 1) % 2 == i ? mine : left).push_back(std::string(base) + "@v" + std::to_string(v));
+    CHECK(sorted(s.res.deferred) == sorted(left));
+    for (auto& id : mine) {
+      CHECK(contains(s.res.ran, id));
+      shard_of_node[id] = std::to_string(i) + "/2 by variant";
+    }
+    CHECK(s.manifest["shard"] == std::to_string(i) + "/2 by variant");
+    CHECK(!s.csv.size());  // no table from a shard: it has not seen every variant
+    CHECK(s.log.find(i == 0 ? "variants v1, v3, v5 are in the cache" : "variants v2, v4, v6 are in the cache") !=
+          std::string::npos);
+    // Shared nodes are computed by the first shard and reused by the second.
+    CHECK(contains(i == 0 ? s.res.ran : s.res.reused, "src"));
+  }
+  {  // --explain --shard-by variant says which nodes are another shard's
+    auto p = plan_file(f);
+    RunOptions opt;
+    opt.cache_dir = t / "cache";
+    opt.variants = expand_sweep(p.plan);
+    opt.shard_count = 2;
+    opt.shard_by_variant = true;
+    auto all = join(explain_plan(p.plan, opt), "\n");
+    INFO(all);
+    CHECK(all.find("train@v2 (test.sum): deferred: another shard's variant") != std::string::npos);
+    CHECK(all.find("train@v1 (test.sum): reuse") != std::string::npos);
+    CHECK(all.find("sweep (sweep.select): deferred") != std::string::npos);
+  }
+  auto gather = run_sweep(f, t, 2, "gather", true);
+  INFO(gather.res.error << "\n" << gather.log);
+  REQUIRE(gather.res.ok);
+  CHECK(sorted(gather.res.ran) == std::vector<std::string>{"sweep", "test", "test_scale"});
+  auto whole = run_sweep(f, t, 2, "whole");  // no cache: everything computed here
+  REQUIRE(whole.res.ok);
+  CHECK(gather.csv == whole.csv);
+  CHECK(gather.manifest["sweep"] == whole.manifest["sweep"]);
+  for (auto id : {"test", "test_scale"}) CHECK(node_of(gather.manifest, id)["metrics"] == node_of(whole.manifest, id)["metrics"]);
+  // The gather names the shard that computed each variant's nodes, whole or scene by scene.
+  for (auto& [id, shard] : shard_of_node) {
+    auto node = node_of(gather.manifest, id);
+    CHECK(node["status"] == "reused");
+    if (node.contains("item_origin")) {
+      for (auto& [scene, o] : node["item_origin"].items()) CHECK(o["shard"] == shard);
+    } else {
+      CHECK(node["computed_by"]["shard"] == shard);
+    }
+  }
+  // A graph without a sweep has no variants to share out.
+  auto plain = plan_file(t.file("plain.xml", kShardGraph));
+  RunOptions opt;
+  opt.out_dir = t / "plain";
+  opt.cache_dir = t / "cache";
+  opt.shard_count = 2;
+  opt.shard_by_variant = true;
+  auto r = run_plan(plain.plan, opt);
+  CHECK(!r.ok);
+  CHECK(r.error.find("--shard-by variant: the graph") != std::string::npos);
+  CHECK(r.error.find("has no <sweep> with two or more variants") != std::string::npos);
 }
 
 TEST_CASE("a --shard index out of range, or a --shard run without the cache, is refused", "[run][shard]") {

@@ -61,6 +61,8 @@ const std::map<std::string, std::string> kHelp = {
      "  --shard I/N        compute only shard I (0..N-1) of the scenes of per-scene nodes into the\n"
      "                     cache, leaving what needs every scene; the same command without --shard\n"
      "                     then gathers them (see 'ctx3d slurm' and docs/scale.md)\n"
+     "  --shard-by variant  with --shard: share out a sweep's variants instead (shard I computes\n"
+     "                     variants I, I+N, ... whole); 'scenes' (the default) shares the scenes\n"
      "  --plugin-path P    load plugins from P too (a folder or a file; also $CTX3D_PLUGIN_PATH)\n"
      "  --progress / --no-progress   force progress bars on or off\n"},
     {"slurm",
@@ -69,6 +71,9 @@ const std::map<std::string, std::string> kHelp = {
      "  Writes a Slurm job array of N tasks, each running 'ctx3d run GRAPH --shard I/N' into the\n"
      "  shared cache, and a gather job (--dependency=afterok on the array) running the graph\n"
      "  without --shard, which reuses every shard's scenes and runs the rest into --out.\n"
+     "  A graph with a <sweep> gets a second array between them, 'ctx3d run --shard I/M\n"
+     "  --shard-by variant' (M = the smaller of N and the variants), so the variants' training\n"
+     "  runs in parallel too.\n"
      "  DIR/submit.sh submits both. The cache must be on a file system every node sees.\n"
      "  --cpus: cores per task (default 2); --scripts: where the scripts go (default slurm/<graph name>).\n"},
     {"validate",
@@ -109,6 +114,7 @@ struct Args {
   long long chunk_rows = 0;  // --chunks N
   int window = -1;           // --window N
   int shard_index = 0, shard_count = 0;  // --shard I/N
+  bool shard_by_variant = false;         // --shard-by variant
   // ctx3d slurm: array size, sbatch settings, where the scripts go
   int tasks = 0, cpus = 2;
   std::string partition, time_limit, mem, script_dir;
@@ -205,6 +211,11 @@ Args parse_args(int argc, char** argv) {
       }
       if (a.shard_count < 0 || (slash != std::string::npos && a.shard_count == 0))
         a.errors.push_back("--shard I/N needs N of at least 1");
+    } else if (s == "--shard-by") {
+      auto v = value("scenes or variant");
+      if (v == "variant" || v == "variants") a.shard_by_variant = true;
+      else if (v != "scenes" && v != "scene")
+        a.errors.push_back("--shard-by takes 'scenes' or 'variant', got '" + v + "'" + did_you_mean(v, {"scenes", "variant"}));
     } else if (s == "--seed") {
       auto v = value("a number");
       try { a.seed = std::stoll(v); } catch (...) { a.errors.push_back("--seed needs a number, got '" + v + "'"); }
@@ -219,7 +230,7 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--window", "--chunks", "--explain", "--shard",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--window", "--chunks", "--explain", "--shard", "--shard-by",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
       if (a.command == "slurm")
@@ -366,7 +377,7 @@ std::string sh_quote(const std::string& s) {
 
 // ctx3d slurm: the array script (one shard per task), the gather script and submit.sh.
 // Every path is absolute: the jobs start in whatever folder Slurm gives them.
-int cmd_slurm(const Args& a, const Plan& plan) {
+int cmd_slurm(const Args& a, const Plan& plan, const std::vector<Variant>& variants) {
   namespace fs = std::filesystem;
   if (a.tasks < 1) {
     std::cerr << "ctx3d: slurm needs --tasks N (the number of shards)\n" << kHelp.at("slurm");
@@ -421,25 +432,54 @@ int cmd_slurm(const Args& a, const Plan& plan) {
            " computes its scenes into the shared cache.\n";
   array += "exec " + sh_quote(exe) + " run " + sh_quote(graph) + " --shard \"$SLURM_ARRAY_TASK_ID/" +
            std::to_string(a.tasks) + "\" --out " + sh_quote(out + ".shards") + "/\"shard-$SLURM_ARRAY_TASK_ID\"" + common + "\n";
+  // A sweep: its variants' nodes need every scene, so they would all run in the gather; a
+  // second array shares them out, after the scenes are in the cache.
+  const int vtasks = variants.size() > 1 ? std::min<int>(a.tasks, static_cast<int>(variants.size())) : 0;
+  std::string varray;
+  if (vtasks > 0) {
+    varray = header(name + "-variants", "variants-%a.log");
+    varray += "#SBATCH --array=0-" + std::to_string(vtasks - 1) + "\n";
+    varray += "# Written by ctx3d slurm: task $SLURM_ARRAY_TASK_ID of " + std::to_string(vtasks) + " computes variants " +
+              "$SLURM_ARRAY_TASK_ID, +" + std::to_string(vtasks) + ", ... of " + std::to_string(variants.size()) +
+              " into the shared cache, reusing the scenes the shards stored.\n";
+    varray += "exec " + sh_quote(exe) + " run " + sh_quote(graph) + " --shard \"$SLURM_ARRAY_TASK_ID/" +
+              std::to_string(vtasks) + "\" --shard-by variant --out " + sh_quote(out + ".shards") +
+              "/\"variants-$SLURM_ARRAY_TASK_ID\"" + common + "\n";
+  }
   std::string gather = header(name + "-gather", "gather.log");
   gather += "# Written by ctx3d slurm: runs the graph again; every shard's scenes are reused from the cache.\n";
   gather += "exec " + sh_quote(exe) + " run " + sh_quote(graph) + " --out " + sh_quote(out) + common + "\n";
   std::string submit = "#!/bin/sh\n# Written by ctx3d slurm: submits the shards, then the gather once every shard succeeded.\nset -e\n";
   submit += "array=$(sbatch --parsable " + sh_quote(dir + "/array.sbatch") + ")\n";
   submit += "array=${array%%;*}\n";
+  if (vtasks > 0) {
+    submit += "variants=$(sbatch --parsable --dependency=afterok:$array --kill-on-invalid-dep=yes " +
+              sh_quote(dir + "/variants.sbatch") + ")\n";
+    submit += "variants=${variants%%;*}\n";
+  }
+  // The gather waits for the variants (which waited for the shards), or for the shards.
+  submit += std::string("after=") + (vtasks > 0 ? "$variants" : "$array") + "\n";
   // Cancelled, not left pending forever, when a shard fails.
-  submit += "gather=$(sbatch --parsable --dependency=afterok:$array --kill-on-invalid-dep=yes " +
+  submit += "gather=$(sbatch --parsable --dependency=afterok:$after --kill-on-invalid-dep=yes " +
             sh_quote(dir + "/gather.sbatch") + ")\n";
   submit += "gather=${gather%%;*}\n";
-  submit += "echo \"submitted: shards $array (" + std::to_string(a.tasks) + " tasks), gather $gather; results in\" " +
+  submit += "echo \"submitted: shards $array (" + std::to_string(a.tasks) + " tasks), " +
+            (vtasks > 0 ? "variants $variants (" + std::to_string(vtasks) + " tasks), " : std::string()) +
+            "gather $gather; results in\" " +
             sh_quote(out) + "\n";
   write_file_atomic(dir + "/array.sbatch", array);
   write_file_atomic(dir + "/gather.sbatch", gather);
+  if (vtasks > 0) write_file_atomic(dir + "/variants.sbatch", varray);
+  else fs::remove(dir + "/variants.sbatch", ec);  // a graph that lost its sweep
   write_file_atomic(dir + "/submit.sh", submit);
-  for (auto f : {"/array.sbatch", "/gather.sbatch", "/submit.sh"})
-    fs::permissions(dir + f, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
-  std::cout << "ctx3d: " << a.tasks << " shards of " << plan.doc.name << " into the cache " << cache << "\n"
-            << "scripts: " << dir << "/array.sbatch, " << dir << "/gather.sbatch\n"
+  for (auto f : {"/array.sbatch", "/gather.sbatch", "/submit.sh", "/variants.sbatch"})
+    if (fs::exists(dir + f))
+      fs::permissions(dir + f, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
+  std::cout << "ctx3d: " << a.tasks << " shards of " << plan.doc.name << " into the cache " << cache << "\n";
+  if (vtasks > 0)
+    std::cout << "ctx3d: then " << vtasks << " tasks share out its " << variants.size() << " sweep variants\n";
+  std::cout << "scripts: " << dir << "/array.sbatch, " << (vtasks > 0 ? dir + "/variants.sbatch, " : "") << dir
+            << "/gather.sbatch\n"
             << "submit: sh " << dir << "/submit.sh\n";
   return 0;
 }
@@ -604,7 +644,7 @@ int main(int argc, char** argv) {
     std::cout << a.target << ": valid (" << plan.nodes.size() << " nodes)\n";
     return 0;
   }
-  if (a.command == "slurm") return cmd_slurm(a, plan);
+  if (a.command == "slurm") return cmd_slurm(a, plan, variants);
   if (a.command == "dot") {
     auto dot = to_dot(plan);
     if (a.dot_out.empty()) {
@@ -622,6 +662,7 @@ int main(int argc, char** argv) {
     opt.out_dir += ".shard-" + std::to_string(a.shard_index) + "-of-" + std::to_string(a.shard_count);
   opt.shard_index = a.shard_index;
   opt.shard_count = a.shard_count;
+  opt.shard_by_variant = a.shard_by_variant;
   opt.jobs = a.jobs;
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;

@@ -542,6 +542,7 @@ struct NodeRun {
   std::map<std::string, std::vector<std::pair<std::string, std::string>>> index;
   std::vector<CacheStore::Lease> item_leases;  // a fully reused mapped node: its items' entries
   json origin = json::object();                // scene key -> who computed it (manifest)
+  json computed_by;                            // an unmapped node reused: who stored it (manifest)
   std::size_t shares = 0;                      // reused from this many --shard runs' shares (try_restore_parts)
   std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
   std::vector<TaskResult> tasks;
@@ -1012,7 +1013,27 @@ struct Runner {
   static int shard_of(const std::string& key, int n) {
     return static_cast<int>(std::stoull(sha1_hex(key).substr(0, 15), nullptr, 16) % static_cast<uint64_t>(n));
   }
-  bool sharded() const { return opt.shard_count > 0; }
+  // sharded(): --shard by scenes; variant_sharded(): --shard-by variant; any_shard(): either.
+  bool sharded() const { return opt.shard_count > 0 && !opt.shard_by_variant; }
+  bool variant_sharded() const { return opt.shard_count > 0 && opt.shard_by_variant; }
+  bool any_shard() const { return opt.shard_count > 0; }
+  // Per node, the sweep variant it was cloned for (its index in opt.variants), or -1 when it
+  // is shared by every variant.
+  std::vector<int> variant_of;
+  void find_variants() {
+    variant_of.assign(plan.nodes.size(), -1);
+    std::map<std::string, int> of;
+    for (std::size_t v = 0; v < opt.variants.size(); ++v)
+      for (auto& id : opt.variants[v].nodes) of[id] = static_cast<int>(v);
+    for (std::size_t k = 0; k < plan.nodes.size(); ++k) {
+      auto it = of.find(pn(k).decl.id);
+      if (it != of.end()) variant_of[k] = it->second;
+    }
+  }
+  // A --shard-by variant run leaves the nodes of other shards' variants alone.
+  bool other_variant(std::size_t k) const {
+    return variant_sharded() && variant_of[k] >= 0 && variant_of[k] % opt.shard_count != opt.shard_index;
+  }
 
   // In a --shard run, the unmapped nodes every user of which reads scene by scene: what
   // they emit for other shards' scenes would be dropped, so Context::wanted tells them to
@@ -1037,7 +1058,9 @@ struct Runner {
       runs[k]->partial = shard_emit[k];
     }
   }
-  std::string shard_name() const { return std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count); }
+  std::string shard_name() const {
+    return std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count) + (opt.shard_by_variant ? " by variant" : "");
+  }
 
   // Who computed an item (the gather run's manifest names it for every reused item).
   json computed_here() const {
@@ -1047,7 +1070,7 @@ struct Runner {
     j["host"] = host;
     j["pid"] = static_cast<long long>(::getpid());
     j["at"] = now_iso();
-    if (sharded()) j["shard"] = shard_name();
+    if (any_shard()) j["shard"] = shard_name();
     const char* aj = std::getenv("SLURM_ARRAY_JOB_ID");
     const char* at = std::getenv("SLURM_ARRAY_TASK_ID");
     const char* jid = std::getenv("SLURM_JOB_ID");
@@ -1171,6 +1194,7 @@ struct Runner {
     run.metrics = meta->value("metrics", json::object());  // a sweep's selection reads them
     run.infos = meta->value("info", json::object());
     run.keys = meta->value("keys", std::vector<std::string>{});
+    run.computed_by = meta->value("computed_by", json());
     run.digest = digest_of(run.key, run.reads);
     index_unmapped(k, (*meta)["outputs"]);
     return true;
@@ -1244,6 +1268,7 @@ struct Runner {
     auto& run = *runs[k];
     const bool share = sharded() && shard_emit[k] && run.tasks.size() == 1;
     json extra = json::object();
+    extra["computed_by"] = computed_here();
     if (share) {  // every scene the stage would emit, in order: shares of other lists never merge
       std::vector<std::pair<long long, std::string>> seq;
       for (auto& [key, at] : run.tasks[0].wanted_order) seq.emplace_back(at, key);
@@ -1497,6 +1522,11 @@ struct Runner {
     run.start = Clock::now();
     run.status = Status::Running;
     run.active = true;
+    if (k == select_k && any_shard() && defer(k, false)) {  // it waits for variants run elsewhere
+      run.status = Status::Deferred;
+      run.active = false;
+      return node_done(k);
+    }
     if (k == select_k) {
       try {
         run_select(k);
@@ -1512,9 +1542,9 @@ struct Runner {
     try {
       bool cacheable = use_cache && pn(k).stage->spec.cacheable;
       // (A source left to the gather run has no items to plan from.)
-      bool left = sharded() && defer(k, false);
+      bool left = any_shard() && defer(k, false);
       if (!left) plan_items(k);
-      if (left || (sharded() && defer(k, true))) {
+      if (left || (any_shard() && defer(k, true))) {
         run.keys.clear();
         run.status = Status::Deferred;
         run.active = false;
@@ -1567,10 +1597,12 @@ struct Runner {
 
   // A --shard run leaves a node to the gather run when it would read scenes this shard
   // does not compute: it gathers (or reads whole) the output of a node that holds only this
-  // shard's scenes, or follows a node that was itself left. `planned`: the node's map is
-  // decided (plan_items), so whether it is mapped is known.
+  // shard's scenes, or follows a node that was itself left; a --shard-by variant run, the
+  // nodes of other shards' variants. `planned`: the node's map is decided (plan_items), so
+  // whether it is mapped is known.
   bool defer(std::size_t k, bool planned) {
     auto& run = *runs[k];
+    if (other_variant(k)) return true;
     for (auto& [port, wires] : pn(k).inputs)
       for (auto& w : wires) {
         const auto& src = *runs[w.node];
@@ -2218,7 +2250,7 @@ struct Runner {
       };
       auto try_stream = [&](std::size_t u) {
         auto& ur = *runs[u];
-        if (!opt.stream || sharded() || u == select_k || !pn(u).stage || ur.streaming || ur.status != Status::Pending ||
+        if (!opt.stream || sharded() || other_variant(u) || u == select_k || !pn(u).stage || ur.streaming || ur.status != Status::Pending ||
             deps[u] == 0)
           return;
         std::set<std::string> ports;
@@ -2386,7 +2418,7 @@ struct Runner {
     j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
     j["seed"] = plan.doc.seed;
     j["cache"] = use_cache ? cache.dir() : "off";
-    if (sharded()) {
+    if (any_shard()) {
       j["shard"] = shard_name();
       j["deferred_nodes"] = json::array();
       for (auto k : plan.order)
@@ -2475,6 +2507,8 @@ struct Runner {
         jn["items_reused"] = reused;
         jn["item_origin"] = r.origin;
       }
+      // Reused whole: the host, shard and Slurm job of the run that stored it.
+      if (!r.mapped && r.status == Status::Reused && r.computed_by.is_object()) jn["computed_by"] = r.computed_by;
       jn["wall_s"] = r.wall;
       jn["run_s"] = r.run_s.load();
       // CPU time for the node and cores_used = cpu_s / wall_s (wall_s includes time its
@@ -2763,9 +2797,14 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.cache = CacheStore(opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir,
                        opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes());
   r.find_select();
+  r.find_variants();
   if (opt.shard_count > 0) {
     if (opt.shard_index < 0 || opt.shard_index >= opt.shard_count) {
       result.error = "--shard " + r.shard_name() + ": the shard index runs from 0 to " + std::to_string(opt.shard_count - 1);
+      return result;
+    }
+    if (opt.shard_by_variant && opt.variants.size() < 2) {
+      result.error = "--shard-by variant: the graph '" + plan.doc.name + "' has no <sweep> with two or more variants to share out";
       return result;
     }
     if (!opt.use_cache) {
@@ -2829,7 +2868,15 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   if (ok && r.sharded())
     log.line("ctx3d: shard " + r.shard_name() + ": its scenes are in the cache " + r.cache.dir() + "; " +
              std::to_string(result.deferred.size()) + " nodes left for the gather run (the same command without --shard)");
-  if (ok && !r.sharded() && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
+  if (ok && r.variant_sharded()) {
+    std::vector<std::string> mine;
+    for (std::size_t v = static_cast<std::size_t>(opt.shard_index); v < opt.variants.size(); v += opt.shard_count)
+      mine.push_back(opt.variants[v].name);
+    log.line("ctx3d: shard " + r.shard_name() + ": variants " + (mine.empty() ? std::string("(none)") : join(mine, ", ")) +
+             " are in the cache " + r.cache.dir() + "; " + std::to_string(result.deferred.size()) +
+             " nodes left for the gather run (the same command without --shard)");
+  }
+  if (ok && !r.any_shard() && (opt.variants.size() > 1 || (r.select_k != std::string::npos && !opt.variants.empty()))) {
     try {
       write_file_atomic(r.tmp_dir + "/sweep.csv", sweep_table(plan, r, opt.variants));
     } catch (const std::exception& e) {
@@ -2882,6 +2929,7 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
   fs::create_directories(r.tmp_dir);
   for (std::size_t k = 0; k < plan.nodes.size(); ++k) r.runs.emplace_back(new NodeRun);
   r.find_select();
+  r.find_variants();
   r.find_shard_emitters();
   std::vector<std::string> lines;
   std::vector<bool> will_run(plan.nodes.size(), false);
@@ -2892,6 +2940,13 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
     for (auto& kv : n.inputs)
       for (auto& w : kv.second)
         if (will_run[w.node]) running_up.push_back(plan.nodes[w.node].decl.id);
+    if (r.any_shard() && r.defer(k, false)) {  // as prepare decides it, before the map
+      r.runs[k]->status = Status::Deferred;
+      lines.push_back(n.decl.id + " (" + n.decl.stage + "): deferred: " +
+                      (r.other_variant(k) ? "another shard's variant" : "it needs other shards' scenes") +
+                      " (the run without --shard does it)");
+      continue;
+    }
     if (k == r.select_k) {
       // Cheap and never cached: chosen again from the variants' (restored) metrics, so
       // what comes after it is reused when the same variant wins.
@@ -2912,15 +2967,11 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       continue;
     }
     bool left_for_gather = false;
-    if (r.sharded()) {  // what a --shard run leaves to the gather (as prepare decides it)
-      for (auto& kv : n.inputs)
-        for (auto& w : kv.second) left_for_gather = left_for_gather || r.runs[w.node]->status == Status::Deferred;
-      if (!left_for_gather) {
-        try {
-          r.plan_items(k);
-          left_for_gather = r.defer(k, true);
-        } catch (const std::exception&) {
-        }
+    if (r.sharded()) {  // what a --shard run leaves to the gather once its map is known
+      try {
+        r.plan_items(k);
+        left_for_gather = r.defer(k, true);
+      } catch (const std::exception&) {
       }
     }
     if (left_for_gather) {

@@ -28,6 +28,11 @@ struct RunOptions {
   // into the cache; nodes that need other shards' scenes are left ("deferred") to a later
   // run without --shard, which gathers every shard's scenes from the shared cache.
   int shard_index = 0, shard_count = 0;  // shard_count 0: not sharded
+  // --shard-by variant: shard a sweep's variants instead of the scenes. Shard I computes
+  // the nodes cloned for variants I, I+N, I+2N, ... whole (and what they read, shared nodes
+  // included, reusing what an earlier --shard run by scenes stored); the other variants'
+  // nodes and what follows the selection are left to the gather run.
+  bool shard_by_variant = false;
   // Stream scenes through chains of per-scene nodes: a mapped node starts its scene i as
   // soon as the scene i of each per-scene input is made, instead of after every scene of
   // the node before it, so a chain holds a few scenes at a time, not all of them. Results
