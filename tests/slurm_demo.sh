@@ -67,8 +67,10 @@ shard_runs = [r for r in runs if not r["shard"].endswith("by variant")]
 variant_runs = [r for r in runs if r["shard"].endswith("by variant")]
 deferred = set(shard_runs[0]["deferred_nodes"]) if shard_runs else set()
 ok = gather["status"] == "complete" and len(shard_runs) == 4
-variants = [v["name"] for v in gather.get("sweep", {}).get("variants", [])]
+variants = [v["name"] for v in local.get("sweep", {}).get("variants", [])]
 if len(variants) > 1:  # a sweep: min(4, variants) variant shards, each variant's nodes from one
+    if [v["name"] for v in gather.get("sweep", {}).get("variants", [])] != variants:
+        print("the gather's sweep lists other variants than the local run's"); ok = False
     ok = ok and len(variant_runs) == min(4, len(variants))
     if len(variant_runs) != min(4, len(variants)):
         print(f"{len(variant_runs)} variant shards for {len(variants)} variants")
@@ -77,7 +79,7 @@ if len(variants) > 1:  # a sweep: min(4, variants) variant shards, each variant'
         if "@" not in n["id"]:
             continue
         whos = list(n["item_origin"].values()) if "item_origin" in n else [n.get("computed_by")]
-        if n["status"] != "reused" or not all(isinstance(o, dict) and o.get("shard", "").endswith("by variant") and "slurm_job" in o for o in whos):
+        if n["status"] != "reused" or not whos or not all(isinstance(o, dict) and o.get("shard", "").endswith("by variant") and "slurm_job" in o for o in whos):
             print(f"node {n['id']}: {n['status']}, computed by {whos}"); ok = False
         else:
             by_variant |= {o["shard"] for o in whos}

@@ -1218,6 +1218,44 @@ TEST_CASE("shards by variant (--shard-by variant) share a sweep's variants out; 
   CHECK(r.error.find("has no <sweep> with two or more variants") != std::string::npos);
 }
 
+// A shared per-scene chain read scene by scene by every variant: a variant shard must not
+// hold the chain back for the other shards' variants, which never read it.
+const char* kVariantChain = R"(<graph name="variant_chain" seed="4">
+  <node id="src" stage="test.source"><param name="count" value="12"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="fit" stage="test.scale"><input port="x" from="a.y"/></node>
+  <node id="train" stage="test.sum"><input port="x" from="fit.y"/></node>
+  <node id="val" stage="test.closeness"><param name="target" value="200"/><input port="x" from="train.sum"/></node>
+  <sweep objective="val.closeness"><axis param="fit.factor" values="1,2,3,4"/></sweep>
+</graph>)";
+
+TEST_CASE("a variant shard streams the shared chain without waiting for the other shards' variants", "[run][sweep][shard]") {
+  TempDir t;
+  auto p = plan_file(t.file("vc.xml", kVariantChain));
+  REQUIRE(p.ok);
+  RunOptions opt;
+  opt.variants = expand_sweep(p.plan);
+  opt.out_dir = t / "v0";
+  opt.cache_dir = t / "cache";
+  opt.jobs = 2;
+  opt.window = 1;
+  opt.progress = 0;
+  opt.shard_count = 2;
+  opt.shard_by_variant = true;
+  std::ostringstream log;
+  opt.log = &log;
+  auto r = run_plan(p.plan, opt);
+  INFO(r.error << "\n" << log.str());
+  REQUIRE(r.ok);
+  auto m = read_json(t / "v0/manifest.json");
+  CHECK(!m.contains("window_released"));  // nothing waited for a reader that never comes
+  CHECK(!m["sweep"].contains("best"));     // two of four variants seen: no best named
+  CHECK(node_of(m, "fit@v1")["status"] == "ran");
+  CHECK(node_of(m, "fit@v2")["status"] == "deferred");
+  // a's scenes were dropped as its readers here took them, not held for fit@v2 and fit@v4.
+  CHECK(node_of(m, "a")["items_held_peak"].get<int>() < 12);
+}
+
 TEST_CASE("a --shard index out of range, or a --shard run without the cache, is refused", "[run][shard]") {
   TempDir t;
   auto f = t.file("s.xml", kShardGraph);

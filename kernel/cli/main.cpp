@@ -74,7 +74,7 @@ const std::map<std::string, std::string> kHelp = {
      "  A graph with a <sweep> gets a second array between them, 'ctx3d run --shard I/M\n"
      "  --shard-by variant' (M = the smaller of N and the variants), so the variants' training\n"
      "  runs in parallel too.\n"
-     "  DIR/submit.sh submits both. The cache must be on a file system every node sees.\n"
+     "  DIR/submit.sh submits them. The cache must be on a file system every node sees.\n"
      "  --cpus: cores per task (default 2); --scripts: where the scripts go (default slurm/<graph name>).\n"},
     {"validate",
      "usage: ctx3d validate GRAPH [--print] [--set NAME=VALUE]... [--plugin-path P]\n"
@@ -214,7 +214,8 @@ Args parse_args(int argc, char** argv) {
     } else if (s == "--shard-by") {
       auto v = value("scenes or variant");
       if (v == "variant" || v == "variants") a.shard_by_variant = true;
-      else if (v != "scenes" && v != "scene")
+      else if (v == "scenes" || v == "scene") a.shard_by_variant = false;
+      else
         a.errors.push_back("--shard-by takes 'scenes' or 'variant', got '" + v + "'" + did_you_mean(v, {"scenes", "variant"}));
     } else if (s == "--seed") {
       auto v = value("a number");
@@ -246,6 +247,8 @@ Args parse_args(int argc, char** argv) {
   }
   if (!pos.empty()) a.target = pos[0];
   if (pos.size() > 1) a.errors.push_back("unexpected argument '" + pos[1] + "'");
+  if (a.shard_by_variant && a.shard_count == 0 && a.command != "slurm")
+    a.errors.push_back("--shard-by variant shares out a sweep's variants among shards: it needs --shard I/N");
   return a;
 }
 
@@ -659,7 +662,8 @@ int main(int argc, char** argv) {
   RunOptions opt;
   opt.out_dir = a.out.empty() ? "runs/" + plan.doc.name : a.out;
   if (a.out.empty() && a.shard_count > 0)  // shards of one graph must not share a run folder
-    opt.out_dir += ".shard-" + std::to_string(a.shard_index) + "-of-" + std::to_string(a.shard_count);
+    opt.out_dir += ".shard-" + std::to_string(a.shard_index) + "-of-" + std::to_string(a.shard_count) +
+                   (a.shard_by_variant ? "-by-variant" : "");
   opt.shard_index = a.shard_index;
   opt.shard_count = a.shard_count;
   opt.shard_by_variant = a.shard_by_variant;

@@ -2080,6 +2080,7 @@ struct Runner {
         for (std::size_t u = 0; u < n; ++u)
           for (auto& [port, wires] : pn(u).inputs)
             for (auto& w : wires) {
+              if (other_variant(u)) continue;  // deferred (--shard-by variant): it never reads
               bool streams = per_scene(u, port) && mapped[u] && mapped[w.node] && wires.size() == 1 && !many(w.node, w.port);
               if (streams && pn(w.node).stage)
                 for (auto& o : pn(w.node).stage->spec.outputs) streams = streams && (o.name != w.port || !o.optional);
@@ -2095,7 +2096,9 @@ struct Runner {
     chunk_reader.assign(n, 0);
     finish_wait.clear();
     chunk_threads.clear();
-    if (opt.chunk_rows > 0 && opt.stream && !sharded() && !opt.keep_outputs) {
+    // Not in a --shard run of either kind: a chunked wire's scenes are not stored, and the
+    // gather must find every scene a shard computed.
+    if (opt.chunk_rows > 0 && opt.stream && !any_shard() && !opt.keep_outputs) {
       std::map<std::pair<std::size_t, std::string>, std::vector<std::pair<std::size_t, std::string>>> readers;
       for (std::size_t u = 0; u < n; ++u)
         for (auto& [port, wires] : pn(u).inputs)
@@ -2124,6 +2127,7 @@ struct Runner {
       std::set<std::pair<std::size_t, std::string>> whole;
       for (std::size_t u = 0; u < n; ++u)
         for (auto& [port, wires] : pn(u).inputs) {
+          if (other_variant(u)) continue;  // deferred: never reads, so it holds nothing back
           bool per_item = u != select_k && pn(u).stage && wires.size() == 1;
           if (per_item) {
             const auto& ins = pn(u).stage->spec.inputs;
@@ -2455,7 +2459,8 @@ struct Runner {
         if (std::isfinite(values[v])) jv["objective"] = values[v];
         j["sweep"]["variants"].push_back(jv);
       }
-      if (best != std::string::npos) j["sweep"]["best"] = opt.variants[best].name;
+      // A --shard run has seen only some variants: no best of them all.
+      if (best != std::string::npos && !any_shard()) j["sweep"]["best"] = opt.variants[best].name;
       // The choice the nodes after the selection were given: which variant, by what value,
       // and which of its outputs (so a reader can tell the test numbers chose nothing).
       if (select_k != std::string::npos && selected != std::string::npos) {
@@ -2943,7 +2948,9 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
     if (r.any_shard() && r.defer(k, false)) {  // as prepare decides it, before the map
       r.runs[k]->status = Status::Deferred;
       lines.push_back(n.decl.id + " (" + n.decl.stage + "): deferred: " +
-                      (r.other_variant(k) ? "another shard's variant" : "it needs other shards' scenes") +
+                      (r.other_variant(k)        ? "another shard's variant"
+                       : r.variant_sharded()     ? "it needs other shards' variants"
+                                                 : "it needs other shards' scenes") +
                       " (the run without --shard does it)");
       continue;
     }
