@@ -1,8 +1,11 @@
 // The fast context-feature stage against the reference (one pcl::VFHEstimation per pair):
 // the same samples, the same labels, every bin within 1e-4, on real scans.
+#include <algorithm>
 #include <cmath>
 
 #include <catch2/catch.hpp>
+#include <pcl/features/fpfh.h>
+#include <pcl/search/kdtree.h>
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
@@ -160,4 +163,84 @@ TEST_CASE("context_vfh: small blobs, missing normals and a class absent from the
   auto metrics = node_of(m, "fast")["metrics"]["sparse"];
   CHECK(metrics["blobs_too_small"].get<double>() > 0);
   CHECK(metrics["blob_points_without_normal"].get<double>() > 0);
+}
+
+TEST_CASE("context_vfh: the fpfh block is the mean of pcl::FPFHEstimation's signatures over the blob, in both stages",
+          "[features][data]") {
+  const double size = 0.08, blob_r = 0.75 * size, fpfh_r = 0.25 * size;
+  std::vector<float> first;
+  for (int jobs : {2, 1}) {
+    TempDir t;
+    auto g = run_graph(t, features_graph(shared_data("mosd/test2.pcd"), "features.context_vfh_pcl", size,
+                                         R"(<param name="blocks" value="height,vfh_shape,fpfh"/>)"),
+                       {}, jobs);
+    INFO(g.res.error);
+    REQUIRE(g.res.ok);
+    auto fast = g.get<Samples>("fast", "samples");
+    auto ref = g.get<Samples>("ref", "samples");
+    REQUIRE(fast->dim == 1 + 180 + 33);
+    CHECK(fast->blocks.back().name == "fpfh");
+    CHECK(fast->blocks.back().offset == 181);
+    auto a = compare(*fast, *ref);
+    CHECK(a.exact == a.values);
+    if (first.empty()) {
+      first.assign(fast->x.begin(), fast->x.end());
+    } else {
+      CHECK(std::equal(first.begin(), first.end(), fast->x.begin(), fast->x.end()));  // one thread or two: the same bits
+      continue;
+    }
+    // The oracle: PCL's own (single-threaded) FPFH of each point of a few blobs, averaged.
+    auto scene = g.get<Scene>("world", "scene");
+    auto normals = g.get<Normals>("normals", "normals");
+    auto kp = g.get<Keypoints>("kp", "keypoints");
+    const auto& cloud = *scene->cloud;
+    const auto& n = *normals->normals;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr pts(new pcl::PointCloud<pcl::PointXYZ>);
+    pcl::PointCloud<pcl::Normal>::Ptr nor(new pcl::PointCloud<pcl::Normal>);
+    std::vector<int> sub(cloud.size(), -1);
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (std::isfinite(n[i].normal_x) && std::isfinite(n[i].normal_y) && std::isfinite(n[i].normal_z)) {
+        sub[i] = static_cast<int>(pts->size());
+        pts->push_back(pcl::PointXYZ(cloud[i].x, cloud[i].y, cloud[i].z));
+        nor->push_back(n[i]);
+      }
+    pcl::search::KdTree<pcl::PointXYZRGBL> tree(false);
+    tree.setInputCloud(scene->cloud);
+    std::size_t checked = 0;
+    for (std::size_t r = 0; r < fast->rows() && checked < 6; r += fast->rows() / 6 + 1, ++checked) {
+      const auto k = fast->qpoint[r];
+      std::vector<int> idx;
+      std::vector<float> d2;
+      tree.radiusSearch(cloud[kp->index[k]], blob_r, idx, d2);
+      pcl::IndicesPtr blob(new pcl::Indices);
+      for (int i : idx)
+        if (sub[i] >= 0) blob->push_back(sub[i]);
+      REQUIRE(blob->size() >= 3);
+      pcl::FPFHEstimation<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33> est;
+      est.setInputCloud(pts);
+      est.setInputNormals(nor);
+      est.setIndices(blob);
+      est.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>(false)));
+      est.setRadiusSearch(fpfh_r);
+      pcl::PointCloud<pcl::FPFHSignature33> sig;
+      est.compute(sig);
+      double mean[33] = {};
+      std::size_t used = 0;
+      for (auto& s : sig) {
+        bool finite = true;
+        for (float v : s.histogram) finite = finite && std::isfinite(v);
+        if (!finite) continue;
+        for (int b = 0; b < 33; ++b) mean[b] += s.histogram[b];
+        ++used;
+      }
+      REQUIRE(used > 0);
+      double total = 0;
+      for (int b = 0; b < 33; ++b) {
+        CHECK(fast->row(r)[181 + b] == Approx(mean[b] / used).margin(1e-3));
+        total += fast->row(r)[181 + b];
+      }
+      CHECK(total == Approx(300).margin(0.5));  // three sub-histograms of 100 each
+    }
+    CHECK(checked == 6);
+  }
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <pcl/features/fpfh_omp.h>
+
 #include "sizes.hpp"
 
 namespace ctx3d::context {
@@ -16,7 +18,8 @@ Layout make_layout(const std::vector<std::string>& names) {
     else if (n == "vfh_shape") l.shape = true;
     else if (n == "vfh_viewpoint") l.viewpoint = true;
     else if (n == "offset") l.offset = true;
-    else throw Error("unknown feature block '" + n + "' (height, orientation, vfh_shape, vfh_viewpoint, offset)");
+    else if (n == "fpfh") l.fpfh = true;
+    else throw Error("unknown feature block '" + n + "' (height, orientation, vfh_shape, vfh_viewpoint, offset, fpfh)");
   }
   auto add = [&](bool on, const char* name, uint32_t w, int& off) {
     if (!on) return;
@@ -29,6 +32,7 @@ Layout make_layout(const std::vector<std::string>& names) {
   add(l.shape, "vfh_shape", 180, l.o_shape);
   add(l.viewpoint, "vfh_viewpoint", 128, l.o_vp);
   add(l.offset, "offset", 3, l.o_offset);
+  add(l.fpfh, "fpfh", kFpfhBins, l.o_fpfh);
   if (!l.dim) throw Error("no feature block selected");
   return l;
 }
@@ -46,13 +50,16 @@ void declare(StageSpec& spec) {
       .param(Param::Float("negative_share", 1).range(0, 1).describe(
           "keep each labelled-negative pair with this probability (training sets: balancing keeps few anyway); positives and unlabelled pairs are all kept"))
       .param(Param::List("blocks", "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
-                 .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid)"));
+                 .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid), "
+                           "fpfh (33: the blob's mean FPFH)"))
+      .param(sizes::derived_length("fpfh_radius", sizes::kFpfhRadius, "block fpfh: each blob point's FPFH neighbours lie within this radius"));
 }
 
 Params read_params(const Context& ctx) {
   Params p;
   p.blob_radius = sizes::length(ctx, "blob_radius", sizes::kBlobRadius);
   p.search_radius = sizes::length(ctx, "search_radius", sizes::kSearchRadius);
+  p.fpfh_radius = sizes::length(ctx, "fpfh_radius", sizes::kFpfhRadius);
   p.min_blob_points = ctx.get<int>("min_blob_points");
   p.negative_share = ctx.get<double>("negative_share");
   // From the scene key, not the node's seed: both feature stages keep the same pairs.
@@ -147,6 +154,56 @@ void head(const Inputs& in, const std::vector<int>& blob, float& h, float& theta
   h = static_cast<float>(z / static_cast<double>(blob.size()));
   double norm = std::sqrt(nx * nx + ny * ny + nz * nz);
   theta = norm > 0 ? static_cast<float>(std::acos(std::max(-1.0, std::min(1.0, nz / norm)))) : static_cast<float>(M_PI / 2);
+}
+
+PointFpfh point_fpfh(const Inputs& in, const std::vector<char>& wanted, double radius, int threads) {
+  const auto& cloud = *in.scene->cloud;
+  const auto& n = *in.normals->normals;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr pts(new pcl::PointCloud<pcl::PointXYZ>);
+  pcl::PointCloud<pcl::Normal>::Ptr nor(new pcl::PointCloud<pcl::Normal>);
+  PointFpfh f;
+  f.row.assign(cloud.size(), -1);
+  pcl::IndicesPtr idx(new pcl::Indices);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!std::isfinite(n[i].normal_x) || !std::isfinite(n[i].normal_y) || !std::isfinite(n[i].normal_z)) continue;
+    if (i < wanted.size() && wanted[i]) {
+      f.row[i] = static_cast<int>(idx->size());
+      idx->push_back(static_cast<int>(pts->size()));
+    }
+    pts->push_back(pcl::PointXYZ(cloud[i].x, cloud[i].y, cloud[i].z));
+    nor->push_back(n[i]);
+  }
+  if (idx->empty()) return f;
+  pcl::FPFHEstimationOMP<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33> est(static_cast<unsigned>(std::max(1, threads)));
+  est.setInputCloud(pts);
+  est.setInputNormals(nor);
+  est.setIndices(idx);
+  est.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>(false)));
+  est.setRadiusSearch(radius);
+  pcl::PointCloud<pcl::FPFHSignature33> out;
+  est.compute(out);
+  if (out.size() != idx->size()) throw Error("scene '" + in.scene->id + "': FPFH gave " + std::to_string(out.size()) +
+                                             " signatures for " + std::to_string(idx->size()) + " points");
+  f.h.resize(out.size() * kFpfhBins);
+  for (std::size_t r = 0; r < out.size(); ++r) std::copy(out[r].histogram, out[r].histogram + kFpfhBins, f.h.data() + r * kFpfhBins);
+  return f;
+}
+
+std::size_t blob_fpfh(const PointFpfh& f, const std::vector<int>& blob, float* out) {
+  double sum[kFpfhBins] = {};
+  std::size_t used = 0;
+  for (int i : blob) {
+    const int r = i >= 0 && static_cast<std::size_t>(i) < f.row.size() ? f.row[i] : -1;
+    if (r < 0) continue;
+    const float* h = f.h.data() + static_cast<std::size_t>(r) * kFpfhBins;
+    bool finite = true;
+    for (int b = 0; b < kFpfhBins; ++b) finite = finite && std::isfinite(h[b]);
+    if (!finite) continue;
+    for (int b = 0; b < kFpfhBins; ++b) sum[b] += h[b];
+    ++used;
+  }
+  for (int b = 0; b < kFpfhBins; ++b) out[b] = used ? static_cast<float>(sum[b] / static_cast<double>(used)) : 0.f;
+  return used;
 }
 
 }  // namespace ctx3d::context

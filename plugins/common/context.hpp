@@ -16,15 +16,15 @@
 namespace ctx3d::context {
 
 struct Layout {
-  bool height = true, orientation = true, shape = true, viewpoint = true, offset = false;
+  bool height = true, orientation = true, shape = true, viewpoint = true, offset = false, fpfh = false;
   uint32_t dim = 0;
-  int o_height = -1, o_orient = -1, o_shape = -1, o_vp = -1, o_offset = -1;
+  int o_height = -1, o_orient = -1, o_shape = -1, o_vp = -1, o_offset = -1, o_fpfh = -1;
   std::vector<FeatureBlock> blocks;
 };
 Layout make_layout(const std::vector<std::string>& names);  // throws on unknown names
 
 struct Params {
-  double blob_radius = 0, search_radius = 0;
+  double blob_radius = 0, search_radius = 0, fpfh_radius = 0;
   int min_blob_points = 3;
   double negative_share = 1;  // keep each negative (QPoint, OPoint) pair with this probability
   uint64_t seed = 0;
@@ -63,6 +63,20 @@ std::vector<int> blob(const Inputs& in, const Index& ix, const Params& p, std::s
 std::vector<int> opoints(const Inputs& in, const Index& ix, const Params& p, std::size_t k);
 // h (mean height of the blob) and theta (angle of its mean normal to +z, radians).
 void head(const Inputs& in, const std::vector<int>& blob, float& h, float& theta);
+
+// The fpfh block, a PCL descriptor beside VFH: pcl::FPFHEstimation's 33 bins at every
+// scene point some blob holds (neighbours within fpfh_radius, among the points that have a
+// normal: PCL would bin a NaN normal's pair features as if they were -pi), and a blob's
+// block is the mean signature of its points. Each point's signature depends on the scene
+// alone, so the block is the same on any number of threads.
+struct PointFpfh {
+  std::vector<int> row;  // scene point -> its row in h, or -1
+  std::vector<float> h;  // 33 floats per row (non-finite where PCL found no neighbour pair)
+};
+constexpr int kFpfhBins = 33;
+PointFpfh point_fpfh(const Inputs& in, const std::vector<char>& wanted, double radius, int threads);
+// The mean signature of the blob's points that have one (zeros if none); returns how many.
+std::size_t blob_fpfh(const PointFpfh& f, const std::vector<int>& blob, float* out);
 
 // Fills a Samples object's provenance columns for one sample.
 inline void provenance(Samples& s, int8_t y, uint32_t scene, uint32_t q, uint32_t cand) {

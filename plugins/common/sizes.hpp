@@ -14,6 +14,7 @@ constexpr double kVoxelLeaf = 0.5;       // keypoint VoxelGrid leaf = d / 2
 constexpr double kBlobRadius = 0.75;     // B: query blob radius = 0.75 d
 constexpr double kSearchRadius = 1.5;    // S: OPoints within 1.5 d of a QPoint
 constexpr double kOPointRadius = 0.5;    // r: positive if an object point lies within d / 2
+constexpr double kFpfhRadius = 0.25;     // FPFH neighbours of a blob point within d / 4
 
 inline ParamSpec object_size_param() {
   return Param::Float("object_size", 0.3).with_unit("m").range(0.005, 10)

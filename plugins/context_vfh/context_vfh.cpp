@@ -256,6 +256,13 @@ class ContextVfh : public Stage {
     });
     std::size_t rows = 0;
     for (auto& q : qs) { q.first = rows; rows += q.ops.size(); }
+    context::PointFpfh fpfh;  // block fpfh: every blob point's signature, once per scene
+    if (L.fpfh) {
+      std::vector<char> wanted(cloud.size(), 0);
+      for (auto& q : qs)
+        for (int i : q.blob) wanted[i] = 1;
+      fpfh = context::point_fpfh(in, wanted, p.fpfh_radius, ctx.threads());
+    }
     // The output whole, or (ctx3d run --chunks) in chunks of whole QPoints of about
     // chunk_rows rows each, made and handed over one after another: the same rows in the
     // same order either way.
@@ -274,7 +281,8 @@ class ContextVfh : public Stage {
       out->blocks = L.blocks;
       out->scene_ids = {in.scene->id};
       provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get<double>("object_size"),
-                                  p.blob_radius, p.search_radius, L.blocks);
+                                  p.blob_radius, p.search_radius, L.blocks,
+                                  L.fpfh ? p.fpfh_radius : 0);
       out->x.resize(part_rows * L.dim);  // every element is written below
       out->y.resize(part_rows);
       out->scene.assign(part_rows, 0);
@@ -296,7 +304,8 @@ class ContextVfh : public Stage {
         const std::size_t n = b.size();
         BlobPoints bp;  // one gather of the blob for both parts
         bp.gather(cloud, normals, b);
-        float shape[4 * kShapeBins];
+        float shape[4 * kShapeBins], blob_fpfh[context::kFpfhBins];
+        if (L.fpfh) context::blob_fpfh(fpfh, b, blob_fpfh);
         if (L.shape)
           shape_histogram(bp, c, nc, repeated_sums(100.0f / static_cast<float>(n - 1), n), simd, shape, q.exact_atan2);
         const auto& nx = bp.nx;
@@ -314,6 +323,7 @@ class ContextVfh : public Stage {
           if (L.shape) std::copy(shape, shape + 4 * kShapeBins, r + L.o_shape);
           if (L.offset)
             for (int d = 0; d < 3; ++d) r[L.o_offset + d] = v[d] - c[d];
+          if (L.fpfh) std::copy(blob_fpfh, blob_fpfh + context::kFpfhBins, r + L.o_fpfh);
           if (L.viewpoint) {
             Eigen::Vector4f d = Eigen::Vector4f(v[0], v[1], v[2], 0) - c;
             if (d[0] == 0 && d[1] == 0 && d[2] == 0) ++q.c.opoint_at_centroid;  // PCL's w = -1 keeps d finite

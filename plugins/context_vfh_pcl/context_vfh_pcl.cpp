@@ -36,6 +36,16 @@ class ContextVfhPcl : public Stage {
       context::Counters c;
     };
     std::vector<Part> parts(nq);
+    context::PointFpfh fpfh;  // block fpfh: the blobs' points' signatures (the fast stage's code)
+    if (L.fpfh) {
+      std::vector<char> wanted(in.scene->cloud->size(), 0);
+      std::vector<context::Counters> unused(nq);
+      std::vector<std::vector<int>> blobs(nq);
+      parallel_for(ctx, nq, [&](std::size_t k) { blobs[k] = context::blob(in, ix, p, k, unused[k]); });
+      for (auto& b : blobs)
+        for (int i : b) wanted[i] = 1;
+      fpfh = context::point_fpfh(in, wanted, p.fpfh_radius, ctx.threads());
+    }
     parallel_for(ctx, nq, [&](std::size_t k) {
       auto& part = parts[k];
       auto b = context::blob(in, ix, p, k, part.c);
@@ -54,6 +64,8 @@ class ContextVfhPcl : public Stage {
       Eigen::Vector4f centroid;
       if (L.offset) pcl::compute3DCentroid(*in.scene->cloud, b, centroid);
       pcl::PointCloud<pcl::VFHSignature308> out;
+      float blob_fpfh[context::kFpfhBins];
+      if (L.fpfh) context::blob_fpfh(fpfh, b, blob_fpfh);
       for (int j : ops) {
         const auto& v = in.candidates->points[j];
         vfh.setViewPoint(v[0], v[1], v[2]);
@@ -67,6 +79,7 @@ class ContextVfhPcl : public Stage {
         if (L.viewpoint) std::copy(out[0].histogram + 180, out[0].histogram + 308, r + L.o_vp);
         if (L.offset)
           for (int d = 0; d < 3; ++d) r[L.o_offset + d] = v[d] - centroid[d];
+        if (L.fpfh) std::copy(blob_fpfh, blob_fpfh + context::kFpfhBins, r + L.o_fpfh);
         part.cand.push_back(static_cast<uint32_t>(j));
       }
     });
@@ -75,7 +88,8 @@ class ContextVfhPcl : public Stage {
     s->blocks = L.blocks;
     s->scene_ids = {in.scene->id};
     provenance::add_context_vfh(s->provenance, *in.scene, *in.normals, "features.context_vfh_pcl",
-                                ctx.get<double>("object_size"), p.blob_radius, p.search_radius, L.blocks);
+                                ctx.get<double>("object_size"), p.blob_radius, p.search_radius, L.blocks,
+                                  L.fpfh ? p.fpfh_radius : 0);
     context::Counters total;
     for (std::size_t k = 0; k < nq; ++k) {
       total.add(parts[k].c);

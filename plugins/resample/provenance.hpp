@@ -76,11 +76,13 @@ inline void add_features(Map& p, const std::string& descriptor, const std::strin
 // The two context-feature stages (features.context_vfh, features.context_vfh_pcl) record
 // the same entries but feature_stage: their samples are identical.
 inline void add_context_vfh(Map& p, const Scene& scene, const Normals& normals, const std::string& stage, double object_size,
-                            double blob_radius, double search_radius, const std::vector<FeatureBlock>& blocks) {
+                            double blob_radius, double search_radius, const std::vector<FeatureBlock>& blocks,
+                            double fpfh_radius = 0 /* the fpfh block's, when it has one */) {
   add_preprocessing(p, scene, normals);
   add_features(p, "context_vfh", stage, object_size, blocks);
   p["blob_radius"] = num(blob_radius);
   p["search_radius"] = num(search_radius);
+  if (fpfh_radius > 0) p["fpfh_radius"] = num(fpfh_radius);
   p["vfh_bins"] = "shape:4x45,viewpoint:128";  // PCL's VFHSignature308, normalised to 100
 }
 

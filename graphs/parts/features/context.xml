@@ -10,10 +10,12 @@
   <var name="features" value="features.context_vfh" doc="the context-feature stage"/>
   <var name="object_size" value="0.3"/>
   <var name="negative_share" value="1"/>
+  <var name="context_blocks" value="height,orientation,vfh_shape,vfh_viewpoint" doc="the context stage's feature blocks (--set context_blocks=height,orientation,vfh_shape,vfh_viewpoint,fpfh adds the blob's mean FPFH)"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the descriptors the geometry sets append (unused by context)"/>
   <node id="features" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>
+    <param name="blocks" value="${context_blocks}"/>
     <input port="scene" from="${scene}"/>
     <input port="normals" from="${normals}"/>
     <input port="candidates" from="${candidates}"/>
