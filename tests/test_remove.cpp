@@ -129,6 +129,7 @@ std::shared_ptr<const Scene> remove_direct(std::shared_ptr<const Scene> s, const
   ctx.params["instances"] = ParamValue(ids, std::string(ids));
   ctx.params["tolerance"] = ParamValue("0.05", 0.05);
   ctx.params["fill"] = ParamValue(fill ? "true" : "false", fill);
+  if (!ctx.params.count("fill_jitter")) ctx.params["fill_jitter"] = ParamValue("false", false);
   auto stage = Registry::create(*info);
   stage->run(ctx);
   return data_cast<Scene>(ctx.out.at("scene"));
@@ -324,6 +325,54 @@ TEST_CASE("fill patches the floor under a removed box with floor-like points", "
   std::nth_element(nn.begin(), nn.begin() + nn.size() / 2, nn.end());
   CHECK(nn[nn.size() / 2] == Approx(0.01).margin(0.002));
   CHECK(s->info.at("removed_objects").find("; fill ") != std::string::npos);
+}
+
+TEST_CASE("fill_jitter: the patch takes the floor's own noise and leaves the grid, the same on every run", "[remove]") {
+  // A floor with 2 mm of height noise (a deterministic pattern), a box on it.
+  Cloud c = scene_cloud({kBoxA});
+  std::vector<float> floor_z;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    if (c[k].label == kFloor) {
+      c[k].z = 0.002f * std::sin(static_cast<float>(k) * 12.9898f);
+      floor_z.push_back(c[k].z);
+    }
+  auto fill_of = [&](bool jitter) {
+    DirectContext ctx;
+    ctx.params["fill_jitter"] = ParamValue(jitter ? "true" : "false", jitter);
+    auto out = remove_direct(scene_of(c), "box", "", true, ctx);
+    const auto n = static_cast<std::size_t>(ctx.metrics.at("fill_points"));
+    REQUIRE(n > 50);
+    Cloud f;
+    for (std::size_t k = out->cloud->size() - n; k < out->cloud->size(); ++k) f.push_back((*out->cloud)[k]);
+    return f;
+  };
+  auto grid = fill_of(false), jit = fill_of(true), again = fill_of(true);
+  REQUIRE(grid.size() == jit.size());  // the same cells, moved
+  auto spread = [](const Cloud& f) {
+    double m = 0, v = 0;
+    for (auto& q : f) m += q.z;
+    m /= f.size();
+    for (auto& q : f) v += (q.z - m) * (q.z - m);
+    return std::sqrt(v / (f.size() - 1));
+  };
+  double floor_sd = 0, floor_m = 0;
+  for (float z : floor_z) floor_m += z;
+  floor_m /= floor_z.size();
+  for (float z : floor_z) floor_sd += (z - floor_m) * (z - floor_m);
+  floor_sd = std::sqrt(floor_sd / (floor_z.size() - 1));
+  CHECK(spread(grid) == Approx(0).margin(1e-7));  // the plain fill: one height
+  CHECK(spread(jit) > 0.5 * floor_sd);             // the jittered fill: about the floor's spread
+  CHECK(spread(jit) < 2.0 * floor_sd);
+  // Off the 1 cm grid, but each point within its own cell.
+  std::size_t off = 0;
+  for (std::size_t k = 0; k < jit.size(); ++k) {
+    off += std::fabs(jit[k].x - grid[k].x) > 1e-4f;
+    CHECK(std::fabs(jit[k].x - grid[k].x) <= 0.005f + 1e-6f);
+    CHECK(std::fabs(jit[k].y - grid[k].y) <= 0.005f + 1e-6f);
+    CHECK(jit[k].label == kFloor);
+  }
+  CHECK(off > jit.size() / 2);
+  for (std::size_t k = 0; k < jit.size(); ++k) CHECK(jit[k].z == again[k].z);  // no seed, no drift
 }
 
 TEST_CASE("fill needs the world frame and skips a floating object with a warning", "[remove][bad-input]") {

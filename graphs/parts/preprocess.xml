@@ -20,6 +20,7 @@
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction (training: fewer)"/>
   <var name="remove_class" value="" doc="class whose objects are taken out of the scans before anything looks at them ('': none)"/>
   <var name="fill_holes" value="false" doc="fill the support surface under each removed object"/>
+  <var name="fill_jitter" value="false" doc="with fill_holes: jitter the fill like the surface around it (cell position, the support's spread), so the patch is not a noise-free grid"/>
   <node id="world" stage="scene.transform">
     <param name="reference" value="${reference}"/>
     <input port="scene" from="${source}"/>
@@ -31,6 +32,7 @@
   <node id="remove" stage="scene.remove_objects">
     <param name="object_class" value="${remove_class}"/>
     <param name="fill" value="${fill_holes}"/>
+    <param name="fill_jitter" value="${fill_jitter}"/>
     <input port="scene" from="resample.scene"/>
   </node>
   <node id="normals" stage="scene.normals">

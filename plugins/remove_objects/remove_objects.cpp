@@ -68,7 +68,10 @@ class RemoveObjects : public Stage {
         .param(Param::Float("tolerance", 0.05).with_unit("m").range(0.001, 10)
                    .describe("points of the class closer than this are one instance"))
         .param(Param::Bool("fill", false)
-                   .describe("fill the support surface under each removed instance (world frame needed)"));
+                   .describe("fill the support surface under each removed instance (world frame needed)"))
+        .param(Param::Bool("fill_jitter", false)
+                   .describe("fill points jittered like the surface around them: x, y within their cell, z with the support's "
+                             "own spread (1.4826 MAD), so the patch is not a noise-free grid"));
   }
 
   void run(Context& ctx) override {
@@ -193,7 +196,8 @@ class RemoveObjects : public Stage {
     std::size_t n_fill = 0;
     if (fill) {
       Cloud filled;
-      for (auto* i : sel) fill_under(ctx, *in, *i, is_cls, *kept, filled);
+      const bool jitter = ctx.get<bool>("fill_jitter");
+      for (auto* i : sel) fill_under(ctx, *in, *i, is_cls, *kept, jitter, filled);
       n_fill = filled.size();
       for (auto& p : filled) {
         kept->push_back(p);
@@ -235,9 +239,13 @@ class RemoveObjects : public Stage {
 
   // Plane points over the instance's footprint at the height of the surface it stood on,
   // appended to `filled`. `kept` is the scene without the removed objects.
+  static uint64_t mix(uint64_t h) {
+    h ^= h >> 33; h *= 0xff51afd7ed558ccdull; h ^= h >> 33; h *= 0xc4ceb9fe1a85ec53ull; h ^= h >> 33;
+    return h;
+  }
   template <class IsCls>
   static void fill_under(Context& ctx, const Scene& s, const instances::Instance& obj, const IsCls& is_cls,
-                         const Cloud& kept, Cloud& filled) {
+                         const Cloud& kept, bool jitter, Cloud& filled) {
     const float zmin = obj.lo[2];
     const std::string who = "scene '" + s.id + "': instance " + std::to_string(obj.id) + " of class '" + obj.cls + "'";
     // The footprint: the object's points seen from above.
@@ -288,6 +296,10 @@ class RemoveObjects : public Stage {
       return;
     }
     const float h = median(z);
+    // The support's own spread about h (sensor noise, a rough surface): 1.4826 MAD.
+    std::vector<float> dev;
+    for (float v : z) dev.push_back(std::fabs(v - h));
+    const float spread = 1.4826f * median(dev);
     pcl::KdTreeFLANN<pcl::PointXYZ> sup_tree;
     sup_tree.setInputCloud(sup);
     // Local spacing: the median distance from a support point to its nearest neighbour.
@@ -324,6 +336,15 @@ class RemoveObjects : public Stage {
       q.x = static_cast<float>(c.first * step);
       q.y = static_cast<float>(c.second * step);
       q.z = h;
+      if (jitter) {
+        // From a hash of the cell and the instance: the same points on every run, no seed.
+        uint64_t u = mix(static_cast<uint64_t>(c.first) * 0x9e3779b97f4a7c15ull ^ static_cast<uint64_t>(c.second) * 0xc2b2ae3d27d4eb4full ^ obj.id);
+        auto unit = [&u] { u = mix(u + 0x9e3779b97f4a7c15ull); return (static_cast<double>(u >> 11) + 0.5) / 9007199254740992.0; };
+        q.x += static_cast<float>((unit() - 0.5) * step);
+        q.y += static_cast<float>((unit() - 0.5) * step);
+        const double r = std::sqrt(-2 * std::log(unit())), t = 2 * M_PI * unit();  // Box-Muller
+        q.z += static_cast<float>(spread * r * std::cos(t));
+      }
       // Colour and label of the nearest support point: fill looks like the surface it patches.
       if (sup_tree.nearestKSearch(pcl::PointXYZ(q.x, q.y, q.z), 1, idx, d2) < 1) continue;
       const auto& src = kept[sup_at[static_cast<std::size_t>(idx[0])]];
@@ -333,8 +354,8 @@ class RemoveObjects : public Stage {
     }
     std::ostringstream m;
     m.precision(3);
-    m << who << ": support at z = " << h << " m from " << sup->size() << " points, spacing " << step << " m, "
-      << filled.size() - before << " fill points";
+    m << who << ": support at z = " << h << " m from " << sup->size() << " points (spread " << spread << " m), spacing "
+      << step << " m, " << filled.size() - before << (jitter ? " jittered" : "") << " fill points";
     ctx.log(m.str());
   }
 };
