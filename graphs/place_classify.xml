@@ -11,6 +11,8 @@
                    rooms' annotations (place.kb source=rooms), with pairs (eq. 4.2);
        calibrated  place.score: prior-corrected probabilities, class scores standardised
                    over the validation rooms;
+       calibrated_nb  the same scores turned into P(class present) on the validation rooms'
+                   labels, then naive Bayes with the knowledge base's p(object | place);
        learned     place.train/place.classify: multinomial logistic regression on per-room
                    context features (score, coverage, top-k means per class), fitted with
                    cross-validation on the validation rooms only.
@@ -124,6 +126,19 @@
     <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
     <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
     <input port="scenes" from="c6_remove.scene"/><input port="kb" from="kb.kb"/></node>
+  <!-- calibrated_nb: the calibrated scores turned into P(class present) on the validation
+       rooms (their labels say which hold each class's context), then naive Bayes with the
+       knowledge base's p(object | place), presence and absence both voting. -->
+  <node id="calibrated_nb" stage="place.score"><param name="method" value="calibrated_nb"/><param name="prefix" value="calibrated_nb_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="reference_scenes" from="val_world.scene"/>
+    <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
+  <node id="calibrated_nb_removed" stage="place.score"><param name="method" value="calibrated_nb"/><param name="prefix" value="calibrated_nb_removed_"/>
+    <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
+    <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="reference_scenes" from="val_world.scene"/>
+    <input port="scenes" from="c6_remove.scene"/><input port="kb" from="kb.kb"/></node>
   <node id="thesis_removed" stage="place.score"><param name="method" value="thesis"/><param name="prefix" value="thesis_removed_"/>
     <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
     <input port="scenes" from="c6_remove.scene"/><input port="kb" from="kb.kb"/></node>
@@ -135,11 +150,11 @@
        (exact bootstrap) 95% interval of the accuracy difference: place_paired.csv,
        removed_place_paired.csv. -->
   <node id="paired" stage="place.compare">
-    <param name="methods" value="learned,combined,geometry,thesis,calibrated,presence"/>
+    <param name="methods" value="learned,combined,geometry,thesis,calibrated,calibrated_nb,presence"/>
     <param name="reference" value="geometry"/><param name="pairs" value="learned:combined"/>
-    <input port="places" from="learned.places combined.places geometry.places thesis.places calibrated.places presence.places"/></node>
+    <input port="places" from="learned.places combined.places geometry.places thesis.places calibrated.places calibrated_nb.places presence.places"/></node>
   <node id="paired_removed" stage="place.compare"><param name="prefix" value="removed_"/>
-    <param name="methods" value="learned,combined,geometry,thesis,calibrated"/>
+    <param name="methods" value="learned,combined,geometry,thesis,calibrated,calibrated_nb"/>
     <param name="reference" value="geometry"/><param name="pairs" value="learned:combined"/>
-    <input port="places" from="learned_removed.places combined_removed.places geometry_removed.places thesis_removed.places calibrated_removed.places"/></node>
+    <input port="places" from="learned_removed.places combined_removed.places geometry_removed.places thesis_removed.places calibrated_removed.places calibrated_nb_removed.places"/></node>
 </graph>

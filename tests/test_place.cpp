@@ -19,6 +19,7 @@ using namespace ctx3d;
 namespace {
 struct Room {
   std::string scene, cls, scores;
+  std::string labels = "";  // +1 / -1 per candidate; empty: all -1
 };
 std::string prm(const std::string& k, const std::string& v) { return "<param name=\"" + k + "\" value=\"" + v + "\"/>"; }
 // test.probabilities nodes (ids prefix0, prefix1, ...) for rooms; returns their outputs.
@@ -28,6 +29,7 @@ std::string prob_nodes(std::string& g, const std::vector<Room>& rooms, const std
   for (auto& r : rooms) {
     std::string id = prefix + std::to_string(k++), labels;
     for (std::size_t i = 0, n = split(r.scores, ',').size(); i < n; ++i) labels += (i ? ",-1" : "-1");
+    if (!r.labels.empty()) labels = r.labels;
     g += "  <node id=\"" + id + "\" stage=\"test.probabilities\"><param name=\"scene\" value=\"" + r.scene +
          "\"/><param name=\"object_class\" value=\"" + r.cls + "\"/><param name=\"scores\" value=\"" + r.scores +
          "\"/><param name=\"labels\" value=\"" + labels + "\"/></node>\n";
@@ -327,6 +329,72 @@ TEST_CASE("place.score: calibrated - prior-corrected scores standardised over re
   CHECK_THAT(n.log, Catch::Contains("without input 'reference'"));
   CHECK(std::stod(cell(*n.get<Table>("place", "places"), "r1", "score.office")) ==
         Approx(0.1 * 0.15 / std::sqrt(0.045) + 0.4 * (-0.1 / std::sqrt(0.02))));
+}
+
+TEST_CASE("place.score: calibrated_nb - P(present) fitted on labelled reference rooms, naive Bayes on soft presence", "[place]") {
+  // The presence curve: at the penalised optimum the gradient is zero; symmetric rooms give
+  // a = 0 and a rising slope; rooms all one way give no curve.
+  std::vector<double> z = {-1, -0.5, 0.5, 1};
+  std::vector<int> y = {0, 0, 1, 1};
+  auto f = place::fit_presence(z, y, 1.0);
+  REQUIRE(f.usable);
+  double ga = 0, gb = -1.0 * f.b;
+  for (std::size_t i = 0; i < z.size(); ++i) ga += y[i] - f.p(z[i]), gb += (y[i] - f.p(z[i])) * z[i];
+  CHECK(ga == Approx(0).margin(1e-9));
+  CHECK(gb == Approx(0).margin(1e-9));
+  CHECK(f.a == Approx(0).margin(1e-9));
+  CHECK(f.b > 0);
+  CHECK_FALSE(place::fit_presence(z, {1, 1, 1, 1}, 1.0).usable);
+  CHECK_FALSE(place::fit_presence({0.3}, {1}, 1.0).usable);
+  // Soft naive Bayes: mouse present with 0.75 -> office 0.75 * 0.9 + 0.25 * 0.1 = 0.7,
+  // kitchen 0.75 * 0.1 + 0.25 * 0.9 = 0.3; a class with 0.5 on equal likelihoods cancels.
+  place::Kb kb;
+  kb.places = {"office", "kitchen"};
+  kb.q["mouse"] = {{"office", 0.9}, {"kitchen", 0.1}};
+  kb.q["bin"] = {{"office", 0.8}, {"kitchen", 0.8}};
+  auto post = place::soft_nb_places(kb, {{"mouse", 0.75}, {"bin", 0.5}}, {"mouse", "bin"});
+  CHECK(post["office"] == Approx(0.7));
+  CHECK(post["kitchen"] == Approx(0.3));
+
+  TempDir t;
+  auto kbf = t.file("kb.csv",
+                    "object,place,weight,likelihood\nbin,office,0.5,0.8\nbin,kitchen,0.5,0.8\nmouse,office,0.9,0.9\n"
+                    "mouse,kitchen,0.1,0.1\n");
+  // Reference rooms: mouse context (a positive label) in q3 and q4 only; bins everywhere,
+  // so the bin cannot say anything and does not vote.
+  std::vector<Room> ref = {{"q1", "mouse", "0.1,0.1", "-1,-1"}, {"q2", "mouse", "0.2,0.2", "-1,-1"},
+                           {"q3", "mouse", "0.6,0.6", "1,-1"},  {"q4", "mouse", "0.8,0.8", "-1,1"},
+                           {"q1", "bin", "0.1,0.3", "1,-1"},    {"q2", "bin", "0.4,0.4", "1,-1"},
+                           {"q3", "bin", "0.2,0.5", "1,-1"},    {"q4", "bin", "0.3,0.3", "1,-1"}};
+  std::vector<Room> rooms = {{"r1", "mouse", "0.7,0.7"}, {"r1", "bin", "0.9,0.9"}, {"r2", "mouse", "0.1,0.1"}, {"r2", "bin", "0.2,0.2"}};
+  const std::string same_priors = prm("pi_train", "0.5") + prm("pi_room", "0.5");  // Sc = mean p
+  auto r = score(t, rooms, kbf, 0.5, prm("method", "calibrated_nb") + same_priors, ref);
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  CHECK_THAT(r.log, Catch::Contains("'bin': the reference rooms are all with or all without it"));
+  auto st = place::standard({0.1, 0.2, 0.6, 0.8});
+  std::vector<double> zr;
+  for (double v : {0.1, 0.2, 0.6, 0.8}) zr.push_back(st.z(v));
+  auto fit = place::fit_presence(zr, {0, 0, 1, 1}, 1.0);
+  auto places = r.get<Table>("place", "places");
+  REQUIRE(places);
+  for (auto [room, sc] : {std::pair<std::string, double>{"r1", 0.7}, {"r2", 0.1}}) {
+    double pi = fit.p(st.z(sc));
+    CHECK(std::stod(cell(*places, room, "p_present.mouse")) == Approx(pi).epsilon(1e-5));
+    double office = pi * 0.9 + (1 - pi) * 0.1, kitchen = pi * 0.1 + (1 - pi) * 0.9;
+    CHECK(std::stod(cell(*places, room, "score.office")) == Approx(office / (office + kitchen)).epsilon(1e-5));
+    CHECK(cell(*places, room, "p_present.bin").empty());
+  }
+  CHECK(cell(*places, "r1", "predicted_place") == "office");
+  CHECK(cell(*places, "r2", "predicted_place") == "kitchen");
+  // It needs labelled reference rooms, and the knowledge base's likelihoods.
+  auto no_ref = score(t, rooms, kbf, 0.5, prm("method", "calibrated_nb"));
+  CHECK_FALSE(no_ref.res.ok);
+  CHECK_THAT(no_ref.res.error, Catch::Contains("method=calibrated_nb needs input 'reference'"));
+  auto bare = t.file("bare.csv", "object,place,weight\nmouse,office,0.9\nmouse,kitchen,0.1\n");
+  auto no_q = score(t, rooms, bare, 0.5, prm("method", "calibrated_nb"), ref);
+  CHECK_FALSE(no_q.res.ok);
+  CHECK_THAT(no_q.res.error, Catch::Contains("method=calibrated_nb needs it"));
 }
 
 TEST_CASE("place.score: presence and naive Bayes on ground-truth presence, recall and a Wilson interval", "[place]") {

@@ -10,6 +10,9 @@
 //  presence:    eq. 4.4 on ground-truth presence (Sc = 1 present, 0 absent)
 //  presence_nb: naive Bayes, uniform prior: log p(j | x) = Σ_i x_i log q_ij + (1 - x_i) log(1 - q_ij) + c,
 //               q_ij = p(object i present | place j)
+//  calibrated_nb: the calibrated z_i turned into π_i = P(i present | z_i) by a logistic
+//               curve fitted on the reference rooms (their labels give presence), then
+//               naive Bayes on soft presence: log p(j | room) = Σ_i log(π_i q_ij + (1 - π_i)(1 - q_ij)) + c
 #pragma once
 
 #include <algorithm>
@@ -179,6 +182,16 @@ inline std::map<std::string, double> centred_places(const Kb& kb, const std::map
   return score;
 }
 
+// Log-likelihoods per place to posteriors (a uniform prior), without overflow.
+inline std::map<std::string, double> posterior(const std::map<std::string, double>& logp) {
+  double mx = -1e300, z = 0;
+  for (auto& [p, l] : logp) mx = std::max(mx, l);
+  for (auto& [p, l] : logp) z += std::exp(l - mx);
+  std::map<std::string, double> post;
+  for (auto& [p, l] : logp) post[p] = std::exp(l - mx) / z;
+  return post;
+}
+
 // Naive Bayes on presence and absence, uniform prior over the places: the posterior per
 // place. q is clamped to [1e-6, 1 - 1e-6]; every feature must have q for every place.
 inline std::map<std::string, double> nb_places(const Kb& kb, const std::map<std::string, double>& x,
@@ -192,12 +205,62 @@ inline std::map<std::string, double> nb_places(const Kb& kb, const std::map<std:
     }
     logp[p] = l;
   }
-  double mx = -1e300, z = 0;
-  for (auto& [p, l] : logp) mx = std::max(mx, l);
-  for (auto& [p, l] : logp) z += std::exp(l - mx);
-  std::map<std::string, double> post;
-  for (auto& [p, l] : logp) post[p] = std::exp(l - mx) / z;
-  return post;
+  return posterior(logp);
+}
+
+// calibrated_nb: P(class present | standardised score z), a logistic curve fitted on the
+// reference rooms, whose labels say whether each holds the class's context. Newton's
+// method on the log-likelihood with an L2 penalty l2 on the slope (separable rooms keep a
+// finite slope). Not usable (no vote) when the reference rooms are all one way.
+struct Presence {
+  double a = 0, b = 0;  // P = 1 / (1 + exp(-(a + b z)))
+  bool usable = false;
+  double p(double z) const { return 1 / (1 + std::exp(-(a + b * z))); }
+};
+inline Presence fit_presence(const std::vector<double>& z, const std::vector<int>& y, double l2) {
+  Presence f;
+  std::size_t pos = 0;
+  for (int v : y) pos += v > 0;
+  if (z.size() < 2 || pos == 0 || pos == y.size()) return f;
+  f.a = std::log((pos + 0.5) / (y.size() - pos + 0.5));
+  for (int it = 0; it < 100; ++it) {
+    double ga = 0, gb = -l2 * f.b, haa = 0, hab = 0, hbb = l2;  // gradient, minus the Hessian
+    for (std::size_t i = 0; i < z.size(); ++i) {
+      double p = f.p(z[i]), r = (y[i] > 0 ? 1.0 : 0.0) - p, w = p * (1 - p);
+      ga += r;
+      gb += r * z[i];
+      haa += w;
+      hab += w * z[i];
+      hbb += w * z[i] * z[i];
+    }
+    double det = haa * hbb - hab * hab;
+    if (!(det > 1e-15)) break;
+    double da = (hbb * ga - hab * gb) / det, db = (haa * gb - hab * ga) / det;
+    f.a += da;
+    f.b += db;
+    if (std::fabs(da) + std::fabs(db) < 1e-10) break;
+  }
+  f.usable = std::isfinite(f.a) && std::isfinite(f.b);
+  return f;
+}
+
+// Naive Bayes on soft presence (virtual evidence), uniform prior over the places:
+// log p(j | room) = Σ_f log(π_f q_fj + (1 - π_f)(1 - q_fj)) + c, with π_f = P(f present),
+// q clamped to [0.01, 0.99] so one object never rules a place out. The posterior per place.
+inline std::map<std::string, double> soft_nb_places(const Kb& kb, const std::map<std::string, double>& pi,
+                                                    const std::vector<std::string>& features) {
+  std::map<std::string, double> logp;
+  for (auto& p : kb.places) {
+    double l = 0;
+    for (auto& f : features) {
+      auto it = pi.find(f);
+      if (it == pi.end()) continue;
+      double q = std::min(0.99, std::max(0.01, kb.q.at(f).at(p)));
+      l += std::log(it->second * q + (1 - it->second) * (1 - q));
+    }
+    logp[p] = l;
+  }
+  return posterior(logp);
 }
 
 // Arg max; exact ties go to the alphabetically first place (deterministic).

@@ -61,19 +61,24 @@ class PlaceScore : public Stage {
                  .optional_input("kb", "table", "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
                  .optional_gather_input("reference", "probabilities", "optional (method=calibrated): probabilities on reference rooms, e.g. "
                                "validation rooms, one source per class; unconnected: the scored rooms themselves")
+                 .optional_gather_input("reference_scenes", "scene", "optional (method=calibrated_nb): the reference rooms, whose "
+                               "labels say which hold each class (else the reference probabilities' candidate labels)")
                  .output("places", "table", "per room: true and predicted place, Sc per class, score per place")
                  .output("metrics", "metrics", "accuracy, its Wilson 95% interval, recall per place, rooms scored")
                  .param(Param::Path("kb_file", "").describe("knowledge-base CSV (object,place,weight), used when input kb is unconnected"))
-                 .param(Param::Enum("method", "thesis", {"thesis", "calibrated", "presence", "presence_nb"})
+                 .param(Param::Enum("method", "thesis", {"thesis", "calibrated", "calibrated_nb", "presence", "presence_nb"})
                             .describe("thesis: eqs. 4.3, 4.4; calibrated: prior-corrected scores standardised over reference "
-                                      "rooms, centred weights; presence: eq. 4.4 on ground-truth presence; presence_nb: naive "
-                                      "Bayes on presence and absence with the KB's likelihood p(object | place)"))
+                                      "rooms, centred weights; calibrated_nb: those scores turned into P(present) on the reference "
+                                      "rooms' labels, naive Bayes with the KB's p(object | place); presence: eq. 4.4 on ground-truth "
+                                      "presence; presence_nb: naive Bayes on presence and absence with the KB's likelihood"))
                  .param(Param::Float("threshold", 0.5).range(0, 1).describe("p at or above which a candidate is predicted as context (thesis)"))
                  .param(Param::Bool("use_pairs", true).describe("let the knowledge base's pair rows (a&b) vote"))
                  .param(Param::Float("pi_train", 1.0 / 3).range(1e-6, 1 - 1e-6).describe(
                      "calibrated: positive share the probabilities were trained at (samples.balance k=2: 1/3)"))
                  .param(Param::Float("pi_room", 0.005).range(1e-6, 1 - 1e-6).describe(
                      "calibrated: prior of a candidate being a class's context in a room"))
+                 .param(Param::Float("presence_l2", 1).range(0, 1e6).describe(
+                     "calibrated_nb: L2 penalty on the slope of each class's presence curve (scores standardised)"))
                  .param(Param::Int("min_points", 50).range(1, 1e9).describe(
                      "presence, presence_nb: labelled points (cloud and removed) for a class to count as present"))
                  .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, places.json)"))
@@ -95,6 +100,8 @@ class PlaceScore : public Stage {
     }
     const auto method = ctx.get<std::string>("method");
     const bool from_presence = method == "presence" || method == "presence_nb";
+    const bool calibrated = method == "calibrated" || method == "calibrated_nb";
+    const bool needs_q = method == "presence_nb" || method == "calibrated_nb";  // the KB's p(object | place)
     double thr = ctx.get<double>("threshold");
 
     Probs probs = group(ctx.gather<Probabilities>("probabilities"), "");
@@ -124,7 +131,7 @@ class PlaceScore : public Stage {
         ctx.warn("class '" + c + "' is not in the knowledge base: it does not vote");
         continue;
       }
-      if (method == "presence_nb") {
+      if (needs_q) {
         bool all = kb.q.count(c) > 0;
         for (auto& p : kb.places) all = all && kb.q[c].count(p);
         if (!all) {
@@ -135,12 +142,12 @@ class PlaceScore : public Stage {
       used.push_back(c);
     }
     if (used.empty()) {
-      if (method == "presence_nb")
+      if (needs_q)
         throw Error("no class has a likelihood p(object | place) in the knowledge base (column 'likelihood': place.kb "
-                    "writes it for source=rooms and nyu40): method=presence_nb needs it");
+                    "writes it for source=rooms and nyu40): method=" + method + " needs it");
       throw Error("none of the predicted classes is in the knowledge base");
     }
-    const bool with_pairs = ctx.get<bool>("use_pairs") && method != "presence_nb";
+    const bool with_pairs = ctx.get<bool>("use_pairs") && !needs_q;
     for (auto& [o, row] : kb.w) {
       std::string a, b;
       if (split_pair(o, a, b)) {
@@ -163,9 +170,9 @@ class PlaceScore : public Stage {
       for (auto& c : used) {
         if (scene) {
           v[c] = present(*scene, c, min_points) ? 1.0 : 0.0;
-        } else if (per->count(c)) {
+        } else if (per && per->count(c)) {
           auto& p = per->at(c)->p;
-          v[c] = method == "calibrated" ? calibrated_sc(p, pi_train, pi_room) : thesis_sc(p, thr);
+          v[c] = calibrated ? calibrated_sc(p, pi_train, pi_room) : thesis_sc(p, thr);
         }
       }
       for (auto& o : pairs) {
@@ -190,14 +197,39 @@ class PlaceScore : public Stage {
       ctx.info("positive_share", Param::format_number(pos / lab) + " of " + Param::format_number(lab) +
                                      " labelled candidates are context (pi_room " + Param::format_number(pi_room) + ")");
     std::map<std::string, Standard> ref;
-    if (method != "calibrated" && ctx.connected("reference"))
-      ctx.warn("input 'reference' is used by method=calibrated only; method=" + method + " ignores it");
-    if (method == "calibrated") {
+    if (!calibrated && ctx.connected("reference"))
+      ctx.warn("input 'reference' is used by method=calibrated and calibrated_nb only; method=" + method + " ignores it");
+    if (method == "calibrated_nb" && !ctx.connected("reference"))
+      throw Error("method=calibrated_nb needs input 'reference': labelled rooms (not the scored ones) to fit P(present | score) on");
+    std::map<std::string, Presence> presence_of;  // calibrated_nb: per class
+    if (calibrated) {
       std::map<std::string, std::map<std::string, double>> ref_sc;
+      std::map<std::string, std::map<std::string, int>> ref_present;  // room -> class -> holds it
+      std::map<std::string, std::shared_ptr<const Scene>> ref_scenes;
+      for (auto& [key, sc] : ctx.gather<Scene>("reference_scenes")) ref_scenes[sc->id] = sc;
+      if (!ref_scenes.empty() && method != "calibrated_nb")
+        ctx.warn("input 'reference_scenes' is used by method=calibrated_nb only; method=" + method + " ignores it");
       if (ctx.connected("reference")) {
         auto refp = group(ctx.gather<Probabilities>("reference"), "input 'reference': ");
         if (refp.empty()) throw Error("input 'reference' holds no probabilities");
-        for (auto& [room, per] : refp) ref_sc[room] = scores_of(&per, nullptr);
+        for (auto& [room, per] : refp) {
+          ref_sc[room] = scores_of(&per, nullptr);
+          if (method != "calibrated_nb") continue;
+          // Presence: the room's own labels (cloud and removed points), else its candidates'.
+          auto rs = ref_scenes.find(room);
+          for (auto& [c, pr] : per) {
+            if (rs != ref_scenes.end()) {
+              ref_present[room][c] = present(*rs->second, c, min_points);
+            } else if (!pr->label.empty()) {
+              ref_present[room][c] = std::any_of(pr->label.begin(), pr->label.end(), [](auto l) { return l > 0; });
+            } else {
+              throw Error("input 'reference': scene '" + room + "': the probabilities of class '" + c + "' carry no labels" +
+                          (ref_scenes.empty() ? std::string(" and input 'reference_scenes' is not connected")
+                                              : " and input 'reference_scenes' does not hold this room") +
+                          "; method=calibrated_nb needs to know which reference rooms hold each class");
+            }
+          }
+        }
         ctx.info("reference", std::to_string(refp.size()) + " reference rooms");
       } else {
         ref_sc = sc;
@@ -212,13 +244,35 @@ class PlaceScore : public Stage {
         if (!ref[f].usable())
           ctx.warn("'" + f + "' varies over fewer than 2 reference rooms (" + std::to_string(v.size()) + " with it): it does not vote");
       }
+      if (method == "calibrated_nb") {
+        const double l2 = ctx.get<double>("presence_l2");
+        for (auto& f : features) {
+          std::vector<double> z;
+          std::vector<int> y;
+          for (auto& [room, per] : ref_sc)
+            if (per.count(f) && ref_present[room].count(f)) {
+              z.push_back(ref[f].z(per.at(f)));
+              y.push_back(ref_present[room][f]);
+            }
+          auto fit = fit_presence(z, y, l2);
+          if (!ref[f].usable() || !fit.usable) {
+            ctx.warn("'" + f + "': the reference rooms are all with or all without it (or it does not vary): it does not vote");
+            continue;
+          }
+          presence_of[f] = fit;
+          ctx.info("presence." + f, "P(present | z) = 1 / (1 + exp(-(" + Param::format_number(fit.a) + " + " +
+                                        Param::format_number(fit.b) + " z))) over " + std::to_string(z.size()) + " reference rooms");
+        }
+      }
     }
 
     auto table = std::make_shared<Table>();
     table->columns = {"scene", "true_place", "predicted_place"};
     for (auto& f : features) table->columns.push_back("Sc." + f);
-    if (method == "calibrated")
+    if (calibrated)
       for (auto& f : features) table->columns.push_back("z." + f);
+    if (method == "calibrated_nb")
+      for (auto& f : features) table->columns.push_back("p_present." + f);
     for (auto& p : kb.places) table->columns.push_back("score." + p);
     json j;
     j["method"] = method;
@@ -227,11 +281,16 @@ class PlaceScore : public Stage {
     int known = 0, correct = 0;
     for (auto& room : rooms) {
       auto& per = sc[room];
-      std::map<std::string, double> score, z;
-      if (method == "calibrated") {
+      std::map<std::string, double> score, z, pi;
+      if (calibrated)
         for (auto& f : features)
           if (per.count(f)) z[f] = ref[f].z(per[f]);
+      if (method == "calibrated") {
         score = centred_places(kb, z, features);
+      } else if (method == "calibrated_nb") {
+        for (auto& [f, fit] : presence_of)
+          if (z.count(f)) pi[f] = fit.p(z[f]);
+        score = soft_nb_places(kb, pi, features);
       } else if (method == "presence_nb") {
         score = nb_places(kb, per, features);
       } else {
@@ -241,12 +300,15 @@ class PlaceScore : public Stage {
       std::string t = scenes.count(room) ? scenes[room]->room_type : "";
       std::vector<std::string> row = {room, t, best};
       for (auto& f : features) row.push_back(Param::format_number(value_of(per, f)));
-      if (method == "calibrated")
+      if (calibrated)
         for (auto& f : features) row.push_back(Param::format_number(value_of(z, f)));
+      if (method == "calibrated_nb")
+        for (auto& f : features) row.push_back(pi.count(f) ? Param::format_number(pi[f]) : std::string());
       for (auto& p : kb.places) row.push_back(Param::format_number(score[p]));
       table->rows.push_back(row);
       j["rooms"][room] = {{"true_place", t}, {"predicted_place", best}, {"Sc", per}, {"score", score}};
-      if (method == "calibrated") j["rooms"][room]["z"] = z;
+      if (calibrated) j["rooms"][room]["z"] = z;
+      if (method == "calibrated_nb") j["rooms"][room]["p_present"] = pi;
       if (!t.empty()) {
         ++known;
         correct += t == best;
