@@ -1,4 +1,5 @@
-# Test plugins are never installed.
+# Test plugins are never installed. A discovered test whose name ctest cut (a ";" in it)
+# runs no test case: FAIL_REGULAR_EXPRESSION "No tests ran" makes that a failure.
 set(CTX3D_INSTALL_PLUGINS OFF)
 find_package(Catch2 2 REQUIRED)
 include(Catch)
@@ -22,7 +23,7 @@ target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_j
 target_compile_definitions(stage_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(stage_tests ctx3d ctx3d_test_testing)
-catch_discover_tests(stage_tests TEST_PREFIX "stages: " PROPERTIES LABELS "stages")
+catch_discover_tests(stage_tests TEST_PREFIX "stages: " PROPERTIES LABELS "stages" FAIL_REGULAR_EXPRESSION "No tests ran")
 target_compile_definitions(kernel_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}"
   CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -34,7 +35,7 @@ add_dependencies(kernel_tests ctx3d_example ctx3d_test_bad_nomanifest)
 foreach(p testing typed bad_abi bad_unresolved bad_duplicate bad_fingerprint bad_spec bad_type)
   add_dependencies(kernel_tests ctx3d_test_${p})
 endforeach()
-catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast;kernel")
+catch_discover_tests(kernel_tests TEST_PREFIX "kernel: " PROPERTIES LABELS "fast;kernel" FAIL_REGULAR_EXPRESSION "No tests ran")
 
 # The command line, as a user calls it.
 set(CLI $<TARGET_FILE:ctx3d>)
@@ -123,7 +124,7 @@ foreach(area remove geometry proposals datasets fuzz resample frames place_learn
   target_compile_definitions(${area}_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
     CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
   add_dependencies(${area}_tests ctx3d ctx3d_test_testing)
-  catch_discover_tests(${area}_tests TEST_PREFIX "${area}: " PROPERTIES LABELS "stages")
+  catch_discover_tests(${area}_tests TEST_PREFIX "${area}: " PROPERTIES LABELS "stages" FAIL_REGULAR_EXPRESSION "No tests ran")
 endforeach()
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
@@ -132,7 +133,7 @@ target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(learning_tests ctx3d ctx3d_test_testing ctx3d_test_evaluation)
-catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "learning")
+catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "learning" FAIL_REGULAR_EXPRESSION "No tests ran")
 
 # Gradient-boosted trees against XGBoost's own C API (oracle); no PCL libraries either.
 add_executable(gbt_tests main.cpp test_gbt.cpp)
@@ -140,8 +141,8 @@ target_link_libraries(gbt_tests PRIVATE ctx3d_kernel ctx3d_xgboost Catch2::Catch
 target_compile_definitions(gbt_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(gbt_tests ctx3d ctx3d_test_testing)
-catch_discover_tests(gbt_tests TEST_SPEC "~[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "fast;gbt")
-catch_discover_tests(gbt_tests TEST_SPEC "[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "slow;gbt")
+catch_discover_tests(gbt_tests TEST_SPEC "~[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "fast;gbt" FAIL_REGULAR_EXPRESSION "No tests ran")
+catch_discover_tests(gbt_tests TEST_SPEC "[slow]" TEST_PREFIX "gbt: " PROPERTIES LABELS "slow;gbt" FAIL_REGULAR_EXPRESSION "No tests ran")
 
 # Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
 find_package(benchmark REQUIRED)

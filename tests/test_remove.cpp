@@ -582,7 +582,7 @@ TEST_CASE("scene.objects keeps a class's points, removed ones included, and the 
   CHECK(objects->cloud->size() < whole->cloud->size() / 2);  // the floor (most of the scene) is gone
 }
 
-TEST_CASE("scene.read reads each file when first used; a scene added to the folder leaves the others' keys",
+TEST_CASE("scene.read reads each file when first used, and a scene added to the folder leaves the others' keys",
           "[remove][cache]") {
   TempDir t;
   fs::create_directories(t / "scans");

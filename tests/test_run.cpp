@@ -1142,7 +1142,7 @@ TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every
   CHECK(node_of(gather.manifest, "late")["outputs"] == node_of(local.manifest, "late")["outputs"]);
 }
 
-TEST_CASE("shards by variant (--shard-by variant) share a sweep's variants out; the gather reuses them all and chooses as one run does",
+TEST_CASE("shards by variant (--shard-by variant) share a sweep's variants out, and the gather reuses them all and chooses as one run does",
           "[run][sweep][shard]") {
   TempDir t;
   auto f = t.file("select.xml", select_graph("max"));
