@@ -8,6 +8,8 @@
      Held-out style: train on rooms of one placement style and test on rooms of another
      that shares no rule for the object (--set train_styles=walls --set test_styles=open);
      the feature set is a variable too (--set feature_set=context_geometry).
+     --set scan_without="trash bin" scans the test rooms without the bins instead of cutting
+     them out of the scan: nothing under them is missing, so no hole and no fill to detect.
        ctx3d run graphs/synthetic_removed.xml --set object_class="computer mouse" \
          --set object_size=0.2 --set places=office --set test_rooms=30 -->
 <graph name="synthetic_removed" seed="1">
@@ -20,6 +22,7 @@
   <var name="train_places" value="${places}" doc="categories of the training rooms"/>
   <var name="max_train_samples" value="4000"/>
   <var name="fill_holes" value="false"/>
+  <var name="scan_without" value="" doc="classes the test rooms are scanned without (their points scanned apart into the removed points): the floor under a removed bin is scanned, not cut or filled. Set it to the object_class for the clean protocol"/>
   <var name="test_first" value="3000" doc="index of the first test room (another value: an independent test set, for confirming a result)"/>
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
@@ -38,6 +41,8 @@
     <param name="seed" value="1"/>
     <param name="first" value="${test_first}"/>
     <param name="id_prefix" value="removed"/>
+    <param name="remove" value="${scan_without}"/>
+    <param name="removed_points" value="true"/>
     <param name="styles" value="${test_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>

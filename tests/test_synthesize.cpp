@@ -274,3 +274,66 @@ TEST_CASE("synthesize: a walls room is the same whatever else the style list hol
   CHECK(walls >= 2);
   CHECK(open >= 2);
 }
+
+TEST_CASE("synthesize: removed_points scans the removed bins apart, and the floor under them is scanned", "[synth]") {
+  TempDir t;
+  const std::string common = p("rooms", "3") + p("places", "office") + p("views", "6") + p("width", "320") +
+                             p("height", "240") + p("write", "false");
+  auto r = run_graph(t, "<graph seed=\"1\"><node id=\"with\" stage=\"scene.synthesize\">" + common +
+                            "</node><node id=\"without\" stage=\"scene.synthesize\">" + common + p("remove", "trash bin") +
+                            p("removed_points", "true") +
+                            "</node><node id=\"w_with\" stage=\"scene.transform\"><input port=\"scene\" from=\"with.scenes\"/></node>"
+                            "<node id=\"w_without\" stage=\"scene.transform\"><input port=\"scene\" from=\"without.scenes\"/></node></graph>");
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  REQUIRE(r.count("w_without", "scene") == 3);
+  std::size_t bins = 0, under = 0;
+  double expected = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    auto a = r.get<Scene>("w_with", "scene", k), b = r.get<Scene>("w_without", "scene", k);
+    REQUIRE(a->id == b->id);
+    INFO(b->id);
+    const auto la = a->labels_of("trash bin"), lb = b->labels_of("trash bin");
+    REQUIRE(la == lb);  // the same layout: the same object numbers
+    auto is_bin = [&](uint32_t l) { return std::find(la.begin(), la.end(), l) != la.end(); };
+    // The scan holds no bin point; the removed points are the bins' and nothing else.
+    for (auto& q : *b->cloud) REQUIRE_FALSE(is_bin(q.label));
+    for (auto& q : *b->removed) REQUIRE(is_bin(q.label));
+    for (uint32_t bin : la) {  // each bin is an object of its own
+      INFO("label " << bin);
+      std::size_t na = 0, nb = 0;
+      float lo[2] = {1e9f, 1e9f}, hi[2] = {-1e9f, -1e9f}, blo[2] = {1e9f, 1e9f}, bhi[2] = {-1e9f, -1e9f};
+      for (auto& q : *a->cloud)
+        if (q.label == bin) ++na, lo[0] = std::min(lo[0], q.x), lo[1] = std::min(lo[1], q.y), hi[0] = std::max(hi[0], q.x), hi[1] = std::max(hi[1], q.y);
+      for (auto& q : *b->removed)
+        if (q.label == bin) ++nb, blo[0] = std::min(blo[0], q.x), blo[1] = std::min(blo[1], q.y), bhi[0] = std::max(bhi[0], q.x), bhi[1] = std::max(bhi[1], q.y);
+      if (na < 50) continue;  // hardly seen
+      ++bins;
+      // The same views see it: about as many points (the full map mixes labels at its rim),
+      // over the same box within two voxels.
+      CHECK(nb > 0.8 * na);
+      CHECK(nb < 1.25 * na);
+      for (int d = 0; d < 2; ++d) {
+        CHECK(std::fabs(blo[d] - lo[d]) < 0.04);
+        CHECK(std::fabs(bhi[d] - hi[d]) < 0.04);
+      }
+      // Under it (the inner half of its footprint): the full scan has no floor there, the
+      // scan without it does, at more than a quarter of a 2 cm voxel map's density.
+      const float cx = (lo[0] + hi[0]) / 2, cy = (lo[1] + hi[1]) / 2, hx = (hi[0] - lo[0]) / 4, hy = (hi[1] - lo[1]) / 4;
+      auto floor_under = [&](const Scene& s) {
+        std::size_t n = 0;
+        for (auto& q : *s.cloud) n += std::fabs(q.z) < 0.03f && std::fabs(q.x - cx) < hx && std::fabs(q.y - cy) < hy;
+        return n;
+      };
+      // (A bin under a desk may hide its floor from most views: the density is checked over
+      // all bins together.)
+      const std::size_t fa = floor_under(*a), fb = floor_under(*b);
+      CHECK(fa < 3);
+      CHECK(fb > fa);
+      under += fb;
+      expected += 0.25 * (2 * hx) * (2 * hy) / (0.02 * 0.02);
+    }
+  }
+  CHECK(under > expected);
+  CHECK(bins >= 2);
+}

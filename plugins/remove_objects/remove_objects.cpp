@@ -101,9 +101,13 @@ class RemoveObjects : public Stage {
     std::size_t cls_points = 0;
     for (auto& p : cloud) cls_points += is_cls(p.label);
     if (cls_points == 0) {
-      ctx.warn("scene '" + in->id + "' has no points of class '" + cls + "'" +
-               (labels.empty() ? "" : " left (its removed points hold " + std::to_string(removed_of(*in, labels)) + ")") +
-               ": passed through");
+      // Removed already (an earlier removal, or rooms scanned without it): what was asked
+      // holds, so only a log line; a class the scene never had is worth a warning.
+      const std::size_t gone = labels.empty() ? 0 : removed_of(*in, labels);
+      const std::string msg = "scene '" + in->id + "' has no points of class '" + cls + "'" +
+                              (gone ? " left (its removed points hold " + std::to_string(gone) + ")" : "") + ": passed through";
+      if (gone) ctx.log(msg);
+      else ctx.warn(msg);
       return pass();
     }
 

@@ -99,13 +99,14 @@ void add_mesh(Rays& rays, const std::vector<float>& v, const std::vector<unsigne
   rays.object_of_geometry[id] = object;
 }
 
-void build(Rays& rays, const synth::Layout& L) {
+// with_removed: the removed objects are built too (to scan them apart, into the removed points).
+void build(Rays& rays, const synth::Layout& L, bool with_removed = false) {
   rays.device = rtcNewDevice(nullptr);
   if (!rays.device) throw Error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(rays.device, on_embree_error, &rays);
   rays.scene = rtcNewScene(rays.device);
   for (auto& p : L.parts) {
-    if (L.objects[p.object].removed) continue;
+    if (L.objects[p.object].removed && !with_removed) continue;
     std::vector<float> v;
     std::vector<unsigned> idx;
     if (p.kind == synth::Part::Box) {
@@ -315,6 +316,9 @@ class Synthesize : public Stage {
         .param(Param::Bool("register", true).describe("register every view into one map; false: the first view only, unaveraged"))
         .param(Param::Bool("noise", true).describe("depth and colour noise (false: exact returns, for tests)"))
         .param(Param::List("remove", "").describe("object classes left out of the scan; their centres go to an annotations file"))
+        .param(Param::Bool("removed_points", false)
+                   .describe("scan the removed objects too, apart, into the scene's removed points (labels kept), as "
+                             "scene.remove_objects leaves them, but with nothing under or behind them missing from the scan"))
         .param(Param::Path("kb", "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
         .param(Param::String("id_prefix", "room").describe("scene ids are <prefix>_<index>_<place>"))
         .param(Param::Bool("write", true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
@@ -334,6 +338,7 @@ class Synthesize : public Stage {
     int n_scenes = 0, per = 1, views = 0, first = 0;
     bool reg = true;
     double leaf = 0;
+    bool removed_points = false;
     uint64_t seed = 0;
     std::string id_prefix;
     std::string id(int s) const {
@@ -406,27 +411,47 @@ class Synthesize : public Stage {
     std::size_t returns = all.size();
     auto pts = reg ? voxelise(all, leaf) : all;
     if (pts.empty()) throw Error("scene '" + id + "': the sensor saw nothing");
+    // The removed objects as the same views would have seen them: the rooms scanned again
+    // with them in (same poses, same per-pixel noise), keeping only the hits on them. They
+    // are voxelised on their own, like the points scene.remove_objects would have cut out.
+    std::vector<Hit> gone;
+    if (R.removed_points && std::any_of(L.objects.begin(), L.objects.end(), [](auto& o) { return o.removed; })) {
+      Rays with;
+      build(with, L, true);
+      std::size_t shadowed_with = 0, grazing_with = 0;
+      for (std::size_t v = 0; v < poses.size(); ++v)
+        for (auto& h : scan_view(with, L, poses[v], S, splitmix(seed ^ splitmix(index * 7919ull + v)), threads,
+                                 shadowed_with, grazing_with))
+          if (L.objects[h.label - 1].removed) gone.push_back(h);
+      if (reg) gone = voxelise(gone, leaf);
+    }
     // Into the first pose's sensor frame: p_s = R^T (p_w - t).
     const Pose& P0 = poses[0];
     auto scene = std::make_shared<Scene>();
     scene->id = id;
     scene->source = "scene.synthesize seed " + std::to_string(seed) + " index " + std::to_string(index);
     scene->room_type = per == 1 ? place : "";
-    scene->cloud->reserve(pts.size());
-    for (auto& h : pts) {
-      double w[3] = {h.x - P0.t[0], h.y - P0.t[1], h.z - P0.t[2]};
-      pcl::PointXYZRGBL q;
-      q.x = static_cast<float>(P0.R[0] * w[0] + P0.R[3] * w[1] + P0.R[6] * w[2]);
-      q.y = static_cast<float>(P0.R[1] * w[0] + P0.R[4] * w[1] + P0.R[7] * w[2]);
-      q.z = static_cast<float>(P0.R[2] * w[0] + P0.R[5] * w[1] + P0.R[8] * w[2]);
-      q.r = h.r, q.g = h.g, q.b = h.b, q.a = 255;
-      q.label = h.label;
-      scene->cloud->push_back(q);
-    }
-    scene->cloud->width = static_cast<uint32_t>(scene->cloud->size());
-    scene->cloud->height = 1;
+    auto into_sensor = [&](const std::vector<Hit>& hits, Cloud& c) {
+      c.reserve(hits.size());
+      for (auto& h : hits) {
+        double w[3] = {h.x - P0.t[0], h.y - P0.t[1], h.z - P0.t[2]};
+        pcl::PointXYZRGBL q;
+        q.x = static_cast<float>(P0.R[0] * w[0] + P0.R[3] * w[1] + P0.R[6] * w[2]);
+        q.y = static_cast<float>(P0.R[1] * w[0] + P0.R[4] * w[1] + P0.R[7] * w[2]);
+        q.z = static_cast<float>(P0.R[2] * w[0] + P0.R[5] * w[1] + P0.R[8] * w[2]);
+        q.r = h.r, q.g = h.g, q.b = h.b, q.a = 255;
+        q.label = h.label;
+        c.push_back(q);
+      }
+      c.width = static_cast<uint32_t>(c.size());
+      c.height = 1;
+    };
+    into_sensor(pts, *scene->cloud);
+    into_sensor(gone, *scene->removed);
+    scene->removed->is_dense = false;
     std::set<uint32_t> present;
-    for (auto& p : *scene->cloud) present.insert(p.label);
+    for (auto* c : {scene->cloud.get(), scene->removed.get()})
+      for (auto& p : *c) present.insert(p.label);
     for (uint32_t k = 0; k < L.objects.size(); ++k)
       if (present.count(k + 1)) scene->classes[k + 1] = L.objects[k].cls;
     Mat4 vp = identity4();
@@ -530,6 +555,7 @@ class Synthesize : public Stage {
     R->S = S;
     R->n_scenes = n_scenes, R->per = per, R->views = views, R->first = first;
     R->reg = reg, R->leaf = leaf, R->seed = seed;
+    R->removed_points = ctx.get<bool>("removed_points");
     R->id_prefix = ctx.get<std::string>("id_prefix");
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
     // Nothing to write: where every reader takes the rooms one at a time, each is made when
@@ -602,6 +628,7 @@ class Synthesize : public Stage {
         ctx.log(scene->id + ": exported " + std::to_string(written.size()) + " files (" + ex + ")");
       }
       ctx.metric(scene->id + ".points", static_cast<double>(scene->cloud->size()));
+      if (R->removed_points) ctx.metric(scene->id + ".removed_points", static_cast<double>(scene->removed->size()));
       ctx.metric(scene->id + ".returns", static_cast<double>(room.returns));
       ctx.metric(scene->id + ".shadowed", static_cast<double>(room.shadowed));
       ctx.metric(scene->id + ".grazing_dropped", static_cast<double>(room.grazing));
