@@ -40,7 +40,6 @@ set(CTX3D_INSTALL_PLUGINS ON)
 
 # ---- the kernel library and the ctx3d executable ------------------------------------------
 add_library(ctx3d_kernel SHARED
-  kernel/src/artifacts.cpp
   kernel/src/cache.cpp
   kernel/src/graph.cpp
   kernel/src/registry.cpp
@@ -53,10 +52,21 @@ target_compile_definitions(ctx3d_kernel
   PUBLIC ${PCL_DEFINITIONS}
   PRIVATE CTX3D_DEFAULT_PLUGIN_DIR="${CTX3D_PLUGIN_OUTPUT_DIR}" CTX3D_VERSION="${PROJECT_VERSION}"
           CTX3D_INSTALLED_PLUGIN_SUBDIR="ctx3d/plugins")
+# The kernel links no PCL library: it knows graphs, not point clouds. It sees PCL's headers
+# only for the build fingerprint (plugin.hpp), which every plugin must share with it.
 target_link_libraries(ctx3d_kernel
-  PUBLIC ${PCL_COMMON_LIBRARIES} Boost::boost
+  PUBLIC Boost::boost
   PRIVATE tinyxml2::tinyxml2 nlohmann_json::nlohmann_json Boost::filesystem Threads::Threads ${CMAKE_DL_LIBS})
 set_target_properties(ctx3d_kernel PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+# ---- the port types shared by the point-cloud stages (scene, samples, model, ...) ----------
+# A library of its own that stage plugins link; its manifest registers the types with the
+# kernel when the first plugin linking it loads (plugins/types/manifest.cpp).
+add_library(ctx3d_types SHARED plugins/types/artifacts.cpp plugins/types/manifest.cpp)
+target_include_directories(ctx3d_types PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/plugins/types/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(ctx3d_types PUBLIC ctx3d_kernel ${PCL_COMMON_LIBRARIES})
+set_target_properties(ctx3d_types PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON EXPORT_NAME types)
 
 add_executable(ctx3d kernel/cli/main.cpp)
 target_compile_definitions(ctx3d PRIVATE CTX3D_VERSION="${PROJECT_VERSION}" CTX3D_GRAPH_DIR="${CMAKE_SOURCE_DIR}/graphs"
@@ -68,14 +78,14 @@ include(${CMAKE_SOURCE_DIR}/cmake/ctx3dPlugin.cmake)  # ctx3d_add_plugin()
 add_subdirectory(plugins)
 
 # ---- install and find_package(ctx3d) ----------------------------------------------------------
-# `cmake --install build --prefix P`: bin/ctx3d, lib/libctx3d_kernel.so, lib/ctx3d/plugins/,
+# `cmake --install build --prefix P`: bin/ctx3d, lib/libctx3d_kernel.so, lib/libctx3d_types.so, lib/ctx3d/plugins/,
 # include/ctx3d/, share/ctx3d/graphs/, lib/cmake/ctx3d/ (find_package(ctx3d) for plugins
 # built out of tree; the build tree exports the same, so -Dctx3d_DIR=build works too).
 include(CMakePackageConfigHelpers)
 set_target_properties(ctx3d_kernel PROPERTIES EXPORT_NAME kernel)
-install(TARGETS ctx3d_kernel EXPORT ctx3dTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS ctx3d_kernel ctx3d_types EXPORT ctx3dTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS ctx3d RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY kernel/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY kernel/include/ plugins/types/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY graphs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ctx3d/graphs)
 install(EXPORT ctx3dTargets NAMESPACE ctx3d:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ctx3d)
 install(FILES cmake/ctx3dPlugin.cmake ${CMAKE_BINARY_DIR}/ctx3dConfigVersion.cmake

@@ -9,7 +9,8 @@
      that shares no rule for the object (--set train_styles=walls --set test_styles=open);
      the feature set is a variable too (--set feature_set=context_geometry).
      --set scan_without="trash bin" scans the test rooms without the bins instead of cutting
-     them out of the scan: nothing under them is missing, so no hole and no fill to detect.
+     them out of the scan: nothing under them is missing, so no hole and no fill to detect;
+     --set train_scan_without="trash bin" trains on rooms scanned the same way (the surroundings).
        ctx3d run graphs/synthetic_removed.xml --set object_class="computer mouse" \
          --set object_size=0.2 --set places=office --set test_rooms=30 -->
 <graph name="synthetic_removed" seed="1">
@@ -24,6 +25,7 @@
   <var name="fill_holes" value="false"/>
   <var name="scan_without" value="" doc="classes the test rooms are scanned without (their points scanned apart into the removed points): the floor under a removed bin is scanned, not cut or filled. Set it to the object_class for the clean protocol"/>
   <var name="test_first" value="3000" doc="index of the first test room (another value: an independent test set, for confirming a result)"/>
+  <var name="train_scan_without" value="" doc="the same for the training rooms: set it to the object_class to train on the surroundings (positives where a bin stood, no sample sees one)"/>
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
   <node id="synth_train" stage="scene.synthesize">
@@ -31,6 +33,8 @@
     <param name="places" value="${train_places}"/>
     <param name="seed" value="1"/>
     <param name="id_prefix" value="train"/>
+    <param name="remove" value="${train_scan_without}"/>
+    <param name="removed_points" value="true"/>
     <param name="styles" value="${train_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>

@@ -1,7 +1,7 @@
 # One folder per plugin. Each builds a MODULE library ctx3d_<name>.so in build/plugins.
 # common/ is a static helper library (cloud I/O, colour maps, size defaults) linked into them.
 add_library(ctx3d_plugin_common STATIC common/cloud_io.cpp common/context.cpp)
-target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_kernel ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
+target_link_libraries(ctx3d_plugin_common PUBLIC ctx3d_types ${PCL_LIBRARIES} OpenMP::OpenMP_CXX)
 
 # The SVM stages link LIBSVM and never PCL's component libraries: libpcl_ml (a dependency
 # of pcl_segmentation) bundles its own modified LIBSVM exporting the same svm_* symbols
@@ -11,7 +11,7 @@ add_library(ctx3d_svm_common STATIC common/svm_model.cpp common/svm_gemm_avx2.cp
 # run-time CPU check (common/svm_gemm.hpp).
 set_source_files_properties(common/svm_gemm_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 target_include_directories(ctx3d_svm_common PUBLIC ${LIBSVM_INCLUDE_DIR})
-target_link_libraries(ctx3d_svm_common PUBLIC ctx3d_kernel ${LIBSVM_LIBRARY} OpenMP::OpenMP_CXX)
+target_link_libraries(ctx3d_svm_common PUBLIC ctx3d_types ${LIBSVM_LIBRARY} OpenMP::OpenMP_CXX)
 set_target_properties(ctx3d_svm_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 set_target_properties(ctx3d_plugin_common PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

@@ -15,11 +15,11 @@ add_library(ctx3d_test_bad_nomanifest MODULE plugins/bad_nomanifest.cpp)
 set_target_properties(ctx3d_test_bad_nomanifest PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${TEST_PLUGIN_DIR}/bad_nomanifest)
 
 add_executable(kernel_tests main.cpp test_kernel.cpp test_graph_errors.cpp test_run.cpp)
-target_link_libraries(kernel_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+target_link_libraries(kernel_tests PRIVATE ctx3d_types Catch2::Catch2 nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 # Stage tests: whole small graphs on real scans, compared with direct PCL calls.
 add_executable(stage_tests main.cpp test_scene_stages.cpp test_context_vfh.cpp test_graphs.cpp test_synthesize.cpp test_pictures.cpp)
-target_link_libraries(stage_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
+target_link_libraries(stage_tests PRIVATE ctx3d_types Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
 target_compile_definitions(stage_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(stage_tests ctx3d ctx3d_test_testing)
@@ -120,7 +120,7 @@ set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph"
 # with the stage tests' set-up.
 foreach(area remove geometry proposals datasets fuzz resample frames place_learn)
   add_executable(${area}_tests main.cpp test_${area}.cpp)
-  target_link_libraries(${area}_tests PRIVATE ctx3d_kernel Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
+  target_link_libraries(${area}_tests PRIVATE ctx3d_types Catch2::Catch2 nlohmann_json::nlohmann_json ${PCL_LIBRARIES} PkgConfig::CAIRO)
   target_compile_definitions(${area}_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
     CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
   add_dependencies(${area}_tests ctx3d ctx3d_test_testing)
@@ -129,7 +129,7 @@ endforeach()
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
 add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp)
-target_link_libraries(learning_tests PRIVATE ctx3d_kernel ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_link_libraries(learning_tests PRIVATE ctx3d_types ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(learning_tests ctx3d ctx3d_test_testing ctx3d_test_evaluation)
@@ -137,7 +137,7 @@ catch_discover_tests(learning_tests TEST_PREFIX "learning: " PROPERTIES LABELS "
 
 # Gradient-boosted trees against XGBoost's own C API (oracle); no PCL libraries either.
 add_executable(gbt_tests main.cpp test_gbt.cpp)
-target_link_libraries(gbt_tests PRIVATE ctx3d_kernel ctx3d_xgboost Catch2::Catch2 nlohmann_json::nlohmann_json)
+target_link_libraries(gbt_tests PRIVATE ctx3d_types ctx3d_xgboost Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(gbt_tests PRIVATE CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_BINARY_DIR="${CMAKE_BINARY_DIR}"
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(gbt_tests ctx3d ctx3d_test_testing)
@@ -147,19 +147,19 @@ catch_discover_tests(gbt_tests TEST_SPEC "[slow]" TEST_PREFIX "gbt: " PROPERTIES
 # Benchmarks (not tests): build/tests/bench_* ; see docs/benchmarks.md.
 find_package(benchmark REQUIRED)
 add_executable(bench_normals bench/bench_normals.cpp)
-target_link_libraries(bench_normals PRIVATE ctx3d_kernel benchmark::benchmark nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+target_link_libraries(bench_normals PRIVATE ctx3d_types benchmark::benchmark nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
 target_compile_definitions(bench_normals PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_normals ctx3d)
 add_executable(bench_features bench/bench_features.cpp)
-target_link_libraries(bench_features PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
+target_link_libraries(bench_features PRIVATE ctx3d_types nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_features PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_features ctx3d)
 add_executable(bench_predict bench/bench_predict.cpp)
-target_link_libraries(bench_predict PRIVATE ctx3d_kernel nlohmann_json::nlohmann_json)
+target_link_libraries(bench_predict PRIVATE ctx3d_types nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_predict PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_predict ctx3d)
 add_executable(bench_gbt bench/bench_gbt.cpp)
-target_link_libraries(bench_gbt PRIVATE ctx3d_kernel ctx3d_xgboost nlohmann_json::nlohmann_json)
+target_link_libraries(bench_gbt PRIVATE ctx3d_types ctx3d_xgboost nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_gbt PRIVATE CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SOURCE_DIR="${CMAKE_SOURCE_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")
 add_dependencies(bench_gbt ctx3d)
 

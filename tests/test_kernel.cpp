@@ -1,6 +1,8 @@
 // Plugin loading: listing, refusals with precise messages, library lifetime.
 #include <dlfcn.h>
 
+#include <filesystem>
+
 #include <catch2/catch.hpp>
 
 #include "ctx3d/artifacts.hpp"
@@ -55,7 +57,7 @@ TEST_CASE("a plugin with another ABI version is refused", "[plugins]") {
   REQUIRE(reg.problems().size() == 1);
   auto& p = reg.problems()[0];
   CHECK(p.file.find("ctx3d_test_bad_abi.so") != std::string::npos);
-  CHECK(p.message.find("ABI version mismatch: plugin built for ctx3d ABI 999, this kernel has ABI 5") != std::string::npos);
+  CHECK(p.message.find("ABI version mismatch: plugin built for ctx3d ABI 999, this kernel has ABI " + std::to_string(CTX3D_ABI_VERSION)) != std::string::npos);
   CHECK_FALSE(reg.find("bad.abi"));
 }
 
@@ -329,10 +331,44 @@ TEST_CASE("a plugin defines its own port type: planned, run and read back from t
   CHECK(node_of(m2, "sum")["metrics"]["_"]["sum"] == Approx(18));
 }
 
-TEST_CASE("a plugin defining a port type the kernel already has is refused", "[plugins]") {
+TEST_CASE("the kernel defines no port type: libctx3d_types registers its ten when a plugin linking it loads", "[plugins][types]") {
+  // The kernel library holds no scene code (its dependencies do not either); the types
+  // library does.
+  const std::string kernel = std::string(CTX3D_BINARY_DIR) + "/libctx3d_kernel.so";
+  const std::string types = std::filesystem::weakly_canonical(std::string(CTX3D_BINARY_DIR) + "/libctx3d_types.so").string();
+  void* k = dlopen(kernel.c_str(), RTLD_NOW | RTLD_NOLOAD);
+  REQUIRE(k);
+  CHECK(dlsym(k, "_ZN5ctx3d5Scene4loadERSi") == nullptr);  // ctx3d::Scene::load(std::istream&)
+  CHECK(dlsym(k, kTypesManifestSymbol) == nullptr);
+  dlclose(k);
+  Registry reg;
+  REQUIRE(reg.load_file(lib("testing", "testing")));
+  CHECK(reg.problems().empty());
+  auto libs = type_libraries();
+  auto it = std::find_if(libs.begin(), libs.end(), [&](auto& l) { return l->file == types; });
+  REQUIRE(it != libs.end());
+  CHECK((*it)->name == "types");
+  CHECK((*it)->fingerprint == kernel_fingerprint());
+  for (const char* t : {"scene", "normals", "candidates", "samples", "model", "probabilities", "table", "metrics", "scalar", "keypoints"}) {
+    INFO(t);
+    CHECK(is_known_type(t));
+  }
+  CHECK_FALSE(is_known_type("scenes"));
+  // The cache reads a value back with the library's loader.
+  Scalar v;
+  v.value = 2.5;
+  std::stringstream bytes;
+  v.save(bytes);
+  auto back = data_cast<Scalar>(load_data("scalar", bytes));
+  REQUIRE(back);
+  CHECK(back->value == 2.5);
+}
+
+TEST_CASE("a plugin defining a port type a types library already has is refused", "[plugins]") {
   Registry reg;
   CHECK_FALSE(reg.load_file(lib("bad_type", "bad_type")));
   REQUIRE(reg.problems().size() == 1);
-  CHECK(reg.problems()[0].message == "port type 'scalar' is already defined by the kernel; this library was not loaded");
+  const std::string types = std::filesystem::weakly_canonical(std::string(CTX3D_BINARY_DIR) + "/libctx3d_types.so").string();
+  CHECK(reg.problems()[0].message == "port type 'scalar' is already defined by " + types + "; this library was not loaded");
   CHECK_FALSE(reg.find("bad.type_user"));
 }

@@ -82,7 +82,7 @@ const std::map<std::string, std::string> kHelp = {
      "  as FILE:LINE: error: ...; exits 1 when the graph is invalid.\n"
      "  --print: list every node in run order with its parameters and inputs, as resolved.\n"},
     {"inspect", "usage: ctx3d inspect STAGE [--plugin-path P] | ctx3d inspect FILE.xml\n  Prints the stage's ports and parameters, or a graph part's interface: its variables, inputs and outputs, nodes and includes.\n"},
-    {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, and libraries that failed to load.\n"},
+    {"plugins", "usage: ctx3d plugins [--plugin-path P]\n  Lists every stage with its library and version, the port types with the library that\n  defines each, and libraries that failed to load.\n"},
     {"dot", "usage: ctx3d dot GRAPH [-o FILE] [--set NAME=VALUE]...\n  Writes the graph in Graphviz format (stdout by default).\n"},
     {"synthesize",
      "usage: ctx3d synthesize [--out DIR] [--set rooms=N] [--set seed=S] [--set places=a,b] [--set remove=CLASS]\n"
@@ -367,6 +367,15 @@ int cmd_plugins(const Registry& reg) {
               << s->plugin->file << "\n";
   }
   if (reg.stage_names().empty()) std::cout << "(no stages loaded; plugin folder: " << default_plugin_dir() << ")\n";
+  // Port types come from libraries too (the kernel defines none): by defining library.
+  std::map<std::string, std::vector<std::string>> by_lib;
+  for (auto& t : known_types()) by_lib[type_library(t)].push_back(t);
+  if (!by_lib.empty()) std::cout << "\nport types  library\n";
+  for (auto& [file, names] : by_lib) {
+    std::vector<std::string> sorted = names;
+    std::sort(sorted.begin(), sorted.end());
+    std::cout << join(sorted, ", ") << "  " << file << "\n";
+  }
   for (auto& p : reg.problems()) std::cout << "not loaded: " << p.file << ": " << p.message << "\n";
   return 0;
 }

@@ -4,6 +4,7 @@
 #include "ctx3d/kernel/registry.hpp"
 
 #include <dlfcn.h>
+#include <link.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -13,7 +14,6 @@
 
 #include <boost/dll/shared_library.hpp>
 
-#include "ctx3d/artifacts.hpp"
 #include "ctx3d/kernel/graph.hpp"
 #include "ctx3d/kernel/util.hpp"
 
@@ -151,6 +151,89 @@ std::string fingerprint_diff(const std::string& mine, const std::string& theirs)
 }
 }  // namespace
 
+// Types libraries, process-wide like the types: every object now in the process that
+// defines CTX3D_TYPES_LIBRARY's symbol itself has its types registered once and is held for
+// the rest of the process (it is a dependency of plugins; holding it longer than they do
+// is safe, and values loaded by its loaders never outlive it). Problems are returned.
+namespace {
+struct TypeLibraries {
+  std::mutex m;
+  std::set<std::string> looked_at;  // loaded objects already searched
+  std::vector<std::shared_ptr<LoadedPlugin>> held;
+};
+TypeLibraries& type_libs() {
+  static TypeLibraries t;
+  return t;
+}
+}  // namespace
+
+std::vector<PluginProblem> scan_type_libraries() {
+  std::vector<std::string> names;
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, size_t, void* out) {
+        if (info->dlpi_name && *info->dlpi_name) static_cast<std::vector<std::string>*>(out)->push_back(info->dlpi_name);
+        return 0;
+      },
+      &names);
+  std::vector<PluginProblem> problems;
+  auto& T = type_libs();
+  std::lock_guard<std::mutex> lk(T.m);
+  for (auto& name : names) {
+    if (!T.looked_at.insert(name).second) continue;
+    void* h = dlopen(name.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_NOLOAD);
+    if (!h) continue;
+    void* sym = dlsym(h, kTypesManifestSymbol);
+    Dl_info where{};
+    // dlsym searches the object's dependencies too: only the object that defines it counts.
+    std::error_code ec;
+    const bool own = sym && dladdr(sym, &where) && where.dli_fname &&
+                     fs::weakly_canonical(where.dli_fname, ec) == fs::weakly_canonical(name, ec);
+    dlclose(h);
+    if (!own) continue;
+    auto abs = fs::weakly_canonical(name, ec).string();
+    auto lib = std::make_shared<LoadedPlugin>();
+    lib->file = abs;
+    try {
+      lib->lib = std::make_shared<boost::dll::shared_library>(abs, kLoadMode);
+      lib->file_sha1 = file_sha1(abs);
+    } catch (const std::exception& e) {
+      problems.push_back({abs, std::string("types library: cannot hold it: ") + e.what()});
+      continue;
+    }
+    const PluginManifest* m = lib->lib->get<const PluginManifest*()>(kTypesManifestSymbol)();
+    if (!m || m->magic != kManifestMagic) {
+      problems.push_back({abs, "types library: its manifest has the wrong magic number"});
+      continue;
+    }
+    if (m->abi_version != CTX3D_ABI_VERSION) {
+      problems.push_back({abs, "types library: built for ctx3d ABI " + std::to_string(m->abi_version) +
+                                   ", this kernel has ABI " + std::to_string(CTX3D_ABI_VERSION) + "; its types were not registered"});
+      continue;
+    }
+    lib->fingerprint = m->fingerprint ? m->fingerprint : "";
+    if (lib->fingerprint != kernel_fingerprint()) {
+      problems.push_back({abs, "types library: build fingerprint mismatch (" +
+                                   fingerprint_diff(kernel_fingerprint(), lib->fingerprint) + "); its types were not registered"});
+      continue;
+    }
+    lib->name = m->plugin_name ? m->plugin_name : "";
+    lib->version = m->plugin_version ? m->plugin_version : "";
+    if (auto why = register_types(*m, lib); !why.empty()) {
+      problems.push_back({abs, "types library: " + why});
+      continue;
+    }
+    T.held.push_back(lib);
+  }
+  return problems;
+}
+
+std::vector<std::shared_ptr<LoadedPlugin>> type_libraries() {
+  scan_type_libraries();
+  auto& T = type_libs();
+  std::lock_guard<std::mutex> lk(T.m);
+  return T.held;
+}
+
 bool Registry::load_file(const std::string& file) {
   auto abs = fs::absolute(file).lexically_normal().string();
   for (auto& p : plugins_)
@@ -199,7 +282,9 @@ bool Registry::load_file(const std::string& file) {
     problems_.push_back({abs, e.what()});
     return false;
   }
-  // The library's own port types first: its stages' specs may use them.
+  // The types libraries it brought in (it links them: libctx3d_types), then its own port
+  // types: its stages' specs may use either.
+  for (auto& p : scan_type_libraries()) problems_.push_back(p);
   if (auto why = register_types(*m, plugin); !why.empty()) {
     problems_.push_back({abs, why + "; this library was not loaded"});
     return false;
@@ -279,26 +364,15 @@ DataPtr pin_to_library(DataPtr d, std::shared_ptr<LoadedPlugin> lib) {
   });
 }
 
-// ---- types the kernel knows how to load back -------------------------------------------
 namespace {
 using Loader = DataPtr (*)(std::istream&);
-template <class T>
-DataPtr loader(std::istream& in) { return T::load(in); }
-const std::map<std::string, Loader>& loaders() {
-  static const std::map<std::string, Loader> m = {
-      {Scene::kType, &loader<Scene>},       {Normals::kType, &loader<Normals>},
-      {Candidates::kType, &loader<Candidates>}, {Samples::kType, &loader<Samples>},
-      {Model::kType, &loader<Model>},       {Probabilities::kType, &loader<Probabilities>},
-      {Table::kType, &loader<Table>},       {Metrics::kType, &loader<Metrics>},
-      {Scalar::kType, &loader<Scalar>},     {Keypoints::kType, &loader<Keypoints>},
-  };
-  return m;
-}
 }  // namespace
 
-// Port types defined by plugins (CTX3D_PLUGIN_WITH_TYPES), process-wide like the types
-// above: the cache reads them back with the defining library's loader. A record holds the
-// library weakly; loaded values are pinned to it (nothing from a plugin outlives it).
+// Port types, process-wide: defined by a types library (CTX3D_TYPES_LIBRARY, such as
+// libctx3d_types with scene, samples, model, ...) or by a plugin (CTX3D_PLUGIN_WITH_TYPES);
+// the kernel itself defines none. The cache reads a value back with the defining library's
+// loader. A record holds the library weakly; loaded values are pinned to it (nothing from
+// a library outlives it).
 namespace {
 struct PluginType {
   Loader load = nullptr;
@@ -315,15 +389,14 @@ std::map<std::string, PluginType>& plugin_types() {
 }
 }  // namespace
 
-// Registers a library's types; "" or why not (a name the kernel or another loaded library
-// already defines). Registering the same library again is a no-op.
+// Registers a library's types; "" or why not (a name another loaded library already
+// defines). Registering the same library again is a no-op.
 std::string register_types(const PluginManifest& m, const std::shared_ptr<LoadedPlugin>& lib) {
   std::lock_guard<std::mutex> lk(plugin_types_m());
   auto& table = plugin_types();
   for (uint32_t k = 0; k < m.n_types; ++k) {
     const char* name = m.types[k].name;
     if (!name || !*name || !m.types[k].load) return "type entry " + std::to_string(k) + " has no name or loader";
-    if (loaders().count(name)) return std::string("port type '") + name + "' is already defined by the kernel";
     auto it = table.find(name);
     if (it != table.end() && !it->second.owner.expired() && it->second.file != lib->file)
       return std::string("port type '") + name + "' is already defined by " + it->second.file;
@@ -340,23 +413,36 @@ void unregister_types(const PluginManifest& m, const std::string& file) {
   }
 }
 
-bool is_known_type(const std::string& type) {
-  if (loaders().count(type)) return true;
+namespace {
+bool registered(const std::string& type) {
   std::lock_guard<std::mutex> lk(plugin_types_m());
   auto it = plugin_types().find(type);
   return it != plugin_types().end() && !it->second.owner.expired();
 }
+}  // namespace
+// A name not registered yet may be in a types library loaded since the last look (a program
+// that links libctx3d_types and loads no plugin, such as a test).
+bool is_known_type(const std::string& type) {
+  if (registered(type)) return true;
+  scan_type_libraries();
+  return registered(type);
+}
 std::vector<std::string> known_types() {
+  scan_type_libraries();
   std::vector<std::string> v;
-  for (auto& kv : loaders()) v.push_back(kv.first);
   std::lock_guard<std::mutex> lk(plugin_types_m());
   for (auto& kv : plugin_types())
     if (!kv.second.owner.expired()) v.push_back(kv.first);
   return v;
 }
+std::string type_library(const std::string& type) {
+  is_known_type(type);
+  std::lock_guard<std::mutex> lk(plugin_types_m());
+  auto it = plugin_types().find(type);
+  return it == plugin_types().end() || it->second.owner.expired() ? "" : it->second.file;
+}
 DataPtr load_data(const std::string& type, std::istream& in) {
-  auto it = loaders().find(type);
-  if (it != loaders().end()) return it->second(in);
+  if (!registered(type)) scan_type_libraries();
   std::shared_ptr<LoadedPlugin> lib;
   Loader load = nullptr;
   {
@@ -367,7 +453,7 @@ DataPtr load_data(const std::string& type, std::istream& in) {
       load = pt->second.load;
     }
   }
-  if (!lib) throw Error("no loader for port type '" + type + "' (no loaded plugin defines it)");
+  if (!lib) throw Error("no loader for port type '" + type + "' (no loaded plugin or types library defines it)");
   return pin_to_library(load(in), lib);
 }
 

@@ -1,4 +1,4 @@
-// Defines a port type whose name the kernel already uses: refused at load.
+// Defines a port type whose name the types library (libctx3d_types) already defines: refused at load.
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 

@@ -17,7 +17,7 @@
 #include "ctx3d/stage.hpp"
 
 // Bump when anything in kernel/include/ctx3d changes layout or virtual interface.
-#define CTX3D_ABI_VERSION 5u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks; 5: emit_later
+#define CTX3D_ABI_VERSION 6u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks; 5: emit_later; 6: no built-in port types (libctx3d_types)
 
 #define CTX3D_STR2(x) #x
 #define CTX3D_STR(x) CTX3D_STR2(x)
@@ -61,6 +61,10 @@ struct PluginManifest {
 }
 constexpr uint32_t kManifestMagic = 0x43334450u;  // "C3DP"
 constexpr const char* kManifestSymbol = "ctx3d_plugin_manifest";
+// A types library (port types shared by many plugins, no stages) exports its manifest under
+// this name instead; the kernel registers the types of every such library loaded with a
+// plugin (a plugin links it), before that plugin's specs are checked.
+constexpr const char* kTypesManifestSymbol = "ctx3d_types_manifest";
 
 namespace detail {
 template <class S>
@@ -103,3 +107,13 @@ struct TypeTable {
   }
 
 #define CTX3D_PLUGIN(NAME, VERSION, ...) CTX3D_PLUGIN_WITH_TYPES(NAME, VERSION, (), __VA_ARGS__)
+
+// CTX3D_TYPES_LIBRARY("my_types", "1.0", (MyType, ...)): in a shared library (not a plugin)
+// that stage plugins link for the C++ types; no stages. See plugins/types/manifest.cpp.
+#define CTX3D_TYPES_LIBRARY(NAME, VERSION, TYPES)                                              \
+  extern "C" BOOST_SYMBOL_EXPORT const ::ctx3d::PluginManifest* ctx3d_types_manifest() {      \
+    using types = ::ctx3d::detail::TypeTable<CTX3D_UNPAREN TYPES>;                             \
+    static const ::ctx3d::PluginManifest m{::ctx3d::kManifestMagic, CTX3D_PLUGIN_ABI, CTX3D_BUILD_FINGERPRINT, \
+                                           NAME, VERSION, 0, nullptr, types::n, types::entries}; \
+    return &m;                                                                                 \
+  }

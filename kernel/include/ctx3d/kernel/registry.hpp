@@ -58,10 +58,15 @@ class CTX3D_API Registry {
 // Keep `lib` loaded for as long as `d` (an object made by code in that library) lives.
 CTX3D_API DataPtr pin_to_library(DataPtr d, std::shared_ptr<LoadedPlugin> lib);
 
-// Port types the kernel can load back from bytes (for the cache).
+// Port types the loaded libraries define, and loading one back from bytes (for the cache).
 CTX3D_API bool is_known_type(const std::string& type);
 CTX3D_API std::vector<std::string> known_types();
+// The library that defines a port type ("" if none does).
+CTX3D_API std::string type_library(const std::string& type);
 CTX3D_API DataPtr load_data(const std::string& type, std::istream& in);
+// Types libraries (CTX3D_TYPES_LIBRARY: port types, no stages) in the process, found with
+// the plugins that link them and held from then on.
+CTX3D_API std::vector<std::shared_ptr<LoadedPlugin>> type_libraries();
 
 CTX3D_API std::string kernel_fingerprint();
 CTX3D_API std::string default_plugin_dir();

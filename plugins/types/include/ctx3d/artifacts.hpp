@@ -1,7 +1,10 @@
 // ctx3d — the shared artifact types that travel between stages.
 //
 // Each type has a stable port-type name (kType), a binary save() and a static load(),
-// and is implemented once in the kernel library so its vtable never lives in a plugin.
+// and is implemented once, in the types library libctx3d_types (plugins/types/), so its
+// vtable never lives in a stage plugin. The kernel does not know these types: the library's
+// manifest (CTX3D_TYPES_LIBRARY in manifest.cpp) registers them when a plugin linking it
+// loads, as a plugin's own types are (docs/architecture.md, "Port types").
 // Plain arrays (std::array) hold poses: fixed-size Eigen members would tie the layout
 // to the alignment flags each library was built with.
 #pragma once
@@ -22,6 +25,14 @@ namespace ctx3d {
 using Cloud = pcl::PointCloud<pcl::PointXYZRGBL>;
 using Mat4 = std::array<float, 16>;  // row-major 4x4
 CTX3D_API Mat4 identity4();
+
+// Every library that includes this header depends on libctx3d_types (DT_NEEDED), even one
+// that only names the types (kType) and calls none of their code: the linker's --as-needed
+// would drop it otherwise, and without it loaded the kernel does not know the types its
+// specs name. One pointer per translation unit, kept by `used`.
+namespace {
+[[maybe_unused]] __attribute__((used)) const void* const kTypesLibraryAnchor = reinterpret_cast<const void*>(&identity4);
+}  // namespace
 
 // One scanned place: points with per-point class labels (0 = none).
 struct CTX3D_API Scene : Data {
