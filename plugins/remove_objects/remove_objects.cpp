@@ -56,36 +56,42 @@ using CellSet = std::unordered_set<std::pair<long long, long long>, CellHash>;
 
 class RemoveObjects : public Stage {
  public:
+  static constexpr In<Scene> kIn{"scene"};
+  static constexpr Out<Scene> kOut{"scene"};
+  static constexpr Par<std::string> kClass{"object_class"}, kInstances{"instances"};
+  static constexpr Par<double> kTolerance{"tolerance"};
+  static constexpr Par<bool> kFill{"fill"}, kJitter{"fill_jitter"};
+
   static StageSpec spec() {
     return StageSpec("scene.remove_objects",
                      "Takes the points of object instances out of the scene into its removed points (labels kept), "
                      "so candidates near them stay positive; optionally fills the hole in the support surface.")
-        .input("scene", "scene", "the scene")
-        .output("scene", "scene", "the scene without the objects (unorganised); the objects in its removed points")
-        .param(Param::String("object_class", "").describe("class whose instances are removed ('': pass the scene through)"))
-        .param(Param::String("instances", "")
+        .input(kIn, "the scene")
+        .output(kOut, "the scene without the objects (unorganised); the objects in its removed points")
+        .param(Param::String(kClass, "").describe("class whose instances are removed ('': pass the scene through)"))
+        .param(Param::String(kInstances, "")
                    .describe("comma-separated instance ids (1-based, as the scene's instances are numbered) ('': all)"))
-        .param(Param::Float("tolerance", 0.05).with_unit("m").range(0.001, 10)
+        .param(Param::Float(kTolerance, 0.05).with_unit("m").range(0.001, 10)
                    .describe("points of the class closer than this are one instance"))
-        .param(Param::Bool("fill", false)
+        .param(Param::Bool(kFill, false)
                    .describe("fill the support surface under each removed instance (world frame needed)"))
-        .param(Param::Bool("fill_jitter", false)
+        .param(Param::Bool(kJitter, false)
                    .describe("fill points jittered like the surface around them: x, y within their cell, z with the support's "
                              "own spread (1.4826 MAD), so the patch is not a noise-free grid"));
   }
 
   void run(Context& ctx) override {
-    auto in = ctx.input<Scene>("scene");
-    const std::string cls = ctx.get<std::string>("object_class");
+    auto in = ctx.in(kIn);
+    const std::string cls = ctx.get(kClass);
     auto pass = [&] {
       ctx.metric("removed_instances", 0);
       ctx.metric("removed_points", 0);
       ctx.metric("fill_points", 0);
-      ctx.output("scene", in);
+      ctx.out(kOut, in);
     };
     if (cls.empty()) return pass();
     const Cloud& cloud = *in->cloud;
-    const bool fill = ctx.get<bool>("fill");
+    const bool fill = ctx.get(kFill);
     if (fill && !in->world_frame)
       throw Error("scene '" + in->id + "' is not in the world frame: fill needs z up with the support at z = 0 "
                   "(put scene.transform before scene.remove_objects, or set fill=false)");
@@ -112,7 +118,7 @@ class RemoveObjects : public Stage {
     }
 
     instances::Options opt;
-    opt.tolerance = ctx.get<double>("tolerance");
+    opt.tolerance = ctx.get(kTolerance);
     auto all = instances::of_class(*in, cls, opt);
     std::vector<const instances::Instance*> present;
     std::vector<uint32_t> present_ids, gone_ids;
@@ -122,7 +128,7 @@ class RemoveObjects : public Stage {
     }
 
     // Which instances go.
-    const std::string want = ctx.get<std::string>("instances");
+    const std::string want = ctx.get(kInstances);
     std::vector<const instances::Instance*> sel;
     const bool everything = want.find_first_not_of(" \t,") == std::string::npos;
     if (everything) {
@@ -200,7 +206,7 @@ class RemoveObjects : public Stage {
     std::size_t n_fill = 0;
     if (fill) {
       Cloud filled;
-      const bool jitter = ctx.get<bool>("fill_jitter");
+      const bool jitter = ctx.get(kJitter);
       for (auto* i : sel) fill_under(ctx, *in, *i, is_cls, *kept, jitter, filled);
       n_fill = filled.size();
       for (auto& p : filled) {
@@ -231,7 +237,7 @@ class RemoveObjects : public Stage {
     ctx.metric("removed_points", static_cast<double>(n_removed));
     ctx.metric("fill_points", static_cast<double>(n_fill));
     ctx.log("scene '" + in->id + "': removed " + note);
-    ctx.output("scene", out);
+    ctx.out(kOut, out);
   }
 
  private:

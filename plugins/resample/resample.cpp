@@ -106,6 +106,11 @@ Voxelised voxelise(const Cloud& in, const std::vector<uint32_t>& ids, double lea
 
 class Resample : public Stage {
  public:
+  static constexpr In<Scene> kIn{"scene"};
+  static constexpr Out<Scene> kOut{"scene"};
+  static constexpr Par<double> kSpacing{"spacing"};
+  static constexpr Par<int> kMeasure{"measure_points"};
+
   static StageSpec spec() {
     return StageSpec("scene.resample",
                      "Voxel-grid resampling to a target point spacing, so scans of any sensor enter normals and features "
@@ -113,17 +118,17 @@ class Resample : public Stage {
                      "the centroid of its points, mean colour, majority label, majority instance id of that label; the "
                      "removed points the same way. Records the spacing before and after (median nearest-neighbour "
                      "distance) in the scene's info; warns when the scan is sparser than the target.")
-        .input("scene", "scene", "the scene (any frame; the world frame keeps the grid the same for every scan)")
-        .output("scene", "scene", "the resampled scene; info: spacing (the target, 'keep' for 0), spacing_measured")
-        .param(Param::Float("spacing", 0).with_unit("m").range(0, 10)
+        .input(kIn, "the scene (any frame; the world frame keeps the grid the same for every scan)")
+        .output(kOut, "the resampled scene; info: spacing (the target, 'keep' for 0), spacing_measured")
+        .param(Param::Float(kSpacing, 0).with_unit("m").range(0, 10)
                    .describe("voxel edge: the target spacing (0: keep the scan as it is, only measure it)"))
-        .param(Param::Int("measure_points", 2000).range(10, 100000000)
+        .param(Param::Int(kMeasure, 2000).range(10, 100000000)
                    .describe("points (evenly strided) whose nearest-neighbour distances give the measured spacing"))
         .with_version("1");
   }
 
   void run(Context& ctx) override {
-    auto in = ctx.input<Scene>("scene");
+    auto in = ctx.in(kIn);
     const std::string name = "scene '" + in->id + "'";
     if (in->cloud->empty()) throw Error(name + " has no points");
     if (!in->instance.empty() && in->instance.size() != in->cloud->size())
@@ -132,8 +137,8 @@ class Resample : public Stage {
     if (!in->removed_instance.empty() && in->removed_instance.size() != in->removed->size())
       throw Error(name + " has " + std::to_string(in->removed_instance.size()) + " removed instance ids for " +
                   std::to_string(in->removed->size()) + " removed points");
-    const double spacing = ctx.get<double>("spacing");
-    const auto sample = static_cast<std::size_t>(ctx.get<int>("measure_points"));
+    const double spacing = ctx.get(kSpacing);
+    const auto sample = static_cast<std::size_t>(ctx.get(kMeasure));
     const double before = spacing::measure(in->cloud, sample);
     // A shallow copy: with spacing 0 the points, removed points and ids are the input's own.
     auto out = std::make_shared<Scene>(*in);
@@ -171,7 +176,7 @@ class Resample : public Stage {
                  " m; resampling adds no points, so normals and features see a sparser scan than intended "
                  "(normals may fail: raise spacing or the normal radius)");
     }
-    ctx.output("scene", out);
+    ctx.out(kOut, out);
   }
 };
 
