@@ -14,25 +14,33 @@ namespace {
 
 class Balance : public Stage {
  public:
+  static constexpr Gather<Samples> kSamplesIn{"samples"};
+  static constexpr Out<Samples> kSamplesOut{"samples"};
+  static constexpr Par<std::string> kMode{"mode"};
+  static constexpr Par<double> kK{"k"};
+  static constexpr Par<double> kPositiveShare{"positive_share"};
+  static constexpr Par<int> kMaxSamples{"max_samples"};
+  static constexpr Par<double> kExtractionNegativeShare{"extraction_negative_share"};
+
   static StageSpec spec() {
     return StageSpec("samples.balance",
                      "All positives plus k x as many random negatives (or a given positive share), from every scene.").uses_seed()
-        .gather_input("samples", "samples", "labelled samples of the training scenes")
-        .output("samples", "samples",
+        .gather_input(kSamplesIn, "labelled samples of the training scenes")
+        .output(kSamplesOut,
                 "the training set, scene provenance kept; the preprocessing record (Samples::provenance) of every "
                 "scene, which must agree (differing values are an error naming them)")
-        .param(Param::Enum("mode", "ratio", {"ratio", "share"}).describe("ratio: k negatives per positive; share: positive share"))
-        .param(Param::Float("k", 2).range(0, 1e6).describe("negatives per positive (mode=ratio)"))
-        .param(Param::Float("positive_share", 0.1).range(0.0001, 1).describe("share of positives in the set (mode=share)"))
-        .param(Param::Int("max_samples", 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"))
-        .param(Param::Float("extraction_negative_share", 1).range(1e-9, 1)
+        .param(Param::Enum(kMode, "ratio", {"ratio", "share"}).describe("ratio: k negatives per positive; share: positive share"))
+        .param(Param::Float(kK, 2).range(0, 1e6).describe("negatives per positive (mode=ratio)"))
+        .param(Param::Float(kPositiveShare, 0.1).range(0.0001, 1).describe("share of positives in the set (mode=share)"))
+        .param(Param::Int(kMaxSamples, 0).range(0, 2000000000).describe("cap on the set size, keeping the balance (0: none)"))
+        .param(Param::Float(kExtractionNegativeShare, 1).range(1e-9, 1)
                    .describe("the negative_share the feature stage kept negatives with, so the class prior before "
                              "extraction and balancing can be recorded (prior.samples) for prior-corrected prediction"))
         .with_version("3");  // 3: records the priors (provenance prior.samples, prior.training_set)
   }
 
   void run(Context& ctx) override {
-    auto items = ctx.gather<Samples>("samples");
+    auto items = ctx.all(kSamplesIn);
     if (items.empty()) throw Error("no samples are connected");
     std::vector<std::pair<std::size_t, std::size_t>> pos, neg;  // (item, row)
     for (std::size_t i = 0; i < items.size(); ++i) {
@@ -54,20 +62,20 @@ class Balance : public Stage {
     if (pos.empty()) throw Error("no positive samples in " + std::to_string(items.size()) + " scenes: is object_class right?");
     if (neg.empty()) throw Error("no negative samples in " + std::to_string(items.size()) + " scenes");
     std::size_t want_neg;
-    if (ctx.get<std::string>("mode") == "ratio") {
-      want_neg = static_cast<std::size_t>(std::llround(ctx.get<double>("k") * static_cast<double>(pos.size())));
+    if (ctx.get(kMode) == "ratio") {
+      want_neg = static_cast<std::size_t>(std::llround(ctx.get(kK) * static_cast<double>(pos.size())));
     } else {
-      double share = ctx.get<double>("positive_share");
+      double share = ctx.get(kPositiveShare);
       want_neg = static_cast<std::size_t>(std::llround(static_cast<double>(pos.size()) * (1 - share) / share));
     }
     // The positive share of samples as the scenes hold them (negatives were kept with
     // probability extraction_negative_share), and below that of the balanced set: a
     // prediction stage with prior=corrected moves Platt's probabilities from the second
     // to the first.
-    const double all_neg = static_cast<double>(neg.size()) / ctx.get<double>("extraction_negative_share");
+    const double all_neg = static_cast<double>(neg.size()) / ctx.get(kExtractionNegativeShare);
     const double prior_samples = static_cast<double>(pos.size()) / (static_cast<double>(pos.size()) + all_neg);
     std::mt19937_64 rng(ctx.seed());
-    std::size_t cap = static_cast<std::size_t>(ctx.get<int>("max_samples"));
+    std::size_t cap = static_cast<std::size_t>(ctx.get(kMaxSamples));
     if (cap && pos.size() + std::min(want_neg, neg.size()) > cap) {
       double f = static_cast<double>(cap) / static_cast<double>(pos.size() + std::min(want_neg, neg.size()));
       std::shuffle(pos.begin(), pos.end(), rng);
@@ -112,7 +120,7 @@ class Balance : public Stage {
     ctx.metric("positives", static_cast<double>(pos.size()));
     ctx.metric("negatives", static_cast<double>(neg.size()));
     ctx.metric("samples", static_cast<double>(all.size()));
-    ctx.output("samples", out);
+    ctx.out(kSamplesOut, out);
   }
 };
 

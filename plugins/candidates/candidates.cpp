@@ -22,30 +22,39 @@ namespace {
 
 class Candidates_ : public Stage {
  public:
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr Out<Candidates> kCandidates{"candidates"};
+  static constexpr Par<double> kStep{"step"};
+  static constexpr Par<double> kClearance{"clearance"};
+  static constexpr Par<double> kMaxSurface{"max_surface_distance"};
+  static constexpr Par<std::string> kObjectClass{"object_class"};
+  static constexpr Par<double> kPositiveRadius{"positive_radius"};
+  static constexpr Par<int> kMaxCandidates{"max_candidates"};
+
   static StageSpec spec() {
     return StageSpec("scene.candidates",
                      "Candidate object positions: a lattice over the scene's bounding box, free cells only (no scene "
                      "point within the clearance), optionally only near a surface; labelled positive where an object "
                      "point of object_class lies within positive_radius.")
-        .input("scene", "scene", "the scene (world frame)")
-        .output("candidates", "candidates", "lattice points in free space, with labels when object_class is set")
+        .input(kScene, "the scene (world frame)")
+        .output(kCandidates, "lattice points in free space, with labels when object_class is set")
         .param(sizes::object_size_param())
-        .param(sizes::derived_length("step", sizes::kLatticeStep, "lattice step"))
-        .param(Param::Float("clearance", 0).with_unit("m").range(0, 100).describe("free if no scene point is this close (0: step / 2)"))
-        .param(Param::Float("max_surface_distance", 0).with_unit("m").range(0, 100)
+        .param(sizes::derived_length(kStep.name, sizes::kLatticeStep, "lattice step"))
+        .param(Param::Float(kClearance, 0).with_unit("m").range(0, 100).describe("free if no scene point is this close (0: step / 2)"))
+        .param(Param::Float(kMaxSurface, 0).with_unit("m").range(0, 100)
                    .describe("keep only candidates with a scene point within this distance (0: keep all)"))
-        .param(Param::String("object_class", "").describe("class whose points make a candidate positive ('' : unlabelled)"))
-        .param(sizes::derived_length("positive_radius", sizes::kOPointRadius, "OPoint radius r for the label"))
-        .param(Param::Int("max_candidates", 20000000).range(1, 2000000000).describe("refuse lattices larger than this"));
+        .param(Param::String(kObjectClass, "").describe("class whose points make a candidate positive ('' : unlabelled)"))
+        .param(sizes::derived_length(kPositiveRadius.name, sizes::kOPointRadius, "OPoint radius r for the label"))
+        .param(Param::Int(kMaxCandidates, 20000000).range(1, 2000000000).describe("refuse lattices larger than this"));
   }
 
   void run(Context& ctx) override {
-    auto scene = ctx.input<Scene>("scene");
+    auto scene = ctx.in(kScene);
     const auto& cloud = *scene->cloud;
     if (cloud.empty()) throw Error("scene '" + scene->id + "' has no points");
-    double step = sizes::length(ctx, "step", sizes::kLatticeStep);
-    double clearance = ctx.get<double>("clearance") > 0 ? ctx.get<double>("clearance") : step / 2;
-    double max_surf = ctx.get<double>("max_surface_distance");
+    double step = sizes::length(ctx, kStep.name, sizes::kLatticeStep);
+    double clearance = ctx.get(kClearance) > 0 ? ctx.get(kClearance) : step / 2;
+    double max_surf = ctx.get(kMaxSurface);
     float lo[3] = {cloud[0].x, cloud[0].y, cloud[0].z}, hi[3] = {lo[0], lo[1], lo[2]};
     // Removed objects (scene.remove_objects) still span the box: the lattice is the one the
     // scene had with them, so the cells where they stood exist (on a tabletop scan the objects
@@ -61,7 +70,7 @@ class Candidates_ : public Stage {
       count[k] = std::max(0ll, static_cast<long long>(std::floor(hi[k] / step)) - first[k] + 1);
       total *= count[k];
     }
-    if (total > ctx.get<int>("max_candidates"))
+    if (total > ctx.get(kMaxCandidates))
       throw Error("the lattice would hold " + std::to_string(total) + " cells (step " + std::to_string(step) +
                   " m); raise step or max_candidates");
     // Free space and the surface distance: "no scene point within the clearance" and "some
@@ -100,10 +109,10 @@ class Candidates_ : public Stage {
       out->points.insert(out->points.end(), r.begin(), r.end());
       std::vector<P3>().swap(r);
     }
-    auto cls = ctx.get<std::string>("object_class");
-    if (!cls.empty()) label(ctx, *scene, cls, sizes::length(ctx, "positive_radius", sizes::kOPointRadius), *out);
+    auto cls = ctx.get(kObjectClass);
+    if (!cls.empty()) label(ctx, *scene, cls, sizes::length(ctx, kPositiveRadius.name, sizes::kOPointRadius), *out);
     ctx.metric("candidates", static_cast<double>(out->points.size()));
-    ctx.output("candidates", out);
+    ctx.out(kCandidates, out);
   }
 
   static constexpr std::size_t kBlock = 1 << 14;

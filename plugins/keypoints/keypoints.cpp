@@ -13,19 +13,23 @@ namespace {
 
 class Keypoints_ : public Stage {
  public:
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr Out<Keypoints> kKeypoints{"keypoints"};
+  static constexpr Par<double> kLeaf{"leaf"};
+
   static StageSpec spec() {
     return StageSpec("scene.keypoints",
                      "QPoints: the scene points nearest the centroids of a VoxelGrid (leaf tied to the object size).")
-        .input("scene", "scene", "the scene")
-        .output("keypoints", "keypoints", "indices of the chosen scene points")
+        .input(kScene, "the scene")
+        .output(kKeypoints, "indices of the chosen scene points")
         .param(sizes::object_size_param())
-        .param(sizes::derived_length("leaf", sizes::kVoxelLeaf, "VoxelGrid leaf size"));
+        .param(sizes::derived_length(kLeaf.name, sizes::kVoxelLeaf, "VoxelGrid leaf size"));
   }
 
   void run(Context& ctx) override {
-    auto scene = ctx.input<Scene>("scene");
+    auto scene = ctx.in(kScene);
     if (scene->cloud->empty()) throw Error("scene '" + scene->id + "' has no points");
-    float leaf = static_cast<float>(sizes::length(ctx, "leaf", sizes::kVoxelLeaf));
+    float leaf = static_cast<float>(sizes::length(ctx, kLeaf.name, sizes::kVoxelLeaf));
     pcl::PointCloud<pcl::PointXYZRGBL> centroids;
     pcl::VoxelGrid<pcl::PointXYZRGBL> vg;
     vg.setInputCloud(scene->cloud);
@@ -47,7 +51,7 @@ class Keypoints_ : public Stage {
       out->points.push_back({p.x, p.y, p.z});
     }
     ctx.metric("keypoints", static_cast<double>(out->index.size()));
-    ctx.output("keypoints", out);
+    ctx.out(kKeypoints, out);
   }
 };
 

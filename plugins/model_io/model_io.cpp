@@ -14,14 +14,17 @@ namespace {
 
 class WriteModel : public Stage {
  public:
+  static constexpr In<Model> kModel{"model"};
+  static constexpr Par<std::string> kFile{"file"};
+
   static StageSpec spec() {
     return StageSpec("model.write", "Writes a model to a file in the run folder (read it back with model.read).")
-        .input("model", "model", "the model")
-        .param(Param::String("file", "model.ctx3d").describe("path in the run folder"));
+        .input(kModel, "the model")
+        .param(Param::String(kFile, "model.ctx3d").describe("path in the run folder"));
   }
   void run(Context& ctx) override {
-    auto m = ctx.input<Model>("model");
-    std::ofstream out(ctx.output_file(ctx.get<std::string>("file")), std::ios::binary);
+    auto m = ctx.in(kModel);
+    std::ofstream out(ctx.output_file(ctx.get(kFile)), std::ios::binary);
     m->save(out);
     if (!out) throw Error("cannot write the model file");
   }
@@ -29,13 +32,16 @@ class WriteModel : public Stage {
 
 class ReadModel : public Stage {
  public:
+  static constexpr Out<Model> kModel{"model"};
+  static constexpr Par<std::string> kPath{"path"};
+
   static StageSpec spec() {
     return StageSpec("model.read", "Reads a model file written by model.write (e.g. runs/train_context/model.ctx3d).")
-        .output("model", "model", "the model")
-        .param(Param::Path("path", "").required().describe("the model file"));
+        .output(kModel, "the model")
+        .param(Param::Path(kPath, "").required().describe("the model file"));
   }
   void run(Context& ctx) override {
-    auto path = ctx.get<std::string>("path");
+    auto path = ctx.get(kPath);
     std::ifstream in(path, std::ios::binary);
     if (!in) throw Error("cannot open model file '" + path + "'");
     ctx.read_file(path);
@@ -51,7 +57,7 @@ class ReadModel : public Stage {
     for (auto& kv : m->meta)
       if (kv.first.rfind("pre.", 0) == 0) pre += (pre.empty() ? "" : ", ") + kv.first.substr(4) + "=" + kv.second;
     ctx.info("preprocessing", pre.empty() ? "not recorded (a model from before ctx3d recorded it)" : pre);
-    ctx.output("model", m);
+    ctx.out(kModel, m);
   }
 };
 

@@ -21,24 +21,31 @@ constexpr double kAutoFactor = 1.5, kAutoFloor = 0.01;
 
 class Normals_ : public Stage {
  public:
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr Out<Normals> kNormals{"normals"};
+  static constexpr Par<std::string> kSearch{"search"};
+  static constexpr Par<double> kRadius{"radius"};
+  static constexpr Par<int> kK{"k"};
+  static constexpr Par<double> kMaxInvalid{"max_invalid_fraction"};
+
   static StageSpec spec() {
     return StageSpec("scene.normals",
                      "Per-point normals (PCL NormalEstimationOMP, radius or k neighbours), oriented towards the "
                      "sensor. Points without enough neighbours get NaN normals; they are counted and reported. The radius used "
                      "is recorded with the normals (Normals::radius; 0 for k neighbours).")
-        .input("scene", "scene", "the scene")
-        .output("normals", "normals", "one normal per scene point; Normals::invalid counts the NaN ones")
-        .param(Param::Enum("search", "radius", {"radius", "k"}).describe("neighbourhood: a radius or the k nearest"))
-        .param(Param::Float("radius", 0.03).with_unit("m").range(0, 10).describe(
+        .input(kScene, "the scene")
+        .output(kNormals, "one normal per scene point; Normals::invalid counts the NaN ones")
+        .param(Param::Enum(kSearch, "radius", {"radius", "k"}).describe("neighbourhood: a radius or the k nearest"))
+        .param(Param::Float(kRadius, 0.03).with_unit("m").range(0, 10).describe(
             "neighbourhood radius (search=radius); 0: auto, 1.5 x the scene's target spacing (scene.resample), "
             "else 1.5 x its measured spacing, at least 0.01"))
-        .param(Param::Int("k", 20).range(3, 1000).describe("neighbours (search=k)"))
-        .param(Param::Float("max_invalid_fraction", 0.5).range(0, 1).describe("more invalid normals than this share is an error"))
+        .param(Param::Int(kK, 20).range(3, 1000).describe("neighbours (search=k)"))
+        .param(Param::Float(kMaxInvalid, 0.5).range(0, 1).describe("more invalid normals than this share is an error"))
         .with_version("2");  // 2: the radius is recorded
   }
 
   void run(Context& ctx) override {
-    auto scene = ctx.input<Scene>("scene");
+    auto scene = ctx.in(kScene);
     if (scene->cloud->empty()) throw Error("scene '" + scene->id + "' has no points");
     pcl::NormalEstimationOMP<pcl::PointXYZRGBL, pcl::Normal> ne(ctx.threads());
     ne.setInputCloud(scene->cloud);
@@ -46,14 +53,14 @@ class Normals_ : public Stage {
     ne.setSearchMethod(tree);
     auto out = std::make_shared<Normals>();
     out->scene_id = scene->id;
-    if (ctx.get<std::string>("search") == "radius") {
-      double radius = ctx.get<double>("radius");
+    if (ctx.get(kSearch) == "radius") {
+      double radius = ctx.get(kRadius);
       if (radius <= 0) radius = auto_radius(ctx, *scene);
       ne.setRadiusSearch(radius);
       out->radius = static_cast<float>(radius);
       ctx.info("radius", provenance::num(radius));
     } else {
-      ne.setKSearch(ctx.get<int>("k"));
+      ne.setKSearch(ctx.get(kK));
     }
     ne.setViewPoint(scene->sensor_origin[0], scene->sensor_origin[1], scene->sensor_origin[2]);
     ne.compute(*out->normals);
@@ -62,10 +69,10 @@ class Normals_ : public Stage {
     double frac = static_cast<double>(out->invalid) / static_cast<double>(out->normals->size());
     ctx.metric("invalid_normals", static_cast<double>(out->invalid));
     if (out->invalid) ctx.log(std::to_string(out->invalid) + " of " + std::to_string(out->normals->size()) + " normals invalid");
-    if (frac > ctx.get<double>("max_invalid_fraction"))
+    if (frac > ctx.get(kMaxInvalid))
       throw Error("scene '" + scene->id + "': " + std::to_string(out->invalid) + " of " + std::to_string(out->normals->size()) +
                   " normals are invalid (radius too small for this point density?)");
-    ctx.output("normals", out);
+    ctx.out(kNormals, out);
   }
 
  private:

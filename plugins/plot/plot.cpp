@@ -129,11 +129,20 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   cairo_restore(cr);
 }
 
+// The ports and parameters both plot stages have (write_plot reads the parameters).
+constexpr In<Table> kTable{"table"};
+constexpr Par<std::string> kFile{"file"};
+constexpr Par<std::string> kTitle{"title"};
+constexpr Par<std::string> kXLabel{"xlabel"};
+constexpr Par<std::string> kYLabel{"ylabel"};
+constexpr Par<int> kWidth{"width"};
+constexpr Par<int> kHeight{"height"};
+
 // Both files, SVG and PNG, from the stage's file/title/axis parameters.
 void write_plot(Context& ctx, const std::vector<Series>& series, double mark) {
-  int W = ctx.get<int>("width"), H = ctx.get<int>("height");
-  auto base = ctx.get<std::string>("file");
-  auto title = ctx.get<std::string>("title"), xl = ctx.get<std::string>("xlabel"), yl = ctx.get<std::string>("ylabel");
+  int W = ctx.get(kWidth), H = ctx.get(kHeight);
+  auto base = ctx.get(kFile);
+  auto title = ctx.get(kTitle), xl = ctx.get(kXLabel), yl = ctx.get(kYLabel);
   {
     auto path = ctx.output_file(base + ".svg");
     cairo_surface_t* s = cairo_svg_surface_create(path.c_str(), W, H);
@@ -159,21 +168,23 @@ void write_plot(Context& ctx, const std::vector<Series>& series, double mark) {
 
 class PlotCurves : public Stage {
  public:
+  static constexpr Par<double> kMark{"mark"};
+
   static StageSpec spec() {
     return StageSpec("plot.curves",
                      "Plots a table's columns against its first column (values in [0, 1]) as SVG and PNG; made for "
                      "evaluate.context's E curves beside the baselines.")
-        .input("table", "table", "first column x, every other column a series")
-        .param(Param::String("file", "plots/e_curve").describe("path in the run folder without extension (.svg and .png are written)"))
-        .param(Param::String("title", "E curve: share of labelled-positive candidates in the top f").describe("plot title"))
-        .param(Param::String("xlabel", "f, top fraction of candidates").describe("x-axis label"))
-        .param(Param::String("ylabel", "E(f)").describe("y-axis label"))
-        .param(Param::Float("mark", 0.05).range(0, 1).describe("x of a dashed marker; the legend gives each series there (0: none)"))
-        .param(Param::Int("width", 720).range(100, 8192).with_unit("px").describe("width"))
-        .param(Param::Int("height", 540).range(100, 8192).with_unit("px").describe("height"));
+        .input(kTable, "first column x, every other column a series")
+        .param(Param::String(kFile, "plots/e_curve").describe("path in the run folder without extension (.svg and .png are written)"))
+        .param(Param::String(kTitle, "E curve: share of labelled-positive candidates in the top f").describe("plot title"))
+        .param(Param::String(kXLabel, "f, top fraction of candidates").describe("x-axis label"))
+        .param(Param::String(kYLabel, "E(f)").describe("y-axis label"))
+        .param(Param::Float(kMark, 0.05).range(0, 1).describe("x of a dashed marker; the legend gives each series there (0: none)"))
+        .param(Param::Int(kWidth, 720).range(100, 8192).with_unit("px").describe("width"))
+        .param(Param::Int(kHeight, 540).range(100, 8192).with_unit("px").describe("height"));
   }
   void run(Context& ctx) override {
-    auto t = ctx.input<Table>("table");
+    auto t = ctx.in(kTable);
     if (t->columns.size() < 2 || t->rows.empty()) throw Error("the table needs an x column, a series and rows to plot");
     std::vector<Series> series(t->columns.size() - 1);
     for (std::size_t c = 1; c < t->columns.size(); ++c) series[c - 1].name = t->columns[c];
@@ -185,7 +196,7 @@ class PlotCurves : public Stage {
         series[c - 1].y.push_back(row[c] == "nan" ? NAN : std::strtod(row[c].c_str(), nullptr));
       }
     }
-    write_plot(ctx, series, ctx.get<double>("mark"));
+    write_plot(ctx, series, ctx.get(kMark));
   }
 };
 
@@ -197,16 +208,16 @@ class PlotReliability : public Stage {
     return StageSpec("plot.reliability",
                      "Reliability diagram (observed positive rate per bin of predicted probability, and the diagonal) "
                      "as SVG and PNG, from evaluate.context's reliability table.")
-        .input("table", "table", "columns bin_low, bin_high, candidates, mean_probability, observed_rate")
-        .param(Param::String("file", "plots/reliability").describe("path in the run folder without extension"))
-        .param(Param::String("title", "Reliability of the context probabilities").describe("plot title"))
-        .param(Param::String("xlabel", "mean predicted probability").describe("x-axis label"))
-        .param(Param::String("ylabel", "observed share of positives").describe("y-axis label"))
-        .param(Param::Int("width", 720).range(100, 8192).with_unit("px").describe("width"))
-        .param(Param::Int("height", 540).range(100, 8192).with_unit("px").describe("height"));
+        .input(kTable, "columns bin_low, bin_high, candidates, mean_probability, observed_rate")
+        .param(Param::String(kFile, "plots/reliability").describe("path in the run folder without extension"))
+        .param(Param::String(kTitle, "Reliability of the context probabilities").describe("plot title"))
+        .param(Param::String(kXLabel, "mean predicted probability").describe("x-axis label"))
+        .param(Param::String(kYLabel, "observed share of positives").describe("y-axis label"))
+        .param(Param::Int(kWidth, 720).range(100, 8192).with_unit("px").describe("width"))
+        .param(Param::Int(kHeight, 540).range(100, 8192).with_unit("px").describe("height"));
   }
   void run(Context& ctx) override {
-    auto t = ctx.input<Table>("table");
+    auto t = ctx.in(kTable);
     auto col = [&](const std::string& name) {
       for (std::size_t c = 0; c < t->columns.size(); ++c)
         if (t->columns[c] == name) return c;
