@@ -5,6 +5,7 @@
 
 #include <pcl/features/fpfh_omp.h>
 
+#include "hash.hpp"
 #include "sizes.hpp"
 
 namespace ctx3d::context {
@@ -135,8 +136,8 @@ std::vector<int> opoints(const Inputs& in, const Index& ix, const Params& p, std
     const auto& label = in.candidates->label;
     idx.erase(std::remove_if(idx.begin(), idx.end(), [&](int j) {
                 if (label[j] > 0) return false;
-                uint64_t h = p.seed ^ (static_cast<uint64_t>(k) * 0x9e3779b97f4a7c15ull) ^ (static_cast<uint64_t>(j) * 0xc2b2ae3d27d4eb4full);
-                h ^= h >> 33; h *= 0xff51afd7ed558ccdull; h ^= h >> 33; h *= 0xc4ceb9fe1a85ec53ull; h ^= h >> 33;
+                const uint64_t h = fmix64(p.seed ^ (static_cast<uint64_t>(k) * 0x9e3779b97f4a7c15ull) ^
+                                          (static_cast<uint64_t>(j) * 0xc2b2ae3d27d4eb4full));
                 return static_cast<double>(h >> 11) / 9007199254740992.0 >= p.negative_share;
               }),
               idx.end());

@@ -13,6 +13,7 @@
 
 #include <pcl/kdtree/kdtree_flann.h>
 
+#include "../common/hash.hpp"
 #include "../common/instances.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
@@ -249,10 +250,6 @@ class RemoveObjects : public Stage {
 
   // Plane points over the instance's footprint at the height of the surface it stood on,
   // appended to `filled`. `kept` is the scene without the removed objects.
-  static uint64_t mix(uint64_t h) {
-    h ^= h >> 33; h *= 0xff51afd7ed558ccdull; h ^= h >> 33; h *= 0xc4ceb9fe1a85ec53ull; h ^= h >> 33;
-    return h;
-  }
   template <class IsCls>
   static void fill_under(Context& ctx, const Scene& s, const instances::Instance& obj, const IsCls& is_cls,
                          const Cloud& kept, bool jitter, Cloud& filled) {
@@ -348,8 +345,8 @@ class RemoveObjects : public Stage {
       q.z = h;
       if (jitter) {
         // From a hash of the cell and the instance: the same points on every run, no seed.
-        uint64_t u = mix(static_cast<uint64_t>(c.first) * 0x9e3779b97f4a7c15ull ^ static_cast<uint64_t>(c.second) * 0xc2b2ae3d27d4eb4full ^ obj.id);
-        auto unit = [&u] { u = mix(u + 0x9e3779b97f4a7c15ull); return (static_cast<double>(u >> 11) + 0.5) / 9007199254740992.0; };
+        uint64_t u = fmix64(static_cast<uint64_t>(c.first) * 0x9e3779b97f4a7c15ull ^ static_cast<uint64_t>(c.second) * 0xc2b2ae3d27d4eb4full ^ obj.id);
+        auto unit = [&u] { u = fmix64(u + 0x9e3779b97f4a7c15ull); return (static_cast<double>(u >> 11) + 0.5) / 9007199254740992.0; };
         q.x += static_cast<float>((unit() - 0.5) * step);
         q.y += static_cast<float>((unit() - 0.5) * step);
         const double r = std::sqrt(-2 * std::log(unit())), t = 2 * M_PI * unit();  // Box-Muller
