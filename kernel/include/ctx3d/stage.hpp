@@ -41,7 +41,7 @@ struct Out {  // output / many_output
   const char* name;
 };
 template <class T>
-struct Par {  // long long, int, std::size_t, double, float, bool, std::string, std::vector<std::string>
+struct Par {  // long long, int, std::size_t, double, float, bool, std::string, std::vector<std::string|double>
   const char* name;
 };
 
@@ -105,6 +105,9 @@ inline ParamSpec Enum(Par<std::string> h, std::string d, std::vector<std::string
 inline ParamSpec List(Par<std::vector<std::string>> h, std::string d, ParamType element = ParamType::String) {
   return List(h.name, std::move(d), element);
 }
+// A list of numbers read as doubles (ctx.get gives std::vector<double>): its elements are
+// checked as Float at validation, so a non-number is a graph error, not a run-time throw.
+inline ParamSpec List(Par<std::vector<double>> h, std::string d) { return List(h.name, std::move(d), ParamType::Float); }
 }  // namespace Param
 
 // A validated parameter value. The canonical text is what the cache key and manifest use.
@@ -227,6 +230,10 @@ struct StageSpec {
   // The named output (or input) may go in chunks: see Context::chunk_rows / next_chunk.
   StageSpec& chunkable_output(const std::string& port) { return mark_chunks(outputs, port); }
   StageSpec& chunkable_input(const std::string& port) { return mark_chunks(inputs, port); }
+  template <class T>
+  StageSpec& chunkable_output(Out<T> h) { return mark_chunks(outputs, h.name); }
+  template <class T>
+  StageSpec& chunkable_input(In<T> h) { return mark_chunks(inputs, h.name); }
   StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
   StageSpec& not_cacheable() { cacheable = false; return *this; }
   StageSpec& uses_seed() { seeded = true; return *this; }
