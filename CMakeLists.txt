@@ -45,6 +45,7 @@ add_library(ctx3d_kernel SHARED
   kernel/src/registry.cpp
   kernel/src/report.cpp
   kernel/src/run.cpp
+  kernel/src/recorder.cpp
   kernel/src/util.cpp)
 target_include_directories(ctx3d_kernel PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/kernel/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> ${PCL_INCLUDE_DIRS})

@@ -514,6 +514,66 @@ TEST_CASE("an exception in a stage stops the run, naming node, stage and scene",
   CHECK(node_of(r.manifest, "bad")["status"] == "failed");
 }
 
+TEST_CASE("a failure is a typed value: its kind tells bad data from a crash, a broken contract and refused options", "[run]") {
+  TempDir t;
+  auto graph = [&](const std::string& what) {
+    return t.file("k_" + what + ".xml", R"(<graph>
+  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <node id="bad" stage="test.fail"><param name="on" value="s1"/><param name="throw" value=")" + what +
+                                           R"("/><param name="message" value="no floor found"/>
+    <input port="x" from="src.out"/></node>
+</graph>)");
+  };
+  struct Case {
+    std::string what;
+    RunError::Kind kind;
+    std::string message;
+  };
+  for (const auto& c : std::vector<Case>{
+           {"error", RunError::Kind::Stage, "no floor found"},
+           {"runtime", RunError::Kind::Crash, "the stage threw std::runtime_error: no floor found"},
+           {"alloc", RunError::Kind::Crash, "the stage threw std::bad_alloc: std::bad_alloc"},
+           {"int", RunError::Kind::Crash, "the stage threw an exception that is not a std::exception"},
+           {"nothing", RunError::Kind::Contract, "the stage finished without producing its output 'y'"}}) {
+    auto r = run(graph(c.what), t, 2, false, {}, "out_" + c.what);
+    INFO(c.what << ": " << r.res.error);
+    CHECK_FALSE(r.res.ok);
+    REQUIRE(r.res.failure);
+    CHECK(r.res.failure->kind == c.kind);
+    CHECK(r.res.failure->node == "bad");
+    CHECK(r.res.failure->stage == "test.fail");
+    CHECK(r.res.failure->scene == "s1");
+    CHECK(r.res.failure->message == c.message);
+    CHECK(r.res.error == r.res.failure->str());
+    // The manifest carries the same value, field by field.
+    auto f = r.manifest["failure"];
+    CHECK(f["kind"] == to_string(c.kind));
+    CHECK(f["node"] == "bad");
+    CHECK(f["scene"] == "s1");
+    CHECK(f["message"] == c.message);
+    CHECK(r.manifest["error"] == r.res.error);
+  }
+  // The Context refusing a use against the declaration is a contract failure too.
+  auto w = t.file("wrong.xml", R"(<graph><node id="w" stage="test.wrong_type"/></graph>)");
+  auto wr = run(w, t, 2, false, {}, "out_wrong");
+  REQUIRE(wr.res.failure);
+  CHECK(wr.res.failure->kind == RunError::Kind::Contract);
+  CHECK(wr.res.failure->scene.empty());
+  CHECK(wr.res.error == "node 'w' (stage test.wrong_type) failed: " + wr.res.failure->message);
+  // Options the kernel cannot honour: refused before anything runs, with no node named.
+  auto p = plan_file(graph("error"));
+  RunOptions opt;
+  opt.out_dir = t / "refused";
+  opt.use_cache = false;
+  opt.shard_count = 2;
+  auto refused = run_plan(p.plan, opt);
+  REQUIRE(refused.failure);
+  CHECK(refused.failure->kind == RunError::Kind::Options);
+  CHECK(refused.failure->node.empty());
+  CHECK(refused.error == refused.failure->message);
+  CHECK_FALSE(fs::exists(t / "refused.failed"));
+}
+
 TEST_CASE("a failed run leaves no complete-looking output", "[run]") {
   TempDir t;
   auto f = t.file("fw.xml", R"(<graph>
@@ -1022,6 +1082,8 @@ TEST_CASE("a misspelt objective metric stops a selecting sweep with the sweep's 
   INFO(r.res.error);
   CHECK(r.res.error.find(f + ":10: sweep objective 'val.closenes': node 'val@v") == 0);
   CHECK(r.res.error.find("reported no metric 'closenes' (did you mean 'closeness'?)") != std::string::npos);
+  REQUIRE(r.res.failure);
+  CHECK(r.res.failure->kind == RunError::Kind::Sweep);
   CHECK(node_of(r.manifest, "test")["status"] == "not run");
 }
 

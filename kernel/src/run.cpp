@@ -9,6 +9,7 @@
 // with the node, the stage and the scene.
 #include "ctx3d/kernel/run.hpp"
 
+#include <cxxabi.h>
 #include <pthread.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -37,11 +38,35 @@
 
 #include "ctx3d/kernel/util.hpp"
 #include "cache.hpp"
+#include "exec.hpp"
+#include "node_run.hpp"
+#include "recorder.hpp"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace ctx3d {
+
+std::string RunError::str() const {
+  if (node.empty()) return message;
+  return "node '" + node + "' (stage " + stage + ")" + (scene.empty() ? " failed" : " failed on scene '" + scene + "'") + ": " +
+         message;
+}
+
+const char* to_string(RunError::Kind k) {
+  switch (k) {
+    case RunError::Kind::Options: return "options";
+    case RunError::Kind::Plan: return "plan";
+    case RunError::Kind::Stage: return "stage";
+    case RunError::Kind::Crash: return "crash";
+    case RunError::Kind::Contract: return "contract";
+    case RunError::Kind::Cache: return "cache";
+    case RunError::Kind::Sweep: return "sweep";
+    case RunError::Kind::Output: return "output";
+    case RunError::Kind::Kernel: return "kernel";
+  }
+  return "?";
+}
 
 std::string default_cache_dir() {
   if (const char* c = std::getenv("CTX3D_CACHE")) return c;
@@ -68,509 +93,36 @@ int default_jobs() {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using namespace ctx3d::detail;
 
-std::string now_iso() {
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&t, &tm);  // not gmtime: items are stored from several threads at once
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
+// An error whose kind is known where the kernel throws it; fail() files it under that kind
+// (anything else a node's task throws is RunError::Kind::Kernel).
+struct Failure : Error {
+  Failure(RunError::Kind k, const std::string& what) : Error(what), kind(k) {}
+  RunError::Kind kind;
+};
+
+// What a stage threw, copied out now (the exception object belongs to the plugin) and
+// classed: a ctx3d::Error is the stage's report of bad input; a ContractError is the
+// Context refusing a use against the stage's declaration; anything else is a crash, named
+// by its C++ type so a bug report says what was thrown.
+Failure stage_failure(std::exception_ptr p) {
+  try {
+    std::rethrow_exception(p);
+  } catch (const ContractError& e) {
+    return Failure(RunError::Kind::Contract, e.what());
+  } catch (const Error& e) {
+    return Failure(RunError::Kind::Stage, e.what());
+  } catch (const std::exception& e) {
+    int status = 0;
+    char* name = abi::__cxa_demangle(typeid(e).name(), nullptr, nullptr, &status);
+    std::string type = status == 0 && name ? name : typeid(e).name();
+    std::free(name);
+    return Failure(RunError::Kind::Crash, "the stage threw " + type + ": " + e.what());
+  } catch (...) {
+    return Failure(RunError::Kind::Crash, "the stage threw an exception that is not a std::exception");
+  }
 }
-
-struct Item {
-  std::string key;
-  DataPtr data;
-};
-
-// A value emitted for later (Context::emit_later): made when a reader's task first needs
-// it (Runner::item, make_now), pinned to the library whose code makes it. Saving one (the
-// cache) makes it too.
-class Later final : public Data {
- public:
-  Later(std::string type, std::function<DataPtr()> make, std::string summary, std::string who,
-        std::shared_ptr<LoadedPlugin> lib, std::vector<std::string> files, std::string recipe)
-      : files(std::move(files)), recipe(std::move(recipe)), lib_(std::move(lib)), type_(std::move(type)),
-        make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
-  static const Later* of(const DataPtr& d) { return dynamic_cast<const Later*>(d.get()); }
-  const std::vector<std::string> files;  // what it is made from (Runner::index_unmapped)
-  const std::string recipe;
-  const char* type_name() const override { return type_.c_str(); }
-  void save(std::ostream& out) const override { make()->save(out); }
-  std::string summary() const override { return summary_; }
-  DataPtr make() const {
-    DataPtr v;
-    try {
-      v = make_();
-    } catch (const std::exception& e) {
-      throw Error(who_ + ": " + e.what());  // (the message copied: the exception is the plugin's)
-    } catch (...) {
-      throw Error(who_ + ": unknown exception");
-    }
-    if (!v || type_ != v->type_name())
-      throw Error(who_ + ": made a '" + std::string(v ? v->type_name() : "null") + "', not the '" + type_ + "' it emitted");
-    return pin_to_library(std::move(v), lib_);
-  }
-  // A Later is made; anything else is itself.
-  static DataPtr made(DataPtr d) {
-    if (auto l = of(d)) return l->make();
-    return d;
-  }
-
- private:
-  std::shared_ptr<LoadedPlugin> lib_;  // first: it outlives make_ (the plugin's code)
-  std::string type_;
-  std::function<DataPtr()> make_;
-  std::string summary_, who_;
-};
-using Batch = std::vector<Item>;
-
-// ---- logging and progress --------------------------------------------------------------
-class Logger {
- public:
-  Logger(std::ostream& out, bool tty) : out_(out), tty_(tty) {}
-  void open_file(const std::string& path) { file_.open(path, std::ios::app); }
-  void line(const std::string& s) {
-    std::lock_guard<std::mutex> lk(m_);
-    clear_bar();
-    out_ << s << "\n";
-    out_.flush();
-    if (file_) file_ << s << "\n" << std::flush;
-  }
-  // Progress: a redrawn bar on a terminal, a plain line every 10 s otherwise.
-  void progress(const std::string& node, const std::string& key, double frac) {
-    std::lock_guard<std::mutex> lk(m_);
-    auto now = Clock::now();
-    if (tty_) {
-      if (std::chrono::duration<double>(now - last_bar_).count() < 0.1 && frac < 1) return;
-      last_bar_ = now;
-      int width = 30, fill = static_cast<int>(frac * width + 0.5);
-      std::ostringstream ss;
-      ss << "\r\033[K" << node << (key.empty() ? "" : " [" + key + "]") << " |" << std::string(fill, '#')
-         << std::string(width - fill, ' ') << "| " << static_cast<int>(frac * 100) << "%";
-      out_ << ss.str() << std::flush;
-      bar_shown_ = true;
-    } else {
-      auto& last = last_line_[node];
-      if (last.time_since_epoch().count() && std::chrono::duration<double>(now - last).count() < 10) return;
-      last = now;
-      std::ostringstream ss;
-      ss << "ctx3d: " << node << (key.empty() ? "" : " [" + key + "]") << ": " << static_cast<int>(frac * 100) << "%";
-      out_ << ss.str() << "\n" << std::flush;
-    }
-  }
-  void finish() {
-    std::lock_guard<std::mutex> lk(m_);
-    clear_bar();
-  }
-
- private:
-  void clear_bar() {
-    if (bar_shown_) out_ << "\r\033[K" << std::flush;
-    bar_shown_ = false;
-  }
-  std::ostream& out_;
-  bool tty_;
-  std::ofstream file_;
-  std::mutex m_;
-  bool bar_shown_ = false;
-  Clock::time_point last_bar_{};
-  std::map<std::string, Clock::time_point> last_line_;
-};
-
-// ---- a small pool ------------------------------------------------------------------------
-class Pool {
- public:
-  explicit Pool(int n) {
-    for (int k = 0; k < n; ++k) threads_.emplace_back([this] { work(); });
-  }
-  ~Pool() {
-    {
-      std::lock_guard<std::mutex> lk(m_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    for (auto& t : threads_) t.join();
-  }
-  // Higher priority first; equal priorities in submission order. The scheduler gives a
-  // node's tasks its depth in the graph, so work moves down a chain (features -> balance ->
-  // train) before it widens, and a node's outputs are released early.
-  void submit(std::function<void()> f, std::size_t priority = 0) {
-    {
-      std::lock_guard<std::mutex> lk(m_);
-      q_.emplace(Key{priority, seq_++}, std::move(f));
-      ++pending_;
-    }
-    cv_.notify_one();
-  }
-  std::size_t pending() {  // tasks queued or running
-    std::lock_guard<std::mutex> lk(m_);
-    return pending_;
-  }
-  void wait_idle() {
-    std::unique_lock<std::mutex> lk(m_);
-    idle_.wait(lk, [this] { return pending_ == 0; });
-  }
-
- private:
-  void work() {
-    for (;;) {
-      std::function<void()> f;
-      {
-        std::unique_lock<std::mutex> lk(m_);
-        cv_.wait(lk, [this] { return stop_ || !q_.empty(); });
-        if (q_.empty()) return;
-        auto it = q_.begin();
-        f = std::move(it->second);
-        q_.erase(it);
-      }
-      f();  // tasks catch their own exceptions
-      {
-        std::lock_guard<std::mutex> lk(m_);
-        if (--pending_ == 0) idle_.notify_all();
-      }
-    }
-  }
-  struct Key {
-    std::size_t priority, seq;
-    bool operator<(const Key& o) const { return priority != o.priority ? priority > o.priority : seq < o.seq; }
-  };
-  std::vector<std::thread> threads_;
-  std::map<Key, std::function<void()>> q_;
-  std::size_t seq_ = 0;
-  std::mutex m_;
-  std::condition_variable cv_, idle_;
-  std::size_t pending_ = 0;
-  bool stop_ = false;
-};
-
-// ---- CPU time per node ---------------------------------------------------------------------
-// A node's cpu_s is the CPU time spent for it, so cpu_s / wall_s (cores_used) shows a
-// stage that leaves cores idle. Two parts:
-//  - its pool threads: the CPU clock of the pool thread (pthread_getcpuclockid) while it
-//    works on the node (prepare, cache restore or store, every item, assembly) - exact;
-//  - every other thread's CPU (OpenMP workers, threads a stage starts): the process CPU
-//    clock minus the pool, main and sampler threads' clocks, taken per interval between two
-//    samples (every 20 ms and at each task's start and end) and charged to the tasks working
-//    in that interval, in proportion to the extra threads the kernel allowed each of them
-//    (ctx.threads() - 1; equally when none was allowed any).
-// Limits: the second part is exact when at most one task with extra threads runs at a time
-// (one scene per node, or --jobs 1). When two such tasks overlap their helpers' CPU is split
-// by allowance, not by who used it (a task in a serial section gets a share of the other's
-// OpenMP workers); the sum over nodes still equals the process's CPU. OpenMP workers that
-// keep spinning after a parallel region (GOMP_SPINCOUNT) are charged to whichever task is
-// working then, and a task shorter than the 20 ms sampling shares its interval's helper CPU
-// with its neighbours. CPU no task was working for (the kernel between tasks) is in the
-// run's total cpu_s only.
-class CpuTracker {
- public:
-  explicit CpuTracker(std::size_t nodes) : cpu_(nodes, 0.0) {
-    kernel_.push_back({own_clock(), 0});
-    kernel_.back().last = read(kernel_.back().clock);
-    proc_last_ = proc_start_ = read(CLOCK_PROCESS_CPUTIME_ID);
-  }
-  // The calling (sampler) thread is the kernel's, not a stage's.
-  void add_kernel_thread() {
-    std::lock_guard<std::mutex> lk(m_);
-    kernel_.push_back({own_clock(), 0});
-    kernel_.back().last = read(kernel_.back().clock);
-  }
-  // A pool thread starts or stops working for a node (helpers: extra threads it may use).
-  void enter(std::size_t node, int helpers) {
-    std::lock_guard<std::mutex> lk(m_);
-    sample_locked();
-    auto& s = slot_locked();
-    s.node = static_cast<long>(node);
-    s.helpers = std::max(0, helpers);
-  }
-  void set_helpers(int helpers) {
-    std::lock_guard<std::mutex> lk(m_);
-    sample_locked();
-    slot_locked().helpers = std::max(0, helpers);
-  }
-  void leave() {
-    std::lock_guard<std::mutex> lk(m_);
-    sample_locked();
-    auto& s = slot_locked();
-    s.node = -1;
-    s.helpers = 0;
-  }
-  void sample() {
-    std::lock_guard<std::mutex> lk(m_);
-    sample_locked();
-  }
-  // After the pool is idle and before its threads exit (their clocks die with them).
-  void freeze() {
-    std::lock_guard<std::mutex> lk(m_);
-    sample_locked();
-    frozen_ = true;
-  }
-  double node_cpu(std::size_t k) const { return cpu_.at(k); }
-  double total() const { return proc_last_ - proc_start_; }
-
-  // Sets the node for the scope of one task function.
-  struct Scope {
-    CpuTracker& t;
-    Scope(CpuTracker& tracker, std::size_t node, int helpers) : t(tracker) { t.enter(node, helpers); }
-    ~Scope() { t.leave(); }
-  };
-
- private:
-  struct Clk {
-    clockid_t clock;
-    double last;
-  };
-  struct Slot {
-    clockid_t clock;
-    double last;
-    long node = -1;
-    int helpers = 0;
-  };
-  static clockid_t own_clock() {
-    clockid_t c;
-    return pthread_getcpuclockid(pthread_self(), &c) == 0 ? c : CLOCK_THREAD_CPUTIME_ID;
-  }
-  static double read(clockid_t c) {
-    timespec ts{};
-    if (clock_gettime(c, &ts) != 0) return -1;
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  }
-  Slot& slot_locked() {
-    auto id = std::this_thread::get_id();
-    auto it = slots_.find(id);
-    if (it == slots_.end()) {
-      Slot s;
-      s.clock = own_clock();
-      s.last = read(s.clock);
-      it = slots_.emplace(id, s).first;
-    }
-    return it->second;
-  }
-  void sample_locked() {
-    if (frozen_) return;
-    double proc = read(CLOCK_PROCESS_CPUTIME_ID);
-    double known = 0;
-    for (auto& kc : kernel_) {
-      double c = read(kc.clock);
-      if (c < 0) continue;
-      known += std::max(0.0, c - kc.last);
-      kc.last = c;
-    }
-    double weight = 0;
-    std::size_t busy = 0;
-    for (auto& [id, s] : slots_) {
-      double c = read(s.clock);
-      if (c >= 0) {
-        double d = std::max(0.0, c - s.last);
-        s.last = c;
-        known += d;
-        if (s.node >= 0) cpu_[static_cast<std::size_t>(s.node)] += d;
-      }
-      if (s.node >= 0) weight += s.helpers, ++busy;
-    }
-    // Clocks are read one after another, so the difference can be a little negative.
-    double others = std::max(0.0, (proc - proc_last_) - known);
-    proc_last_ = proc;
-    if (busy == 0 || others <= 0) return;
-    for (auto& [id, s] : slots_)
-      if (s.node >= 0)
-        cpu_[static_cast<std::size_t>(s.node)] += weight > 0 ? others * s.helpers / weight : others / static_cast<double>(busy);
-  }
-  std::mutex m_;
-  std::vector<double> cpu_;
-  std::vector<Clk> kernel_;
-  std::map<std::thread::id, Slot> slots_;
-  double proc_start_ = 0, proc_last_ = 0;
-  bool frozen_ = false;
-};
-
-// ---- per-node and per-task state -------------------------------------------------------------
-// A chunked wire's queue for one scene (RunOptions::chunk_rows): the writer's item pushes,
-// the reader's item (on a thread of its own, so a full queue cannot starve the pool) pops.
-// Bounded, so the writer waits while the reader is behind; both give up when the run is
-// cancelled. close(): the writer is done (ok: every chunk is in; digest set).
-class Channel {
- public:
-  Channel(std::size_t capacity, const std::atomic<bool>& cancel) : cap_(capacity), cancel_(cancel) {}
-  void push(DataPtr v) {
-    std::unique_lock<std::mutex> lk(m_);
-    while (q_.size() >= cap_ && !reader_gone_) wait(lk);
-    if (!reader_gone_) q_.push_back(std::move(v));
-    ++pushed_;
-    cv_.notify_all();
-  }
-  std::size_t pushed() {
-    std::lock_guard<std::mutex> lk(m_);
-    return pushed_;
-  }
-  DataPtr pop() {
-    std::unique_lock<std::mutex> lk(m_);
-    while (q_.empty() && !closed_) wait(lk);
-    if (!q_.empty()) {
-      auto v = std::move(q_.front());
-      q_.pop_front();
-      cv_.notify_all();
-      return v;
-    }
-    if (!ok_) throw Cancelled();  // the writer failed (and has said why: Runner::fail)
-    return nullptr;
-  }
-  void close(bool ok) {
-    std::lock_guard<std::mutex> lk(m_);
-    if (closed_) return;
-    closed_ = true;
-    ok_ = ok;
-    cv_.notify_all();
-  }
-  // The reader has returned: later pushes are dropped. Returns once the writer has closed,
-  // with whether it succeeded.
-  bool reader_done() {
-    std::unique_lock<std::mutex> lk(m_);
-    abandon_locked();
-    while (!closed_) wait(lk, false);
-    return ok_;
-  }
-  // The reader threw: later pushes are dropped, and it does not wait.
-  void abandon() {
-    std::lock_guard<std::mutex> lk(m_);
-    abandon_locked();
-  }
-
- private:
-  void abandon_locked() {
-    reader_gone_ = true;
-    q_.clear();
-    cv_.notify_all();
-  }
-  void wait(std::unique_lock<std::mutex>& lk, bool cancellable = true) {
-    cv_.wait_for(lk, std::chrono::milliseconds(50));
-    if (cancellable && cancel_) throw Cancelled();
-  }
-  std::mutex m_;
-  std::condition_variable cv_;
-  std::deque<DataPtr> q_;
-  std::size_t cap_;
-  const std::atomic<bool>& cancel_;
-  bool closed_ = false, ok_ = false, reader_gone_ = false;
-  std::size_t pushed_ = 0;
-};
-
-struct TaskResult {
-  std::map<std::string, std::vector<Item>> out;
-  bool later = false;  // some of out are Later values (Context::emit_later): not stored
-  // Chunked wires of this item: output port -> the queue to its reader; input port -> the
-  // queue from its writer.
-  std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
-  std::set<std::string> chunked_in;  // input ports that came in chunks (item_read: nothing to drop)
-  std::vector<std::string> reads;
-  std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
-  std::vector<std::pair<std::string, double>> metrics;
-  std::vector<std::pair<std::string, std::string>> infos;
-  std::vector<std::string> warnings;
-  // A mapped node's item: its cache key, and its digest once computed or restored.
-  std::string key, digest;
-  bool hit = false;                    // restored from its item entry, not run
-  json meta;                           // a hit: the entry's meta.json
-  CacheStore::Lease lease;             // a hit: held against eviction while the run may read it
-  std::vector<FileRead> read_files;    // hashed files it read
-  std::vector<std::string> restored;   // a hit: the files it wrote, copied back (relative)
-  // Context::wanted's calls in order: key -> its place among every item the stage would
-  // emit (a --shard run's share keeps them, so a gather can merge the shares in order).
-  std::map<std::string, long long> wanted_order;
-};
-
-// Deferred: a --shard run leaves the node to the gather run (it needs other shards' items).
-enum class Status { Pending, Running, Ran, Reused, Failed, NotRun, Deferred };
-const char* status_name(Status s) {
-  switch (s) {
-    case Status::Pending: return "pending";
-    case Status::Running: return "running";
-    case Status::Ran: return "ran";
-    case Status::Reused: return "reused";
-    case Status::Failed: return "failed";
-    case Status::NotRun: return "not run";
-    case Status::Deferred: return "deferred";
-  }
-  return "?";
-}
-
-struct NodeRun {
-  Status status = Status::Pending;
-  std::map<std::string, Batch> outputs;
-  // Once every user of the node has finished, its outputs are dropped (unless the run keeps
-  // them); what the manifest says of them is kept here.
-  bool released = false;
-  json output_summary = json::object();
-  // Item by item, sooner: a port whose every user reads it one scene per item (no gather,
-  // one wire) drops scene i once each of those users has run its item i, so a chain of
-  // per-scene nodes (features -> join -> predict) holds about one copy of the scenes'
-  // samples, not one per node. item_users: such reads per port (absent: the port is kept
-  // whole until release); item_left: reads still to come per item; dropped: the manifest's
-  // summary of a dropped item. Guarded by Runner::values_m.
-  std::map<std::string, int> item_users;
-  std::map<std::string, std::vector<int>> item_left;
-  std::map<std::string, std::map<std::size_t, json>> dropped;
-  // A cache hit is restored lazily: its values are read from lazy_dir only when a node that
-  // runs needs them, so a hit whose users are all hits costs no memory and no reading.
-  bool lazy = false, loaded = false;  // loaded: a cache hit's values were read
-  std::string lazy_dir;
-  json lazy_outputs;
-  CacheStore::Lease lease;  // holds the entry against eviction by other runs while this one may read it
-  std::mutex load_m;
-  std::string key, digest;
-  Clock::time_point start;
-  double wall = 0;
-  std::atomic<double> run_s{0};  // time inside Stage::run, summed over items
-  double cpu_s = 0;              // CPU time for the node (CpuTracker), set when the pool is idle
-  std::atomic<std::size_t> peak_rss{0};
-  std::atomic<bool> active{false};
-  std::vector<FileRead> reads;
-  std::vector<std::string> files_written;
-  json metrics = json::object(), infos = json::object();
-  std::vector<std::string> warnings;
-  // mapping
-  // A mapped node (one run per scene) is cached item by item: each scene's outputs are an
-  // entry of their own, keyed by that scene's inputs only, so a run that adds scenes
-  // computes only the new ones and the shards of a --shard run fill one shared cache that a
-  // later run gathers from.
-  bool mapped = false;
-  bool partial = false;  // --shard: holds only this shard's scenes (mapped) or follows such a node
-  // What the node's outputs hold without loading them: port -> (scene key, item digest),
-  // in output order. Item keys of mapped users derive from it.
-  std::map<std::string, std::vector<std::pair<std::string, std::string>>> index;
-  std::vector<CacheStore::Lease> item_leases;  // a fully reused mapped node: its items' entries
-  json origin = json::object();                // scene key -> who computed it (manifest)
-  json computed_by;                            // an unmapped node reused: who stored it (manifest)
-  std::size_t shares = 0;                      // reused from this many --shard runs' shares (try_restore_parts)
-  std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
-  std::vector<TaskResult> tasks;
-  std::atomic<std::size_t> left{0};
-  std::atomic<std::size_t> started{0};  // items that have begun (threads per item)
-  std::mutex m;
-  std::vector<double> item_progress;
-  // Streaming (Runner::try_stream; RunOptions::stream): the node started before each of its
-  // per-scene sources had finished; stream_ports are the ports read from such a source,
-  // whose scene i is taken from that source's task i as soon as it is made. waiting: per
-  // item, source items still to come; submitted: per item. keyed: a mapped node whose
-  // scene list is final and whose items are submitted (it may feed streaming users); done:
-  // the scheduler has seen it finish; seen: per item, the scheduler has seen it made.
-  // These six are the scheduler thread's (Runner::m).
-  bool streaming = false, keyed = false, done = false;
-  std::set<std::string> stream_ports;
-  std::vector<int> waiting;
-  std::vector<char> submitted, seen;
-  // The window (RunOptions::window; Runner::allowed): items held back until the node's
-  // per-scene readers catch up, in scene order; submitted counts its submitted items.
-  std::deque<std::size_t> held_back;
-  std::size_t nsubmitted = 0, held_back_peak = 0;
-  bool no_stream = false;  // tried to stream and could not: prepared once its sources are done
-  // Items of the node's outputs in memory now, and at most (Runner::values_m).
-  std::size_t live = 0, live_peak = 0;
-  std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
-  std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
-};
 
 // ---- the stage's view ----------------------------------------------------------------------
 struct Runner;
@@ -633,7 +185,7 @@ struct Runner {
   std::mutex m;
   std::condition_variable cv;
   std::deque<std::size_t> finished;
-  std::string first_error;            // guarded by m (the first failure's message)
+  std::optional<RunError> first_error;  // guarded by m (the first failure)
   std::set<std::size_t> failed_nodes;  // guarded by m: nodes whose own run threw
   std::set<std::string> claimed_files;
   std::mutex files_m;
@@ -643,15 +195,19 @@ struct Runner {
   const PlanNode& pn(std::size_t k) const { return plan.nodes[k]; }
   std::string label(std::size_t k) const { return pn(k).decl.id; }
 
-  void fail(std::size_t k, const std::string& key, const std::string& what) {
-    std::string msg = "node '" + pn(k).decl.id + "' (stage " + pn(k).decl.stage + ")" +
-                      (key.empty() ? "" : " failed on scene '" + key + "'") + (key.empty() ? " failed" : "") + ": " + what;
+  // Node k failed (on scene `key` of a mapped node): the first failure is the run's error.
+  void fail(std::size_t k, const std::string& key, RunError::Kind kind, const std::string& what) {
+    RunError e{kind, pn(k).decl.id, pn(k).decl.stage, key, what};
     {
       std::lock_guard<std::mutex> lk(m);
-      if (first_error.empty()) first_error = msg;
+      if (!first_error) first_error = std::move(e);
       failed_nodes.insert(k);
     }
     cancel = true;
+  }
+  void fail(std::size_t k, const std::string& key, const std::exception& e) {
+    auto* f = dynamic_cast<const Failure*>(&e);
+    fail(k, key, f ? f->kind : RunError::Kind::Kernel, e.what());
   }
   bool node_failed(std::size_t k) {
     std::lock_guard<std::mutex> lk(m);
@@ -795,13 +351,17 @@ struct Runner {
     return best;
   }
 
-  // The first failure wins; a message that already says where it comes from.
-  void fail_with(const std::string& msg) {
+  // The first failure wins: one of no node (a message that says where it comes from).
+  void fail_with(RunError::Kind kind, const std::string& msg) {
     {
       std::lock_guard<std::mutex> lk(m);
-      if (first_error.empty()) first_error = msg;
+      if (!first_error) first_error = RunError{kind, "", "", "", msg};
     }
     cancel = true;
+  }
+  bool failed() {
+    std::lock_guard<std::mutex> lk(m);
+    return first_error.has_value();
   }
 
   // Reads a lazily restored cache hit's values (once; callers may race).
@@ -816,11 +376,14 @@ struct Runner {
         // A mapped node's items live in entries of their own (an absolute "path").
         auto file = it.contains("path") ? it["path"].get<std::string>() : run.lazy_dir + "/" + it["file"].get<std::string>();
         std::ifstream in(file, std::ios::binary);
-        if (!in) throw Error("cache entry of node '" + label(k) + "' lost its file " + file + " (run again, or with --no-cache)");
+        if (!in)
+          throw Failure(RunError::Kind::Cache,
+                        "cache entry of node '" + label(k) + "' lost its file " + file + " (run again, or with --no-cache)");
         try {
           b.push_back({it["key"], load_data(it["type"], in)});
         } catch (const std::exception& e) {
-          throw Error("cache entry of node '" + label(k) + "' is unreadable (" + e.what() + "); run again with --no-cache");
+          throw Failure(RunError::Kind::Cache,
+                        "cache entry of node '" + label(k) + "' is unreadable (" + e.what() + "); run again with --no-cache");
         }
       }
       outputs[port] = std::move(b);
@@ -1415,23 +978,6 @@ struct Runner {
     write_file_atomic(f, j.dump(1));
   }
 
-  static json lazy_summary(const NodeRun& run) {
-    json o = json::object();
-    for (auto& [port, items] : run.lazy_outputs.items())
-      for (auto& it : items) o[port].push_back({{"key", it["key"]}, {"type", it["type"]}, {"summary", it.value("summary", "")}});
-    return o;
-  }
-
-  // What the manifest says of output item i of a port (kept when the item was dropped).
-  static json item_summary(const NodeRun& run, const std::string& port, std::size_t i, const Item& it) {
-    if (!it.data) {
-      auto p = run.dropped.find(port);
-      if (p != run.dropped.end() && p->second.count(i)) return p->second.at(i);
-      return {{"key", it.key}, {"type", "?"}, {"summary", "dropped"}};
-    }
-    return {{"key", it.key}, {"type", it.data->type_name()}, {"summary", it.data->summary()}};
-  }
-
   // User node u has run its item i: the per-scene items it read are one read closer to
   // being dropped (see NodeRun::item_users).
   void item_read(std::size_t u, std::size_t i) {
@@ -1532,7 +1078,7 @@ struct Runner {
         run_select(k);
         run.status = Status::Ran;
       } catch (const std::exception& e) {
-        fail_with(e.what());
+        fail_with(RunError::Kind::Sweep, e.what());
         run.status = Status::Failed;
       }
       run.wall = seconds_since(run.start);
@@ -1581,7 +1127,7 @@ struct Runner {
         run.tasks.resize(1);
       }
     } catch (const std::exception& e) {
-      fail(k, "", e.what());
+      fail(k, "", e);
       run.status = Status::Failed;
       run.active = false;
       return node_done(k);
@@ -1756,11 +1302,8 @@ struct Runner {
           }
         } catch (const Cancelled&) {
           throw;
-        } catch (const std::exception& e) {
-          // Copy the message now: the exception object belongs to the plugin.
-          throw Error(e.what());
         } catch (...) {
-          throw Error("unknown exception thrown by the stage");
+          throw stage_failure(std::current_exception());
         }
         // Pin every value to the library whose code made it.
         for (auto& kv : res.out)
@@ -1775,7 +1318,7 @@ struct Runner {
         for (auto& out : pn(k).stage->spec.outputs) {
           auto ch = res.out_ch.find(out.name);
           if (!out.optional && !out.many && !res.out.count(out.name) && (ch == res.out_ch.end() || ch->second->pushed() == 0))
-            throw Error("the stage finished without producing its output '" + out.name + "'" +
+            throw Failure(RunError::Kind::Contract, "the stage finished without producing its output '" + out.name + "'" +
                         (ch == res.out_ch.end() ? "" : " (it was to give it in chunks: output_chunk)"));
         }
         if (!res.in_ch.empty()) {
@@ -1805,7 +1348,7 @@ struct Runner {
       } catch (const Cancelled&) {
         close_chunks(res);
       } catch (const std::exception& e) {
-        fail(k, key, e.what());
+        fail(k, key, e);
         close_chunks(res);
       }
       std::lock_guard<std::mutex> lk(values_m);
@@ -1891,7 +1434,7 @@ struct Runner {
         run.tasks[i].key = item_key(k, run.keys[i]);
         if (use_cache && pn(k).stage->spec.cacheable) try_restore_item(k, i, false);
       } catch (const std::exception& e) {
-        fail(k, run.keys[i], e.what());
+        fail(k, run.keys[i], e);
       }
     item(k, i);
   }
@@ -1982,7 +1525,7 @@ struct Runner {
         double x = 0;
         const auto& objective = plan.doc.sweep_objective;
         auto problem = objective_value(k, objective_metric(objective), x);
-        if (!problem.empty()) fail_with(sweep_where() + "sweep objective '" + objective + "': " + problem);
+        if (!problem.empty()) fail_with(RunError::Kind::Sweep, sweep_where() + "sweep objective '" + objective + "': " + problem);
       }
       std::ostringstream ss;
       ss << "ctx3d: " << label(k) << ": ran";
@@ -1990,7 +1533,7 @@ struct Runner {
       ss << " in " << std::fixed << std::setprecision(2) << run.wall << " s";
       log.line(ss.str());
     } catch (const std::exception& e) {
-      fail(k, "", e.what());
+      fail(k, "", e);
       run.status = Status::Failed;
       run.active = false;
     }
@@ -2405,51 +1948,16 @@ struct Runner {
     cpu_total = cpu->total();
   }
 
-  json manifest(bool ok, double wall, const std::string& started) {
-    json j;
-    j["ctx3d_version"] = CTX3D_VERSION;
-    j["status"] = ok ? "complete" : "failed";
-    if (!ok) j["error"] = first_error;
-    j["started"] = started;
-    j["finished"] = now_iso();
-    j["wall_s"] = wall;
-    j["cpu_s"] = cpu_total;  // every thread's CPU while the nodes ran (the kernel's too)
-    j["cores_used"] = wall > 0 ? cpu_total / wall : 0.0;
-    j["command"] = opt.command_line;
-    j["jobs"] = jobs;
-    j["window"] = opt.window < 0 ? 2 * jobs : opt.window;  // RunOptions::window (0: no limit)
-    if (window_forced) j["window_released"] = window_forced;  // nodes whose held-back items went with nothing else to run
-    j["unused_nodes"] = plan.unused;  // run="if-used" nodes nothing reads: left out of the plan
-    j["seed"] = plan.doc.seed;
-    j["cache"] = use_cache ? cache.dir() : "off";
-    if (any_shard()) {
-      j["shard"] = shard_name();
-      j["deferred_nodes"] = json::array();
-      for (auto k : plan.order)
-        if (runs[k]->status == Status::Deferred) j["deferred_nodes"].push_back(label(k));
-    }
-    std::string all;
-    json sources = json::array();
-    for (auto& s : plan.doc.sources) {
-      all += s.first + "\n" + s.second;
-      sources.push_back({{"path", s.first}, {"sha1", sha1_hex(s.second)}, {"text", s.second}});
-    }
-    j["graph"] = {{"file", fs::absolute(plan.doc.file).lexically_normal().string()},
-                  {"name", plan.doc.name},
-                  {"sha1", sha1_hex(all)},
-                  {"vars", plan.doc.vars},
-                  {"sources", sources}};
-    json ovp = json::object();
-    for (auto& kv : opt.overrides.vars) ovp[kv.first] = kv.second;
-    for (auto& kv : opt.overrides.params) ovp[kv.first] = kv.second;
-    j["overrides"] = ovp;
-    j["kernel_fingerprint"] = kernel_fingerprint();
+  // The sweep's variants, their objective values and the choice, for the manifest (null:
+  // the graph has no sweep).
+  json sweep_record() const {
+    json sw;
     if (opt.variants.size() > 1 || select_k != std::string::npos) {
       std::vector<double> values;
       std::size_t best = best_variant(opt.variants, values);
-      j["sweep"]["objective"] = plan.doc.sweep_objective;
-      j["sweep"]["goal"] = plan.doc.sweep_maximize ? "max" : "min";
-      j["sweep"]["variants"] = json::array();
+      sw["objective"] = plan.doc.sweep_objective;
+      sw["goal"] = plan.doc.sweep_maximize ? "max" : "min";
+      sw["variants"] = json::array();
       for (std::size_t v = 0; v < opt.variants.size(); ++v) {
         auto& var = opt.variants[v];
         json jv;
@@ -2457,10 +1965,10 @@ struct Runner {
         for (auto& st : var.settings) jv["settings"][st.first] = st.second;
         jv["nodes"] = var.nodes;
         if (std::isfinite(values[v])) jv["objective"] = values[v];
-        j["sweep"]["variants"].push_back(jv);
+        sw["variants"].push_back(jv);
       }
       // A --shard run has seen only some variants: no best of them all.
-      if (best != std::string::npos && !any_shard()) j["sweep"]["best"] = opt.variants[best].name;
+      if (best != std::string::npos && !any_shard()) sw["best"] = opt.variants[best].name;
       // The choice the nodes after the selection were given: which variant, by what value,
       // and which of its outputs (so a reader can tell the test numbers chose nothing).
       if (select_k != std::string::npos && selected != std::string::npos) {
@@ -2472,90 +1980,10 @@ struct Runner {
           for (auto& st : opt.variants[best].settings) js["settings"][st.first] = st.second;
         for (auto& [port, wires] : pn(select_k).inputs)
           if (port != "objective") js["outputs"][port] = label(wires.at(selected).node) + "." + wires.at(selected).port;
-        j["sweep"]["selected"] = js;
+        sw["selected"] = js;
       }
     }
-    std::set<std::string> seen_plugins;
-    j["plugins"] = json::array();
-    for (auto& n : plan.nodes)
-      if (n.stage && !is_sweep_select(n) && seen_plugins.insert(n.stage->plugin->file).second)
-        j["plugins"].push_back({{"file", n.stage->plugin->file},
-                                {"name", n.stage->plugin->name},
-                                {"version", n.stage->plugin->version},
-                                {"fingerprint", n.stage->plugin->fingerprint},
-                                {"sha1", n.stage->plugin->file_sha1}});
-    std::map<std::string, std::string> inputs;
-    j["nodes"] = json::array();
-    for (auto k : plan.order) {
-      auto& n = pn(k);
-      auto& r = *runs[k];
-      json jn;
-      jn["id"] = n.decl.id;
-      jn["stage"] = n.decl.stage;
-      jn["stage_version"] = n.stage->spec.version;
-      jn["plugin"] = is_sweep_select(n) ? std::string("(kernel)") : n.stage->plugin->file;
-      jn["defined_at"] = n.decl.loc.file + ":" + std::to_string(n.decl.loc.line);
-      jn["status"] = status_name(r.status);
-      jn["params"] = json::object();
-      for (auto& kv : n.params) jn["params"][kv.first] = kv.second.text();
-      for (auto& kv : n.inputs)
-        for (auto& w : kv.second)
-          jn["inputs"][kv.first].push_back(pn(w.node).decl.id + (w.port.empty() ? "" : "." + w.port));
-      jn["seed_base"] = mix_seed(plan.doc.seed, n.decl.id);
-      if (!r.key.empty()) jn["cache_key"] = r.key;
-      jn["items"] = r.keys.size();
-      if (r.mapped && !r.origin.empty()) {
-        // Per scene, who computed it: "this run", or the host, shard and Slurm job of the
-        // run that stored its cache entry.
-        std::size_t reused = 0;
-        for (auto& [scene, o] : r.origin.items()) reused += o.is_object();
-        jn["items_reused"] = reused;
-        jn["item_origin"] = r.origin;
-      }
-      // Reused whole: the host, shard and Slurm job of the run that stored it.
-      if (!r.mapped && r.status == Status::Reused && r.computed_by.is_object()) jn["computed_by"] = r.computed_by;
-      jn["wall_s"] = r.wall;
-      jn["run_s"] = r.run_s.load();
-      // CPU time for the node and cores_used = cpu_s / wall_s (wall_s includes time its
-      // items waited for a pool thread); see CpuTracker for how it is measured and its limits.
-      jn["cpu_s"] = r.cpu_s;
-      jn["cores_used"] = r.wall > 0 ? r.cpu_s / r.wall : 0.0;
-      jn["peak_rss_mb"] = static_cast<double>(r.peak_rss.load()) / (1024.0 * 1024.0);
-      {  // items dropped scene by scene, before the node's release (NodeRun::item_users)
-        std::size_t dropped = 0;
-        for (auto& kv : r.dropped) dropped += kv.second.size();
-        jn["items_dropped_early"] = dropped;
-      }
-      // At most this many of its output items were in memory at once (a streamed chain
-      // holds a few; a node run after its source holds all its scenes).
-      jn["items_held_peak"] = r.live_peak;
-      if (r.held_back_peak) jn["items_held_back_peak"] = r.held_back_peak;
-      if (r.made_later) jn["items_made_later"] = r.made_later.load();  // made by their readers (emit_later)
-      if (r.streaming) jn["streamed"] = true;
-      if (r.chunked) jn["items_chunked"] = r.chunked.load();
-      if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
-      if (r.shares) jn["cache_shares"] = r.shares;  // put together from this many --shard runs' shares
-      if (r.released || r.lazy) {
-        auto o = r.lazy ? Runner::lazy_summary(r) : r.output_summary;
-        if (!o.empty()) jn["outputs"] = o;
-      } else {
-        for (auto& [port, b] : r.outputs)
-          for (std::size_t i = 0; i < b.size(); ++i) jn["outputs"][port].push_back(Runner::item_summary(r, port, i, b[i]));
-      }
-      jn["files_read"] = json::array();
-      for (auto& f : r.reads) {
-        jn["files_read"].push_back({{"path", f.path}, {"sha1", f.sha1}});
-        inputs[f.path] = f.sha1;
-      }
-      jn["files_written"] = r.files_written;
-      jn["metrics"] = r.metrics;
-      jn["info"] = r.infos;
-      jn["warnings"] = r.warnings;
-      j["nodes"].push_back(jn);
-    }
-    j["input_files"] = json::array();
-    for (auto& kv : inputs) j["input_files"].push_back({{"path", kv.first}, {"sha1", kv.second}});
-    return j;
+    return sw;
   }
 };
 
@@ -2577,7 +2005,7 @@ uint64_t RunContext::seed() const {
   // The cache key holds the seed only for stages that say they use it.
   const auto& spec = r_.pn(node_).stage->spec;
   if (!spec.seeded)
-    throw Error("stage " + spec.name + " calls ctx.seed() but its spec does not declare .uses_seed() (without it the cache "
+    throw ContractError("stage " + spec.name + " calls ctx.seed() but its spec does not declare .uses_seed() (without it the cache "
                 "key ignores the graph seed and the node id, and another seed would reuse this result)");
   return seed_;
 }
@@ -2586,61 +2014,61 @@ DataPtr RunContext::input_data(const std::string& port) const {
   if (it != single.end()) return it->second;
   for (auto& in : r_.pn(node_).stage->spec.inputs)
     if (in.name == port) {
-      if (in.gather) throw Error("input '" + port + "' gathers every scene: read it with gather(), not input()");
+      if (in.gather) throw ContractError("input '" + port + "' gathers every scene: read it with gather(), not input()");
       return nullptr;  // optional and unconnected
     }
-  throw Error("the stage has no input port '" + port + "'");
+  throw ContractError("the stage has no input port '" + port + "'");
 }
 std::vector<std::pair<std::string, DataPtr>> RunContext::gather_data(const std::string& port) const {
   auto it = gathered.find(port);
   if (it != gathered.end()) return it->second;
   for (auto& in : r_.pn(node_).stage->spec.inputs)
     if (in.name == port) {
-      if (!in.gather) throw Error("input '" + port + "' is per scene: read it with input(), not gather()");
+      if (!in.gather) throw ContractError("input '" + port + "' is per scene: read it with input(), not gather()");
       return {};
     }
-  throw Error("the stage has no input port '" + port + "'");
+  throw ContractError("the stage has no input port '" + port + "'");
 }
 bool RunContext::connected(const std::string& port) const { return r_.pn(node_).inputs.count(port) > 0; }
 const ParamValue& RunContext::param(const std::string& name) const {
   auto& params = r_.pn(node_).params;
   auto it = params.find(name);
-  if (it == params.end()) throw Error("the stage has no parameter '" + name + "'");
+  if (it == params.end()) throw ContractError("the stage has no parameter '" + name + "'");
   return it->second;
 }
 const PortSpec* RunContext::out_port(const std::string& port, bool many) const {
   for (auto& o : r_.pn(node_).stage->spec.outputs)
     if (o.name == port) {
       if (o.many != many)
-        throw Error("output '" + port + (many ? "' is not a many-output: use output(), not emit()"
+        throw ContractError("output '" + port + (many ? "' is not a many-output: use output(), not emit()"
                                               : "' is a many-output: use emit(port, key, value)"));
       return &o;
     }
-  throw Error("the stage has no output port '" + port + "'");
+  throw ContractError("the stage has no output port '" + port + "'");
 }
 void RunContext::output(const std::string& port, DataPtr value) {
   const PortSpec* o = out_port(port, false);
-  if (!value) throw Error("output '" + port + "' given a null value");
+  if (!value) throw ContractError("output '" + port + "' given a null value");
   if (o->type != value->type_name())
-    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" + value->type_name() + "'");
-  if (res_.out.count(port)) throw Error("output '" + port + "' set twice");
+    throw ContractError("output '" + port + "' is declared '" + o->type + "' but was given a '" + value->type_name() + "'");
+  if (res_.out.count(port)) throw ContractError("output '" + port + "' set twice");
   res_.out[port].push_back({key_, std::move(value)});
 }
 void RunContext::emit(const std::string& port, const std::string& key, DataPtr value) {
   const PortSpec* o = out_port(port, true);
-  if (!key_.empty()) throw Error("emit() is for unmapped runs; this run is mapped over scene '" + key_ + "'");
-  if (key.empty()) throw Error("emit() needs a non-empty key");
+  if (!key_.empty()) throw ContractError("emit() is for unmapped runs; this run is mapped over scene '" + key_ + "'");
+  if (key.empty()) throw ContractError("emit() needs a non-empty key");
   if (!value || o->type != value->type_name())
-    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" +
+    throw ContractError("output '" + port + "' is declared '" + o->type + "' but was given a '" +
                 (value ? value->type_name() : "null") + "'");
   res_.out[port].push_back({key, std::move(value)});
 }
 std::string RunContext::output_file(const std::string& relative) {
   fs::path rel(relative);
   if (rel.empty() || rel.is_absolute())
-    throw Error("output_file('" + relative + "'): give a path relative to the run folder");
+    throw ContractError("output_file('" + relative + "'): give a path relative to the run folder");
   for (auto& part : rel)
-    if (part == "..") throw Error("output_file('" + relative + "'): '..' is not allowed");
+    if (part == "..") throw ContractError("output_file('" + relative + "'): '..' is not allowed");
   // A sweep variant's clone ("evaluate@v03") writes under its variant's folder (v03/...),
   // so the variants' files never collide and each variant's results stay together.
   const std::string& id = node_id();
@@ -2648,7 +2076,7 @@ std::string RunContext::output_file(const std::string& relative) {
   {
     std::lock_guard<std::mutex> lk(r_.files_m);
     if (!r_.claimed_files.insert(rel.lexically_normal().string()).second)
-      throw Error("output file '" + relative + "' is written twice in this run");
+      throw ContractError("output file '" + relative + "' is written twice in this run");
   }
   auto dst = fs::path(r_.tmp_dir) / rel;
   fs::create_directories(dst.parent_path());
@@ -2686,15 +2114,15 @@ std::size_t RunContext::chunk_rows(const std::string& port) const {
 void RunContext::output_chunk(const std::string& port, DataPtr value) {
   const PortSpec* o = out_port(port, false);
   auto ch = res_.out_ch.find(port);
-  if (ch == res_.out_ch.end()) throw Error("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
+  if (ch == res_.out_ch.end()) throw ContractError("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
   if (!value || o->type != value->type_name())
-    throw Error("output '" + port + "' is declared '" + o->type + "' but was given a '" + (value ? value->type_name() : "null") + "'");
+    throw ContractError("output '" + port + "' is declared '" + o->type + "' but was given a '" + (value ? value->type_name() : "null") + "'");
   ch->second->push(pin_to_library(std::move(value), r_.pn(node_).stage->plugin));
 }
 bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0; }
 DataPtr RunContext::next_chunk(const std::string& port) {
   auto ch = res_.in_ch.find(port);
-  if (ch == res_.in_ch.end()) throw Error("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
+  if (ch == res_.in_ch.end()) throw ContractError("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
   return ch->second->pop();
 }
 bool RunContext::wanted(const std::string& key) const {
@@ -2718,15 +2146,15 @@ void RunContext::emit_later(const std::string& port, const std::string& key, std
                             const std::string& summary, const std::vector<std::string>& files, const std::string& recipe) {
   if (!emits_later(port)) return emit(port, key, make());
   const PortSpec* o = out_port(port, true);
-  if (key.empty()) throw Error("emit_later() needs a non-empty key");
-  if (!make) throw Error("emit_later('" + port + "', '" + key + "'): no function to make it");
+  if (key.empty()) throw ContractError("emit_later() needs a non-empty key");
+  if (!make) throw ContractError("emit_later('" + port + "', '" + key + "'): no function to make it");
   const auto& node = r_.pn(node_);
   auto who = "node '" + r_.label(node_) + "' (stage " + node.decl.stage + "), scene '" + key + "' (made when first read)";
   std::vector<std::string> from;  // as read_file records them
   for (auto& f : files) {
     from.push_back(fs::absolute(f).lexically_normal().string());
     if (std::find(res_.reads.begin(), res_.reads.end(), from.back()) == res_.reads.end())
-      throw Error("emit_later('" + port + "', '" + key + "'): file '" + f + "' was not declared with read_file()");
+      throw ContractError("emit_later('" + port + "', '" + key + "'): file '" + f + "' was not declared with read_file()");
   }
   res_.out[port].push_back({key, std::make_shared<Later>(o->type, std::move(make), summary.empty() ? "made when read" : summary,
                                                          who, node.stage->plugin, std::move(from), recipe)});
@@ -2786,6 +2214,11 @@ std::string sweep_table(const Plan& plan, Runner& r, const std::vector<Variant>&
 
 RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   RunResult result;
+  auto refuse = [&result](RunError::Kind kind, std::string msg) {
+    result.failure = RunError{kind, "", "", "", std::move(msg)};
+    result.error = result.failure->str();
+    return result;
+  };
   {  // a run may hold one lease (an open file) per reused scene until it has read them
     rlimit rl{};
     if (::getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
@@ -2805,22 +2238,20 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.find_variants();
   if (opt.shard_count > 0) {
     if (opt.shard_index < 0 || opt.shard_index >= opt.shard_count) {
-      result.error = "--shard " + r.shard_name() + ": the shard index runs from 0 to " + std::to_string(opt.shard_count - 1);
-      return result;
+      return refuse(RunError::Kind::Options,
+                    "--shard " + r.shard_name() + ": the shard index runs from 0 to " + std::to_string(opt.shard_count - 1));
     }
     if (opt.shard_by_variant && opt.variants.size() < 2) {
-      result.error = "--shard-by variant: the graph '" + plan.doc.name + "' has no <sweep> with two or more variants to share out";
-      return result;
+      return refuse(RunError::Kind::Options,
+                    "--shard-by variant: the graph '" + plan.doc.name + "' has no <sweep> with two or more variants to share out");
     }
     if (!opt.use_cache) {
-      result.error = "--shard needs the cache (its scenes go there for the gather run); drop --no-cache";
-      return result;
+      return refuse(RunError::Kind::Options, "--shard needs the cache (its scenes go there for the gather run); drop --no-cache");
     }
   }
   for (auto& n : plan.nodes)
     if (!n.stage) {
-      result.error = "the plan is not valid (node '" + n.decl.id + "' has no stage)";
-      return result;
+      return refuse(RunError::Kind::Plan, "the plan is not valid (node '" + n.decl.id + "' has no stage)");
     }
   // The run is built in <out>.incomplete and renamed to <out> only when it succeeded.
   fs::path outp = fs::absolute(opt.out_dir).lexically_normal();
@@ -2839,14 +2270,15 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     log.line("ctx3d: left out (run=\"if-used\", nothing reads them): " + join(plan.unused, ", "));
   r.schedule();
   log.finish();
-  bool ok = r.first_error.empty();
+  bool ok = !r.failed();
   double wall = seconds_since(t0);
   for (auto k : plan.order) {
     if (opt.keep_outputs && r.runs[k]->lazy) {
       try {
         r.ensure_loaded(k);
       } catch (const std::exception& e) {
-        if (result.error.empty()) result.error = e.what();
+        if (!r.first_error) r.first_error = RunError{RunError::Kind::Cache, plan.nodes[k].decl.id, plan.nodes[k].decl.stage, "", e.what()};
+        ok = false;
       }
     }
     if (opt.keep_outputs)
@@ -2885,14 +2317,25 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     try {
       write_file_atomic(r.tmp_dir + "/sweep.csv", sweep_table(plan, r, opt.variants));
     } catch (const std::exception& e) {
-      r.first_error = std::string("cannot write the sweep table: ") + e.what();
+      r.first_error = RunError{RunError::Kind::Output, "", "", "", std::string("cannot write the sweep table: ") + e.what()};
       ok = false;
     }
   }
   try {
-    write_file_atomic(r.tmp_dir + "/manifest.json", r.manifest(ok, wall, started).dump(2) + "\n");
+    RunFacts facts;
+    facts.ok = ok;
+    facts.failure = r.first_error;
+    facts.started = started;
+    facts.wall = wall;
+    facts.cpu = r.cpu_total;
+    facts.jobs = r.jobs;
+    facts.window_released = r.window_forced;
+    facts.cache = r.use_cache ? r.cache.dir() : "off";
+    if (r.any_shard()) facts.shard = r.shard_name();
+    facts.sweep = r.sweep_record();
+    write_file_atomic(r.tmp_dir + "/manifest.json", run_manifest(plan, opt, facts, r.runs).dump(2) + "\n");
   } catch (const std::exception& e) {
-    if (ok) r.first_error = std::string("cannot write the manifest: ") + e.what();
+    if (ok) r.first_error = RunError{RunError::Kind::Output, "", "", "", std::string("cannot write the manifest: ") + e.what()};
     ok = false;
   }
   if (ok) {
@@ -2902,8 +2345,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     if (fs::exists(final_dir)) fs::rename(final_dir, previous, ec);
     fs::rename(r.tmp_dir, final_dir, ec);
     if (ec) {
-      result.error = "cannot rename " + r.tmp_dir + " to " + final_dir + ": " + ec.message();
-      return result;
+      return refuse(RunError::Kind::Output, "cannot rename " + r.tmp_dir + " to " + final_dir + ": " + ec.message());
     }
     fs::remove_all(previous, ec);
     std::ostringstream ss;
@@ -2915,9 +2357,11 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     std::string failed = final_dir + ".failed";
     fs::remove_all(failed, ec);
     fs::rename(r.tmp_dir, failed, ec);
-    log.line("ctx3d: error: " + r.first_error);
+    if (!r.first_error) r.first_error = RunError{RunError::Kind::Kernel, "", "", "", "the run failed"};
+    log.line("ctx3d: error: " + r.first_error->str());
     log.line("ctx3d: the run failed; its log and manifest are in " + failed);
-    result.error = r.first_error;
+    result.failure = r.first_error;
+    result.error = r.first_error->str();
     result.out_dir = failed;
   }
   return result;

@@ -1,5 +1,7 @@
 #include "export.hpp"
 
+#include "ctx3d/data.hpp"  // ctx3d::Error
+
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -17,7 +19,7 @@ namespace {
 std::ofstream open_out(const PathFor& path_for, const fs::path& rel, std::vector<std::string>& files, bool binary = false) {
   auto p = path_for(rel.string());
   std::ofstream o(p, binary ? std::ios::binary : std::ios::out);
-  if (!o) throw std::runtime_error("cannot write '" + p + "'");
+  if (!o) throw ctx3d::Error("cannot write '" + p + "'");
   files.push_back(rel.string());
   return o;
 }

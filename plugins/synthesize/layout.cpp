@@ -8,6 +8,8 @@
 // rooms are unchanged byte for byte.
 #include "layout.hpp"
 
+#include "ctx3d/data.hpp"  // ctx3d::Error
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -494,7 +496,7 @@ const std::vector<std::string>& style_names() {
 Style style_from(const std::string& name) {
   if (name == "walls") return Style::Walls;
   if (name == "open") return Style::Open;
-  throw std::runtime_error("unknown placement style '" + name + "' (walls, open)");
+  throw ctx3d::Error("unknown placement style '" + name + "' (walls, open)");
 }
 
 const std::vector<std::string>& place_names() {
@@ -577,7 +579,7 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
   else if (place == "bathroom") W = r.u(2.2, 3.2), D = r.u(1.9, 3);
   else if (place == "conference_room") W = r.u(5, 7.5), D = r.u(4, 5.5);
   else if (place == "corridor") W = r.u(6, 9), D = r.u(1.8, 2.4);
-  else throw std::runtime_error("unknown place category '" + place + "'");
+  else throw ctx3d::Error("unknown place category '" + place + "'");
   double H = r.u(2.6, 3.0);
   Room room;
   room.place = place;

@@ -188,11 +188,21 @@ class Fail : public Stage {
         .input("x", "scalar", "input")
         .output("y", "scalar", "x unchanged")
         .param(Param::String("on", "").describe("key to fail on"))
-        .param(Param::String("message", "deliberate failure").describe("exception text"));
+        .param(Param::String("message", "deliberate failure").describe("exception text"))
+        .param(Param::Enum("throw", "error", {"error", "runtime", "alloc", "int", "nothing"})
+                   .describe("what to throw: ctx3d::Error (a report of bad data), std::runtime_error, std::bad_alloc, "
+                             "an int; nothing: return without an output (a broken contract)"));
   }
   void run(Context& ctx) override {
     auto on = ctx.get<std::string>("on");
-    if (on.empty() || on == ctx.key()) throw std::runtime_error(ctx.get<std::string>("message"));
+    if (on.empty() || on == ctx.key()) {
+      auto what = ctx.get<std::string>("throw");
+      if (what == "runtime") throw std::runtime_error(ctx.get<std::string>("message"));
+      if (what == "alloc") throw std::bad_alloc();
+      if (what == "int") throw 42;
+      if (what == "nothing") return;
+      throw Error(ctx.get<std::string>("message"));
+    }
     ctx.output("y", ctx.input_data("x"));
   }
 };

@@ -254,6 +254,14 @@ struct CTX3D_API Cancelled : std::exception {
   const char* what() const noexcept override { return "cancelled"; }
 };
 
+// Thrown by the Context when a stage uses it against its own declaration: reads a port or
+// parameter it does not declare, or as another type, gives an output a value of another
+// type, and so on. The run reports it as a broken contract (RunError::Kind::Contract), not
+// as bad data: the stage's code is wrong, not its input.
+struct CTX3D_API ContractError : Error {
+  using Error::Error;
+};
+
 // ---- what a running stage sees -------------------------------------------------------
 class CTX3D_API Context {
  public:
@@ -323,14 +331,14 @@ class CTX3D_API Context {
   // anyway hands one chunk). 0: output() as usual.
   virtual std::size_t chunk_rows(const std::string& /*port*/) const { return 0; }
   virtual void output_chunk(const std::string& port, DataPtr value) {
-    throw Error("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
+    throw ContractError("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
   }
   // Reader: chunked(port) true means "read this input with next_chunk() until it returns
   // null" (input_data() is null for it); the chunks concatenated are the value it would
   // have had whole.
   virtual bool chunked(const std::string& /*port*/) const { return false; }
   virtual DataPtr next_chunk(const std::string& port) {
-    throw Error("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
+    throw ContractError("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
   }
 
   // Typed conveniences.
@@ -340,7 +348,7 @@ class CTX3D_API Context {
     try {
       return v.as<T>();
     } catch (const std::bad_variant_access&) {
-      throw Error("parameter '" + name + "' (value '" + v.text() + "') is read as another C++ type than its declared one");
+      throw ContractError("parameter '" + name + "' (value '" + v.text() + "') is read as another C++ type than its declared one");
     }
   }
   template <class T>
@@ -370,7 +378,7 @@ class CTX3D_API Context {
     if (!d) return nullptr;
     auto t = data_cast<T>(d);
     if (!t)
-      throw Error("input '" + port + "' holds a '" + d->type_name() + "', expected '" + T::kType + "'");
+      throw ContractError("input '" + port + "' holds a '" + d->type_name() + "', expected '" + T::kType + "'");
     return t;
   }
   template <class T>
@@ -379,7 +387,7 @@ class CTX3D_API Context {
     for (auto& kv : gather_data(port)) {
       auto t = data_cast<T>(kv.second);
       if (!t)
-        throw Error("input '" + port + "' holds a '" + kv.second->type_name() + "', expected '" + T::kType + "'");
+        throw ContractError("input '" + port + "' holds a '" + kv.second->type_name() + "', expected '" + T::kType + "'");
       out.emplace_back(kv.first, t);
     }
     return out;

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -49,9 +50,33 @@ struct RunOptions {
   std::size_t chunk_rows = 0;
 };
 
+// Why a run failed, as a value: what kind of failure, where, and the message. Callers
+// (the CLI, tests, a program embedding the kernel) branch on `kind`, never on the text.
+struct RunError {
+  enum class Kind {
+    Options,   // the run options cannot be honoured (a --shard index out of range, ...): nothing ran
+    Plan,      // the plan cannot be run (a node without a stage)
+    Stage,     // a stage reported bad input or bad data (it threw ctx3d::Error)
+    Crash,     // a stage threw something else (std::bad_alloc, a library's exception): a bug or a resource
+    Contract,  // a stage broke its declaration (no value for an output, a value of another type, an
+               // undeclared port or parameter, ctx.seed() without uses_seed())
+    Cache,     // a cache entry the run needs cannot be read
+    Sweep,     // the sweep's objective cannot choose a variant
+    Output,    // the run folder, the sweep table or the manifest cannot be written
+    Kernel,    // the kernel could not carry a node out otherwise (a file it read became unreadable)
+  };
+  Kind kind = Kind::Kernel;
+  std::string node, stage, scene;  // "" where it does not apply (scene: a mapped node's item)
+  std::string message;             // the stage's (or the system's) own words
+  // One line, as the CLI prints it: "node 'n' (stage s) failed on scene 'k': message".
+  CTX3D_API std::string str() const;
+};
+CTX3D_API const char* to_string(RunError::Kind k);
+
 struct RunResult {
   bool ok = false;
-  std::string error;    // first failure: node, stage, scene and message
+  std::optional<RunError> failure;  // the first failure (when !ok)
+  std::string error;                // failure->str(): node, stage, scene and message
   std::string out_dir;  // where the results are (or the .failed folder)
   std::vector<std::string> ran, reused;  // node ids
   std::vector<std::string> deferred;     // --shard: nodes left to the gather run

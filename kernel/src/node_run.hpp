@@ -1,0 +1,187 @@
+// ctx3d kernel (internal) — a node's state during a run (NodeRun) and one item's result
+// (TaskResult): what the scheduler (run.cpp) updates and the run recorder (recorder.cpp)
+// reads to write the manifest.
+#pragma once
+
+#include <atomic>
+#include <deque>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cache.hpp"
+#include "ctx3d/kernel/registry.hpp"
+#include "exec.hpp"
+
+namespace ctx3d::detail {
+
+using json = nlohmann::json;
+
+struct Item {
+  std::string key;
+  DataPtr data;
+};
+
+// A value emitted for later (Context::emit_later): made when a reader's task first needs
+// it (Runner::item, make_now), pinned to the library whose code makes it. Saving one (the
+// cache) makes it too.
+class Later final : public Data {
+ public:
+  Later(std::string type, std::function<DataPtr()> make, std::string summary, std::string who,
+        std::shared_ptr<LoadedPlugin> lib, std::vector<std::string> files, std::string recipe)
+      : files(std::move(files)), recipe(std::move(recipe)), lib_(std::move(lib)), type_(std::move(type)),
+        make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
+  static const Later* of(const DataPtr& d) { return dynamic_cast<const Later*>(d.get()); }
+  const std::vector<std::string> files;  // what it is made from (Runner::index_unmapped)
+  const std::string recipe;
+  const char* type_name() const override { return type_.c_str(); }
+  void save(std::ostream& out) const override { make()->save(out); }
+  std::string summary() const override { return summary_; }
+  DataPtr make() const {
+    DataPtr v;
+    try {
+      v = make_();
+    } catch (const std::exception& e) {
+      throw Error(who_ + ": " + e.what());  // (the message copied: the exception is the plugin's)
+    } catch (...) {
+      throw Error(who_ + ": unknown exception");
+    }
+    if (!v || type_ != v->type_name())
+      throw Error(who_ + ": made a '" + std::string(v ? v->type_name() : "null") + "', not the '" + type_ + "' it emitted");
+    return pin_to_library(std::move(v), lib_);
+  }
+  // A Later is made; anything else is itself.
+  static DataPtr made(DataPtr d) {
+    if (auto l = of(d)) return l->make();
+    return d;
+  }
+
+ private:
+  std::shared_ptr<LoadedPlugin> lib_;  // first: it outlives make_ (the plugin's code)
+  std::string type_;
+  std::function<DataPtr()> make_;
+  std::string summary_, who_;
+};
+using Batch = std::vector<Item>;
+
+struct TaskResult {
+  std::map<std::string, std::vector<Item>> out;
+  bool later = false;  // some of out are Later values (Context::emit_later): not stored
+  // Chunked wires of this item: output port -> the queue to its reader; input port -> the
+  // queue from its writer.
+  std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
+  std::set<std::string> chunked_in;  // input ports that came in chunks (item_read: nothing to drop)
+  std::vector<std::string> reads;
+  std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
+  std::vector<std::pair<std::string, double>> metrics;
+  std::vector<std::pair<std::string, std::string>> infos;
+  std::vector<std::string> warnings;
+  // A mapped node's item: its cache key, and its digest once computed or restored.
+  std::string key, digest;
+  bool hit = false;                    // restored from its item entry, not run
+  json meta;                           // a hit: the entry's meta.json
+  CacheStore::Lease lease;             // a hit: held against eviction while the run may read it
+  std::vector<FileRead> read_files;    // hashed files it read
+  std::vector<std::string> restored;   // a hit: the files it wrote, copied back (relative)
+  // Context::wanted's calls in order: key -> its place among every item the stage would
+  // emit (a --shard run's share keeps them, so a gather can merge the shares in order).
+  std::map<std::string, long long> wanted_order;
+};
+
+// Deferred: a --shard run leaves the node to the gather run (it needs other shards' items).
+enum class Status { Pending, Running, Ran, Reused, Failed, NotRun, Deferred };
+inline const char* status_name(Status s) {
+  switch (s) {
+    case Status::Pending: return "pending";
+    case Status::Running: return "running";
+    case Status::Ran: return "ran";
+    case Status::Reused: return "reused";
+    case Status::Failed: return "failed";
+    case Status::NotRun: return "not run";
+    case Status::Deferred: return "deferred";
+  }
+  return "?";
+}
+
+struct NodeRun {
+  Status status = Status::Pending;
+  std::map<std::string, Batch> outputs;
+  // Once every user of the node has finished, its outputs are dropped (unless the run keeps
+  // them); what the manifest says of them is kept here.
+  bool released = false;
+  json output_summary = json::object();
+  // Item by item, sooner: a port whose every user reads it one scene per item (no gather,
+  // one wire) drops scene i once each of those users has run its item i, so a chain of
+  // per-scene nodes (features -> join -> predict) holds about one copy of the scenes'
+  // samples, not one per node. item_users: such reads per port (absent: the port is kept
+  // whole until release); item_left: reads still to come per item; dropped: the manifest's
+  // summary of a dropped item. Guarded by Runner::values_m.
+  std::map<std::string, int> item_users;
+  std::map<std::string, std::vector<int>> item_left;
+  std::map<std::string, std::map<std::size_t, json>> dropped;
+  // A cache hit is restored lazily: its values are read from lazy_dir only when a node that
+  // runs needs them, so a hit whose users are all hits costs no memory and no reading.
+  bool lazy = false, loaded = false;  // loaded: a cache hit's values were read
+  std::string lazy_dir;
+  json lazy_outputs;
+  CacheStore::Lease lease;  // holds the entry against eviction by other runs while this one may read it
+  std::mutex load_m;
+  std::string key, digest;
+  Clock::time_point start;
+  double wall = 0;
+  std::atomic<double> run_s{0};  // time inside Stage::run, summed over items
+  double cpu_s = 0;              // CPU time for the node (CpuTracker), set when the pool is idle
+  std::atomic<std::size_t> peak_rss{0};
+  std::atomic<bool> active{false};
+  std::vector<FileRead> reads;
+  std::vector<std::string> files_written;
+  json metrics = json::object(), infos = json::object();
+  std::vector<std::string> warnings;
+  // mapping
+  // A mapped node (one run per scene) is cached item by item: each scene's outputs are an
+  // entry of their own, keyed by that scene's inputs only, so a run that adds scenes
+  // computes only the new ones and the shards of a --shard run fill one shared cache that a
+  // later run gathers from.
+  bool mapped = false;
+  bool partial = false;  // --shard: holds only this shard's scenes (mapped) or follows such a node
+  // What the node's outputs hold without loading them: port -> (scene key, item digest),
+  // in output order. Item keys of mapped users derive from it.
+  std::map<std::string, std::vector<std::pair<std::string, std::string>>> index;
+  std::vector<CacheStore::Lease> item_leases;  // a fully reused mapped node: its items' entries
+  json origin = json::object();                // scene key -> who computed it (manifest)
+  json computed_by;                            // an unmapped node reused: who stored it (manifest)
+  std::size_t shares = 0;                      // reused from this many --shard runs' shares (try_restore_parts)
+  std::vector<std::string> keys;  // scene keys of the items ("" for a single run)
+  std::vector<TaskResult> tasks;
+  std::atomic<std::size_t> left{0};
+  std::atomic<std::size_t> started{0};  // items that have begun (threads per item)
+  std::mutex m;
+  std::vector<double> item_progress;
+  // Streaming (Runner::try_stream; RunOptions::stream): the node started before each of its
+  // per-scene sources had finished; stream_ports are the ports read from such a source,
+  // whose scene i is taken from that source's task i as soon as it is made. waiting: per
+  // item, source items still to come; submitted: per item. keyed: a mapped node whose
+  // scene list is final and whose items are submitted (it may feed streaming users); done:
+  // the scheduler has seen it finish; seen: per item, the scheduler has seen it made.
+  // These six are the scheduler thread's (Runner::m).
+  bool streaming = false, keyed = false, done = false;
+  std::set<std::string> stream_ports;
+  std::vector<int> waiting;
+  std::vector<char> submitted, seen;
+  // The window (RunOptions::window; Runner::allowed): items held back until the node's
+  // per-scene readers catch up, in scene order; submitted counts its submitted items.
+  std::deque<std::size_t> held_back;
+  std::size_t nsubmitted = 0, held_back_peak = 0;
+  bool no_stream = false;  // tried to stream and could not: prepared once its sources are done
+  // Items of the node's outputs in memory now, and at most (Runner::values_m).
+  std::size_t live = 0, live_peak = 0;
+  std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
+  std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
+};
+
+}  // namespace ctx3d::detail
