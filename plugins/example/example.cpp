@@ -35,33 +35,41 @@ class Scale : public ctx3d::Stage {
 // A source: one number per "scene", so the kernel maps downstream stages over them.
 class Numbers : public ctx3d::Stage {
  public:
+  static constexpr ctx3d::Out<ctx3d::Scalar> kNumbers{"numbers"};
+  static constexpr ctx3d::Par<int> kCount{"count"};
+  static constexpr ctx3d::Par<double> kStart{"start"};
+
   static ctx3d::StageSpec spec() {
     return ctx3d::StageSpec("example.numbers", "Emits the numbers start, start+1, ... as separate items.")
-        .many_output("numbers", "scalar", "one number per key n0, n1, ...")
-        .param(ctx3d::Param::Int("count", 4).range(0, 1000000).describe("how many numbers"))
-        .param(ctx3d::Param::Float("start", 1.0).describe("the first number"));
+        .many_output(kNumbers, "one number per key n0, n1, ...")
+        .param(ctx3d::Param::Int(kCount, 4).range(0, 1000000).describe("how many numbers"))
+        .param(ctx3d::Param::Float(kStart, 1.0).describe("the first number"));
   }
   void run(ctx3d::Context& ctx) override {
-    for (int k = 0; k < ctx.get<int>("count"); ++k)
-      ctx.emit("numbers", "n" + std::to_string(k), std::make_shared<ctx3d::Scalar>(ctx.get<double>("start") + k));
+    for (int k = 0; k < ctx.get(kCount); ++k)
+      ctx.out(kNumbers, "n" + std::to_string(k), std::make_shared<ctx3d::Scalar>(ctx.get(kStart) + k));  // one per key
   }
 };
 
 // Gathers every item and writes their sum to the run folder.
 class Sum : public ctx3d::Stage {
  public:
+  static constexpr ctx3d::Gather<ctx3d::Scalar> kX{"x"};
+  static constexpr ctx3d::Out<ctx3d::Scalar> kSum{"sum"};
+  static constexpr ctx3d::Par<std::string> kFile{"file"};
+
   static ctx3d::StageSpec spec() {
     return ctx3d::StageSpec("example.sum", "Adds up every item of its input and writes sum.txt.")
-        .gather_input("x", "scalar", "numbers to add (all items at once)")
-        .output("sum", "scalar", "their sum")
-        .param(ctx3d::Param::String("file", "sum.txt").describe("file in the run folder for the result"));
+        .gather_input(kX, "numbers to add (all items at once)")
+        .output(kSum, "their sum")
+        .param(ctx3d::Param::String(kFile, "sum.txt").describe("file in the run folder for the result"));
   }
   void run(ctx3d::Context& ctx) override {
     double s = 0;
-    for (auto& kv : ctx.gather<ctx3d::Scalar>("x")) s += kv.second->value;
-    std::ofstream(ctx.output_file(ctx.get<std::string>("file"))) << s << "\n";
+    for (auto& kv : ctx.all(kX)) s += kv.second->value;  // (key, std::shared_ptr<const Scalar>) per item
+    std::ofstream(ctx.output_file(ctx.get(kFile))) << s << "\n";
     ctx.metric("sum", s);
-    ctx.output("sum", std::make_shared<ctx3d::Scalar>(s));
+    ctx.out(kSum, std::make_shared<ctx3d::Scalar>(s));
   }
 };
 
