@@ -39,40 +39,39 @@ Layout make_layout(const std::vector<std::string>& names) {
 }
 
 void declare(StageSpec& spec) {
-  spec.input("scene", "scene", "the scene in the world frame (labels unused)")
-      .input("normals", "normals", "its normals")
-      .input("candidates", "candidates", "the candidate OPoints; their labels become the samples' labels")
-      .input("keypoints", "keypoints", "the QPoints")
-      .output("samples", "samples", "one sample per (QPoint, OPoint within S)")
+  spec.input(kScene, "the scene in the world frame (labels unused)")
+      .input(kNormals, "its normals")
+      .input(kCandidates, "the candidate OPoints; their labels become the samples' labels")
+      .input(kKeypoints, "the QPoints")
+      .output(kSamples, "one sample per (QPoint, OPoint within S)")
       .param(sizes::object_size_param())
-      .param(sizes::derived_length("blob_radius", sizes::kBlobRadius, "B: radius of the query blob"))
-      .param(sizes::derived_length("search_radius", sizes::kSearchRadius, "S: OPoints within this distance of the QPoint"))
-      .param(Param::Int("min_blob_points", 3).range(3, 1000000).describe("smaller blobs are skipped and counted"))
-      .param(Param::Float("negative_share", 1).range(0, 1).describe(
+      .param(sizes::derived_length(kBlobRadius, sizes::kBlobRadius, "B: radius of the query blob"))
+      .param(sizes::derived_length(kSearchRadius, sizes::kSearchRadius, "S: OPoints within this distance of the QPoint"))
+      .param(Param::Int(kMinBlobPoints, 3).range(3, 1000000).describe("smaller blobs are skipped and counted"))
+      .param(Param::Float(kNegativeShare, 1).range(0, 1).describe(
           "keep each labelled-negative pair with this probability (training sets: balancing keeps few anyway); positives and unlabelled pairs are all kept"))
-      .param(Param::List("blocks", "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
+      .param(Param::List(kBlocks, "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
                  .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid), "
                            "fpfh (33: the blob's mean FPFH)"))
-      .param(sizes::derived_length("fpfh_radius", sizes::kFpfhRadius, "block fpfh: each blob point's FPFH neighbours lie within this radius"));
+      .param(sizes::derived_length(kFpfhRadius, sizes::kFpfhRadius, "block fpfh: each blob point's FPFH neighbours lie within this radius"));
 }
 
 Params read_params(const Context& ctx) {
   Params p;
-  p.blob_radius = sizes::length(ctx, "blob_radius", sizes::kBlobRadius);
-  p.search_radius = sizes::length(ctx, "search_radius", sizes::kSearchRadius);
-  p.fpfh_radius = sizes::length(ctx, "fpfh_radius", sizes::kFpfhRadius);
-  p.min_blob_points = ctx.get<int>("min_blob_points");
-  p.negative_share = ctx.get<double>("negative_share");
+  p.blob_radius = sizes::length(ctx, kBlobRadius, sizes::kBlobRadius);
+  p.search_radius = sizes::length(ctx, kSearchRadius, sizes::kSearchRadius);
+  p.fpfh_radius = sizes::length(ctx, kFpfhRadius, sizes::kFpfhRadius);
+  p.min_blob_points = ctx.get(kMinBlobPoints);
+  p.negative_share = ctx.get(kNegativeShare);
   // From the scene key, not the node's seed: both feature stages keep the same pairs.
   p.seed = 1469598103934665603ull;
   for (unsigned char ch : ctx.key()) p.seed = (p.seed ^ ch) * 1099511628211ull;
-  p.layout = make_layout(ctx.get<std::vector<std::string>>("blocks"));
+  p.layout = make_layout(ctx.get(kBlocks));
   return p;
 }
 
 Inputs read_inputs(const Context& ctx) {
-  Inputs in{ctx.input<Scene>("scene"), ctx.input<Normals>("normals"), ctx.input<Candidates>("candidates"),
-            ctx.input<Keypoints>("keypoints")};
+  Inputs in{ctx.in(kScene), ctx.in(kNormals), ctx.in(kCandidates), ctx.in(kKeypoints)};
   const auto& id = in.scene->id;
   if (in.normals->normals->size() != in.scene->cloud->size())
     throw Error("scene '" + id + "': " + std::to_string(in.normals->normals->size()) + " normals for " +

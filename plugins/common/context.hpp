@@ -30,7 +30,19 @@ struct Params {
   uint64_t seed = 0;
   Layout layout;
 };
-// The parameters both stages declare, and reading them (lengths derive from object_size).
+// The ports and parameters both stages declare (declare()), and reading them (read_params,
+// read_inputs; lengths derive from object_size).
+constexpr In<Scene> kScene{"scene"};
+constexpr In<Normals> kNormals{"normals"};
+constexpr In<Candidates> kCandidates{"candidates"};
+constexpr In<Keypoints> kKeypoints{"keypoints"};
+constexpr Out<Samples> kSamples{"samples"};
+constexpr Par<double> kBlobRadius{"blob_radius"};
+constexpr Par<double> kSearchRadius{"search_radius"};
+constexpr Par<int> kMinBlobPoints{"min_blob_points"};
+constexpr Par<double> kNegativeShare{"negative_share"};
+constexpr Par<std::vector<std::string>> kBlocks{"blocks"};
+constexpr Par<double> kFpfhRadius{"fpfh_radius"};
 void declare(StageSpec& spec);
 Params read_params(const Context& ctx);
 

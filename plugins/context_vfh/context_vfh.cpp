@@ -18,6 +18,7 @@
 #include "../common/context.hpp"
 #include "shape_avx2.hpp"
 #include "../common/parallel.hpp"
+#include "../common/sizes.hpp"
 #include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -214,14 +215,16 @@ void viewpoint_histogram(const float* nx, const float* ny, const float* nz, std:
 
 class ContextVfh : public Stage {
  public:
+  static constexpr Par<bool> kSimd{"simd"};
+
   static StageSpec spec() {
     StageSpec s("features.context_vfh",
                 "Context features [h, theta, VFH_308(blob, viewpoint = OPoint)] for every QPoint and every candidate "
                 "OPoint within S; exactly pcl::VFHEstimation's values, with the shape part computed once per blob.");
     context::declare(s);
     s.with_version("2");  // 2: samples carry their provenance
-    s.chunkable_output("samples");
-    s.param(Param::Bool("simd", true).describe("AVX2 for the shape bins where the CPU has it (false: baseline code; the samples are identical)"));
+    s.chunkable_output(context::kSamples);
+    s.param(Param::Bool(kSimd, true).describe("AVX2 for the shape bins where the CPU has it (false: baseline code; the samples are identical)"));
     return s;
   }
 
@@ -233,7 +236,7 @@ class ContextVfh : public Stage {
     const Cloud& cloud = *in.scene->cloud;
     const auto& normals = *in.normals->normals;
     const std::size_t nq = in.keypoints->index.size();
-    const bool simd = ctx.get<bool>("simd") && vfh::have_avx2();
+    const bool simd = ctx.get(kSimd) && vfh::have_avx2();
     // Pass 1: blobs and OPoints of every QPoint, so samples can be written in place.
     struct Q {
       std::vector<int> blob, ops;
@@ -266,7 +269,7 @@ class ContextVfh : public Stage {
     // The output whole, or (ctx3d run --chunks) in chunks of whole QPoints of about
     // chunk_rows rows each, made and handed over one after another: the same rows in the
     // same order either way.
-    const std::size_t chunk_rows = ctx.chunk_rows("samples");
+    const std::size_t chunk_rows = ctx.chunk_rows(context::kSamples.name);
     std::vector<std::size_t> cut{0};  // QPoint k0 of each part, then nq
     for (std::size_t k = 0, part_rows = 0; chunk_rows > 0 && k < nq; ++k) {
       part_rows += qs[k].ops.size();
@@ -280,7 +283,7 @@ class ContextVfh : public Stage {
       out->dim = L.dim;
       out->blocks = L.blocks;
       out->scene_ids = {in.scene->id};
-      provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get<double>("object_size"),
+      provenance::add_context_vfh(out->provenance, *in.scene, *in.normals, "features.context_vfh", ctx.get(sizes::kObjectSize),
                                   p.blob_radius, p.search_radius, L.blocks,
                                   L.fpfh ? p.fpfh_radius : 0);
       out->x.resize(part_rows * L.dim);  // every element is written below
@@ -339,8 +342,8 @@ class ContextVfh : public Stage {
         }
         std::vector<int>().swap(q.blob);
       });
-      if (chunk_rows > 0) ctx.output_chunk("samples", out);
-      else ctx.output("samples", out);
+      if (chunk_rows > 0) ctx.output_chunk(context::kSamples.name, out);
+      else ctx.out(context::kSamples, out);
     }
     context::Counters total;
     std::size_t exact_atan2 = 0;

@@ -6,6 +6,7 @@
 
 #include "../common/context.hpp"
 #include "../common/parallel.hpp"
+#include "../common/sizes.hpp"
 #include "../resample/provenance.hpp"
 #include "ctx3d/plugin.hpp"
 
@@ -88,7 +89,7 @@ class ContextVfhPcl : public Stage {
     s->blocks = L.blocks;
     s->scene_ids = {in.scene->id};
     provenance::add_context_vfh(s->provenance, *in.scene, *in.normals, "features.context_vfh_pcl",
-                                ctx.get<double>("object_size"), p.blob_radius, p.search_radius, L.blocks,
+                                ctx.get(sizes::kObjectSize), p.blob_radius, p.search_radius, L.blocks,
                                   L.fpfh ? p.fpfh_radius : 0);
     context::Counters total;
     for (std::size_t k = 0; k < nq; ++k) {
@@ -100,7 +101,7 @@ class ContextVfhPcl : public Stage {
     }
     total.report(ctx);
     ctx.metric("samples", static_cast<double>(s->rows()));
-    ctx.output("samples", s);
+    ctx.out(context::kSamples, s);
   }
 };
 
