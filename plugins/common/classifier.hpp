@@ -80,15 +80,22 @@ inline void check_candidates(const Samples& s, const Candidates& cand, const std
 
 // The ports and the common parameters of a prediction stage (svm.predict, gbt.predict):
 // the same wiring whatever the classifier, so a graph swaps one for the other by name.
+constexpr In<Model> kModel{"model"};
+constexpr In<Samples> kSamples{"samples"};
+constexpr In<Candidates> kCandidates{"candidates"};
+constexpr Out<Probabilities> kProbabilities{"probabilities"};
+constexpr In<Scene> kNames{"names"};
+constexpr Par<std::string> kAggregate{"aggregate"};
+constexpr Par<std::string> kObjectClass{"object_class"};
 inline StageSpec predict_spec(const std::string& name, const std::string& doc, const std::string& model_doc) {
   return StageSpec(name, doc)
-      .input("model", "model", model_doc)
-      .input("samples", "samples", "the scene's samples")
-      .input("candidates", "candidates", "the scene's candidates (their labels are carried along for evaluation)")
-      .output("probabilities", "probabilities", "one probability per candidate (0 where no sample reached it)")
-      .optional_input("names", "scene", "optional: the scene, for the object class name in the output")
-      .param(Param::Enum("aggregate", "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
-      .param(Param::String("object_class", "").describe("name recorded with the probabilities"));
+      .input(kModel, model_doc)
+      .input(kSamples, "the scene's samples")
+      .input(kCandidates, "the scene's candidates (their labels are carried along for evaluation)")
+      .output(kProbabilities, "one probability per candidate (0 where no sample reached it)")
+      .optional_input(kNames, "optional: the scene, for the object class name in the output")
+      .param(Param::Enum(kAggregate, "max", {"max", "mean"}).describe("samples to candidate: maximum or mean"))
+      .param(Param::String(kObjectClass, "").describe("name recorded with the probabilities"));
 }
 
 // Platt's probabilities are calibrated to the training set's class balance (samples.balance:
@@ -97,13 +104,14 @@ inline StageSpec predict_spec(const std::string& name, const std::string& doc, c
 // scans' prior recorded at balancing (Bayes with the odds ratio r = odds(prior.samples) /
 // odds(prior.training_set): p' = r p / (r p + 1 - p)). The ranking is unchanged (the map is
 // monotone and the same for every sample, so it commutes with the maximum over samples).
+constexpr Par<std::string> kPrior{"prior"};
 inline ParamSpec prior_param() {
-  return Param::Enum("prior", "training", {"training", "corrected"})
+  return Param::Enum(kPrior, "training", {"training", "corrected"})
       .describe("training: probabilities at the balanced training set's prior; corrected: at the training scans' own "
                 "prior (same ranking, calibrated for rare positives)");
 }
 inline void correct_prior(Context& ctx, const Model& model, std::vector<double>& p) {
-  if (ctx.get<std::string>("prior") != "corrected") return;
+  if (ctx.get(kPrior) != "corrected") return;
   auto a = model.meta.find("pre.prior.samples"), b = model.meta.find("pre.prior.training_set");
   if (a == model.meta.end() || b == model.meta.end())
     throw Error("prior=corrected needs the class priors the training set was balanced from (meta pre.prior.samples, "

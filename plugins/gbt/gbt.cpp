@@ -46,35 +46,49 @@ std::vector<FeatureBlock> layout_from(const std::string& text) {
   return out;
 }
 
+// Both stages' XGBoost threads.
+constexpr Par<int> kThreads{"threads"};
 int threads_of(Context& ctx) {
-  int t = ctx.get<int>("threads");
+  int t = ctx.get(kThreads);
   return t > 0 ? t : ctx.threads();
 }
 
 class Train : public Stage {
  public:
+  static constexpr Gather<Samples> kSamples{"samples"};
+  static constexpr Out<Model> kModel{"model"};
+  static constexpr Par<int> kRounds{"rounds"};
+  static constexpr Par<int> kMaxDepth{"max_depth"};
+  static constexpr Par<double> kEta{"eta"};
+  static constexpr Par<double> kSubsample{"subsample"};
+  static constexpr Par<double> kColsample{"colsample"};
+  static constexpr Par<double> kMinChildWeight{"min_child_weight"};
+  static constexpr Par<double> kWeightPositive{"weight_positive"};
+  static constexpr Par<std::string> kTreeMethod{"tree_method"};
+  static constexpr Par<int> kSeed{"seed"};
+
   static StageSpec spec() {
     return StageSpec("gbt.train",
                      "Trains gradient-boosted trees (XGBoost, binary:logistic, so predictions are probabilities) on the "
                      "(balanced) training samples of many scenes.")
-        .gather_input("samples", "samples", "training samples (every item is used)")
-        .output("model", "model",
+        .gather_input(kSamples, "training samples (every item is used)")
+        .output(kModel,
                 "the self-contained model (format ctx3d-gbt/1): XGBoost's UBJSON model bytes; meta: the feature layout and "
                 "the preprocessing its samples were made with (pre.spacing, pre.normal_radius, pre.object_size, ...)")
-        .param(Param::Int("rounds", 200).with_unit("trees").range(1, 100000).describe("boosting rounds (one tree each)"))
-        .param(Param::Int("max_depth", 6).with_unit("levels").range(1, 32).describe("maximum depth of a tree"))
-        .param(Param::Float("eta", 0.1).with_unit("1").range(1e-6, 1).describe("learning rate (shrinkage of each tree)"))
-        .param(Param::Float("subsample", 0.8).with_unit("1").range(0.01, 1).describe("share of the samples each tree sees (seeded)"))
-        .param(Param::Float("colsample", 0.8).with_unit("1").range(0.01, 1).describe("share of the features each tree sees (colsample_bytree, seeded)"))
-        .param(Param::Float("min_child_weight", 1).with_unit("1").range(0, 1e6).describe("least hessian sum in a leaf"))
-        .param(Param::Float("weight_positive", 1).with_unit("1").range(1e-6, 1e6).describe("weight of the positive class (scale_pos_weight)"))
-        .param(Param::Enum("tree_method", "hist", {"hist", "approx", "exact"}).describe("XGBoost's split finding"))
-        .param(Param::Int("threads", 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
-        .param(Param::Int("seed", 1).with_unit("1").range(0, 2147483647).describe("XGBoost's seed for subsample and colsample (fixed: the same model every run)"));
+        .param(Param::Int(kRounds, 200).with_unit("trees").range(1, 100000).describe("boosting rounds (one tree each)"))
+        .param(Param::Int(kMaxDepth, 6).with_unit("levels").range(1, 32).describe("maximum depth of a tree"))
+        .param(Param::Float(kEta, 0.1).with_unit("1").range(1e-6, 1).describe("learning rate (shrinkage of each tree)"))
+        .param(Param::Float(kSubsample, 0.8).with_unit("1").range(0.01, 1).describe("share of the samples each tree sees (seeded)"))
+        .param(Param::Float(kColsample, 0.8).with_unit("1").range(0.01, 1).describe("share of the features each tree sees (colsample_bytree, seeded)"))
+        .param(Param::Float(kMinChildWeight, 1).with_unit("1").range(0, 1e6).describe("least hessian sum in a leaf"))
+        .param(Param::Float(kWeightPositive, 1).with_unit("1").range(1e-6, 1e6).describe("weight of the positive class (scale_pos_weight)"))
+        .param(Param::Enum(kTreeMethod, "hist", {"hist", "approx", "exact"}).describe("XGBoost's split finding"))
+        .param(Param::Int(kThreads, 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
+        .param(Param::Int(kSeed, 1).with_unit("1").range(0, 2147483647).describe("XGBoost's seed for subsample and colsample (fixed: the same model every run)"));
   }
 
   void run(Context& ctx) override {
-    auto items = ctx.gather<Samples>("samples");
+    auto items = ctx.all(kSamples);
     if (items.empty()) throw Error("no training samples are connected");
     const Samples& first = *items[0].second;
     const uint32_t dim = first.dim;
@@ -115,7 +129,7 @@ class Train : public Stage {
       throw Error("the training set holds a single class (" + std::to_string(pos) + " positive of " + std::to_string(l) + ")");
 
     const int threads = threads_of(ctx);
-    const int rounds = ctx.get<int>("rounds");
+    const int rounds = ctx.get(kRounds);
     gbt::DMatrix train(X.data(), l, dim, threads);
     train.set_labels(y);
     X = {};
@@ -124,14 +138,14 @@ class Train : public Stage {
     const std::vector<std::pair<std::string, std::string>> params = {
         {"objective", "binary:logistic"},
         {"booster", "gbtree"},
-        {"tree_method", ctx.get<std::string>("tree_method")},
-        {"max_depth", std::to_string(ctx.get<int>("max_depth"))},
-        {"eta", num(ctx.get<double>("eta"))},
-        {"subsample", num(ctx.get<double>("subsample"))},
-        {"colsample_bytree", num(ctx.get<double>("colsample"))},
-        {"min_child_weight", num(ctx.get<double>("min_child_weight"))},
-        {"scale_pos_weight", num(ctx.get<double>("weight_positive"))},
-        {"seed", std::to_string(ctx.get<int>("seed"))},
+        {"tree_method", ctx.get(kTreeMethod)},
+        {"max_depth", std::to_string(ctx.get(kMaxDepth))},
+        {"eta", num(ctx.get(kEta))},
+        {"subsample", num(ctx.get(kSubsample))},
+        {"colsample_bytree", num(ctx.get(kColsample))},
+        {"min_child_weight", num(ctx.get(kMinChildWeight))},
+        {"scale_pos_weight", num(ctx.get(kWeightPositive))},
+        {"seed", std::to_string(ctx.get(kSeed))},
     };
     for (auto& [k, v] : params) b.set(k, v);
     b.set("nthread", std::to_string(threads));  // not part of the model: its trees do not depend on it
@@ -164,7 +178,7 @@ class Train : public Stage {
     ctx.metric("train_s", secs);
     ctx.log("trained " + std::to_string(rounds) + " trees on " + std::to_string(l) + " samples (" + std::to_string(pos) +
             " positive) in " + std::to_string(secs) + " s, " + std::to_string(threads) + " threads");
-    ctx.output("model", out);
+    ctx.out(kModel, out);
   }
 };
 
@@ -175,7 +189,7 @@ class Predict : public Stage {
                                     "Probability of being the object's context for every sample and every candidate "
                                     "(gradient-boosted trees).",
                                     "a model from gbt.train")
-        .param(Param::Int("threads", 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
+        .param(Param::Int(kThreads, 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
         .param(classifier::prior_param());
   }
 
@@ -187,9 +201,9 @@ class Predict : public Stage {
   }
 
   void run(Context& ctx) override {
-    auto model = ctx.input<Model>("model");
-    auto s = ctx.input<Samples>("samples");
-    auto cand = ctx.input<Candidates>("candidates");
+    auto model = ctx.in(classifier::kModel);
+    auto s = ctx.in(classifier::kSamples);
+    auto cand = ctx.in(classifier::kCandidates);
     if (model->format != gbt::kFormat) throw Error(wrong_format(model->format));
     auto meta = [&](const char* key) {
       auto it = model->meta.find(key);
@@ -222,9 +236,9 @@ class Predict : public Stage {
     }
     std::vector<double> p(pf.begin(), pf.end());
     classifier::correct_prior(ctx, *model, p);
-    auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
-                                         ctx.get<std::string>("object_class"));
-    ctx.output("probabilities", out);
+    auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get(classifier::kAggregate) == "mean",
+                                         ctx.get(classifier::kObjectClass));
+    ctx.out(classifier::kProbabilities, out);
   }
 };
 

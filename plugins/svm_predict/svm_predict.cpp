@@ -20,26 +20,28 @@ namespace {
 
 class Predict : public Stage {
  public:
+  static constexpr Par<std::string> kMethod{"method"};
+
   static StageSpec spec() {
     return classifier::predict_spec("svm.predict", "Probability of being the object's context for every sample and every candidate.",
                                     "a model from svm.train")
-        .param(Param::Enum("method", "fast", {"fast", "exact", "libsvm"})
+        .param(Param::Enum(kMethod, "fast", {"fast", "exact", "libsvm"})
                    .describe("fast: batched float decision values; exact: the same in double; libsvm: svm_predict_probability per sample"))
         .param(classifier::prior_param())
-        .chunkable_input("samples")
+        .chunkable_input(classifier::kSamples)
         .with_version("3");  // 2: refuses samples made with another preprocessing than the model's; 3: prior
   }
 
   void run(Context& ctx) override {
-    auto model = ctx.input<Model>("model");
-    auto cand = ctx.input<Candidates>("candidates");
+    auto model = ctx.in(classifier::kModel);
+    auto cand = ctx.in(classifier::kCandidates);
     if (model->format != svm::kFormat)
       throw Error("model format '" + model->format + "' is not '" + svm::kFormat + "'" +
                   (model->format.rfind("ctx3d-gbt", 0) == 0 ? std::string(": a gbt.train model, predict it with gbt.predict (classifier=gbt)")
                                                             : std::string(" (not made by svm.train?)")));
     auto m = svm::ModelData::deserialize(model->payload);
-    const bool use_libsvm = ctx.get<std::string>("method") == "libsvm";
-    const bool exact = ctx.get<std::string>("method") == "exact";
+    const bool use_libsvm = ctx.get(kMethod) == "libsvm";
+    const bool exact = ctx.get(kMethod) == "exact";
     std::unique_ptr<svm::FastPredictor> fast;
     svm_model* lib = nullptr;
     // The samples whole, or chunk after chunk (ctx3d run --chunks): each row's probability
@@ -77,15 +79,15 @@ class Predict : public Stage {
       pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * m.dim));
     };
     try {
-      if (ctx.chunked("samples")) {
-        while (auto d = ctx.next_chunk("samples")) {
+      if (ctx.chunked(classifier::kSamples.name)) {
+        while (auto d = ctx.next_chunk(classifier::kSamples.name)) {
           auto c = data_cast<Samples>(d);
           if (!c) throw Error(std::string("a chunk of input 'samples' holds a '") + d->type_name() + "'");
           take(*c, true);
         }
         if (!pending.empty()) score(pending.data(), pending.size() / m.dim);
       } else {
-        take(*ctx.input<Samples>("samples"), false);
+        take(*ctx.in(classifier::kSamples), false);
       }
     } catch (...) {
       if (lib) svm_free_and_destroy_model(&lib);
@@ -96,9 +98,9 @@ class Predict : public Stage {
     if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     // Samples to candidates.
     classifier::correct_prior(ctx, *model, p);
-    auto out = classifier::to_candidates(ctx, kept, *cand, p, id, ctx.get<std::string>("aggregate") == "mean",
-                                         ctx.get<std::string>("object_class"));
-    ctx.output("probabilities", out);
+    auto out = classifier::to_candidates(ctx, kept, *cand, p, id, ctx.get(classifier::kAggregate) == "mean",
+                                         ctx.get(classifier::kObjectClass));
+    ctx.out(classifier::kProbabilities, out);
   }
 
  private:

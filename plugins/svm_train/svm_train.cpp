@@ -28,40 +28,62 @@ void quiet(const char*) {}
 
 class Train : public Stage {
  public:
+  static constexpr Gather<Samples> kSamples{"samples"};
+  static constexpr Out<Model> kModel{"model"};
+  static constexpr Par<std::string> kKernel{"kernel"};
+  static constexpr Par<double> kC{"C"};
+  static constexpr Par<double> kGamma{"gamma"};
+  static constexpr Par<double> kWeightPositive{"weight_positive"};
+  static constexpr Par<double> kWeightNegative{"weight_negative"};
+  static constexpr Par<std::string> kKernelA{"kernel_a"};
+  static constexpr Par<std::string> kKernelB{"kernel_b"};
+  static constexpr Par<double> kGammaA{"gamma_a"};
+  static constexpr Par<double> kGammaB{"gamma_b"};
+  static constexpr Par<double> kWeightA{"weight_a"};
+  static constexpr Par<double> kWeightB{"weight_b"};
+  static constexpr Par<std::string> kScaling{"scaling"};
+  static constexpr Par<double> kLower{"lower"};
+  static constexpr Par<double> kUpper{"upper"};
+  static constexpr Par<bool> kProbability{"probability"};
+  static constexpr Par<double> kCacheMb{"cache_mb"};
+  static constexpr Par<double> kEps{"eps"};
+  static constexpr Par<bool> kShrinking{"shrinking"};
+  static constexpr Par<int> kLibsvmSeed{"libsvm_seed"};
+
   static StageSpec spec() {
     return StageSpec("svm.train",
                      "Trains a LIBSVM C-SVC context model with per-class weights and Platt probabilities; kernels "
                      "linear, rbf, chi2 (exp(-gamma chi^2)) and two_part (one kernel on [h, theta], one on the histograms).")
-        .gather_input("samples", "samples", "training samples (every item is used)")
-        .output("model", "model",
+        .gather_input(kSamples, "training samples (every item is used)")
+        .output(kModel,
                 "the self-contained model: LIBSVM decision function, scaling, layout, kernel, and the preprocessing "
                 "its samples were made with (meta pre.spacing, pre.normal_radius, pre.object_size, ...)")
-        .param(Param::Enum("kernel", "rbf", {"linear", "rbf", "chi2", "two_part"}).describe("kernel"))
-        .param(Param::Float("C", 1).range(1e-6, 1e9).describe("misclassification cost"))
-        .param(Param::Float("gamma", 0.01).range(1e-9, 1e6).describe("gamma of rbf / chi2"))
-        .param(Param::Float("weight_positive", 1).range(1e-6, 1e6).describe("C multiplier of the positive class (thesis w_1)"))
-        .param(Param::Float("weight_negative", 1).range(1e-6, 1e6).describe("C multiplier of the negative class (w_-1)"))
-        .param(Param::Enum("kernel_a", "rbf", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the scalar blocks"))
-        .param(Param::Enum("kernel_b", "chi2", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the histogram blocks"))
-        .param(Param::Float("gamma_a", 1).range(1e-9, 1e6).describe("two_part: gamma of kernel_a"))
-        .param(Param::Float("gamma_b", 0.01).range(1e-9, 1e6).describe("two_part: gamma of kernel_b"))
-        .param(Param::Float("weight_a", 0.5).range(0, 1e6).describe("two_part: weight of kernel_a"))
-        .param(Param::Float("weight_b", 0.5).range(0, 1e6).describe("two_part: weight of kernel_b"))
-        .param(Param::Enum("scaling", "auto", {"auto", "per_feature", "per_block", "none"})
+        .param(Param::Enum(kKernel, "rbf", {"linear", "rbf", "chi2", "two_part"}).describe("kernel"))
+        .param(Param::Float(kC, 1).range(1e-6, 1e9).describe("misclassification cost"))
+        .param(Param::Float(kGamma, 0.01).range(1e-9, 1e6).describe("gamma of rbf / chi2"))
+        .param(Param::Float(kWeightPositive, 1).range(1e-6, 1e6).describe("C multiplier of the positive class (thesis w_1)"))
+        .param(Param::Float(kWeightNegative, 1).range(1e-6, 1e6).describe("C multiplier of the negative class (w_-1)"))
+        .param(Param::Enum(kKernelA, "rbf", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the scalar blocks"))
+        .param(Param::Enum(kKernelB, "chi2", {"linear", "rbf", "chi2"}).describe("two_part: kernel on the histogram blocks"))
+        .param(Param::Float(kGammaA, 1).range(1e-9, 1e6).describe("two_part: gamma of kernel_a"))
+        .param(Param::Float(kGammaB, 0.01).range(1e-9, 1e6).describe("two_part: gamma of kernel_b"))
+        .param(Param::Float(kWeightA, 0.5).range(0, 1e6).describe("two_part: weight of kernel_a"))
+        .param(Param::Float(kWeightB, 0.5).range(0, 1e6).describe("two_part: weight of kernel_b"))
+        .param(Param::Enum(kScaling, "auto", {"auto", "per_feature", "per_block", "none"})
                    .describe("auto: per_feature for linear/rbf, per_block (non-negative) for chi2/two_part"))
-        .param(Param::Float("lower", -1).describe("per_feature scaling: lower bound (svm-scale -l)"))
-        .param(Param::Float("upper", 1).describe("per_feature scaling: upper bound (svm-scale -u)"))
-        .param(Param::Bool("probability", true).describe("fit Platt's sigmoid (LIBSVM -b 1)"))
-        .param(Param::Float("cache_mb", 500).with_unit("MiB").range(1, 100000).describe("LIBSVM kernel cache"))
-        .param(Param::Float("eps", 0.001).range(1e-12, 1).describe("LIBSVM stopping tolerance"))
-        .param(Param::Bool("shrinking", true).describe("LIBSVM shrinking heuristics"))
-        .param(Param::Int("libsvm_seed", 1).describe("srand() seed for LIBSVM's probability cross-validation (1 = svm-train's)"))
+        .param(Param::Float(kLower, -1).describe("per_feature scaling: lower bound (svm-scale -l)"))
+        .param(Param::Float(kUpper, 1).describe("per_feature scaling: upper bound (svm-scale -u)"))
+        .param(Param::Bool(kProbability, true).describe("fit Platt's sigmoid (LIBSVM -b 1)"))
+        .param(Param::Float(kCacheMb, 500).with_unit("MiB").range(1, 100000).describe("LIBSVM kernel cache"))
+        .param(Param::Float(kEps, 0.001).range(1e-12, 1).describe("LIBSVM stopping tolerance"))
+        .param(Param::Bool(kShrinking, true).describe("LIBSVM shrinking heuristics"))
+        .param(Param::Int(kLibsvmSeed, 1).describe("srand() seed for LIBSVM's probability cross-validation (1 = svm-train's)"))
         .with_version("2");  // 2: the model records the preprocessing (meta pre.*)
   }
 
   void run(Context& ctx) override {
     // Concatenate every gathered item.
-    auto items = ctx.gather<Samples>("samples");
+    auto items = ctx.all(kSamples);
     if (items.empty()) throw Error("no training samples are connected");
     const auto& first = *items[0].second;
     uint32_t dim = first.dim;
@@ -101,20 +123,20 @@ class Train : public Stage {
     svm::ModelData m;
     m.dim = dim;
     m.blocks = first.blocks;
-    m.kernel.type = svm::kernel_from(ctx.get<std::string>("kernel"));
-    m.kernel.gamma = ctx.get<double>("gamma");
-    m.kernel.kernel_a = svm::kernel_from(ctx.get<std::string>("kernel_a"));
-    m.kernel.kernel_b = svm::kernel_from(ctx.get<std::string>("kernel_b"));
-    m.kernel.gamma_a = ctx.get<double>("gamma_a");
-    m.kernel.gamma_b = ctx.get<double>("gamma_b");
-    m.kernel.weight_a = ctx.get<double>("weight_a");
-    m.kernel.weight_b = ctx.get<double>("weight_b");
+    m.kernel.type = svm::kernel_from(ctx.get(kKernel));
+    m.kernel.gamma = ctx.get(kGamma);
+    m.kernel.kernel_a = svm::kernel_from(ctx.get(kKernelA));
+    m.kernel.kernel_b = svm::kernel_from(ctx.get(kKernelB));
+    m.kernel.gamma_a = ctx.get(kGammaA);
+    m.kernel.gamma_b = ctx.get(kGammaB);
+    m.kernel.weight_a = ctx.get(kWeightA);
+    m.kernel.weight_b = ctx.get(kWeightB);
     bool precomputed = m.kernel.type == svm::Kernel::Chi2 || m.kernel.type == svm::Kernel::TwoPart;
-    std::string mode = ctx.get<std::string>("scaling");
+    std::string mode = ctx.get(kScaling);
     if (mode == "auto") mode = precomputed ? "per_block" : "per_feature";
     m.scaling.mode = mode;
-    m.scaling.lower = ctx.get<double>("lower");
-    m.scaling.upper = ctx.get<double>("upper");
+    m.scaling.lower = ctx.get(kLower);
+    m.scaling.upper = ctx.get(kUpper);
     m.scaling.lo.assign(dim, INFINITY);
     m.scaling.hi.assign(dim, -INFINITY);
     for (auto* x : rows)
@@ -162,23 +184,23 @@ class Train : public Stage {
     par.kernel_type = m.kernel.type == svm::Kernel::Linear ? LINEAR : m.kernel.type == svm::Kernel::Rbf ? RBF : PRECOMPUTED;
     par.gamma = m.kernel.gamma;
     par.degree = 3;
-    par.cache_size = ctx.get<double>("cache_mb");
-    par.eps = ctx.get<double>("eps");
-    par.C = ctx.get<double>("C");
+    par.cache_size = ctx.get(kCacheMb);
+    par.eps = ctx.get(kEps);
+    par.C = ctx.get(kC);
     int labels[2] = {1, -1};
-    double weights[2] = {ctx.get<double>("weight_positive"), ctx.get<double>("weight_negative")};
+    double weights[2] = {ctx.get(kWeightPositive), ctx.get(kWeightNegative)};
     par.nr_weight = 2;
     par.weight_label = labels;
     par.weight = weights;
-    par.shrinking = ctx.get<bool>("shrinking") ? 1 : 0;
-    par.probability = ctx.get<bool>("probability") ? 1 : 0;
+    par.shrinking = ctx.get(kShrinking) ? 1 : 0;
+    par.probability = ctx.get(kProbability) ? 1 : 0;
     if (const char* err = svm_check_parameter(&prob, &par)) throw Error(std::string("LIBSVM refuses the parameters: ") + err);
     auto t0 = std::chrono::steady_clock::now();
     svm_model* model = nullptr;
     {
       std::lock_guard<std::mutex> lk(libsvm_mutex());
       svm_set_print_string_function(&quiet);
-      std::srand(static_cast<unsigned>(ctx.get<int>("libsvm_seed")));
+      std::srand(static_cast<unsigned>(ctx.get(kLibsvmSeed)));
       model = svm_train(&prob, &par);
     }
     double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -219,7 +241,7 @@ class Train : public Stage {
     ctx.metric("train_s", secs);
     ctx.log("trained on " + std::to_string(l) + " samples (" + std::to_string(pos) + " positive): " + std::to_string(nsv) +
             " support vectors in " + std::to_string(secs) + " s");
-    ctx.output("model", out);
+    ctx.out(kModel, out);
   }
 };
 
