@@ -61,54 +61,69 @@ std::string list_of(const std::set<std::string>& v) {
 
 class PlaceKb : public Stage {
  public:
+  static constexpr Gather<Scene> kScenes{"scenes"};
+  static constexpr Out<Table> kKb{"kb"};
+  static constexpr Par<std::vector<std::string>> kSource{"source"};
+  static constexpr Par<std::string> kSunrgbd{"sunrgbd"};
+  static constexpr Par<std::string> kNyu40{"nyu40"};
+  static constexpr Par<std::vector<std::string>> kClasses{"classes"};
+  static constexpr Par<std::vector<std::string>> kPlaces{"places"};
+  static constexpr Par<std::string> kLabelMap{"label_map"};
+  static constexpr Par<std::string> kPlaceMap{"place_map"};
+  static constexpr Par<std::vector<std::string>> kPairs{"pairs"};
+  static constexpr Par<std::size_t> kPairsTop{"pairs_top"};
+  static constexpr Par<std::size_t> kMinPoints{"min_points"};
+  static constexpr Par<double> kAlpha{"alpha"};
+  static constexpr Par<std::string> kFile{"file"};
+
   static StageSpec spec() {
     auto s = StageSpec("place.kb",
                        "Knowledge base for place scoring: w = p(place | object) (and of object pairs, thesis eq. 4.2), "
                        "from annotated rooms, the SUN RGB-D statistics or the NYU40 presence tables, several merged; "
                        "writes kb.csv (object,place,weight,source,likelihood).")
-                 .optional_gather_input("scenes", "scene", "annotated training rooms (source=rooms)")
-                 .output("kb", "table", "object, place, weight, source, likelihood rows")
-                 .param(Param::List("source", "rooms")
+                 .optional_gather_input(kScenes, "annotated training rooms (source=rooms)")
+                 .output(kKb, "object, place, weight, source, likelihood rows")
+                 .param(Param::List(kSource, "rooms")
                             .describe("rooms, sunrgbd, nyu40, or several ('nyu40,sunrgbd,rooms'): per object the "
                                       "weights of the sources that know it, averaged per place over the sources "
                                       "that have the place, renormalised"))
-                 .param(Param::Path("sunrgbd", "").describe("folder with scene_type_class_lift.csv and scene_labels.csv"))
-                 .param(Param::Path("nyu40", "").describe(
+                 .param(Param::Path(kSunrgbd, "").describe("folder with scene_type_class_lift.csv and scene_labels.csv"))
+                 .param(Param::Path(kNyu40, "").describe(
                      "folder with nyu40_presence_by_scene_type.csv (and nyu40_frame_classes.csv for pairs), e.g. "
                      "../shared/data/kb"))
-                 .param(Param::List("classes", "").describe("object classes to keep; 'ours=theirs' renames (empty: all)"))
-                 .param(Param::List("places", "").describe(
+                 .param(Param::List(kClasses, "").describe("object classes to keep; 'ours=theirs' renames (empty: all)"))
+                 .param(Param::List(kPlaces, "").describe(
                      "place categories to keep, after place_map (empty: all); the weights are renormalised over them"))
-                 .param(Param::Path("label_map", "").describe(
+                 .param(Param::Path(kLabelMap, "").describe(
                      "class synonyms CSV (dataset,dataset_class,ctx3d_class; e.g. graphs/labels/classes.csv) for the "
                      "nyu40 and sunrgbd names (refridgerator -> refrigerator)"))
-                 .param(Param::Path("place_map", "").describe(
+                 .param(Param::Path(kPlaceMap, "").describe(
                      "scene-type synonyms CSV (dataset,dataset_place,ctx3d_place; e.g. graphs/labels/places.csv) for the "
                      "nyu40 and sunrgbd scene types (home_office -> office)"))
-                 .param(Param::List("pairs", "").describe(
+                 .param(Param::List(kPairs, "").describe(
                      "object pairs 'a&b' (thesis eq. 4.2: p(place | a and b present), from co-occurrence in rooms or "
                      "nyu40 frames), or 'auto': the pairs_top pairs of kept classes with the highest mutual information "
                      "with the place"))
-                 .param(Param::Int("pairs_top", 5).range(1, 10000).describe("pairs chosen by pairs=auto"))
-                 .param(Param::Int("min_points", 50).range(1, 1e9).describe("labelled points for an object to count as present"))
-                 .param(Param::Float("alpha", 1).range(0, 1e6).describe(
+                 .param(Param::Int(kPairsTop, 5).range(1, 10000).describe("pairs chosen by pairs=auto"))
+                 .param(Param::Int(kMinPoints, 50).range(1, 1e9).describe("labelled points for an object to count as present"))
+                 .param(Param::Float(kAlpha, 1).range(0, 1e6).describe(
                      "add-alpha smoothing of the counts of rooms (rooms) and frames (nyu40), singles and pairs"))
-                 .param(Param::String("file", "kb.csv").describe("file written in the run folder"))
+                 .param(Param::String(kFile, "kb.csv").describe("file written in the run folder"))
                  .with_version("2");  // 2: source and likelihood columns, nyu40, pairs, merging
     return s;
   }
 
   void run(Context& ctx) override {
-    auto requested = class_pairs(ctx.get<std::vector<std::string>>("classes"));
+    auto requested = class_pairs(ctx.get(kClasses));
     std::set<std::string> keep;
-    for (auto& p : ctx.get<std::vector<std::string>>("places")) keep.insert(p);
-    double alpha = ctx.get<double>("alpha");
+    for (auto& p : ctx.get(kPlaces)) keep.insert(p);
+    double alpha = ctx.get(kAlpha);
     LabelMap classes, places;
-    if (auto p = ctx.get<std::string>("label_map"); !p.empty()) {
+    if (auto p = ctx.get(kLabelMap); !p.empty()) {
       ctx.read_file(p);
       classes.read(p, "dataset_class", "ctx3d_class");
     }
-    if (auto p = ctx.get<std::string>("place_map"); !p.empty()) {
+    if (auto p = ctx.get(kPlaceMap); !p.empty()) {
       ctx.read_file(p);
       places.read(p, "dataset_place", "ctx3d_place");
     }
@@ -116,24 +131,24 @@ class PlaceKb : public Stage {
     // Every source, in the order given.
     std::vector<Source> sources;
     std::set<std::string> names;
-    for (auto& name : ctx.get<std::vector<std::string>>("source")) {
+    for (auto& name : ctx.get(kSource)) {
       if (!names.insert(name).second) throw Error("source '" + name + "' is given twice");
       std::vector<std::string> read;
       if (name == "sunrgbd") {
-        auto dir = ctx.get<std::string>("sunrgbd");
+        auto dir = ctx.get(kSunrgbd);
         if (dir.empty()) throw Error("source=sunrgbd needs the parameter 'sunrgbd' (the SUN RGB-D statistics folder)");
         sources.push_back(sunrgbd_source(dir, &classes, &places, keep, &read));
         ctx.info("places", std::to_string(sources.back().places.size()) + " SUN RGB-D scene types from " + sources.back().where);
       } else if (name == "nyu40") {
-        auto dir = ctx.get<std::string>("nyu40");
+        auto dir = ctx.get(kNyu40);
         if (dir.empty()) throw Error("source=nyu40 needs the parameter 'nyu40' (the folder with nyu40_presence_by_scene_type.csv)");
         sources.push_back(nyu40_source(dir, &classes, &places, keep, alpha, &read));
         ctx.info("nyu40_places", list_of(sources.back().places));
       } else if (name == "rooms") {
         std::vector<std::shared_ptr<const Scene>> scenes;
-        for (auto& [key, s] : ctx.gather<Scene>("scenes")) scenes.push_back(s);
+        for (auto& [key, s] : ctx.all(kScenes)) scenes.push_back(s);
         if (scenes.empty()) throw Error("source=rooms needs annotated rooms on input 'scenes'");
-        sources.push_back(rooms_source(scenes, ctx.get<std::size_t>("min_points"), keep, alpha));
+        sources.push_back(rooms_source(scenes, ctx.get(kMinPoints), keep, alpha));
         if (sources.back().places.empty()) throw Error("none of the " + std::to_string(scenes.size()) + " rooms is of a kept place");
       } else {
         throw Error("source '" + name + "' is none of rooms, sunrgbd, nyu40");
@@ -196,7 +211,7 @@ class PlaceKb : public Stage {
     std::vector<const Source*> pair_sources;
     for (auto& s : sources)
       if (s.has_pairs()) pair_sources.push_back(&s);
-    auto pair_list = ctx.get<std::vector<std::string>>("pairs");
+    auto pair_list = ctx.get(kPairs);
     std::vector<std::pair<std::string, std::string>> pairs;  // ours names
     std::vector<std::string> comments;
     bool automatic = pair_list.size() == 1 && pair_list[0] == "auto";
@@ -219,7 +234,7 @@ class PlaceKb : public Stage {
           if (n > 0 && sum > 0) ranked.push_back({sum / n, {a->first, b->first}});
         }
       std::stable_sort(ranked.begin(), ranked.end(), [](auto& x, auto& y) { return x.first > y.first; });
-      std::size_t top = ctx.get<std::size_t>("pairs_top");
+      std::size_t top = ctx.get(kPairsTop);
       if (ranked.size() > top) ranked.resize(top);
       std::string chosen;
       for (auto& [mi, ab] : ranked) {
@@ -268,14 +283,14 @@ class PlaceKb : public Stage {
     };
     for (auto& [o, out] : singles) add(o, out);
     for (auto& [o, out] : pair_rows) add(o, out);
-    std::ofstream file(ctx.output_file(ctx.get<std::string>("file")));
+    std::ofstream file(ctx.output_file(ctx.get(kFile)));
     file << "# p(place | object) for ctx3d place.score; source=" << ctx.param("source").text() << "\n";
     file << "# likelihood = p(object present | place) (place.score method=presence_nb)\n";
     for (auto& c : comments) file << "# " << c << "\n";
     file << t->to_csv();
     ctx.metric("objects", static_cast<double>(singles.size()));
     ctx.metric("pairs", static_cast<double>(pair_rows.size()));
-    ctx.output("kb", t);
+    ctx.out(kKb, t);
   }
 };
 

@@ -26,15 +26,15 @@ StageSpec Classify::spec() {
                    "Place category of held-out rooms from a place.train model and their place.features rows; "
                    "accuracy (Wilson 95% interval), recall per place, confusion matrix and the most-frequent-place "
                    "chance baseline when true places are known; writes places.csv, confusion.csv, places.json.")
-      .input("model", "model", "from place.train (format ctx3d-place-lr/1)")
-      .input("features", "table", "held-out rooms: scene, place (may be empty), the model's columns")
-      .output("places", "table", "scene, true_place, predicted_place, p.<place> per place of the model")
-      .output("metrics", "metrics", "accuracy, accuracy_lo, accuracy_hi, rooms, rooms_with_truth, recall.<place>, chance")
-      .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, confusion.csv, places.json)"));
+      .input(kModel, "from place.train (format ctx3d-place-lr/1)")
+      .input(kFeatures, "held-out rooms: scene, place (may be empty), the model's columns")
+      .output(kPlaces, "scene, true_place, predicted_place, p.<place> per place of the model")
+      .output(kMetrics, "accuracy, accuracy_lo, accuracy_hi, rooms, rooms_with_truth, recall.<place>, chance")
+      .param(Param::String(kPrefix, "").describe("prefix of the written files (places.csv, confusion.csv, places.json)"));
 }
 
 void Classify::run(Context& ctx) {
-  auto model = ctx.input<Model>("model");
+  auto model = ctx.in(kModel);
   if (model->format != lr::kFormat)
     throw Error("input 'model' is a '" + model->format + "' model, not a place.train model (" + lr::kFormat + ")");
   lr::Model m;
@@ -43,7 +43,7 @@ void Classify::run(Context& ctx) {
   } catch (const lr::LrError& e) {
     throw Error(std::string("input 'model': ") + e.what());
   }
-  auto t = ctx.input<Table>("features");
+  auto t = ctx.in(kFeatures);
   int c_scene = column_index(*t, "scene"), c_place = column_index(*t, "place");
   if (c_scene < 0) throw Error("input 'features' needs the column scene (place.features makes it)");
   std::vector<std::size_t> cols;
@@ -101,7 +101,7 @@ void Classify::run(Context& ctx) {
   auto metrics = std::make_shared<Metrics>();
   metrics->set("rooms", static_cast<double>(t->rows.size()));
   metrics->set("rooms_with_truth", known_rooms);
-  auto prefix = ctx.get<std::string>("prefix");
+  auto prefix = ctx.get(kPrefix);
   if (known_rooms > 0) {
     double acc = static_cast<double>(correct) / known_rooms;
     auto ci = lr::wilson(correct, known_rooms);
@@ -151,8 +151,8 @@ void Classify::run(Context& ctx) {
   std::ofstream(ctx.output_file(prefix + "places.csv")) << table->to_csv();
   std::ofstream(ctx.output_file(prefix + "places.json")) << j.dump(2) << "\n";
   for (auto& kv : metrics->values) ctx.metric(kv.first, kv.second);
-  ctx.output("places", table);
-  ctx.output("metrics", metrics);
+  ctx.out(kPlaces, table);
+  ctx.out(kMetrics, metrics);
 }
 
 }  // namespace ctx3d::place_learn
@@ -172,32 +172,32 @@ StageSpec Compare::spec() {
                      "difference with a paired bootstrap 95% interval over rooms, the discordant rooms b (only A right) "
                      "and c (only B right) and McNemar's exact two-sided p-value, with the verdict in words; writes "
                      "place_paired.csv.").uses_seed()
-               .gather_input("places", "table",
+               .gather_input(kPlaces,
                              "one places table per method (place.classify or place.score: scene, true_place, "
                              "predicted_place), in the order of 'methods'")
-               .output("paired", "table",
+               .output(kPaired,
                        "method_a, method_b, rooms, acc_a, acc_b, diff, ci_lo, ci_hi, b, c, p_mcnemar, verdict")
-               .output("metrics", "metrics", "<a>_vs_<b>.{acc_a,acc_b,diff,ci_lo,ci_hi,b,c,p_mcnemar,significant}, rooms")
-               .param(Param::List("methods", "").required().describe(
+               .output(kMetrics, "<a>_vs_<b>.{acc_a,acc_b,diff,ci_lo,ci_hi,b,c,p_mcnemar,significant}, rooms")
+               .param(Param::List(kMethods, "").required().describe(
                    "a name per places source, in the order they are wired (e.g. learned,geometry)"))
-               .param(Param::String("reference", "").describe(
+               .param(Param::String(kReference, "").describe(
                    "a method compared with every other one (B of those pairs; e.g. the strongest competitor)"))
-               .param(Param::List("pairs", "").describe(
+               .param(Param::List(kPairs, "").describe(
                    "further pairs A:B (e.g. learned:combined); with neither reference nor pairs, every pair"))
-               .param(Param::Float("alpha", 0.05).range(1e-6, 0.5).describe(
+               .param(Param::Float(kAlpha, 0.05).range(1e-6, 0.5).describe(
                    "level of McNemar's test for the verdict; the interval is the 1 - alpha one"))
-               .param(Param::Enum("interval", "exact", {"exact", "bootstrap"})
+               .param(Param::Enum(kInterval, "exact", {"exact", "bootstrap"})
                           .describe("exact: the percentile interval of the exact paired-bootstrap distribution (what "
                                     "infinitely many resamples give, no seed); bootstrap: from 'resamples' seeded "
                                     "resamples of the rooms"))
-               .param(Param::Int("resamples", 10000).range(1, 10000000).describe("interval=bootstrap: resamples"))
-               .param(Param::String("prefix", "").describe("prefix of the written file (place_paired.csv)"));
+               .param(Param::Int(kResamples, 10000).range(1, 10000000).describe("interval=bootstrap: resamples"))
+               .param(Param::String(kPrefix, "").describe("prefix of the written file (place_paired.csv)"));
   return s;
 }
 
 void Compare::run(Context& ctx) {
-  auto methods = ctx.get<std::vector<std::string>>("methods");
-  auto items = ctx.gather<Table>("places");
+  auto methods = ctx.get(kMethods);
+  auto items = ctx.all(kPlaces);
   if (methods.empty()) throw Error("methods is empty: name the method of each places source");
   {
     std::set<std::string> u(methods.begin(), methods.end());
@@ -263,8 +263,8 @@ void Compare::run(Context& ctx) {
     if (it == index.end()) throw Error(where + ": '" + name + "' is not among the methods (" + join(methods, ", ") + ")");
     return it->second;
   };
-  auto reference = ctx.get<std::string>("reference");
-  auto listed = ctx.get<std::vector<std::string>>("pairs");
+  auto reference = ctx.get(kReference);
+  auto listed = ctx.get(kPairs);
   if (!reference.empty()) {
     std::size_t r = of(reference, "reference");
     for (std::size_t k = 0; k < methods.size(); ++k) add(k, r);
@@ -282,9 +282,9 @@ void Compare::run(Context& ctx) {
       for (std::size_t b = a + 1; b < methods.size(); ++b) add(a, b);
   if (pairs.empty()) throw Error("no pair to compare: give a reference with another method, or pairs");
 
-  const double alpha = ctx.get<double>("alpha");
-  const bool exact = ctx.get<std::string>("interval") == "exact";
-  const int resamples = ctx.get<int>("resamples");
+  const double alpha = ctx.get(kAlpha);
+  const bool exact = ctx.get(kInterval) == "exact";
+  const int resamples = ctx.get(kResamples);
   const int level = static_cast<int>(std::lround(100 * (1 - alpha)));
   auto table = std::make_shared<Table>();
   table->columns = {"method_a", "method_b", "rooms", "acc_a", "acc_b", "diff", "ci_lo", "ci_hi", "b", "c", "p_mcnemar", "verdict"};
@@ -325,10 +325,10 @@ void Compare::run(Context& ctx) {
     ctx.log(buf);
     ctx.info(A + "_vs_" + B, buf);
   }
-  std::ofstream(ctx.output_file(ctx.get<std::string>("prefix") + "place_paired.csv")) << table->to_csv();
+  std::ofstream(ctx.output_file(ctx.get(kPrefix) + "place_paired.csv")) << table->to_csv();
   for (auto& kv : metrics->values) ctx.metric(kv.first, kv.second);
-  ctx.output("paired", table);
-  ctx.output("metrics", metrics);
+  ctx.out(kPaired, table);
+  ctx.out(kMetrics, metrics);
 }
 
 }  // namespace ctx3d::place_learn

@@ -25,23 +25,23 @@ StageSpec Features::spec() {
                      "(ctx.<class>.sc|cov50|cov70|cov90|top10|top100|max|mean), geometry from the points "
                      "(geom.floor_area|footprint_area|aspect|length|width|ceiling|free_floor) and ground-truth "
                      "presence (present.<class>); writes <prefix>room_features.csv.")
-               .optional_gather_input("probabilities", "probabilities",
+               .optional_gather_input(kProbabilities,
                              "optional: per-candidate context probabilities, one source per object class, every room")
-               .optional_gather_input("scenes", "scene",
+               .optional_gather_input(kScenes,
                              "optional: the rooms in the world frame, for geom.*, present.* and the true place")
-               .output("features", "table", "scene, place, then one numeric column per feature")
-               .param(Param::String("prefix", "").describe("prefix of the written file (room_features.csv)"))
-               .param(Param::Int("min_points", 30).range(1, 1e9).describe(
+               .output(kFeatures, "scene, place, then one numeric column per feature")
+               .param(Param::String(kPrefix, "").describe("prefix of the written file (room_features.csv)"))
+               .param(Param::Int(kMinPoints, 30).range(1, 1e9).describe(
                    "a class is present in a room when its cloud and removed points hold at least this many points of it"))
-               .param(Param::List("classes", "").describe(
+               .param(Param::List(kClasses, "").describe(
                    "object classes to describe, in this order ('': every class of the probabilities, or without "
                    "probabilities every class named by the scenes)"));
   return s;
 }
 
 void Features::run(Context& ctx) {
-  auto probs = ctx.gather<Probabilities>("probabilities");
-  auto scenes = ctx.gather<Scene>("scenes");
+  auto probs = ctx.all(kProbabilities);
+  auto scenes = ctx.all(kScenes);
   if (probs.empty() && scenes.empty())
     throw Error("nothing to describe: connect 'probabilities' (ctx.* columns) and/or 'scenes' (geom.*, present.*)");
 
@@ -81,7 +81,7 @@ void Features::run(Context& ctx) {
   }
 
   // The classes and their column tokens.
-  std::vector<std::string> classes = ctx.get<std::vector<std::string>>("classes");
+  std::vector<std::string> classes = ctx.get(kClasses);
   if (!classes.empty()) {
     std::set<std::string> seen;
     for (auto& c : classes)
@@ -129,7 +129,7 @@ void Features::run(Context& ctx) {
     for (auto& t : tokens) table->columns.push_back("present." + t);
   }
 
-  const std::size_t min_points = static_cast<std::size_t>(ctx.get<long long>("min_points"));
+  const std::size_t min_points = static_cast<std::size_t>(ctx.get(kMinPoints));
   std::map<std::string, std::size_t> present_rooms;
   std::size_t unreached = 0;
   for (std::size_t r = 0; r < rooms.size(); ++r) {
@@ -162,7 +162,7 @@ void Features::run(Context& ctx) {
   }
   ctx.progress(static_cast<double>(rooms.size()), static_cast<double>(rooms.size()));
 
-  std::ofstream(ctx.output_file(ctx.get<std::string>("prefix") + "room_features.csv")) << table->to_csv();
+  std::ofstream(ctx.output_file(ctx.get(kPrefix) + "room_features.csv")) << table->to_csv();
   ctx.metric("rooms", static_cast<double>(rooms.size()));
   ctx.metric("classes", static_cast<double>(classes.size()));
   ctx.metric("columns", static_cast<double>(table->columns.size() - 2));
@@ -172,7 +172,7 @@ void Features::run(Context& ctx) {
     for (auto& c : classes) note += (note.empty() ? "" : ", ") + c + " " + std::to_string(present_rooms[c]);
     ctx.info("present", "rooms with each class present: " + note);
   }
-  ctx.output("features", table);
+  ctx.out(kFeatures, table);
 }
 
 }  // namespace ctx3d::place_learn

@@ -20,24 +20,60 @@ namespace ctx3d::place_learn {
 
 class Features : public Stage {
  public:
+  // Ports and parameters, used by spec() and run().
+  static constexpr Gather<Probabilities> kProbabilities{"probabilities"};
+  static constexpr Gather<Scene> kScenes{"scenes"};
+  static constexpr Out<Table> kFeatures{"features"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+  static constexpr Par<long long> kMinPoints{"min_points"};
+  static constexpr Par<std::vector<std::string>> kClasses{"classes"};
+
   static StageSpec spec();
   void run(Context& ctx) override;
 };
 
 class Train : public Stage {
  public:
+  // Ports and parameters, used by spec() and run().
+  static constexpr In<Table> kFeatures{"features"};
+  static constexpr Out<Model> kModel{"model"};
+  static constexpr Par<std::vector<std::string>> kColumns{"columns"};
+  static constexpr Par<std::vector<double>> kLambda{"lambda"};
+  static constexpr Par<std::string> kSelect{"select"};
+  static constexpr Par<int> kFolds{"folds"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+
   static StageSpec spec();
   void run(Context& ctx) override;
 };
 
 class Classify : public Stage {
  public:
+  // Ports and parameters, used by spec() and run().
+  static constexpr In<Model> kModel{"model"};
+  static constexpr In<Table> kFeatures{"features"};
+  static constexpr Out<Table> kPlaces{"places"};
+  static constexpr Out<Metrics> kMetrics{"metrics"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+
   static StageSpec spec();
   void run(Context& ctx) override;
 };
 
 class Compare : public Stage {
  public:
+  // Ports and parameters, used by spec() and run().
+  static constexpr Gather<Table> kPlaces{"places"};
+  static constexpr Out<Table> kPaired{"paired"};
+  static constexpr Out<Metrics> kMetrics{"metrics"};
+  static constexpr Par<std::vector<std::string>> kMethods{"methods"};
+  static constexpr Par<std::string> kReference{"reference"};
+  static constexpr Par<std::vector<std::string>> kPairs{"pairs"};
+  static constexpr Par<double> kAlpha{"alpha"};
+  static constexpr Par<std::string> kInterval{"interval"};
+  static constexpr Par<int> kResamples{"resamples"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+
   static StageSpec spec();
   void run(Context& ctx) override;
 };

@@ -21,22 +21,22 @@ StageSpec Train::spec() {
                    "Multinomial logistic regression (L2 penalty, Newton's method) from per-room features "
                    "(place.features) to the place category; lambda chosen by stratified k-fold cross-validation "
                    "on the training rooms (by accuracy or log-loss, ties to the larger lambda), then refitted on all of them.").uses_seed()
-      .input("features", "table", "training rooms: scene, place, numeric feature columns (place.features)")
-      .output("model", "model", "format ctx3d-place-lr/1: places, columns with their training mean and sd, weights")
-      .param(Param::List("columns", "ctx.*").describe(
+      .input(kFeatures, "training rooms: scene, place, numeric feature columns (place.features)")
+      .output(kModel, "format ctx3d-place-lr/1: places, columns with their training mean and sd, weights")
+      .param(Param::List(kColumns, "ctx.*").describe(
           "glob patterns ('*', '?') on column names choosing the features, e.g. ctx.*,geom.*; each must match"))
-      .param(Param::List("lambda", "0.001,0.01,0.1,1,10", ParamType::Float)
+      .param(Param::List(kLambda, "0.001,0.01,0.1,1,10")
                  .range(1e-12, 1e12)
                  .describe("candidate L2 penalties on the mean log-loss over standardised columns"))
-      .param(Param::Enum("select", "accuracy", {"accuracy", "log_loss"})
+      .param(Param::Enum(kSelect, "accuracy", {"accuracy", "log_loss"})
                  .describe("what chooses lambda: the highest cross-validated accuracy or the lowest cross-validated "
                            "log-loss (mean -log p of the true place); ties to the larger lambda"))
-      .param(Param::Int("folds", 5).range(2, 100000).describe("cross-validation folds (at most the number of rooms)"))
-      .param(Param::String("prefix", "").describe("prefix of the written file (place_cv.csv)"));
+      .param(Param::Int(kFolds, 5).range(2, 100000).describe("cross-validation folds (at most the number of rooms)"))
+      .param(Param::String(kPrefix, "").describe("prefix of the written file (place_cv.csv)"));
 }
 
 void Train::run(Context& ctx) {
-  auto t = ctx.input<Table>("features");
+  auto t = ctx.in(kFeatures);
   int c_scene = column_index(*t, "scene"), c_place = column_index(*t, "place");
   if (c_scene < 0 || c_place < 0) throw Error("input 'features' needs the columns scene and place (place.features makes them)");
   std::vector<std::string> available;
@@ -44,7 +44,7 @@ void Train::run(Context& ctx) {
     if (static_cast<int>(k) != c_scene && static_cast<int>(k) != c_place) available.push_back(t->columns[k]);
 
   // Columns: table order, each once, every pattern matching something.
-  auto patterns = ctx.get<std::vector<std::string>>("columns");
+  auto patterns = ctx.get(kColumns);
   if (patterns.empty()) throw Error("columns is empty: give glob patterns such as ctx.* or geom.*");
   std::vector<bool> chosen(t->columns.size(), false);
   for (auto& pat : patterns) {
@@ -106,7 +106,7 @@ void Train::run(Context& ctx) {
     y.push_back(index[t->rows[r][static_cast<std::size_t>(c_place)]]);
   }
 
-  auto lambdas = ctx.get<std::vector<double>>("lambda");
+  auto lambdas = ctx.get(kLambda);
   if (lambdas.empty()) throw Error("lambda is empty: give at least one candidate penalty");
   {
     std::set<double> u(lambdas.begin(), lambdas.end());
@@ -116,12 +116,12 @@ void Train::run(Context& ctx) {
   if (P > 6000)
     throw Error(std::to_string(names.size()) + " columns x " + std::to_string(places.size()) +
                 " places are too many parameters for Newton's method here (at most 6000): choose fewer columns");
-  int folds = ctx.get<int>("folds");
+  int folds = ctx.get(kFolds);
   if (folds > static_cast<int>(X.size())) {
     ctx.warn("folds = " + std::to_string(folds) + " is more than the " + std::to_string(X.size()) +
              " training rooms: leave-one-out");
   }
-  const auto select = ctx.get<std::string>("select");
+  const auto select = ctx.get(kSelect);
   lr::CvResult cv;
   lr::Model m;
   try {
@@ -148,7 +148,7 @@ void Train::run(Context& ctx) {
     cvtext += (k ? "," : "") + Param::format_number(lambdas[k]) + ":" + Param::format_number(cv.accuracy[k]);
     ctx.metric("cv_accuracy@" + Param::format_number(lambdas[k]), cv.accuracy[k]);
   }
-  std::ofstream(ctx.output_file(ctx.get<std::string>("prefix") + "place_cv.csv")) << cvcsv.str();
+  std::ofstream(ctx.output_file(ctx.get(kPrefix) + "place_cv.csv")) << cvcsv.str();
 
   auto model = std::make_shared<Model>();
   model->format = lr::kFormat;
@@ -186,7 +186,7 @@ void Train::run(Context& ctx) {
           " columns, lambda " + Param::format_number(m.lambda) + ", cv accuracy " +
           Param::format_number(cv.accuracy[cv.best]) + " over " + std::to_string(X.size()) + " rooms in " +
           std::to_string(cv.folds) + " folds");
-  ctx.output("model", model);
+  ctx.out(kModel, model);
 }
 
 }  // namespace ctx3d::place_learn

@@ -49,64 +49,81 @@ Probs group(const std::vector<std::pair<std::string, std::shared_ptr<const Proba
 
 class PlaceScore : public Stage {
  public:
+  static constexpr Gather<Probabilities> kProbabilities{"probabilities"};
+  static constexpr Gather<Scene> kScenes{"scenes"};
+  static constexpr In<Table> kKb{"kb"};
+  static constexpr Gather<Probabilities> kReference{"reference"};
+  static constexpr Gather<Scene> kReferenceScenes{"reference_scenes"};
+  static constexpr Out<Table> kPlaces{"places"};
+  static constexpr Out<Metrics> kMetrics{"metrics"};
+  static constexpr Par<std::string> kKbFile{"kb_file"};
+  static constexpr Par<std::string> kMethod{"method"};
+  static constexpr Par<double> kThreshold{"threshold"};
+  static constexpr Par<bool> kUsePairs{"use_pairs"};
+  static constexpr Par<double> kPiTrain{"pi_train"};
+  static constexpr Par<double> kPiRoom{"pi_room"};
+  static constexpr Par<double> kPresenceL2{"presence_l2"};
+  static constexpr Par<std::size_t> kMinPoints{"min_points"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+
   static StageSpec spec() {
     auto s = StageSpec("place.score",
                        "Place category of each room from its context predictions (thesis eqs. 4.3, 4.4; pairs 4.2) and a "
                        "knowledge base p(place | object), or calibrated scores, or ground-truth presence; accuracy, "
                        "recall per place and confusion matrix when room types are known.")
-                 .optional_gather_input("probabilities", "probabilities", "per-candidate context probabilities: one source per object class "
+                 .optional_gather_input(kProbabilities, "per-candidate context probabilities: one source per object class "
                                "(method=presence, presence_nb: optional, only names the classes that vote)")
-                 .optional_gather_input("scenes", "scene", "optional: the rooms, for their true place category (method=presence, presence_nb: "
+                 .optional_gather_input(kScenes, "optional: the rooms, for their true place category (method=presence, presence_nb: "
                                "required, the rooms scored)")
-                 .optional_input("kb", "table", "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
-                 .optional_gather_input("reference", "probabilities", "optional (method=calibrated): probabilities on reference rooms, e.g. "
+                 .optional_input(kKb, "optional: knowledge base (object, place, weight[, likelihood]) from place.kb")
+                 .optional_gather_input(kReference, "optional (method=calibrated): probabilities on reference rooms, e.g. "
                                "validation rooms, one source per class; unconnected: the scored rooms themselves")
-                 .optional_gather_input("reference_scenes", "scene", "optional (method=calibrated_nb): the reference rooms, whose "
+                 .optional_gather_input(kReferenceScenes, "optional (method=calibrated_nb): the reference rooms, whose "
                                "labels say which hold each class (else the reference probabilities' candidate labels)")
-                 .output("places", "table", "per room: true and predicted place, Sc per class, score per place")
-                 .output("metrics", "metrics", "accuracy, its Wilson 95% interval, recall per place, rooms scored")
-                 .param(Param::Path("kb_file", "").describe("knowledge-base CSV (object,place,weight), used when input kb is unconnected"))
-                 .param(Param::Enum("method", "thesis", {"thesis", "calibrated", "calibrated_nb", "presence", "presence_nb"})
+                 .output(kPlaces, "per room: true and predicted place, Sc per class, score per place")
+                 .output(kMetrics, "accuracy, its Wilson 95% interval, recall per place, rooms scored")
+                 .param(Param::Path(kKbFile, "").describe("knowledge-base CSV (object,place,weight), used when input kb is unconnected"))
+                 .param(Param::Enum(kMethod, "thesis", {"thesis", "calibrated", "calibrated_nb", "presence", "presence_nb"})
                             .describe("thesis: eqs. 4.3, 4.4; calibrated: prior-corrected scores standardised over reference "
                                       "rooms, centred weights; calibrated_nb: those scores turned into P(present) on the reference "
                                       "rooms' labels, naive Bayes with the KB's p(object | place); presence: eq. 4.4 on ground-truth "
                                       "presence; presence_nb: naive Bayes on presence and absence with the KB's likelihood"))
-                 .param(Param::Float("threshold", 0.5).range(0, 1).describe("p at or above which a candidate is predicted as context (thesis)"))
-                 .param(Param::Bool("use_pairs", true).describe("let the knowledge base's pair rows (a&b) vote"))
-                 .param(Param::Float("pi_train", 1.0 / 3).range(1e-6, 1 - 1e-6).describe(
+                 .param(Param::Float(kThreshold, 0.5).range(0, 1).describe("p at or above which a candidate is predicted as context (thesis)"))
+                 .param(Param::Bool(kUsePairs, true).describe("let the knowledge base's pair rows (a&b) vote"))
+                 .param(Param::Float(kPiTrain, 1.0 / 3).range(1e-6, 1 - 1e-6).describe(
                      "calibrated: positive share the probabilities were trained at (samples.balance k=2: 1/3)"))
-                 .param(Param::Float("pi_room", 0.005).range(1e-6, 1 - 1e-6).describe(
+                 .param(Param::Float(kPiRoom, 0.005).range(1e-6, 1 - 1e-6).describe(
                      "calibrated: prior of a candidate being a class's context in a room"))
-                 .param(Param::Float("presence_l2", 1).range(0, 1e6).describe(
+                 .param(Param::Float(kPresenceL2, 1).range(0, 1e6).describe(
                      "calibrated_nb: L2 penalty on the slope of each class's presence curve (scores standardised)"))
-                 .param(Param::Int("min_points", 50).range(1, 1e9).describe(
+                 .param(Param::Int(kMinPoints, 50).range(1, 1e9).describe(
                      "presence, presence_nb: labelled points (cloud and removed) for a class to count as present"))
-                 .param(Param::String("prefix", "").describe("prefix of the written files (places.csv, places.json)"))
+                 .param(Param::String(kPrefix, "").describe("prefix of the written files (places.csv, places.json)"))
                  .with_version("2");  // 2: methods, pairs, recall and Wilson interval
     return s;
   }
 
   void run(Context& ctx) override {
     Kb kb;
-    if (ctx.connected("kb")) {
-      auto t = ctx.input<Table>("kb");
+    if (ctx.connected(kKb)) {
+      auto t = ctx.in(kKb);
       kb = kb_from(t->columns, t->rows, "input 'kb'");
     } else {
-      auto path = ctx.get<std::string>("kb_file");
+      auto path = ctx.get(kKbFile);
       if (path.empty()) throw Error("no knowledge base: connect input 'kb' or set kb_file");
       ctx.read_file(path);
       auto f = csv::read(path);
       kb = kb_from(f.header, f.rows, path);
     }
-    const auto method = ctx.get<std::string>("method");
+    const auto method = ctx.get(kMethod);
     const bool from_presence = method == "presence" || method == "presence_nb";
     const bool calibrated = method == "calibrated" || method == "calibrated_nb";
     const bool needs_q = method == "presence_nb" || method == "calibrated_nb";  // the KB's p(object | place)
-    double thr = ctx.get<double>("threshold");
+    double thr = ctx.get(kThreshold);
 
-    Probs probs = group(ctx.gather<Probabilities>("probabilities"), "");
+    Probs probs = group(ctx.all(kProbabilities), "");
     std::map<std::string, std::shared_ptr<const Scene>> scenes;
-    for (auto& [key, s] : ctx.gather<Scene>("scenes")) scenes[s->id] = s;
+    for (auto& [key, s] : ctx.all(kScenes)) scenes[s->id] = s;
     std::set<std::string> classes;  // the classes with predictions
     for (auto& [room, per] : probs)
       for (auto& [c, pr] : per) classes.insert(c);
@@ -147,7 +164,7 @@ class PlaceScore : public Stage {
                     "writes it for source=rooms and nyu40): method=" + method + " needs it");
       throw Error("none of the predicted classes is in the knowledge base");
     }
-    const bool with_pairs = ctx.get<bool>("use_pairs") && !needs_q;
+    const bool with_pairs = ctx.get(kUsePairs) && !needs_q;
     for (auto& [o, row] : kb.w) {
       std::string a, b;
       if (split_pair(o, a, b)) {
@@ -163,8 +180,8 @@ class PlaceScore : public Stage {
     features.insert(features.end(), pairs.begin(), pairs.end());
 
     // Per room: the class and pair scores.
-    double pi_train = ctx.get<double>("pi_train"), pi_room = ctx.get<double>("pi_room");
-    std::size_t min_points = ctx.get<std::size_t>("min_points");
+    double pi_train = ctx.get(kPiTrain), pi_room = ctx.get(kPiRoom);
+    std::size_t min_points = ctx.get(kMinPoints);
     auto scores_of = [&](const std::map<std::string, std::shared_ptr<const Probabilities>>* per, const Scene* scene) {
       std::map<std::string, double> v;
       for (auto& c : used) {
@@ -197,20 +214,20 @@ class PlaceScore : public Stage {
       ctx.info("positive_share", Param::format_number(pos / lab) + " of " + Param::format_number(lab) +
                                      " labelled candidates are context (pi_room " + Param::format_number(pi_room) + ")");
     std::map<std::string, Standard> ref;
-    if (!calibrated && ctx.connected("reference"))
+    if (!calibrated && ctx.connected(kReference))
       ctx.warn("input 'reference' is used by method=calibrated and calibrated_nb only; method=" + method + " ignores it");
-    if (method == "calibrated_nb" && !ctx.connected("reference"))
+    if (method == "calibrated_nb" && !ctx.connected(kReference))
       throw Error("method=calibrated_nb needs input 'reference': labelled rooms (not the scored ones) to fit P(present | score) on");
     std::map<std::string, Presence> presence_of;  // calibrated_nb: per class
     if (calibrated) {
       std::map<std::string, std::map<std::string, double>> ref_sc;
       std::map<std::string, std::map<std::string, int>> ref_present;  // room -> class -> holds it
       std::map<std::string, std::shared_ptr<const Scene>> ref_scenes;
-      for (auto& [key, sc] : ctx.gather<Scene>("reference_scenes")) ref_scenes[sc->id] = sc;
+      for (auto& [key, sc] : ctx.all(kReferenceScenes)) ref_scenes[sc->id] = sc;
       if (!ref_scenes.empty() && method != "calibrated_nb")
         ctx.warn("input 'reference_scenes' is used by method=calibrated_nb only; method=" + method + " ignores it");
-      if (ctx.connected("reference")) {
-        auto refp = group(ctx.gather<Probabilities>("reference"), "input 'reference': ");
+      if (ctx.connected(kReference)) {
+        auto refp = group(ctx.all(kReference), "input 'reference': ");
         if (refp.empty()) throw Error("input 'reference' holds no probabilities");
         for (auto& [room, per] : refp) {
           ref_sc[room] = scores_of(&per, nullptr);
@@ -245,7 +262,7 @@ class PlaceScore : public Stage {
           ctx.warn("'" + f + "' varies over fewer than 2 reference rooms (" + std::to_string(v.size()) + " with it): it does not vote");
       }
       if (method == "calibrated_nb") {
-        const double l2 = ctx.get<double>("presence_l2");
+        const double l2 = ctx.get(kPresenceL2);
         for (auto& f : features) {
           std::vector<double> z;
           std::vector<int> y;
@@ -335,7 +352,7 @@ class PlaceScore : public Stage {
       j["confusion"] = confusion;
       std::set<std::string> labels(kb.places);
       for (auto& [t, row] : confusion) labels.insert(t);
-      std::ofstream cm(ctx.output_file(ctx.get<std::string>("prefix") + "confusion.csv"));
+      std::ofstream cm(ctx.output_file(ctx.get(kPrefix) + "confusion.csv"));
       cm << "true\\predicted";
       for (auto& l : labels) cm << "," << l;
       cm << "\n";
@@ -344,15 +361,15 @@ class PlaceScore : public Stage {
         for (auto& l : labels) cm << "," << (confusion.count(t) && confusion[t].count(l) ? confusion[t][l] : 0);
         cm << "\n";
       }
-    } else if (ctx.connected("scenes")) {
+    } else if (ctx.connected(kScenes)) {
       ctx.warn("no room has a known place category: no accuracy");
     }
-    auto prefix = ctx.get<std::string>("prefix");
+    auto prefix = ctx.get(kPrefix);
     std::ofstream(ctx.output_file(prefix + "places.csv")) << table->to_csv();
     std::ofstream(ctx.output_file(prefix + "places.json")) << j.dump(2) << "\n";
     for (auto& kv : m->values) ctx.metric(kv.first, kv.second);
-    ctx.output("places", table);
-    ctx.output("metrics", m);
+    ctx.out(kPlaces, table);
+    ctx.out(kMetrics, m);
   }
 };
 
