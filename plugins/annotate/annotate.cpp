@@ -19,20 +19,26 @@ namespace {
 
 class Annotate : public Stage {
  public:
+  static constexpr In<Scene> kSceneIn{"scene"};
+  static constexpr Out<Scene> kSceneOut{"scene"};
+  static constexpr Par<std::string> kCentres{"centres"};
+  static constexpr Par<double> kRadius{"radius"};
+  static constexpr Par<bool> kRequired{"required"};
+
   static StageSpec spec() {
     return StageSpec("scene.annotate",
                      "Labels the points within a radius of each object centre listed in a file (x y z class radius "
                      "per line); the file comes from the parameter or from the scene list's annotations=.")
-        .input("scene", "scene", "the scene, in the frame the centres were picked in")
-        .output("scene", "scene", "the scene with object labels added")
-        .param(Param::Path("centres", "").describe("centres file (empty: the scene list's annotations= entry)"))
-        .param(Param::Float("radius", 0).with_unit("m").range(0, 100).describe("overrides every line's radius when > 0"))
-        .param(Param::Bool("required", false).describe("fail when a scene has no centres file"));
+        .input(kSceneIn, "the scene, in the frame the centres were picked in")
+        .output(kSceneOut, "the scene with object labels added")
+        .param(Param::Path(kCentres, "").describe("centres file (empty: the scene list's annotations= entry)"))
+        .param(Param::Float(kRadius, 0).with_unit("m").range(0, 100).describe("overrides every line's radius when > 0"))
+        .param(Param::Bool(kRequired, false).describe("fail when a scene has no centres file"));
   }
 
   void run(Context& ctx) override {
-    auto in = ctx.input<Scene>("scene");
-    std::string file = ctx.get<std::string>("centres");
+    auto in = ctx.in(kSceneIn);
+    std::string file = ctx.get(kCentres);
     if (file.empty() && in->info.count("annotations")) file = in->info.at("annotations");
     std::istringstream inline_text;
     std::ifstream file_in;
@@ -48,8 +54,8 @@ class Annotate : public Stage {
       src = &file_in;
     }
     if (!src) {
-      if (ctx.get<bool>("required")) throw Error("scene '" + in->id + "' has no centres file");
-      ctx.output("scene", in);
+      if (ctx.get(kRequired)) throw Error("scene '" + in->id + "' has no centres file");
+      ctx.out(kSceneOut, in);
       return;
     }
     auto list = centres::parse(*src, file);
@@ -63,7 +69,7 @@ class Annotate : public Stage {
     int objects = 0;
     std::size_t labelled = 0;
     for (auto& c : list) {
-      double r = ctx.get<double>("radius") > 0 ? ctx.get<double>("radius") : c.radius;
+      double r = ctx.get(kRadius) > 0 ? ctx.get(kRadius) : c.radius;
       auto ids = out->labels_of(c.cls);
       uint32_t id = ids.empty() ? next++ : ids[0];
       out->classes[id] = c.cls;
@@ -79,7 +85,7 @@ class Annotate : public Stage {
     }
     ctx.metric("objects", objects);
     ctx.metric("labelled_points", static_cast<double>(labelled));
-    ctx.output("scene", out);
+    ctx.out(kSceneOut, out);
   }
 };
 

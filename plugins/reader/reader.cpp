@@ -146,53 +146,67 @@ bool read_sidecar(const std::string& cloud, std::map<uint32_t, std::string>& nam
 
 class Read : public Stage {
  public:
+  static constexpr Out<Scene> kScenes{"scenes"};
+  static constexpr Par<std::string> kPath{"path"};
+  static constexpr Par<std::string> kGlob{"glob"};
+  static constexpr Par<std::string> kLabels{"labels"};
+  static constexpr Par<std::string> kRoomType{"room_type"};
+  static constexpr Par<int> kMaxScenes{"max_scenes"};
+  static constexpr Par<int> kMinPoints{"min_points"};
+  static constexpr Par<std::string> kFormat{"format"};
+  static constexpr Par<std::string> kSelect{"select"};
+  static constexpr Par<std::string> kMesh{"mesh"};
+  static constexpr Par<double> kSampleSpacing{"sample_spacing"};
+  static constexpr Par<int> kMaxPoints{"max_points"};
+  static constexpr Par<std::string> kLabelMap{"label_map"};
+  static constexpr Par<std::string> kPlaceMap{"place_map"};
+
   static StageSpec spec() {
     return StageSpec("scene.read",
                      "Reads PCD/PLY clouds (a file, a folder, or a scene list) into scenes with labels, class "
                      "names and room types; drops NaN points and reports how many.")
-        .many_output("scenes", "scene", "one scene per file, keyed by its id (file stem unless the list says id=)")
-        .param(Param::Path("path", "").required().describe("a .pcd/.ply file, a folder, or a scene list file"))
-        .param(Param::String("glob", "*.pcd").describe("file-name pattern for a folder ('*' and '?')"))
-        .param(Param::Enum("labels", "auto", {"auto", "none", "mosd", "nyu", "raw"})
+        .many_output(kScenes, "one scene per file, keyed by its id (file stem unless the list says id=)")
+        .param(Param::Path(kPath, "").required().describe("a .pcd/.ply file, a folder, or a scene list file"))
+        .param(Param::String(kGlob, "*.pcd").describe("file-name pattern for a folder ('*' and '?')"))
+        .param(Param::Enum(kLabels, "auto", {"auto", "none", "mosd", "nyu", "raw"})
                    .describe("label scheme: mosd (1-9 table, 20+ objects), nyu (sidecar legend), raw (class = number), "
                              "none (drop labels), auto (sidecar if present, else raw)"))
-        .param(Param::String("room_type", "").describe("room type for scenes whose list line or sidecar gives none"))
-        .param(Param::Int("max_scenes", 0).range(0, 1000000).describe("read at most this many (0: all)"))
-        .param(Param::Int("min_points", 100).range(1, 1000000000).describe("fewer valid points than this is an error"))
-        .param(Param::Enum("format", "auto", {"auto", "cloud", "scannet", "s3dis"})
+        .param(Param::String(kRoomType, "").describe("room type for scenes whose list line or sidecar gives none"))
+        .param(Param::Int(kMaxScenes, 0).range(0, 1000000).describe("read at most this many (0: all)"))
+        .param(Param::Int(kMinPoints, 100).range(1, 1000000000).describe("fewer valid points than this is an error"))
+        .param(Param::Enum(kFormat, "auto", {"auto", "cloud", "scannet", "s3dis"})
                    .describe("auto: a ScanNet scan folder (sceneXXXX_YY/), an S3DIS room (Area_N/ROOM/), a folder of "
                              "either, or PCD/PLY files; cloud: files only"))
-        .param(Param::String("select", "*").describe("pattern on scan/room folder names inside a dataset folder ('*', '?')"))
-        .param(Param::Enum("mesh", "sample", {"sample", "vertices"})
+        .param(Param::String(kSelect, "*").describe("pattern on scan/room folder names inside a dataset folder ('*', '?')"))
+        .param(Param::Enum(kMesh, "sample", {"sample", "vertices"})
                    .describe("a PLY mesh (faces): sample its surface at sample_spacing, or take its vertices"))
-        .param(Param::Float("sample_spacing", 0.01).with_unit("m").range(0.001, 1)
+        .param(Param::Float(kSampleSpacing, 0.01).with_unit("m").range(0.001, 1)
                    .describe("spacing of the points sampled on a mesh surface"))
-        .param(Param::Int("max_points", 50000000).range(1000, 2000000000).describe("more points in one scene is an error"))
-        .param(Param::Path("label_map", "").describe("class synonyms CSV (dataset,dataset_class,ctx3d_class), e.g. graphs/labels/classes.csv"))
-        .param(Param::Path("place_map", "").describe("room-type synonyms CSV (dataset,dataset_place,ctx3d_place), e.g. graphs/labels/places.csv"));
+        .param(Param::Int(kMaxPoints, 50000000).range(1000, 2000000000).describe("more points in one scene is an error"))
+        .param(Param::Path(kLabelMap, "").describe("class synonyms CSV (dataset,dataset_class,ctx3d_class), e.g. graphs/labels/classes.csv"))
+        .param(Param::Path(kPlaceMap, "").describe("room-type synonyms CSV (dataset,dataset_place,ctx3d_place), e.g. graphs/labels/places.csv"));
   }
 
   void run(Context& ctx) override {
-    auto entries = list_entries(ctx, ctx.get<std::string>("path"), ctx.get<std::string>("glob"),
-                                ctx.get<std::string>("select"), ctx.get<std::string>("format"));
+    auto entries = list_entries(ctx, ctx.get(kPath), ctx.get(kGlob), ctx.get(kSelect), ctx.get(kFormat));
     auto maps = std::make_shared<Maps>();
-    if (auto p = ctx.get<std::string>("label_map"); !p.empty()) {
+    if (auto p = ctx.get(kLabelMap); !p.empty()) {
       ctx.read_file(p);
       maps->classes.read(p, "dataset_class", "ctx3d_class");
     }
-    if (auto p = ctx.get<std::string>("place_map"); !p.empty()) {
+    if (auto p = ctx.get(kPlaceMap); !p.empty()) {
       ctx.read_file(p);
       maps->places.read(p, "dataset_place", "ctx3d_place");
     }
     Settings st;
-    st.o.sample_mesh = ctx.get<std::string>("mesh") == "sample";
-    st.o.sample_spacing = ctx.get<double>("sample_spacing");
-    st.o.max_points = static_cast<std::size_t>(ctx.get<int>("max_points"));
-    st.min_points = ctx.get<int>("min_points");
-    st.max_points = ctx.get<int>("max_points");
-    st.labels = ctx.get<std::string>("labels");
-    st.room_type = ctx.get<std::string>("room_type");
-    if (int m = ctx.get<int>("max_scenes"); m > 0 && static_cast<int>(entries.size()) > m) entries.resize(m);
+    st.o.sample_mesh = ctx.get(kMesh) == "sample";
+    st.o.sample_spacing = ctx.get(kSampleSpacing);
+    st.o.max_points = static_cast<std::size_t>(ctx.get(kMaxPoints));
+    st.min_points = ctx.get(kMinPoints);
+    st.max_points = ctx.get(kMaxPoints);
+    st.labels = ctx.get(kLabels);
+    st.room_type = ctx.get(kRoomType);
+    if (int m = ctx.get(kMaxScenes); m > 0 && static_cast<int>(entries.size()) > m) entries.resize(m);
     std::map<std::string, int> used;
     for (auto& e : entries) {
       if (e.id.empty())
@@ -206,10 +220,10 @@ class Read : public Stage {
     // every reader takes the scenes one at a time, each is read when first used, so a run
     // never holds every scene of a long list (the files are hashed now, for the cache).
     bool files_only = std::all_of(entries.begin(), entries.end(), [](const Entry& e) { return e.layout == datasets::Layout::None; });
-    if (files_only && ctx.emits_later("scenes")) {
+    if (files_only && ctx.emits_later(kScenes.name)) {
       std::vector<std::string> shared;  // what every scene depends on
-      for (auto name : {"label_map", "place_map"})
-        if (auto p = ctx.get<std::string>(name); !p.empty()) shared.push_back(p);
+      for (auto h : {kLabelMap, kPlaceMap})
+        if (auto p = ctx.get(h); !p.empty()) shared.push_back(p);
       for (auto& e : entries) {
         auto files = shared;
         files.push_back(e.path);
@@ -221,7 +235,7 @@ class Read : public Stage {
         // Its list line, beside the files: what else decides the scene.
         const std::string recipe = "id=" + e.id + " room=" + e.room + " labels=" + e.labels + " annotations=" +
                                    e.annotations + " pose=" + e.pose;
-        ctx.emit_later("scenes", e.id, [st, maps, e]() -> DataPtr {
+        ctx.emit_later(kScenes.name, e.id, [st, maps, e]() -> DataPtr {
           std::vector<std::string> files;
           try {
             return load(st, *maps, e, files);
@@ -263,7 +277,7 @@ class Read : public Stage {
       if (fs::exists(side) && side.string() != entries[k].path) ctx.read_file(side.string());
       dropped += std::stoull(scenes[k]->info["nan_dropped"]);
       ctx.metric(entries[k].id + ".points", static_cast<double>(scenes[k]->cloud->size()));
-      ctx.emit("scenes", entries[k].id, scenes[k]);
+      ctx.out(kScenes, entries[k].id, scenes[k]);
     }
     if (!renamed.empty()) {
       std::string all;

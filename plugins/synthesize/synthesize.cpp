@@ -296,34 +296,55 @@ std::string fmt(double v) {
 
 class Synthesize : public Stage {
  public:
+  static constexpr Out<Scene> kScenes{"scenes"};
+  static constexpr Par<int> kRooms{"rooms"};
+  static constexpr Par<std::vector<std::string>> kPlaces{"places"};
+  static constexpr Par<std::vector<std::string>> kStyles{"styles"};
+  static constexpr Par<int> kRoomsPerScene{"rooms_per_scene"};
+  static constexpr Par<long long> kSeed{"seed"};
+  static constexpr Par<int> kFirst{"first"};
+  static constexpr Par<int> kViews{"views"};
+  static constexpr Par<int> kWidth{"width"};
+  static constexpr Par<int> kHeight{"height"};
+  static constexpr Par<double> kLeaf{"leaf"};
+  static constexpr Par<bool> kRegister{"register"};
+  static constexpr Par<bool> kNoise{"noise"};
+  static constexpr Par<std::vector<std::string>> kRemove{"remove"};
+  static constexpr Par<bool> kRemovedPoints{"removed_points"};
+  static constexpr Par<std::string> kKb{"kb"};
+  static constexpr Par<std::string> kIdPrefix{"id_prefix"};
+  static constexpr Par<bool> kWrite{"write"};
+  static constexpr Par<std::string> kListFile{"list_file"};
+  static constexpr Par<std::string> kExport{"export"};
+
   static StageSpec spec() {
     return StageSpec("scene.synthesize",
                      "Synthetic scanned rooms with per-point ground truth: rooms of five place categories with furniture "
                      "and objects, scanned by a simulated Kinect (Embree ray casting, depth noise, grazing and shadow "
                      "dropouts), registered and voxel-averaged; written as PCD files and a scene list too.")
-        .many_output("scenes", "scene", "one scene per room (or per multi-room floor), in the first pose's sensor frame")
-        .param(Param::Int("rooms", 5).range(1, 100000).describe("scenes to make"))
-        .param(Param::List("places", "office,kitchen,bathroom,conference_room,corridor").describe("place categories, cycled over the scenes"))
-        .param(Param::List("styles", "walls")
+        .many_output(kScenes, "one scene per room (or per multi-room floor), in the first pose's sensor frame")
+        .param(Param::Int(kRooms, 5).range(1, 100000).describe("scenes to make"))
+        .param(Param::List(kPlaces, "office,kitchen,bathroom,conference_room,corridor").describe("place categories, cycled over the scenes"))
+        .param(Param::List(kStyles, "walls")
                    .describe("placement styles (walls, open: rule families that share no rule for the target objects), one drawn per room"))
-        .param(Param::Int("rooms_per_scene", 1).range(1, 400).describe("rooms side by side in one scene (a multi-room floor)"))
-        .param(Param::Int("seed", 1).range(0, 1e15).describe("the same seed gives the same scenes, byte for byte"))
-        .param(Param::Int("first", 0).range(0, 1e9).describe("index of the first scene (so sets made apart never repeat)"))
-        .param(Param::Int("views", 12).range(1, 1000).describe("sensor poses per room"))
-        .param(Param::Int("width", 640).range(8, 4096).with_unit("px").describe("depth image width"))
-        .param(Param::Int("height", 480).range(8, 4096).with_unit("px").describe("depth image height"))
-        .param(Param::Float("leaf", 0.02).with_unit("m").range(0, 1).describe("voxel of the registered map (0: keep every return)"))
-        .param(Param::Bool("register", true).describe("register every view into one map; false: the first view only, unaveraged"))
-        .param(Param::Bool("noise", true).describe("depth and colour noise (false: exact returns, for tests)"))
-        .param(Param::List("remove", "").describe("object classes left out of the scan; their centres go to an annotations file"))
-        .param(Param::Bool("removed_points", false)
+        .param(Param::Int(kRoomsPerScene, 1).range(1, 400).describe("rooms side by side in one scene (a multi-room floor)"))
+        .param(Param::Int(kSeed, 1).range(0, 1e15).describe("the same seed gives the same scenes, byte for byte"))
+        .param(Param::Int(kFirst, 0).range(0, 1e9).describe("index of the first scene (so sets made apart never repeat)"))
+        .param(Param::Int(kViews, 12).range(1, 1000).describe("sensor poses per room"))
+        .param(Param::Int(kWidth, 640).range(8, 4096).with_unit("px").describe("depth image width"))
+        .param(Param::Int(kHeight, 480).range(8, 4096).with_unit("px").describe("depth image height"))
+        .param(Param::Float(kLeaf, 0.02).with_unit("m").range(0, 1).describe("voxel of the registered map (0: keep every return)"))
+        .param(Param::Bool(kRegister, true).describe("register every view into one map; false: the first view only, unaveraged"))
+        .param(Param::Bool(kNoise, true).describe("depth and colour noise (false: exact returns, for tests)"))
+        .param(Param::List(kRemove, "").describe("object classes left out of the scan; their centres go to an annotations file"))
+        .param(Param::Bool(kRemovedPoints, false)
                    .describe("scan the removed objects too, apart, into the scene's removed points (labels kept), as "
                              "scene.remove_objects leaves them, but with nothing under or behind them missing from the scan"))
-        .param(Param::Path("kb", "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
-        .param(Param::String("id_prefix", "room").describe("scene ids are <prefix>_<index>_<place>"))
-        .param(Param::Bool("write", true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
-        .param(Param::String("list_file", "scenes.txt").describe("name of the scene list in the run folder"))
-        .param(Param::Enum("export", "none", {"none", "scannet", "s3dis"})
+        .param(Param::Path(kKb, "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
+        .param(Param::String(kIdPrefix, "room").describe("scene ids are <prefix>_<index>_<place>"))
+        .param(Param::Bool(kWrite, true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
+        .param(Param::String(kListFile, "scenes.txt").describe("name of the scene list in the run folder"))
+        .param(Param::Enum(kExport, "none", {"none", "scannet", "s3dis"})
                    .describe("also write each room in a dataset's layout under export/ (scannet: a mesh of the room's "
                              "parts, scene%04d_00/; s3dis: the scan, Area_1/ROOM_N/), with the dataset's own names"));
   }
@@ -512,16 +533,16 @@ class Synthesize : public Stage {
 
   void run(Context& ctx) override {
     synth::Heights heights;
-    auto kb = ctx.get<std::string>("kb");
+    auto kb = ctx.get(kKb);
     if (!kb.empty()) {
       auto path = kb + "/spatial_summary.csv";
       if (!std::filesystem::exists(path)) throw Error("kb: no " + path);
       ctx.read_file(path);
       ctx.info("heights", std::to_string(heights.read(path)) + " furniture heights from " + path);
     }
-    auto places = ctx.get<std::vector<std::string>>("places");
+    auto places = ctx.get(kPlaces);
     std::vector<synth::Style> styles;
-    const auto style_list = ctx.get<std::vector<std::string>>("styles");
+    const auto style_list = ctx.get(kStyles);
     for (auto& n : style_list) {
       try {
         styles.push_back(synth::style_from(n));
@@ -534,16 +555,16 @@ class Synthesize : public Stage {
     for (auto& p : places)
       if (std::find(synth::place_names().begin(), synth::place_names().end(), p) == synth::place_names().end())
         throw Error("unknown place category '" + p + "' (known: office, kitchen, bathroom, conference_room, corridor)");
-    auto remove = ctx.get<std::vector<std::string>>("remove");
+    auto remove = ctx.get(kRemove);
     SensorModel S;
-    S.width = ctx.get<int>("width");
-    S.height = ctx.get<int>("height");
-    S.noise = ctx.get<bool>("noise");
-    int n_scenes = ctx.get<int>("rooms"), per = ctx.get<int>("rooms_per_scene"), views = ctx.get<int>("views");
-    int first = ctx.get<int>("first");
-    bool reg = ctx.get<bool>("register"), write = ctx.get<bool>("write");
-    double leaf = ctx.get<double>("leaf");
-    uint64_t seed = static_cast<uint64_t>(ctx.get<long long>("seed"));
+    S.width = ctx.get(kWidth);
+    S.height = ctx.get(kHeight);
+    S.noise = ctx.get(kNoise);
+    int n_scenes = ctx.get(kRooms), per = ctx.get(kRoomsPerScene), views = ctx.get(kViews);
+    int first = ctx.get(kFirst);
+    bool reg = ctx.get(kRegister), write = ctx.get(kWrite);
+    double leaf = ctx.get(kLeaf);
+    uint64_t seed = static_cast<uint64_t>(ctx.get(kSeed));
     std::ostringstream list;
     list << "# scenes made by scene.synthesize (seed " << seed << ")\n";
     auto R = std::make_shared<Recipe>();
@@ -555,19 +576,19 @@ class Synthesize : public Stage {
     R->S = S;
     R->n_scenes = n_scenes, R->per = per, R->views = views, R->first = first;
     R->reg = reg, R->leaf = leaf, R->seed = seed;
-    R->removed_points = ctx.get<bool>("removed_points");
-    R->id_prefix = ctx.get<std::string>("id_prefix");
+    R->removed_points = ctx.get(kRemovedPoints);
+    R->id_prefix = ctx.get(kIdPrefix);
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
     // Nothing to write: where every reader takes the rooms one at a time, each is made when
     // its first reader needs it (on one thread: two readers make two rooms at once).
-    const bool later = !write && ctx.get<std::string>("export") == "none" && ctx.emits_later("scenes");
+    const bool later = !write && ctx.get(kExport) == "none" && ctx.emits_later(kScenes.name);
     for (int s = 0; s < n_scenes; ++s) {
       const std::string id = R->id(s);
       // Another shard's room (a --shard run): not made here. Each room has its own random
       // streams, so the others come out the same without it.
       if (!ctx.wanted(id)) continue;
       if (later) {
-        ctx.emit_later("scenes", id, [R, s]() -> DataPtr { return make(*R, s, 1, nullptr).scene; },
+        ctx.emit_later(kScenes.name, id, [R, s]() -> DataPtr { return make(*R, s, 1, nullptr).scene; },
                        id + " (made when first read)", R->files, "index " + std::to_string(first + s));
         continue;
       }
@@ -605,7 +626,7 @@ class Synthesize : public Stage {
         }
         list << "\n";
       }
-      if (auto ex = ctx.get<std::string>("export"); ex != "none") {
+      if (auto ex = ctx.get(kExport); ex != "none") {
         std::string dir = "export";
         auto path_for = [&](const std::string& rel) { return ctx.output_file(rel); };
         std::vector<std::string> written;
@@ -634,9 +655,9 @@ class Synthesize : public Stage {
       ctx.metric(scene->id + ".grazing_dropped", static_cast<double>(room.grazing));
       ctx.metric(scene->id + ".seconds", room.seconds);
       ctx.log(scene->id + ": " + std::to_string(scene->cloud->size()) + " points from " + std::to_string(room.views) + " views in " + fmt(room.seconds) + " s");
-      ctx.emit("scenes", scene->id, scene);
+      ctx.out(kScenes, scene->id, scene);
     }
-    if (write) std::ofstream(ctx.output_file(ctx.get<std::string>("list_file"))) << list.str();
+    if (write) std::ofstream(ctx.output_file(ctx.get(kListFile))) << list.str();
   }
 };
 

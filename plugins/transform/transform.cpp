@@ -130,37 +130,50 @@ struct Hypothesis {
 
 class Transform : public Stage {
  public:
+  static constexpr In<Scene> kSceneIn{"scene"};
+  static constexpr Out<Scene> kSceneOut{"scene"};
+  static constexpr Par<std::string> kPose{"pose"};
+  static constexpr Par<std::string> kPoseFile{"pose_file"};
+  static constexpr Par<std::string> kFrame{"frame"};
+  static constexpr Par<std::string> kReference{"reference"};
+  static constexpr Par<std::vector<double>> kUpHint{"up_hint"};
+  static constexpr Par<double> kMaxTilt{"max_tilt"};
+  static constexpr Par<double> kDistance{"distance"};
+  static constexpr Par<double> kVoxel{"voxel"};
+  static constexpr Par<int> kMaxPlanes{"max_planes"};
+  static constexpr Par<double> kMinPlaneFraction{"min_plane_fraction"};
+
   static StageSpec spec() {
     return StageSpec("scene.transform",
                      "Brings a scene to the world frame (z up, floor at z = 0) from a pose file, the PCD VIEWPOINT, "
                      "or an estimate of gravity and the floor (or support plane) by RANSAC; decides whether an "
                      "unposed scan is in a sensor frame or already z-up, and says which and why.")
-        .input("scene", "scene", "a scene in its sensor frame (or already z-up)")
-        .output("scene", "scene", "the scene in the world frame")
-        .param(Param::Enum("pose", "auto", {"auto", "file", "viewpoint", "estimate", "none"})
+        .input(kSceneIn, "a scene in its sensor frame (or already z-up)")
+        .output(kSceneOut, "the scene in the world frame")
+        .param(Param::Enum(kPose, "auto", {"auto", "file", "viewpoint", "estimate", "none"})
                    .describe("auto: the scene's pose file, else estimate when the reader says the points are z-up, else a "
                              "non-identity VIEWPOINT, else estimate"))
-        .param(Param::Path("pose_file", "").describe("sensor-to-world pose (16 or 7 numbers); overrides the scene list"))
-        .param(Param::Enum("frame", "auto", {"auto", "sensor", "z_up"})
+        .param(Param::Path(kPoseFile, "").describe("sensor-to-world pose (16 or 7 numbers); overrides the scene list"))
+        .param(Param::Enum(kFrame, "auto", {"auto", "sensor", "z_up"})
                    .describe("estimate: the frame the points are in. auto: the scene's info frame (a reader's z_up), else "
                              "with an identity VIEWPOINT both z-up and sensor (up_hint) are tried and the floor that lies "
                              "under the scene wins; sensor: up is up_hint; z_up: up is +z (tilted by at most max_tilt)"))
-        .param(Param::Enum("reference", "floor", {"floor", "support"})
+        .param(Param::Enum(kReference, "floor", {"floor", "support"})
                    .describe("estimate: z = 0 at the lowest large horizontal plane (floor) or the largest (support)"))
-        .param(Param::List("up_hint", "0,-1,0", ParamType::Float).describe("rough up direction in the sensor frame (Kinect: -y)"))
-        .param(Param::Float("max_tilt", 15).with_unit("deg").range(1, 89).describe("planes within this angle of up_hint count as horizontal"))
-        .param(Param::Float("distance", 0.02).with_unit("m").range(0.001, 1).describe("RANSAC inlier distance"))
-        .param(Param::Float("voxel", 0.03).with_unit("m").range(0.001, 1).describe("leaf of the copy planes are searched in"))
-        .param(Param::Int("max_planes", 8).range(1, 50).describe("planes to extract at most"))
-        .param(Param::Float("min_plane_fraction", 0.01).range(0.0001, 1).describe("a plane needs this share of the points"));
+        .param(Param::List(kUpHint, "0,-1,0").describe("rough up direction in the sensor frame (Kinect: -y)"))
+        .param(Param::Float(kMaxTilt, 15).with_unit("deg").range(1, 89).describe("planes within this angle of up_hint count as horizontal"))
+        .param(Param::Float(kDistance, 0.02).with_unit("m").range(0.001, 1).describe("RANSAC inlier distance"))
+        .param(Param::Float(kVoxel, 0.03).with_unit("m").range(0.001, 1).describe("leaf of the copy planes are searched in"))
+        .param(Param::Int(kMaxPlanes, 8).range(1, 50).describe("planes to extract at most"))
+        .param(Param::Float(kMinPlaneFraction, 0.01).range(0.0001, 1).describe("a plane needs this share of the points"));
   }
 
   void run(Context& ctx) override {
-    auto in = ctx.input<Scene>("scene");
+    auto in = ctx.in(kSceneIn);
     auto out = std::make_shared<Scene>(*in);
     out->cloud.reset(new Cloud(*in->cloud));
-    std::string mode = ctx.get<std::string>("pose");
-    std::string pose_file = ctx.get<std::string>("pose_file");
+    std::string mode = ctx.get(kPose);
+    std::string pose_file = ctx.get(kPoseFile);
     if (pose_file.empty() && in->info.count("pose_file")) pose_file = in->info.at("pose_file");
     Mat4 vp = identity4();
     if (in->info.count("viewpoint")) {
@@ -168,7 +181,7 @@ class Transform : public Stage {
       for (auto& x : vp) ss >> x;
     }
     // The frame the points are in: the parameter, else what the reader says.
-    std::string frame = ctx.get<std::string>("frame"), frame_why;
+    std::string frame = ctx.get(kFrame), frame_why;
     std::string declared = in->info.count("frame") ? in->info.at("frame") : "";
     std::string declared_why = in->info.count("frame_reason") ? in->info.at("frame_reason") : "";
     if (frame == "auto") {
@@ -219,7 +232,7 @@ class Transform : public Stage {
     }
     if (frame == "z_up" && (mode == "file" || mode == "viewpoint")) {
       double tilt = std::acos(std::max(-1.0, std::min(1.0, static_cast<double>(world_from_sensor[10])))) * 180 / M_PI;
-      if (tilt > ctx.get<double>("max_tilt"))
+      if (tilt > ctx.get(kMaxTilt))
         ctx.warn("the points are z-up (" + frame_why + ") but the " + source + " tilts them by " + num(tilt, 1) + " deg");
     }
     // The VIEWPOINT translation is the sensor origin in the file's frame; points are in that frame.
@@ -247,7 +260,7 @@ class Transform : public Stage {
     ctx.info("frame", assumed);
     ctx.info("pose_source", source);
     ctx.info("world_from_sensor", ws.str());
-    if (out->world_frame && ctx.get<std::string>("reference") == "floor") {
+    if (out->world_frame && ctx.get(kReference) == "floor") {
       std::string check = check_room(ctx, *out, sensor_known, single_view);
       if (!check.empty()) {
         out->info["frame_check"] = check;
@@ -256,7 +269,7 @@ class Transform : public Stage {
     }
     ctx.log("frame: " + assumed);
     ctx.log("pose: " + source);
-    ctx.output("scene", out);
+    ctx.out(kSceneOut, out);
   }
 
  private:
@@ -340,18 +353,18 @@ class Transform : public Stage {
     std::vector<PlaneFound> planes;
     std::size_t n0 = cloud->size();
     auto rest = cloud;
-    for (int k = 0; k < ctx.get<int>("max_planes") && rest->size() >= 50; ++k) {
+    for (int k = 0; k < ctx.get(kMaxPlanes) && rest->size() >= 50; ++k) {
       pcl::SACSegmentation<pcl::PointXYZ> seg;
       seg.setOptimizeCoefficients(true);
       seg.setModelType(pcl::SACMODEL_PLANE);
       seg.setMethodType(pcl::SAC_RANSAC);
-      seg.setDistanceThreshold(ctx.get<double>("distance"));
+      seg.setDistanceThreshold(ctx.get(kDistance));
       seg.setMaxIterations(1000);
       seg.setInputCloud(rest);
       pcl::PointIndices::Ptr inl(new pcl::PointIndices);
       pcl::ModelCoefficients coef;
       seg.segment(*inl, coef);
-      if (inl->indices.size() < ctx.get<double>("min_plane_fraction") * n0 || coef.values.size() != 4) break;
+      if (inl->indices.size() < ctx.get(kMinPlaneFraction) * n0 || coef.values.size() != 4) break;
       Eigen::Vector3d n(coef.values[0], coef.values[1], coef.values[2]);
       double norm = n.norm(), d = coef.values[3] / norm;
       n /= norm;
@@ -378,7 +391,7 @@ class Transform : public Stage {
     pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne(ctx.threads());
     ne.setInputCloud(ds);
     ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
-    ne.setRadiusSearch(3.5 * ctx.get<double>("voxel"));
+    ne.setRadiusSearch(3.5 * ctx.get(kVoxel));
     pcl::PointCloud<pcl::Normal> normals;
     ne.compute(normals);
     return normals;
@@ -432,7 +445,7 @@ class Transform : public Stage {
   static void fit_floor(Context& ctx, const XYZ& ds, const pcl::PointCloud<pcl::Normal>& normals, const Eigen::Vector3d& sensor,
                         Hypothesis& H) {
     const Eigen::Vector3d& up_hint = H.hint;
-    const double max_tilt = ctx.get<double>("max_tilt"), five = std::cos(5.0 * M_PI / 180.0);
+    const double max_tilt = ctx.get(kMaxTilt), five = std::cos(5.0 * M_PI / 180.0);
     std::size_t cand = 0, votes = 0;
     Eigen::Vector3d g = vote_up(normals, up_hint, max_tilt, votes, cand, H.valid_normals);
     // A sensor may be pitched further than max_tilt (a Kinect held looking down): when the
@@ -669,7 +682,7 @@ class Transform : public Stage {
                              const std::string& frame, const std::string& frame_why, bool vp_posed, bool single_view,
                              std::string& source, std::string& assumed, bool& sensor_known) {
     auto normals = ds_normals(ctx, ds);
-    double cos_tilt = std::cos(ctx.get<double>("max_tilt") * M_PI / 180.0);
+    double cos_tilt = std::cos(ctx.get(kMaxTilt) * M_PI / 180.0);
     std::string hint_name = "up_hint " + vec(up_hint);
     if (up_hint.isApprox(Eigen::Vector3d(0, -1, 0))) hint_name = "Kinect -y up";
     std::vector<Hypothesis> hs;
@@ -727,23 +740,23 @@ class Transform : public Stage {
 
   static Mat4 estimate(Context& ctx, const Scene& s, const std::string& frame, const std::string& frame_why, bool vp_posed,
                        bool single_view, std::string& source, std::string& assumed, bool& sensor_known) {
-    auto hint = ctx.get<std::vector<double>>("up_hint");
+    auto hint = ctx.get(kUpHint);
     if (hint.size() != 3) throw Error("up_hint needs 3 numbers, got " + std::to_string(hint.size()));
     Eigen::Vector3d up_hint(hint[0], hint[1], hint[2]);
     if (up_hint.norm() == 0) throw Error("up_hint is the zero vector");
     up_hint.normalize();
     Eigen::Vector3d sensor(s.sensor_origin[0], s.sensor_origin[1], s.sensor_origin[2]);
-    double dist = ctx.get<double>("distance");
+    double dist = ctx.get(kDistance);
     XYZ::Ptr xyz(new XYZ), ds(new XYZ);
     xyz->reserve(s.cloud->size());
     for (auto& p : *s.cloud) xyz->push_back({p.x, p.y, p.z});
     pcl::VoxelGrid<pcl::PointXYZ> vg;
     vg.setInputCloud(xyz);
-    float leaf = static_cast<float>(ctx.get<double>("voxel"));
+    float leaf = static_cast<float>(ctx.get(kVoxel));
     vg.setLeafSize(leaf, leaf, leaf);
     vg.filter(*ds);
     if (ds->size() < 50) throw Error("too few points (" + std::to_string(ds->size()) + " after downsampling) to estimate the floor");
-    if (ctx.get<std::string>("reference") == "floor")
+    if (ctx.get(kReference) == "floor")
       return estimate_floor(ctx, ds, up_hint, sensor, frame, frame_why, vp_posed, single_view, source, assumed, sensor_known);
     // Support plane: the points' frame gives up (z-up: +z; else up_hint); no guessing here.
     bool zup = frame == "z_up";
@@ -752,7 +765,7 @@ class Transform : public Stage {
     const PlaneFound* ref = nullptr;
     std::vector<PlaneFound> planes;
     std::string how;
-    double cos_tilt = std::cos(ctx.get<double>("max_tilt") * M_PI / 180.0);
+    double cos_tilt = std::cos(ctx.get(kMaxTilt) * M_PI / 180.0);
     {
       // Tabletop: the largest plane near up_hint, else the largest plane at all.
       planes = find_planes(ctx, ds, zup ? Eigen::Vector3d(0, 0, 1e6) : sensor);
