@@ -73,45 +73,64 @@ struct SceneEval {
 
 class Evaluate : public Stage {
  public:
+  static constexpr Gather<Probabilities> kProbabilities{"probabilities"};
+  static constexpr Gather<Candidates> kCandidates{"candidates"};
+  static constexpr Gather<Candidates> kTrainCandidates{"train_candidates"};
+  static constexpr Gather<Scene> kScenes{"scenes"};
+  static constexpr Gather<Samples> kGeometry{"geometry"};
+  static constexpr Gather<Samples> kTrainGeometry{"train_geometry"};
+  static constexpr Out<Metrics> kMetrics{"metrics"};
+  static constexpr Out<Table> kCurves{"curves"};
+  static constexpr Out<Table> kCompetitors{"competitors"};
+  static constexpr Out<Table> kReliability{"reliability"};
+  static constexpr Par<int> kBootstrap{"bootstrap"};
+  static constexpr Par<double> kHeightBin{"height_bin"};
+  static constexpr Par<double> kWallBin{"wall_bin"};
+  static constexpr Par<double> kL2{"l2"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+  static constexpr Par<double> kHitFraction{"hit_fraction"};
+  static constexpr Par<int> kMaxProposals{"max_proposals"};
+  static constexpr Par<double> kInstanceTolerance{"instance_tolerance"};
+  static constexpr Par<int> kCalibrationBins{"calibration_bins"};
+
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
                        "(proximity, height, height_wall, geometry), pooled and per scene, with bootstrap intervals and "
                        "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.").uses_seed()
-                 .gather_input("probabilities", "probabilities", "the held-out scenes' candidate probabilities (with labels)")
-                 .gather_input("candidates", "candidates", "the same scenes' candidates")
-                 .gather_input("train_candidates", "candidates", "optional: labelled training candidates (height competitor)")
-                 .gather_input("scenes", "scene", "optional: the held-out scenes (world frame): instances, success@k")
-                 .gather_input("geometry", "samples", "optional: features.geometry of the held-out candidates")
-                 .gather_input("train_geometry", "samples", "optional: features.geometry of the labelled training candidates")
-                 .output("metrics", "metrics", "pooled metrics of the model and the competitors, paired differences")
-                 .output("curves", "table", "E curves: f, model, random, and each competitor")
-                 .output("competitors", "table", "model vs competitors: E(5%) with intervals, paired differences, success@5")
-                 .output("reliability", "table", "the model's reliability diagram: bins of predicted probability")
-                 .param(Param::Int("bootstrap", 1000).range(0, 100000).describe("bootstrap resamples over scenes for the intervals"))
-                 .param(Param::Float("height_bin", 0.05).with_unit("m").range(0.001, 10).describe("height bin of the height competitors"))
-                 .param(Param::Float("wall_bin", 0.1).with_unit("m").range(0.001, 10).describe("wall-distance bin of height_wall"))
-                 .param(Param::Float("l2", 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
-                 .param(Param::String("prefix", "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
-                 .param(Param::Float("hit_fraction", 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
+                 .gather_input(kProbabilities, "the held-out scenes' candidate probabilities (with labels)")
+                 .gather_input(kCandidates, "the same scenes' candidates")
+                 .optional_gather_input(kTrainCandidates, "optional: labelled training candidates (height competitor)")
+                 .optional_gather_input(kScenes, "optional: the held-out scenes (world frame): instances, success@k")
+                 .optional_gather_input(kGeometry, "optional: features.geometry of the held-out candidates")
+                 .optional_gather_input(kTrainGeometry, "optional: features.geometry of the labelled training candidates")
+                 .output(kMetrics, "pooled metrics of the model and the competitors, paired differences")
+                 .output(kCurves, "E curves: f, model, random, and each competitor")
+                 .output(kCompetitors, "model vs competitors: E(5%) with intervals, paired differences, success@5")
+                 .output(kReliability, "the model's reliability diagram: bins of predicted probability")
+                 .param(Param::Int(kBootstrap, 1000).range(0, 100000).describe("bootstrap resamples over scenes for the intervals"))
+                 .param(Param::Float(kHeightBin, 0.05).with_unit("m").range(0.001, 10).describe("height bin of the height competitors"))
+                 .param(Param::Float(kWallBin, 0.1).with_unit("m").range(0.001, 10).describe("wall-distance bin of height_wall"))
+                 .param(Param::Float(kL2, 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
+                 .param(Param::String(kPrefix, "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
+                 .param(Param::Float(kHitFraction, 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
                  .param(sizes::object_size_param())
-                 .param(Param::Int("max_proposals", 100).range(1, 100000).describe("proposals per scene and ranking for success@k"))
-                 .param(Param::Float("instance_tolerance", 0.05).with_unit("m").range(0.001, 10)
+                 .param(Param::Int(kMaxProposals, 100).range(1, 100000).describe("proposals per scene and ranking for success@k"))
+                 .param(Param::Float(kInstanceTolerance, 0.05).with_unit("m").range(0.001, 10)
                             .describe("object points closer than this are one instance"))
-                 .param(Param::Int("calibration_bins", 10).range(2, 1000).describe("bins of the reliability diagram"));
-    for (int k = 2; k <= 5; ++k) s.inputs[k].optional = true;
+                 .param(Param::Int(kCalibrationBins, 10).range(2, 1000).describe("bins of the reliability diagram"));
     return s;
   }
 
   void run(Context& ctx) override {
-    auto probs = ctx.gather<Probabilities>("probabilities");
-    auto cands = ctx.gather<Candidates>("candidates");
+    auto probs = ctx.all(kProbabilities);
+    auto cands = ctx.all(kCandidates);
     if (probs.empty()) throw Error("no probabilities to evaluate");
     if (cands.size() != probs.size()) throw Error("probabilities and candidates come from different numbers of scenes");
     // Geometry rows belong to a scene by the scene's own id (gather keys need not be unique
     // when single-scene nodes are listed side by side).
     std::map<std::string, std::shared_ptr<const Samples>> geo_by_id;
-    for (auto& kv : ctx.gather<Samples>("geometry")) {
+    for (auto& kv : ctx.all(kGeometry)) {
       std::string id = kv.second->scene_ids.size() == 1 ? kv.second->scene_ids[0] : kv.first;
       if (!geo_by_id.emplace(id, kv.second).second) throw Error("two geometry inputs for scene '" + id + "'");
     }
@@ -121,12 +140,12 @@ class Evaluate : public Stage {
     HeightModel height;
     HeightWallModel height_wall;
     GeometryModel geometry;
-    double hbin = ctx.get<double>("height_bin");
+    double hbin = ctx.get(kHeightBin);
     {
       std::vector<float> h, wall;
       std::vector<uint8_t> pos;
       std::vector<std::vector<float>> rows;
-      auto train_geo = ctx.gather<Samples>("train_geometry");
+      auto train_geo = ctx.all(kTrainGeometry);
       for (auto& kv : train_geo) {
         auto col = columns(*kv.second, kv.first);
         for (std::size_t r = 0; r < kv.second->rows(); ++r) {
@@ -140,7 +159,7 @@ class Evaluate : public Stage {
         }
       }
       if (train_geo.empty())  // candidates alone: the height competitor from their heights
-        for (auto& kv : ctx.gather<Candidates>("train_candidates"))
+        for (auto& kv : ctx.all(kTrainCandidates))
           for (std::size_t k = 0; k < kv.second->points.size() && k < kv.second->label.size(); ++k) {
             h.push_back(kv.second->points[k][2]);
             pos.push_back(kv.second->label[k] > 0);
@@ -148,11 +167,11 @@ class Evaluate : public Stage {
       height.fit(h, pos, hbin);
       if (!height.fitted() && !pos.empty()) ctx.warn("the training candidates hold no positives: no fitted competitor");
       if (!rows.empty() && height.fitted()) {
-        height_wall.fit(h, wall, pos, hbin, ctx.get<double>("wall_bin"));
-        geometry.fit(rows, pos, ctx.get<double>("l2"));
+        height_wall.fit(h, wall, pos, hbin, ctx.get(kWallBin));
+        geometry.fit(rows, pos, ctx.get(kL2));
         ctx.metric("geometry_fit_iterations", geometry.iterations());
       }
-      if (train_geo.empty() && ctx.connected("train_candidates") && have_geo)
+      if (train_geo.empty() && ctx.connected(kTrainCandidates) && have_geo)
         ctx.warn("train_geometry is not connected: height_wall and geometry are not fitted");
     }
     std::vector<bool> present = {true, have_geo, height.fitted(), height_wall.fitted() && have_geo, geometry.fitted() && have_geo};
@@ -254,17 +273,17 @@ class Evaluate : public Stage {
         for (std::size_t s = 0; s < S; ++s) scenes[s].E5[r] = scene_sum[r][s].E[1];
 
     // ---- instances, hits and proposals ---------------------------------------------------
-    auto scene_inputs = ctx.gather<Scene>("scenes");
+    auto scene_inputs = ctx.all(kScenes);
     bool have_instances = !scene_inputs.empty();
-    double object_size = ctx.get<double>("object_size");
+    double object_size = ctx.get(sizes::kObjectSize);
     std::size_t total_instances = 0;
     if (have_instances) {
       std::map<std::string, const Scene*> by_id;
       for (auto& kv : scene_inputs) by_id[kv.second->id] = kv.second.get();
       instances::Options io;
-      io.tolerance = ctx.get<double>("instance_tolerance");
-      double hit_fraction = ctx.get<double>("hit_fraction");
-      auto max_prop = static_cast<std::size_t>(ctx.get<int>("max_proposals"));
+      io.tolerance = ctx.get(kInstanceTolerance);
+      double hit_fraction = ctx.get(kHitFraction);
+      auto max_prop = static_cast<std::size_t>(ctx.get(kMaxProposals));
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
       for (std::size_t s = 0; s < S; ++s) {
         auto& d = scenes[s];
@@ -343,7 +362,7 @@ class Evaluate : public Stage {
     };
 
     // ---- bootstrap over scenes: intervals and paired differences ---------------------------
-    int B = ctx.get<int>("bootstrap");
+    int B = ctx.get(kBootstrap);
     const std::size_t M = kBoot.size();
     // draws[r][m][b]
     std::vector<std::vector<std::vector<double>>> draws(R, std::vector<std::vector<double>>(M, std::vector<double>(B > 0 ? B : 0, NAN)));
@@ -412,7 +431,7 @@ class Evaluate : public Stage {
         // Proposals visited before the object: unfound instances count max_proposals + 1,
         // so this is a lower bound when some are unfound.
         double visits = 0, unfound = 0;
-        int max_prop = ctx.get<int>("max_proposals");
+        int max_prop = ctx.get(kMaxProposals);
         for (auto& d : scenes)
           for (int rank : d.found_rank[r]) {
             visits += rank > 0 ? rank : max_prop + 1;
@@ -492,7 +511,7 @@ class Evaluate : public Stage {
     }
 
     // ---- calibration of the model's probabilities -------------------------------------------
-    int bins = ctx.get<int>("calibration_bins");
+    int bins = ctx.get(kCalibrationBins);
     std::vector<double> bn(bins, 0), bp(bins, 0), by(bins, 0);
     double brier = 0, n_all = 0;
     std::vector<float> all_p;
@@ -629,17 +648,17 @@ class Evaluate : public Stage {
                           fmt(std::min(1.0, 0.10 * whole[0].n / whole[0].positives)), fmt(1.0), fmt(1.0), "", "", ""});
     comp->rows.push_back({"random (expected value)", fmt(0.05), "", fmt(whole[0].E[1] - 0.05), "", fmt(0.05), fmt(0.10), fmt(0.5),
                           fmt(whole[0].positives / whole[0].n), "", "", ""});
-    auto prefix = ctx.get<std::string>("prefix");
+    auto prefix = ctx.get(kPrefix);
     std::ofstream(ctx.output_file(prefix + "metrics.json")) << j.dump(2) << "\n";
     std::ofstream(ctx.output_file(prefix + "e_curve.csv")) << curves->to_csv();
     std::ofstream(ctx.output_file(prefix + "competitors.csv")) << comp->to_csv();
     std::ofstream(ctx.output_file(prefix + "reliability.csv")) << reliability->to_csv();
     for (auto& kv : metrics->values)
       if (std::isfinite(kv.second)) ctx.metric(kv.first, kv.second);
-    ctx.output("metrics", metrics);
-    ctx.output("curves", curves);
-    ctx.output("competitors", comp);
-    ctx.output("reliability", reliability);
+    ctx.out(kMetrics, metrics);
+    ctx.out(kCurves, curves);
+    ctx.out(kCompetitors, comp);
+    ctx.out(kReliability, reliability);
   }
 
   static GeometryColumns columns(const Samples& g, const std::string& id) {

@@ -20,8 +20,8 @@ using namespace ctx3d;
 
 namespace {
 
-constexpr double kCountRadius = 1.0;   // count radius = d
-constexpr double kMaxDistance = 10.0;  // distance cap = 10 d
+constexpr double kCountRadiusRatio = 1.0;   // count radius = d
+constexpr double kMaxDistanceRatio = 10.0;  // distance cap = 10 d
 
 // Column order is part of the output's contract (the evaluator selects blocks by name).
 const char* const kColumns[] = {"height", "proximity", "vertical", "horizontal", "free", "count"};
@@ -162,34 +162,45 @@ class Subset {
 
 class Geometry : public Stage {
  public:
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr In<Normals> kNormals{"normals"};
+  static constexpr In<Candidates> kCandidates{"candidates"};
+  static constexpr Out<Samples> kGeometry{"geometry"};
+  static constexpr Par<double> kOffSurface{"off_surface"};
+  static constexpr Par<double> kVerticalMaxNz{"vertical_max_nz"};
+  static constexpr Par<double> kHorizontalMinNz{"horizontal_min_nz"};
+  static constexpr Par<double> kCountRadius{"count_radius"};
+  static constexpr Par<double> kMaxDistance{"max_distance"};
+  static constexpr Par<double> kChunk{"chunk"};
+
   static StageSpec spec() {
     return StageSpec("features.geometry",
                      "Geometric descriptors of every candidate: height, distances to the nearest scene point above "
                      "the reference surface, on a vertical surface, on a horizontal surface and of any kind, and "
                      "log(1 + points within count_radius). One row per candidate, for geometric baselines.")
-        .input("scene", "scene", "the scene (world frame: z up, reference surface at z = 0)")
-        .input("normals", "normals", "normals index-aligned with the scene cloud (NaN normals are skipped)")
-        .input("candidates", "candidates", "candidate positions, labelled or not")
-        .output("geometry", "samples",
+        .input(kScene, "the scene (world frame: z up, reference surface at z = 0)")
+        .input(kNormals, "normals index-aligned with the scene cloud (NaN normals are skipped)")
+        .input(kCandidates, "candidate positions, labelled or not")
+        .output(kGeometry,
                 "one row per candidate in candidate order: height, proximity, vertical, horizontal, free, count")
         .param(sizes::object_size_param())
-        .param(Param::Float("off_surface", 0.02).with_unit("m").range(0, 100)
+        .param(Param::Float(kOffSurface, 0.02).with_unit("m").range(0, 100)
                    .describe("proximity counts only points more than this above z = 0"))
-        .param(Param::Float("vertical_max_nz", 0.3).with_unit("1").range(0, 1)
+        .param(Param::Float(kVerticalMaxNz, 0.3).with_unit("1").range(0, 1)
                    .describe("a point is on a vertical surface when |n_z| < this"))
-        .param(Param::Float("horizontal_min_nz", 0.9).with_unit("1").range(0, 1)
+        .param(Param::Float(kHorizontalMinNz, 0.9).with_unit("1").range(0, 1)
                    .describe("a point is on a horizontal surface when |n_z| > this"))
-        .param(sizes::derived_length("count_radius", kCountRadius, "radius of the exact point count"))
-        .param(sizes::derived_length("max_distance", kMaxDistance, "cap of every distance, and its value when no point qualifies"))
-        .param(Param::Float("chunk", 0.5).with_unit("m").range(0.01, 1000)
+        .param(sizes::derived_length(kCountRadius, kCountRadiusRatio, "radius of the exact point count"))
+        .param(sizes::derived_length(kMaxDistance, kMaxDistanceRatio, "cap of every distance, and its value when no point qualifies"))
+        .param(Param::Float(kChunk, 0.5).with_unit("m").range(0.01, 1000)
                    .describe("edge of the cubes the search trees are split into (speed only: results do not depend on it)"))
         .with_version("2");  // 2: samples carry their provenance
   }
 
   void run(Context& ctx) override {
-    auto scene = ctx.input<Scene>("scene");
-    auto normals = ctx.input<Normals>("normals");
-    auto cand = ctx.input<Candidates>("candidates");
+    auto scene = ctx.in(kScene);
+    auto normals = ctx.in(kNormals);
+    auto cand = ctx.in(kCandidates);
     const Cloud& cloud = *scene->cloud;
     const auto& nrm = *normals->normals;
     const std::string name = "scene '" + scene->id + "'";
@@ -208,10 +219,10 @@ class Geometry : public Stage {
     if (!cand->scene_id.empty() && cand->scene_id != scene->id)
       ctx.warn("candidates of scene '" + cand->scene_id + "' used with " + name);
 
-    const double off = ctx.get<double>("off_surface");
-    const double vmax = ctx.get<double>("vertical_max_nz"), hmin = ctx.get<double>("horizontal_min_nz");
-    const double radius = sizes::length(ctx, "count_radius", kCountRadius);
-    const double cap = sizes::length(ctx, "max_distance", kMaxDistance);
+    const double off = ctx.get(kOffSurface);
+    const double vmax = ctx.get(kVerticalMaxNz), hmin = ctx.get(kHorizontalMinNz);
+    const double radius = sizes::length(ctx, kCountRadius, kCountRadiusRatio);
+    const double cap = sizes::length(ctx, kMaxDistance, kMaxDistanceRatio);
     const float cap2 = static_cast<float>(cap * cap);
 
     // Raised (off) and low points partition the scene: the free radius is the smaller of
@@ -234,7 +245,7 @@ class Geometry : public Stage {
       if (nz < vmax) sub[kVert].add(q);
       if (nz > hmin) sub[kHorz].add(q);
     }
-    const double edge = ctx.get<double>("chunk");
+    const double edge = ctx.get(kChunk);
 #pragma omp parallel for schedule(dynamic) num_threads(std::min(ctx.threads(), static_cast<int>(kSubsets)))
     for (int s = 0; s < kSubsets; ++s) sub[s].partition(edge);
     if (sub[kOff].size() + sub[kLow].size() == 0) throw Error(name + " has no finite points");
@@ -251,7 +262,7 @@ class Geometry : public Stage {
     out->scene_ids = {cand->scene_id.empty() ? scene->id : cand->scene_id};
     // How the rows were made (the competitors are fitted on training rows, used on test rows).
     provenance::add_preprocessing(out->provenance, *scene, *normals);
-    provenance::add_features(out->provenance, "geometry", "features.geometry", ctx.get<double>("object_size"), out->blocks);
+    provenance::add_features(out->provenance, "geometry", "features.geometry", ctx.get(sizes::kObjectSize), out->blocks);
     out->provenance["off_surface"] = provenance::num(off);
     out->provenance["vertical_max_nz"] = provenance::num(vmax);
     out->provenance["horizontal_min_nz"] = provenance::num(hmin);
@@ -326,7 +337,7 @@ class Geometry : public Stage {
     ctx.metric("mean_count", sum_count * share);
     if (sub[kVert].size() == 0) ctx.warn(name + " has no point on a vertical surface: every 'vertical' is max_distance");
     if (rows == 0) ctx.warn(name + " has no candidates");
-    ctx.output("geometry", out);
+    ctx.out(kGeometry, out);
   }
 };
 

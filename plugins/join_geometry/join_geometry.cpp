@@ -31,22 +31,28 @@ std::vector<std::string> split_names(const std::string& s) {
 
 class JoinGeometry : public Stage {
  public:
+  static constexpr In<Samples> kSamplesIn{"samples"};
+  static constexpr In<Samples> kGeometry{"geometry"};
+  static constexpr Out<Samples> kSamplesOut{"samples"};
+  static constexpr Par<std::string> kColumns{"columns"};
+  static constexpr Par<bool> kKeepContext{"keep_context"};
+
   static StageSpec spec() {
     return StageSpec("features.join_geometry",
                      "Appends the geometric descriptors of each sample's candidate (features.geometry) to the sample "
                      "as one block per column (geo_height, ...), or keeps only them (keep_context=false). Rows, labels "
                      "and their order are unchanged.")
-        .input("samples", "samples", "context samples of one scene (features.context_vfh)")
-        .input("geometry", "samples", "features.geometry of the same scene's candidates (one row per candidate)")
-        .output("samples", "samples", "the samples with the chosen geometry columns appended (or alone)")
-        .param(Param::String("columns", "height,proximity,vertical,horizontal,free,count")
+        .input(kSamplesIn, "context samples of one scene (features.context_vfh)")
+        .input(kGeometry, "features.geometry of the same scene's candidates (one row per candidate)")
+        .output(kSamplesOut, "the samples with the chosen geometry columns appended (or alone)")
+        .param(Param::String(kColumns, "height,proximity,vertical,horizontal,free,count")
                    .describe("geometry columns to append, comma-separated, in this order"))
-        .param(Param::Bool("keep_context", true).describe("keep the context columns (false: the geometry columns alone)"));
+        .param(Param::Bool(kKeepContext, true).describe("keep the context columns (false: the geometry columns alone)"));
   }
 
   void run(Context& ctx) override {
-    auto s = ctx.input<Samples>("samples");
-    auto g = ctx.input<Samples>("geometry");
+    auto s = ctx.in(kSamplesIn);
+    auto g = ctx.in(kGeometry);
     const std::string scene = s->scene_ids.empty() ? std::string("?") : s->scene_ids[0];
     const std::string name = "scene '" + scene + "'";
     if (g->scene_ids.size() != 1 || (s->scene_ids.size() == 1 && g->scene_ids[0] != scene))
@@ -56,7 +62,7 @@ class JoinGeometry : public Stage {
     if (s->scene_ids.size() > 1) throw Error("features.join_geometry takes the samples of one scene, got " + std::to_string(s->scene_ids.size()));
     // The geometry columns by name, so a reordered features.geometry cannot shift them.
     std::vector<uint32_t> cols;
-    std::vector<std::string> names = split_names(ctx.get<std::string>("columns"));
+    std::vector<std::string> names = split_names(ctx.get(kColumns));
     if (names.empty()) throw Error("columns is empty: name at least one geometry column");
     for (auto& n : names) {
       auto it = std::find_if(g->blocks.begin(), g->blocks.end(), [&](const FeatureBlock& b) { return b.name == n; });
@@ -67,7 +73,7 @@ class JoinGeometry : public Stage {
       }
       cols.push_back(it->offset);
     }
-    const bool keep = ctx.get<bool>("keep_context");
+    const bool keep = ctx.get(kKeepContext);
     const std::size_t rows = s->rows(), grows = g->rows();
     for (std::size_t r = 0; r < rows; ++r)
       if (s->candidate[r] >= grows)
@@ -111,7 +117,7 @@ class JoinGeometry : public Stage {
     out->provenance["feature_blocks"] = provenance::blocks_text(out->blocks);
     ctx.metric("rows", static_cast<double>(rows));
     ctx.metric("dim", static_cast<double>(out->dim));
-    ctx.output("samples", out);
+    ctx.out(kSamplesOut, out);
   }
 };
 

@@ -43,25 +43,33 @@ double rounded(double v, int digits) { return std::stod(fixed(v, digits)); }
 
 class Proposals : public Stage {
  public:
+  static constexpr In<Candidates> kCandidates{"candidates"};
+  static constexpr In<Probabilities> kProbabilities{"probabilities"};
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr Out<Table> kProposals{"proposals"};
+  static constexpr Par<long long> kTop{"top"};
+  static constexpr Par<double> kRadius{"radius"};
+  static constexpr Par<std::string> kPrefix{"prefix"};
+
   static StageSpec spec() {
     return StageSpec("search.proposals",
                      "Where to look first: the top K candidates by probability, no two closer than the NMS radius "
                      "(unreached candidates skipped), each with the height of the surface below it. Writes "
                      "<prefix>proposals/<scene>.json.").uses_seed()
-        .input("candidates", "candidates", "the scene's candidate positions (world frame)")
-        .input("probabilities", "probabilities", "per-candidate probability (svm.predict); unreached candidates are skipped")
-        .input("scene", "scene", "the scene in the world frame (z up), for the support height")
-        .output("proposals", "table", "rank,x,y,z,probability,support_z,candidate (support_z empty when none)")
-        .param(Param::Int("top", 10).range(1, 100000).describe("K: how many proposals at most"))
+        .input(kCandidates, "the scene's candidate positions (world frame)")
+        .input(kProbabilities, "per-candidate probability (svm.predict); unreached candidates are skipped")
+        .input(kScene, "the scene in the world frame (z up), for the support height")
+        .output(kProposals, "rank,x,y,z,probability,support_z,candidate (support_z empty when none)")
+        .param(Param::Int(kTop, 10).range(1, 100000).describe("K: how many proposals at most"))
         .param(sizes::object_size_param())
-        .param(sizes::derived_length("radius", 1.0, "NMS radius: no two proposals closer than this"))
-        .param(Param::String("prefix", "").describe("prefix of the written file (<prefix>proposals/<scene>.json)"));
+        .param(sizes::derived_length(kRadius, 1.0, "NMS radius: no two proposals closer than this"))
+        .param(Param::String(kPrefix, "").describe("prefix of the written file (<prefix>proposals/<scene>.json)"));
   }
 
   void run(Context& ctx) override {
-    auto cand = ctx.input<Candidates>("candidates");
-    auto prob = ctx.input<Probabilities>("probabilities");
-    auto scene = ctx.input<Scene>("scene");
+    auto cand = ctx.in(kCandidates);
+    auto prob = ctx.in(kProbabilities);
+    auto scene = ctx.in(kScene);
     const std::string name = "scene '" + scene->id + "'";
     if (prob->p.size() != cand->points.size())
       throw Error(name + ": " + std::to_string(prob->p.size()) + " probabilities for " +
@@ -74,9 +82,9 @@ class Proposals : public Stage {
     if (!cand->scene_id.empty() && cand->scene_id != scene->id)
       ctx.warn("candidates of scene '" + cand->scene_id + "' used with " + name);
 
-    const double object_size = ctx.get<double>("object_size");
-    const double radius = sizes::length(ctx, "radius", 1.0);
-    const auto k = static_cast<std::size_t>(ctx.get<long long>("top"));
+    const double object_size = ctx.get(sizes::kObjectSize);
+    const double radius = sizes::length(ctx, kRadius, 1.0);
+    const auto k = static_cast<std::size_t>(ctx.get(kTop));
     auto found = proposals::nms(cand->points, prob->p, radius, k, ctx.seed(), &prob->reached);
 
     auto table = std::make_shared<Table>();
@@ -101,13 +109,13 @@ class Proposals : public Stage {
     }
     if (found.empty()) ctx.warn(name + ": no proposal (no candidate was reached by a sample)");
     if (unsupported) ctx.log(name + ": " + std::to_string(unsupported) + " proposal(s) with no surface below");
-    auto file = ctx.get<std::string>("prefix") + "proposals/" + scene->id + ".json";
+    auto file = ctx.get(kPrefix) + "proposals/" + scene->id + ".json";
     std::ofstream out(ctx.output_file(file));
     out << j.dump(2) << "\n";
     if (!out) throw Error(name + ": cannot write " + file);
     ctx.metric("proposals", static_cast<double>(found.size()));
     if (!found.empty()) ctx.metric("top_probability", found[0].score);
-    ctx.output("proposals", table);
+    ctx.out(kProposals, table);
   }
 };
 

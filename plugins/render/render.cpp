@@ -214,32 +214,45 @@ std::string expand(std::string pattern, const std::string& scene, const std::str
 
 class RenderHeatmap : public Stage {
  public:
+  static constexpr In<Scene> kScene{"scene"};
+  static constexpr In<Candidates> kCandidates{"candidates"};
+  static constexpr In<Probabilities> kProbabilities{"probabilities"};
+  static constexpr In<Table> kProposals{"proposals"};
+  static constexpr Par<std::string> kFile{"file"};
+  static constexpr Par<std::vector<std::string>> kViews{"views"};
+  static constexpr Par<int> kWidth{"width"};
+  static constexpr Par<int> kHeight{"height"};
+  static constexpr Par<double> kMinProbability{"min_probability"};
+  static constexpr Par<double> kTopFraction{"top_fraction"};
+  static constexpr Par<std::string> kOutlineClass{"outline_class"};
+  static constexpr Par<std::string> kScale{"scale"};
+
   static StageSpec spec() {
     auto s = StageSpec("render.heatmap",
                      "PNG heat maps of context probability over the scene (top-down and perspective), with a colour "
                      "bar, each annotated object instance outlined (removed ones too) and, when given, the search "
                      "proposals as numbered markers. Headless (cairo).")
-        .input("scene", "scene", "the scene in the world frame (z up)")
-        .input("candidates", "candidates", "candidate positions")
-        .input("probabilities", "probabilities", "per-candidate probability")
-        .optional_input("proposals", "table", "optional: search.proposals' table, drawn as numbered markers")
-        .param(Param::String("file", "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
-        .param(Param::List("views", "top,perspective").describe("views to render: top, perspective"))
-        .param(Param::Int("width", 900).range(64, 8192).with_unit("px").describe("picture width"))
-        .param(Param::Int("height", 700).range(64, 8192).with_unit("px").describe("picture height"))
-        .param(Param::Float("min_probability", 0.02).range(0, 1).describe("candidates below this are not drawn"))
-        .param(Param::Float("top_fraction", 0.1).range(0, 1).describe("draw only the scene's most likely candidates (this share; 1: all)"))
-        .param(Param::String("outline_class", "").describe("class whose objects are outlined (default: the probabilities' class)"))
-        .param(Param::Enum("scale", "fixed", {"fixed", "room"})
+        .input(kScene, "the scene in the world frame (z up)")
+        .input(kCandidates, "candidate positions")
+        .input(kProbabilities, "per-candidate probability")
+        .optional_input(kProposals, "optional: search.proposals' table, drawn as numbered markers")
+        .param(Param::String(kFile, "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
+        .param(Param::List(kViews, "top,perspective").describe("views to render: top, perspective"))
+        .param(Param::Int(kWidth, 900).range(64, 8192).with_unit("px").describe("picture width"))
+        .param(Param::Int(kHeight, 700).range(64, 8192).with_unit("px").describe("picture height"))
+        .param(Param::Float(kMinProbability, 0.02).range(0, 1).describe("candidates below this are not drawn"))
+        .param(Param::Float(kTopFraction, 0.1).range(0, 1).describe("draw only the scene's most likely candidates (this share; 1: all)"))
+        .param(Param::String(kOutlineClass, "").describe("class whose objects are outlined (default: the probabilities' class)"))
+        .param(Param::Enum(kScale, "fixed", {"fixed", "room"})
                    .describe("fixed: colours span p 0..1; room: the drawn candidates' own range, so a saturated map shows its order"))
         .with_version("3");  // 3: scale; the title says when the drawn probabilities saturate
     return s;
   }
 
   void run(Context& ctx) override {
-    auto scene = ctx.input<Scene>("scene");
-    auto cand = ctx.input<Candidates>("candidates");
-    auto prob = ctx.input<Probabilities>("probabilities");
+    auto scene = ctx.in(kScene);
+    auto cand = ctx.in(kCandidates);
+    auto prob = ctx.in(kProbabilities);
     if (prob->p.size() != cand->points.size())
       throw Error("scene '" + scene->id + "': " + std::to_string(prob->p.size()) + " probabilities for " +
                   std::to_string(cand->points.size()) + " candidates");
@@ -247,7 +260,7 @@ class RenderHeatmap : public Stage {
     Bounds b;
     for (auto& p : *scene->cloud)
       if (std::isfinite(p.x)) b.add({p.x, p.y, p.z});
-    auto outline = ctx.get<std::string>("outline_class");
+    auto outline = ctx.get(kOutlineClass);
     if (outline.empty()) outline = prob->object_class;
     // One outline per object instance, not per label (a label may span several objects).
     auto objects = instances::of_class(*scene, outline);
@@ -256,18 +269,18 @@ class RenderHeatmap : public Stage {
     ctx.metric("instances", static_cast<double>(objects.size()));
     ctx.metric("instances_removed", static_cast<double>(n_removed));
     std::vector<Marker> markers;
-    if (auto t = ctx.input<Table>("proposals")) markers = markers_of(*t);
+    if (auto t = ctx.in(kProposals)) markers = markers_of(*t);
     // Removed objects are part of the picture's extent: they are where the object stood.
     for (auto& in : objects)
       if (in.removed) {
         b.add({in.lo[0], in.lo[1], in.lo[2]});
         b.add({in.hi[0], in.hi[1], in.hi[2]});
       }
-    int W = ctx.get<int>("width"), H = ctx.get<int>("height");
+    int W = ctx.get(kWidth), H = ctx.get(kHeight);
     int plot_w = W - 90;  // room for the colour bar
     // A band at the top for the title and legend, so they never cover the scene or a marker.
     const int header = std::min(50, H / 4), plot_h = H - header;
-    for (auto& view : ctx.get<std::vector<std::string>>("views")) {
+    for (auto& view : ctx.get(kViews)) {
       if (view != "top" && view != "perspective") throw Error("unknown view '" + view + "' (top, perspective)");
       Camera cam;
       Vec3 c{(b.lo.x + b.hi.x) / 2, (b.lo.y + b.hi.y) / 2, (b.lo.z + b.hi.z) / 2};
@@ -315,8 +328,8 @@ class RenderHeatmap : public Stage {
       std::iota(order.begin(), order.end(), 0);
       std::sort(order.begin(), order.end(), [&](auto a, auto c2) { return prob->p[a] < prob->p[c2]; });
       double step = cand->step > 0 ? cand->step : 0.02;
-      double pmin = ctx.get<double>("min_probability");
-      double top = ctx.get<double>("top_fraction");
+      double pmin = ctx.get(kMinProbability);
+      double top = ctx.get(kTopFraction);
       if (top < 1 && !order.empty()) {  // order is ascending: the cut is that far from the end
         std::size_t keep = static_cast<std::size_t>(std::ceil(top * static_cast<double>(order.size())));
         if (keep > 0) pmin = std::max<double>(pmin, prob->p[order[order.size() - std::min(keep, order.size())]]);
@@ -332,7 +345,7 @@ class RenderHeatmap : public Stage {
           ++shown;
           saturated += prob->p[k] >= 0.9;
         }
-      const bool room_scale = ctx.get<std::string>("scale") == "room" && shown > 0 && hi > lo;
+      const bool room_scale = ctx.get(kScale) == "room" && shown > 0 && hi > lo;
       if (!room_scale) lo = 0, hi = 1;
       const double sat_share = shown ? static_cast<double>(saturated) / static_cast<double>(shown) : 0;
       ctx.metric("drawn_share_ge_0.9", sat_share);
@@ -445,7 +458,7 @@ class RenderHeatmap : public Stage {
         cairo_show_text(cr, "1 m");
       }
       cairo_surface_flush(surf);
-      auto path = ctx.output_file(expand(ctx.get<std::string>("file"), scene->id, view));
+      auto path = ctx.output_file(expand(ctx.get(kFile), scene->id, view));
       auto status = cairo_surface_write_to_png(surf, path.c_str());
       cairo_destroy(cr);
       cairo_surface_destroy(surf);
