@@ -269,7 +269,7 @@ class ContextVfh : public Stage {
     // The output whole, or (ctx3d run --chunks) in chunks of whole QPoints of about
     // chunk_rows rows each, made and handed over one after another: the same rows in the
     // same order either way.
-    const std::size_t chunk_rows = ctx.chunk_rows(context::kSamples.name);
+    const std::size_t chunk_rows = ctx.chunk_rows(context::kSamples);
     std::vector<std::size_t> cut{0};  // QPoint k0 of each part, then nq
     for (std::size_t k = 0, part_rows = 0; chunk_rows > 0 && k < nq; ++k) {
       part_rows += qs[k].ops.size();
@@ -342,7 +342,7 @@ class ContextVfh : public Stage {
         }
         std::vector<int>().swap(q.blob);
       });
-      if (chunk_rows > 0) ctx.output_chunk(context::kSamples.name, out);
+      if (chunk_rows > 0) ctx.output_chunk(context::kSamples, out);
       else ctx.out(context::kSamples, out);
     }
     context::Counters total;

@@ -220,7 +220,7 @@ class Read : public Stage {
     // every reader takes the scenes one at a time, each is read when first used, so a run
     // never holds every scene of a long list (the files are hashed now, for the cache).
     bool files_only = std::all_of(entries.begin(), entries.end(), [](const Entry& e) { return e.layout == datasets::Layout::None; });
-    if (files_only && ctx.emits_later(kScenes.name)) {
+    if (files_only && ctx.emits_later(kScenes)) {
       std::vector<std::string> shared;  // what every scene depends on
       for (auto h : {kLabelMap, kPlaceMap})
         if (auto p = ctx.get(h); !p.empty()) shared.push_back(p);
@@ -235,7 +235,7 @@ class Read : public Stage {
         // Its list line, beside the files: what else decides the scene.
         const std::string recipe = "id=" + e.id + " room=" + e.room + " labels=" + e.labels + " annotations=" +
                                    e.annotations + " pose=" + e.pose;
-        ctx.emit_later(kScenes.name, e.id, [st, maps, e]() -> DataPtr {
+        ctx.emit_later(kScenes, e.id, [st, maps, e]() -> DataPtr {
           std::vector<std::string> files;
           try {
             return load(st, *maps, e, files);

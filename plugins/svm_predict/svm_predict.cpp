@@ -79,12 +79,8 @@ class Predict : public Stage {
       pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * m.dim));
     };
     try {
-      if (ctx.chunked(classifier::kSamples.name)) {
-        while (auto d = ctx.next_chunk(classifier::kSamples.name)) {
-          auto c = data_cast<Samples>(d);
-          if (!c) throw Error(std::string("a chunk of input 'samples' holds a '") + d->type_name() + "'");
-          take(*c, true);
-        }
+      if (ctx.chunked(classifier::kSamples)) {
+        while (auto c = ctx.next_chunk(classifier::kSamples)) take(*c, true);
         if (!pending.empty()) score(pending.data(), pending.size() / m.dim);
       } else {
         take(*ctx.in(classifier::kSamples), false);

@@ -581,14 +581,14 @@ class Synthesize : public Stage {
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
     // Nothing to write: where every reader takes the rooms one at a time, each is made when
     // its first reader needs it (on one thread: two readers make two rooms at once).
-    const bool later = !write && ctx.get(kExport) == "none" && ctx.emits_later(kScenes.name);
+    const bool later = !write && ctx.get(kExport) == "none" && ctx.emits_later(kScenes);
     for (int s = 0; s < n_scenes; ++s) {
       const std::string id = R->id(s);
       // Another shard's room (a --shard run): not made here. Each room has its own random
       // streams, so the others come out the same without it.
       if (!ctx.wanted(id)) continue;
       if (later) {
-        ctx.emit_later(kScenes.name, id, [R, s]() -> DataPtr { return make(*R, s, 1, nullptr).scene; },
+        ctx.emit_later(kScenes, id, [R, s]() -> DataPtr { return make(*R, s, 1, nullptr).scene; },
                        id + " (made when first read)", R->files, "index " + std::to_string(first + s));
         continue;
       }

@@ -372,6 +372,34 @@ class CTX3D_API Context {
     emit(h.name, key, std::move(value));
   }
 
+  // Chunks and values made later, by handle.
+  template <class T>
+  std::size_t chunk_rows(Out<T> h) const { return chunk_rows(std::string(h.name)); }
+  template <class T, class V>
+  void output_chunk(Out<T> h, std::shared_ptr<V> value) {
+    static_assert(std::is_base_of_v<T, std::remove_const_t<V>>, "the chunk is not of the output's type");
+    output_chunk(h.name, std::move(value));
+  }
+  template <class T>
+  bool chunked(In<T> h) const { return chunked(std::string(h.name)); }
+  template <class T>
+  std::shared_ptr<const T> next_chunk(In<T> h) {  // null after the last chunk
+    auto d = next_chunk(std::string(h.name));
+    if (!d) return nullptr;
+    auto t = data_cast<T>(d);
+    if (!t)
+      throw ContractError("a chunk of input '" + std::string(h.name) + "' holds a '" + d->type_name() + "', expected '" +
+                          T::kType + "'");
+    return t;
+  }
+  template <class T>
+  bool emits_later(Out<T> h) const { return emits_later(std::string(h.name)); }
+  template <class T>
+  void emit_later(Out<T> h, const std::string& key, std::function<DataPtr()> make, const std::string& summary = "",
+                  const std::vector<std::string>& files = {}, const std::string& recipe = "") {
+    emit_later(std::string(h.name), key, std::move(make), summary, files, recipe);
+  }
+
   template <class T>
   std::shared_ptr<const T> input(const std::string& port) const {
     auto d = input_data(port);
