@@ -1140,6 +1140,48 @@ TEST_CASE("a mapped node is cached scene by scene: more scenes compute only the 
   CHECK(node_of(again.manifest, "b")["cache_loaded"] == false);
 }
 
+TEST_CASE("a reused node read scene by scene is read from the cache scene by scene, gathered it is read whole", "[run][cache]") {
+  TempDir t;
+  // `a` is reused in the second run, where `b` (per scene) runs again with a new factor.
+  auto g = [&](const std::string& name, bool gather_a) {
+    return t.file(name, std::string(R"(<graph name="lazy" seed="3">
+  <var name="f" value="10"/>
+  <node id="src" stage="test.source"><param name="count" value="6"/><param name="base" value="1"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="${f}"/><input port="x" from="a.y"/></node>
+  <node id="sum_b" stage="test.sum"><input port="x" from="b.y"/></node>)") +
+                               (gather_a ? R"(<node id="sum_a" stage="test.sum"><input port="x" from="a.y"/></node>)" : "") +
+                               "</graph>");
+  };
+  auto f = g("lazy.xml", false);
+  REQUIRE(run(f, t, 2, true, {}, "first").res.ok);
+  Overrides three;
+  three.vars["f"] = "3";
+  auto second = run(f, t, 2, true, three, "second");
+  INFO(second.log);
+  REQUIRE(second.res.ok);
+  CHECK(contains(second.res.reused, "a"));
+  CHECK(contains(second.res.ran, "b"));
+  CHECK(node_of(second.manifest, "a")["cache_items_read_when_needed"] == 6);
+  CHECK(node_of(second.manifest, "a")["items_held_peak"] == 0);  // recipes only; each scene lives in b's task
+  auto fresh = run(f, t, 2, false, three, "fresh");
+  REQUIRE(fresh.res.ok);
+  CHECK(node_of(second.manifest, "sum_b")["metrics"] == node_of(fresh.manifest, "sum_b")["metrics"]);
+  CHECK(node_of(second.manifest, "b")["metrics"] == node_of(fresh.manifest, "b")["metrics"]);
+  // A gathering reader of `a` takes every scene at once: read whole, once, as before.
+  auto both = g("both.xml", true);
+  Overrides five;
+  five.vars["f"] = "5";
+  auto gathered = run(both, t, 2, true, five, "gathered");
+  REQUIRE(gathered.res.ok);
+  CHECK(contains(gathered.res.reused, "a"));
+  CHECK_FALSE(node_of(gathered.manifest, "a").contains("cache_items_read_when_needed"));
+  auto fresh5 = run(both, t, 2, false, five, "fresh5");
+  REQUIRE(fresh5.res.ok);
+  CHECK(node_of(gathered.manifest, "sum_b")["metrics"] == node_of(fresh5.manifest, "sum_b")["metrics"]);
+  CHECK(node_of(gathered.manifest, "sum_a")["metrics"] == node_of(fresh5.manifest, "sum_a")["metrics"]);
+}
+
 TEST_CASE("shards (--shard I/N) fill a shared cache, the gather run reuses every scene and gives the same numbers",
           "[run][cache][shard]") {
   TempDir t;

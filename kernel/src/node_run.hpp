@@ -16,11 +16,19 @@
 
 #include "cache.hpp"
 #include "ctx3d/kernel/registry.hpp"
+#include "ctx3d/kernel/run.hpp"
 #include "exec.hpp"
 
 namespace ctx3d::detail {
 
 using json = nlohmann::json;
+
+// An error whose kind is known where the kernel throws it; the scheduler files it under
+// that kind (anything else a node's task throws is RunError::Kind::Kernel).
+struct Failure : Error {
+  Failure(RunError::Kind k, const std::string& what) : Error(what), kind(k) {}
+  RunError::Kind kind;
+};
 
 struct Item {
   std::string key;
@@ -46,6 +54,8 @@ class Later final : public Data {
     DataPtr v;
     try {
       v = make_();
+    } catch (const Failure&) {
+      throw;  // the kernel's own, already saying where (a cache entry that cannot be read)
     } catch (const std::exception& e) {
       throw Error(who_ + ": " + e.what());  // (the message copied: the exception is the plugin's)
     } catch (...) {
@@ -182,6 +192,7 @@ struct NodeRun {
   std::size_t live = 0, live_peak = 0;
   std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
   std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
+  std::size_t read_when_needed = 0;        // a reused node's scenes read by the task that needs each (ensure_loaded)
 };
 
 }  // namespace ctx3d::detail

@@ -95,13 +95,6 @@ namespace {
 
 using namespace ctx3d::detail;
 
-// An error whose kind is known where the kernel throws it; fail() files it under that kind
-// (anything else a node's task throws is RunError::Kind::Kernel).
-struct Failure : Error {
-  Failure(RunError::Kind k, const std::string& what) : Error(what), kind(k) {}
-  RunError::Kind kind;
-};
-
 // What a stage threw, copied out now (the exception object belongs to the plugin) and
 // classed: a ctx3d::Error is the stage's report of bad input; a ContractError is the
 // Context refusing a use against the stage's declaration; anything else is a crash, named
@@ -365,38 +358,58 @@ struct Runner {
   }
 
   // Reads a lazily restored cache hit's values (once; callers may race).
+  // A scene of a reused mapped node sits in an entry of its own: where every user of the
+  // port reads it scene by scene, the scene is read from its entry by the task that needs
+  // it (a Later), and dropped once those users have run it, so a per-scene reader of a
+  // reused node holds a few of its scenes, not all. Otherwise (a gather, the kept outputs)
+  // every value is read now.
   void ensure_loaded(std::size_t k) {
     auto& run = *runs[k];
     std::lock_guard<std::mutex> lk(run.load_m);
     if (!run.lazy) return;
     std::map<std::string, Batch> outputs;
+    std::size_t eager = 0;
+    bool deferred = false;
+    const std::string who = "cache entry of node '" + label(k) + "'";
     for (auto& [port, items] : run.lazy_outputs.items()) {
       Batch b;
+      const bool per_scene = !opt.keep_outputs && run.item_users.count(port) > 0;
       for (auto& it : items) {
         // A mapped node's items live in entries of their own (an absolute "path").
         auto file = it.contains("path") ? it["path"].get<std::string>() : run.lazy_dir + "/" + it["file"].get<std::string>();
-        std::ifstream in(file, std::ios::binary);
-        if (!in)
-          throw Failure(RunError::Kind::Cache,
-                        "cache entry of node '" + label(k) + "' lost its file " + file + " (run again, or with --no-cache)");
-        try {
-          b.push_back({it["key"], load_data(it["type"], in)});
-        } catch (const std::exception& e) {
-          throw Failure(RunError::Kind::Cache,
-                        "cache entry of node '" + label(k) + "' is unreadable (" + e.what() + "); run again with --no-cache");
+        std::string type = it["type"];
+        auto read = [file, type, who]() -> DataPtr {
+          std::ifstream in(file, std::ios::binary);
+          if (!in) throw Failure(RunError::Kind::Cache, who + " lost its file " + file + " (run again, or with --no-cache)");
+          try {
+            return load_data(type, in);
+          } catch (const std::exception& e) {
+            throw Failure(RunError::Kind::Cache, who + " is unreadable (" + e.what() + "); run again with --no-cache");
+          }
+        };
+        if (per_scene && it.contains("path")) {
+          b.push_back({it["key"], std::make_shared<Later>(type, read, it.value("summary", ""), who, nullptr,
+                                                          std::vector<std::string>{}, std::string())});
+          deferred = true;
+          ++run.read_when_needed;
+        } else {
+          b.push_back({it["key"], read()});
+          ++eager;
         }
       }
       outputs[port] = std::move(b);
     }
     {
       std::lock_guard<std::mutex> vl(values_m);
-      for (auto& [port, b] : outputs) run.live += b.size();
+      run.live += eager;
       run.live_peak = std::max(run.live_peak, run.live);
       run.outputs = std::move(outputs);
     }
     run.lazy = false;
     run.loaded = true;
-    run.item_leases.clear();  // read: eviction may have them now (one open file per scene otherwise)
+    // Read: eviction may have the entries now (one open file per scene otherwise); scenes
+    // still to be read keep theirs until the node is released.
+    if (!deferred) run.item_leases.clear();
   }
 
   // Inputs of node k as batches: port -> items (gather inputs concatenated).
@@ -1030,6 +1043,7 @@ struct Runner {
     run.outputs.clear();
     run.released = true;
     run.live = 0;
+    run.item_leases.clear();
   }
 
   void node_done(std::size_t k) {
