@@ -1149,7 +1149,9 @@ TEST_CASE("a reused node read scene by scene is read from the cache scene by sce
   <node id="src" stage="test.source"><param name="count" value="6"/><param name="base" value="1"/></node>
   <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
   <node id="b" stage="test.scale"><param name="factor" value="${f}"/><input port="x" from="a.y"/></node>
-  <node id="sum_b" stage="test.sum"><input port="x" from="b.y"/></node>)") +
+  <node id="sum_b" stage="test.sum"><input port="x" from="b.y"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="${f}"/><param name="mode" value="negate"/><input port="x" from="a.y"/></node>
+  <node id="sum_c" stage="test.sum"><input port="x" from="c.y"/></node>)") +
                                (gather_a ? R"(<node id="sum_a" stage="test.sum"><input port="x" from="a.y"/></node>)" : "") +
                                "</graph>");
   };
@@ -1162,12 +1164,17 @@ TEST_CASE("a reused node read scene by scene is read from the cache scene by sce
   REQUIRE(second.res.ok);
   CHECK(contains(second.res.reused, "a"));
   CHECK(contains(second.res.ran, "b"));
-  CHECK(node_of(second.manifest, "a")["cache_items_read_when_needed"] == 6);
-  CHECK(node_of(second.manifest, "a")["items_held_peak"] == 0);  // recipes only; each scene lives in b's task
+  // Two per-scene readers (b, c): each scene is read once by each, when its task runs, and
+  // dropped once both have run it; not 6 scenes read by each of 12 tasks.
+  CHECK(node_of(second.manifest, "a")["cache_items_read_when_needed"] == 12);
+  CHECK(node_of(second.manifest, "a")["items_dropped_early"] == 6);
+  CHECK(node_of(second.manifest, "a")["items_held_peak"] == 0);  // recipes only; each scene lives in a reader's task
+  CHECK(node_of(second.manifest, "a")["cache_loaded"] == true);
   auto fresh = run(f, t, 2, false, three, "fresh");
   REQUIRE(fresh.res.ok);
   CHECK(node_of(second.manifest, "sum_b")["metrics"] == node_of(fresh.manifest, "sum_b")["metrics"]);
   CHECK(node_of(second.manifest, "b")["metrics"] == node_of(fresh.manifest, "b")["metrics"]);
+  CHECK(node_of(second.manifest, "sum_c")["metrics"] == node_of(fresh.manifest, "sum_c")["metrics"]);
   // A gathering reader of `a` takes every scene at once: read whole, once, as before.
   auto both = g("both.xml", true);
   Overrides five;
@@ -1176,6 +1183,7 @@ TEST_CASE("a reused node read scene by scene is read from the cache scene by sce
   REQUIRE(gathered.res.ok);
   CHECK(contains(gathered.res.reused, "a"));
   CHECK_FALSE(node_of(gathered.manifest, "a").contains("cache_items_read_when_needed"));
+  CHECK(node_of(gathered.manifest, "a")["cache_loaded"] == true);
   auto fresh5 = run(both, t, 2, false, five, "fresh5");
   REQUIRE(fresh5.res.ok);
   CHECK(node_of(gathered.manifest, "sum_b")["metrics"] == node_of(fresh5.manifest, "sum_b")["metrics"]);

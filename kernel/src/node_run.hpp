@@ -3,6 +3,8 @@
 // reads to write the manifest.
 #pragma once
 
+#include <cxxabi.h>
+
 #include <atomic>
 #include <deque>
 #include <functional>
@@ -30,6 +32,29 @@ struct Failure : Error {
   RunError::Kind kind;
 };
 
+// What a stage threw, copied out now (the exception object belongs to the plugin) and
+// classed: a ctx3d::Error is the stage's report of bad input; a ContractError is the
+// Context refusing a use against the stage's declaration; anything else is a crash, named
+// by its C++ type so a bug report says what was thrown.
+inline Failure stage_failure(std::exception_ptr p) {
+  try {
+    std::rethrow_exception(p);
+  } catch (const ContractError& e) {
+    return Failure(RunError::Kind::Contract, e.what());
+  } catch (const Error& e) {
+    return Failure(RunError::Kind::Stage, e.what());
+  } catch (const std::exception& e) {
+    int status = 0;
+    char* name = abi::__cxa_demangle(typeid(e).name(), nullptr, nullptr, &status);
+    std::string type = status == 0 && name ? name : typeid(e).name();
+    std::free(name);
+    return Failure(RunError::Kind::Crash, "the stage threw " + type + ": " + e.what());
+  } catch (...) {
+    return Failure(RunError::Kind::Crash, "the stage threw an exception that is not a std::exception");
+  }
+}
+
+
 struct Item {
   std::string key;
   DataPtr data;
@@ -41,12 +66,13 @@ struct Item {
 class Later final : public Data {
  public:
   Later(std::string type, std::function<DataPtr()> make, std::string summary, std::string who,
-        std::shared_ptr<LoadedPlugin> lib, std::vector<std::string> files, std::string recipe)
-      : files(std::move(files)), recipe(std::move(recipe)), lib_(std::move(lib)), type_(std::move(type)),
+        std::shared_ptr<LoadedPlugin> lib, std::vector<std::string> files, std::string recipe, bool stored = false)
+      : files(std::move(files)), recipe(std::move(recipe)), stored(stored), lib_(std::move(lib)), type_(std::move(type)),
         make_(std::move(make)), summary_(std::move(summary)), who_(std::move(who)) {}
   static const Later* of(const DataPtr& d) { return dynamic_cast<const Later*>(d.get()); }
   const std::vector<std::string> files;  // what it is made from (Runner::index_unmapped)
   const std::string recipe;
+  const bool stored;  // a reused node's scene, read from its cache entry (Runner::ensure_loaded)
   const char* type_name() const override { return type_.c_str(); }
   void save(std::ostream& out) const override { make()->save(out); }
   std::string summary() const override { return summary_; }
@@ -56,13 +82,15 @@ class Later final : public Data {
       v = make_();
     } catch (const Failure&) {
       throw;  // the kernel's own, already saying where (a cache entry that cannot be read)
-    } catch (const std::exception& e) {
-      throw Error(who_ + ": " + e.what());  // (the message copied: the exception is the plugin's)
     } catch (...) {
-      throw Error(who_ + ": unknown exception");
+      // The emitting stage's code threw: classed as if run() had (the message copied: the
+      // exception is the plugin's).
+      auto f = stage_failure(std::current_exception());
+      throw Failure(f.kind, who_ + ": " + f.what());
     }
     if (!v || type_ != v->type_name())
-      throw Error(who_ + ": made a '" + std::string(v ? v->type_name() : "null") + "', not the '" + type_ + "' it emitted");
+      throw Failure(stored ? RunError::Kind::Cache : RunError::Kind::Contract,
+                    who_ + ": made a '" + std::string(v ? v->type_name() : "null") + "', not the '" + type_ + "' it emitted");
     return pin_to_library(std::move(v), lib_);
   }
   // A Later is made; anything else is itself.
@@ -192,7 +220,7 @@ struct NodeRun {
   std::size_t live = 0, live_peak = 0;
   std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
   std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
-  std::size_t read_when_needed = 0;        // a reused node's scenes read by the task that needs each (ensure_loaded)
+  std::atomic<std::size_t> read_when_needed{0};  // a reused node's scenes read by the task that needs each (ensure_loaded)
 };
 
 }  // namespace ctx3d::detail

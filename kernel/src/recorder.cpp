@@ -78,7 +78,7 @@ json node_record(const Plan& plan, const PlanNode& n, const NodeRun& r, std::map
   if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
   // Of a reused node's scenes, how many were read one at a time by the task that needed
   // each (every reader takes them scene by scene), not all at once.
-  if (r.read_when_needed) jn["cache_items_read_when_needed"] = r.read_when_needed;
+  if (r.read_when_needed) jn["cache_items_read_when_needed"] = r.read_when_needed.load();
   if (r.shares) jn["cache_shares"] = r.shares;  // put together from this many --shard runs' shares
   if (r.released || r.lazy) {
     auto o = r.lazy ? lazy_summary(r) : r.output_summary;

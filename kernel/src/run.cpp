@@ -9,7 +9,6 @@
 // with the node, the stage and the scene.
 #include "ctx3d/kernel/run.hpp"
 
-#include <cxxabi.h>
 #include <pthread.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -94,28 +93,6 @@ int default_jobs() {
 namespace {
 
 using namespace ctx3d::detail;
-
-// What a stage threw, copied out now (the exception object belongs to the plugin) and
-// classed: a ctx3d::Error is the stage's report of bad input; a ContractError is the
-// Context refusing a use against the stage's declaration; anything else is a crash, named
-// by its C++ type so a bug report says what was thrown.
-Failure stage_failure(std::exception_ptr p) {
-  try {
-    std::rethrow_exception(p);
-  } catch (const ContractError& e) {
-    return Failure(RunError::Kind::Contract, e.what());
-  } catch (const Error& e) {
-    return Failure(RunError::Kind::Stage, e.what());
-  } catch (const std::exception& e) {
-    int status = 0;
-    char* name = abi::__cxa_demangle(typeid(e).name(), nullptr, nullptr, &status);
-    std::string type = status == 0 && name ? name : typeid(e).name();
-    std::free(name);
-    return Failure(RunError::Kind::Crash, "the stage threw " + type + ": " + e.what());
-  } catch (...) {
-    return Failure(RunError::Kind::Crash, "the stage threw an exception that is not a std::exception");
-  }
-}
 
 // ---- the stage's view ----------------------------------------------------------------------
 struct Runner;
@@ -388,10 +365,14 @@ struct Runner {
           }
         };
         if (per_scene && it.contains("path")) {
-          b.push_back({it["key"], std::make_shared<Later>(type, read, it.value("summary", ""), who, nullptr,
-                                                          std::vector<std::string>{}, std::string())});
+          auto* reads = &run.read_when_needed;
+          auto when_needed = [read, reads]() -> DataPtr {
+            ++*reads;
+            return read();
+          };
+          b.push_back({it["key"], std::make_shared<Later>(type, when_needed, it.value("summary", ""), who, nullptr,
+                                                          std::vector<std::string>{}, std::string(), true)});
           deferred = true;
-          ++run.read_when_needed;
         } else {
           b.push_back({it["key"], read()});
           ++eager;
@@ -800,7 +781,7 @@ struct Runner {
           std::string file = "out." + port + "." + std::to_string(i) + ".bin";
           std::ofstream o(tmp + "/" + file, std::ios::binary);
           batch[i].data->save(o);
-          if (!o.flush()) throw Error("cannot write cache entry in " + tmp);
+          if (!o.flush()) throw Failure(RunError::Kind::Cache, "cannot write cache entry in " + tmp);
           o.close();
           items.push_back({{"key", batch[i].key}, {"type", batch[i].data->type_name()}, {"file", file},
                            {"summary", batch[i].data->summary()}});
@@ -1021,8 +1002,10 @@ struct Runner {
       if (left.empty()) left.assign(n, users->second);
       if (at >= left.size() || left[at] <= 0 || --left[at] > 0 || !it->data) continue;
       src.dropped[wires[0].port][at] = item_summary(src, wires[0].port, at, *it);
+      auto l = Later::of(it->data);
+      const bool counted = !(l && l->stored);  // a scene still in its cache entry was never in memory here
       it->data.reset();
-      if (src.live > 0) --src.live;
+      if (counted && src.live > 0) --src.live;
     }
   }
 
@@ -1091,6 +1074,9 @@ struct Runner {
       try {
         run_select(k);
         run.status = Status::Ran;
+      } catch (const Failure& e) {  // a value it passes on cannot be read (a cache entry)
+        fail(k, "", e);
+        run.status = Status::Failed;
       } catch (const std::exception& e) {
         fail_with(RunError::Kind::Sweep, e.what());
         run.status = Status::Failed;
@@ -1344,7 +1330,9 @@ struct Runner {
         if (!res.out_ch.empty()) ++run.chunked;
         for (auto& f : res.files) {
           auto dst = fs::path(tmp_dir) / f.first;
-          fs::rename(f.second, dst);
+          std::error_code rc;
+          fs::rename(f.second, dst, rc);
+          if (rc) throw Failure(RunError::Kind::Output, "cannot rename " + f.second + " to " + dst.string() + ": " + rc.message());
         }
         if (run.mapped) {
           std::set<std::string> seen;
@@ -1505,7 +1493,7 @@ struct Runner {
         if (b == run.outputs.end()) continue;
         std::set<std::string> seen;
         for (auto& it : b->second)
-          if (!seen.insert(it.key).second) throw Error("output '" + out.name + "' holds scene '" + it.key + "' twice");
+          if (!seen.insert(it.key).second) throw Failure(RunError::Kind::Contract, "output '" + out.name + "' holds scene '" + it.key + "' twice");
       }
       if (run.mapped) {
         if (run.streaming) {
@@ -2295,9 +2283,15 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
         ok = false;
       }
     }
-    if (opt.keep_outputs)
-      for (auto& [port, batch] : r.runs[k]->outputs)
-        for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, Later::made(it.data));
+    if (opt.keep_outputs) try {
+        for (auto& [port, batch] : r.runs[k]->outputs)
+          for (auto& it : batch) result.outputs[plan.nodes[k].decl.id][port].emplace_back(it.key, Later::made(it.data));
+      } catch (const std::exception& e) {
+        auto* f = dynamic_cast<const Failure*>(&e);
+        if (!r.first_error)
+          r.first_error = RunError{f ? f->kind : RunError::Kind::Kernel, plan.nodes[k].decl.id, plan.nodes[k].decl.stage, "", e.what()};
+        ok = false;
+      }
     if (r.runs[k]->status == Status::Ran) result.ran.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Reused) result.reused.push_back(plan.nodes[k].decl.id);
     if (r.runs[k]->status == Status::Deferred) result.deferred.push_back(plan.nodes[k].decl.id);
@@ -2359,6 +2353,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
     if (fs::exists(final_dir)) fs::rename(final_dir, previous, ec);
     fs::rename(r.tmp_dir, final_dir, ec);
     if (ec) {
+      result.out_dir = r.tmp_dir;  // complete, but under its temporary name
       return refuse(RunError::Kind::Output, "cannot rename " + r.tmp_dir + " to " + final_dir + ": " + ec.message());
     }
     fs::remove_all(previous, ec);
