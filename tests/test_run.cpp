@@ -741,6 +741,27 @@ TEST_CASE("the cache keeps to its size limit: big entries are not stored, old on
 
 // Issue #17: a shared cache folder. A run holds a lease (a shared flock) on every entry it
 // restored until it ends; eviction, by this process or another, skips leased entries.
+TEST_CASE("a cache that cannot be written leaves results unstored, with a warning, and the run succeeds", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("c.xml", kChain);
+  fs::create_directories(t / "cache");
+  std::ofstream(t / "cache/tmp") << "not a folder";  // every entry is written under cache/tmp/ first
+  auto r = run(f, t, 2, true, {}, "unstored");
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  CHECK(r.log.find("ctx3d: warning: sum_b: not cached (") != std::string::npos);
+  CHECK(r.log.find("ctx3d: warning: a [s2]: not cached (") != std::string::npos);
+  auto fresh = run(f, t, 2, false, {}, "fresh");
+  REQUIRE(fresh.res.ok);
+  CHECK(node_of(r.manifest, "sum_b")["metrics"] == node_of(fresh.manifest, "sum_b")["metrics"]);
+  CHECK(node_of(r.manifest, "sum_c")["metrics"] == node_of(fresh.manifest, "sum_c")["metrics"]);
+  // Nothing was stored, so a second run computes everything again.
+  fs::remove(t / "cache/tmp");
+  auto again = run(f, t, 2, true, {}, "again");
+  REQUIRE(again.res.ok);
+  CHECK(again.res.reused.empty());
+}
+
 TEST_CASE("eviction never removes an entry a run holds", "[run][cache]") {
   TempDir t;
   const std::string dir = t / "cache";

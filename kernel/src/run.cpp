@@ -803,7 +803,16 @@ struct Runner {
       written = meta["outputs"];
       return meta;
     };
-    auto published = cache.publish(key, fill, bytes);
+    CacheStore::Published published;
+    try {
+      published = cache.publish(key, fill, bytes);
+    } catch (const std::exception& e) {
+      // The cache saves work; it never decides a result. A full disk or an unwritable cache
+      // folder leaves this result unstored, and the run goes on.
+      log.line("ctx3d: warning: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") +
+               ": not cached (" + e.what() + ")");
+      return json();
+    }
     if (published == CacheStore::Published::TooBig)
       log.line("ctx3d: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") + ": not cached (" +
                std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
