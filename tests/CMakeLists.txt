@@ -96,6 +96,12 @@ add_test(NAME "cli: a graph streamed in chunks and node after node gives the sam
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stream_same.sh ${CLI})
 set_tests_properties("cli: a graph streamed in chunks and node after node gives the same result files, holding fewer values"
   PROPERTIES PASS_REGULAR_EXPRESSION "PASS: streamed and node-after-node runs are equal" LABELS "cli;slow")
+# The same with gradient-boosted trees: gbt.predict takes the features in chunks too.
+add_test(NAME "cli: gbt.predict reads its samples in chunks, with the same result files"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stream_same.sh ${CLI} ${CMAKE_SOURCE_DIR}/graphs/synthetic_removed.xml
+    --set classifier=gbt --set train_rooms=4 --set test_rooms=4)
+set_tests_properties("cli: gbt.predict reads its samples in chunks, with the same result files"
+  PROPERTIES PASS_REGULAR_EXPRESSION "PASS: streamed and node-after-node runs are equal" LABELS "cli;slow")
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)

@@ -190,7 +190,8 @@ class Predict : public Stage {
                                     "(gradient-boosted trees).",
                                     "a model from gbt.train")
         .param(Param::Int(kThreads, 0).with_unit("threads").range(0, 1024).describe("XGBoost's threads (0: the cores the kernel gives the stage)"))
-        .param(classifier::prior_param());
+        .param(classifier::prior_param())
+        .chunkable_input(classifier::kSamples);
   }
 
   static std::string wrong_format(const std::string& format) {
@@ -202,7 +203,6 @@ class Predict : public Stage {
 
   void run(Context& ctx) override {
     auto model = ctx.in(classifier::kModel);
-    auto s = ctx.in(classifier::kSamples);
     auto cand = ctx.in(classifier::kCandidates);
     if (model->format != gbt::kFormat) throw Error(wrong_format(model->format));
     auto meta = [&](const char* key) {
@@ -211,35 +211,69 @@ class Predict : public Stage {
       return it->second;
     };
     const uint32_t dim = static_cast<uint32_t>(std::stoul(meta("dim")));
-    const std::string id = s->scene_ids.empty() ? ctx.key() : s->scene_ids[0];
-    classifier::check_layout(layout_from(meta("blocks")), dim, *s, "scene '" + id + "'");
-    classifier::check_preprocessing(ctx, *model, *s, id);
-    classifier::check_candidates(*s, *cand, id);
-    const std::size_t n = s->rows();
-    std::size_t bad = 0;
-    for (std::size_t k = 0; k < n * dim; ++k) bad += !std::isfinite(s->x[k]);
-    if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
-
+    const auto layout = layout_from(meta("blocks"));
     gbt::Booster b;
-    b.load(model->payload);
-    if (b.features() != dim)
-      throw Error("the model's trees take " + std::to_string(b.features()) + " features, its meta says " + std::to_string(dim));
-    b.set("nthread", std::to_string(threads_of(ctx)));
-    // In blocks, so a long scene reports progress and can be cancelled; XGBoost spreads each
-    // block's rows over the threads.
-    const std::size_t block = 16384;
-    std::vector<float> pf(n);
-    for (std::size_t r0 = 0; r0 < n; r0 += block) {
-      const std::size_t nb = std::min(block, n - r0);
-      b.predict_dense(s->row(r0), nb, dim, pf.data() + r0);
-      ctx.progress(static_cast<double>(r0 + nb), static_cast<double>(n));
+    bool loaded = false;  // once the first rows are checked, so a bad scene is named first
+    // The samples whole, or chunk after chunk (ctx3d run --chunks): rows are predicted in
+    // blocks of kBlock counted from the scene's first row either way, so both give the same
+    // bits; a chunk's rows wait until their block is complete. Of a chunk only its rows'
+    // candidates are kept (for to_candidates), not their features. Blocks also let a long
+    // scene report progress and be cancelled; XGBoost spreads each block over the threads.
+    Samples kept;
+    std::vector<float> pending, pf;
+    std::string id;
+    std::size_t bad = 0, total = 0;
+    auto score = [&](const float* x, std::size_t n) {
+      for (std::size_t k = 0; k < n * dim; ++k) bad += !std::isfinite(x[k]);
+      if (bad) return;  // refused below, naming the scene
+      if (!loaded) {
+        b.load(model->payload);
+        if (b.features() != dim)
+          throw Error("the model's trees take " + std::to_string(b.features()) + " features, its meta says " + std::to_string(dim));
+        b.set("nthread", std::to_string(threads_of(ctx)));
+        loaded = true;
+      }
+      const std::size_t r_first = pf.size();
+      pf.resize(r_first + n);
+      for (std::size_t r0 = 0; r0 < n; r0 += kBlock) {
+        const std::size_t nb = std::min(kBlock, n - r0);
+        b.predict_dense(x + r0 * dim, nb, dim, pf.data() + r_first + r0);
+        ctx.progress(static_cast<double>(r_first + r0 + nb), static_cast<double>(std::max(total, r_first + r0 + nb)));
+      }
+    };
+    auto take = [&](const Samples& s, bool chunk) {
+      if (id.empty()) {
+        id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
+        classifier::check_preprocessing(ctx, *model, s, id);
+      }
+      classifier::check_layout(layout, dim, s, "scene '" + id + "'");  // every chunk
+      classifier::check_candidates(s, *cand, id);
+      kept.candidate.insert(kept.candidate.end(), s.candidate.begin(), s.candidate.end());
+      total += s.rows();
+      if (!chunk) return score(s.row(0), s.rows());
+      pending.insert(pending.end(), s.x.data(), s.x.data() + s.rows() * dim);
+      const std::size_t full = pending.size() / dim / kBlock * kBlock;
+      if (full == 0) return;
+      score(pending.data(), full);
+      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * dim));
+    };
+    if (ctx.chunked(classifier::kSamples)) {
+      while (auto c = ctx.next_chunk(classifier::kSamples)) take(*c, true);
+      if (!pending.empty()) score(pending.data(), pending.size() / dim);
+    } else {
+      take(*ctx.in(classifier::kSamples), false);
     }
+    if (id.empty()) throw Error("input 'samples' came as no chunk at all");
+    if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     std::vector<double> p(pf.begin(), pf.end());
     classifier::correct_prior(ctx, *model, p);
-    auto out = classifier::to_candidates(ctx, *s, *cand, p, id, ctx.get(classifier::kAggregate) == "mean",
+    auto out = classifier::to_candidates(ctx, kept, *cand, p, id, ctx.get(classifier::kAggregate) == "mean",
                                          ctx.get(classifier::kObjectClass));
     ctx.out(classifier::kProbabilities, out);
   }
+
+ private:
+  static constexpr std::size_t kBlock = 16384;
 };
 
 }  // namespace
