@@ -159,4 +159,39 @@ inline std::shared_ptr<Probabilities> to_candidates(Context& ctx, const Samples&
   return out;
 }
 
+// A prediction stage's samples, whole or chunk after chunk (ctx3d run --chunks), fed to
+// score(rows, n) in blocks of `block` rows counted from the scene's first row, so both ways
+// give the same bits (a block's product may round differently than the same rows split
+// otherwise): a chunk's rows wait here until their block is complete. check(s, id, first)
+// runs on every part before it is scored (first: the scene's first part); candidate
+// indices are checked here. Of a part only its rows' candidates are kept, in `kept`, for
+// to_candidates, not its features. Returns the scene id.
+template <class Check, class Score>
+std::string take_samples(Context& ctx, const Candidates& cand, std::size_t dim, std::size_t block, Samples& kept,
+                         Check&& check, Score&& score) {
+  std::string id;
+  std::vector<float> pending;
+  auto take = [&](const Samples& s, bool chunk) {
+    const bool first = id.empty();
+    if (first) id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
+    check(s, id, first);
+    check_candidates(s, cand, id);
+    kept.candidate.insert(kept.candidate.end(), s.candidate.begin(), s.candidate.end());
+    if (!chunk) return score(s.x.data(), s.rows());
+    pending.insert(pending.end(), s.x.data(), s.x.data() + s.rows() * dim);
+    const std::size_t full = pending.size() / dim / block * block;
+    if (full == 0) return;
+    score(pending.data(), full);
+    pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * dim));
+  };
+  if (ctx.chunked(kSamples)) {
+    while (auto c = ctx.next_chunk(kSamples)) take(*c, true);
+    if (!pending.empty()) score(pending.data(), pending.size() / dim);
+  } else {
+    take(*ctx.in(kSamples), false);
+  }
+  if (id.empty()) throw Error("input 'samples' came as no chunk at all");
+  return id;
+}
+
 }  // namespace ctx3d::classifier

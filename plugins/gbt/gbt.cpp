@@ -214,14 +214,12 @@ class Predict : public Stage {
     const auto layout = layout_from(meta("blocks"));
     gbt::Booster b;
     bool loaded = false;  // once the first rows are checked, so a bad scene is named first
-    // The samples whole, or chunk after chunk (ctx3d run --chunks): rows are predicted in
-    // blocks of kBlock counted from the scene's first row either way, so both give the same
-    // bits; a chunk's rows wait until their block is complete. Of a chunk only its rows'
-    // candidates are kept (for to_candidates), not their features. Blocks also let a long
-    // scene report progress and be cancelled; XGBoost spreads each block over the threads.
+    // Only the candidates of the samples are kept (classifier::take_samples), and rows are
+    // predicted in blocks of kBlock from the scene's first row, chunked (--chunks) or not.
+    // Blocks also let a long scene report progress and be cancelled; XGBoost spreads each
+    // block over the threads.
     Samples kept;
-    std::vector<float> pending, pf;
-    std::string id;
+    std::vector<float> pf;
     std::size_t bad = 0, total = 0;
     auto score = [&](const float* x, std::size_t n) {
       for (std::size_t k = 0; k < n * dim; ++k) bad += !std::isfinite(x[k]);
@@ -241,29 +239,12 @@ class Predict : public Stage {
         ctx.progress(static_cast<double>(r_first + r0 + nb), static_cast<double>(std::max(total, r_first + r0 + nb)));
       }
     };
-    auto take = [&](const Samples& s, bool chunk) {
-      if (id.empty()) {
-        id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
-        classifier::check_preprocessing(ctx, *model, s, id);
-      }
+    auto check = [&](const Samples& s, const std::string& id, bool first) {
+      if (first) classifier::check_preprocessing(ctx, *model, s, id);
       classifier::check_layout(layout, dim, s, "scene '" + id + "'");  // every chunk
-      classifier::check_candidates(s, *cand, id);
-      kept.candidate.insert(kept.candidate.end(), s.candidate.begin(), s.candidate.end());
       total += s.rows();
-      if (!chunk) return score(s.row(0), s.rows());
-      pending.insert(pending.end(), s.x.data(), s.x.data() + s.rows() * dim);
-      const std::size_t full = pending.size() / dim / kBlock * kBlock;
-      if (full == 0) return;
-      score(pending.data(), full);
-      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * dim));
     };
-    if (ctx.chunked(classifier::kSamples)) {
-      while (auto c = ctx.next_chunk(classifier::kSamples)) take(*c, true);
-      if (!pending.empty()) score(pending.data(), pending.size() / dim);
-    } else {
-      take(*ctx.in(classifier::kSamples), false);
-    }
-    if (id.empty()) throw Error("input 'samples' came as no chunk at all");
+    const std::string id = classifier::take_samples(ctx, *cand, dim, kBlock, kept, check, score);
     if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     std::vector<double> p(pf.begin(), pf.end());
     classifier::correct_prior(ctx, *model, p);

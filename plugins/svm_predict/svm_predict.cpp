@@ -44,53 +44,32 @@ class Predict : public Stage {
     const bool exact = ctx.get(kMethod) == "exact";
     std::unique_ptr<svm::FastPredictor> fast;
     svm_model* lib = nullptr;
-    // The samples whole, or chunk after chunk (ctx3d run --chunks): each row's probability
-    // depends on that row only, so both give the same numbers. What is kept of a chunk is
-    // its rows' candidates (for to_candidates), not their features.
+    // Only the candidates of the samples are kept (classifier::take_samples), and rows are
+    // scored in blocks of kBlock from the scene's first row, chunked (--chunks) or not.
     Samples kept;
     std::vector<double> p;
-    std::string id;
     std::size_t bad = 0;
-    // Rows are scored in blocks of kBlock counted from the scene's first row, chunked or not
-    // (a block's product may round differently than the same rows split otherwise), so a
-    // chunk's rows wait here until their block is complete.
-    std::vector<float> pending;
+    auto check = [&](const Samples& s, const std::string& id, bool first) {
+      m.check_layout(s, "scene '" + id + "'");  // every chunk
+      if (!first) return;
+      classifier::check_preprocessing(ctx, *model, s, id);
+      if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
+      if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
+      if (use_libsvm) lib = svm::load_libsvm(m);
+    };
     auto score = [&](const float* x, std::size_t n) {
       const std::size_t r_first = p.size();
       p.resize(r_first + n);
       bad += probabilities(ctx, m, x, n, fast.get(), lib, p.data() + r_first);
     };
-    auto take = [&](const Samples& s, bool chunk) {
-      m.check_layout(s, "scene '" + (id.empty() ? (s.scene_ids.empty() ? ctx.key() : s.scene_ids[0]) : id) + "'");  // every chunk
-      if (id.empty()) {
-        id = s.scene_ids.empty() ? ctx.key() : s.scene_ids[0];
-        classifier::check_preprocessing(ctx, *model, s, id);
-        if (!m.has_probability) throw Error("the model was trained with probability=false; it gives no probabilities");
-        if (!use_libsvm && !exact) fast = std::make_unique<svm::FastPredictor>(m);
-        if (use_libsvm) lib = svm::load_libsvm(m);
-      }
-      classifier::check_candidates(s, *cand, id);
-      kept.candidate.insert(kept.candidate.end(), s.candidate.begin(), s.candidate.end());
-      if (!chunk) return score(s.x.data(), s.rows());
-      pending.insert(pending.end(), s.x.data(), s.x.data() + s.rows() * m.dim);
-      const std::size_t full = pending.size() / m.dim / kBlock * kBlock;
-      if (full == 0) return;
-      score(pending.data(), full);
-      pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(full * m.dim));
-    };
+    std::string id;
     try {
-      if (ctx.chunked(classifier::kSamples)) {
-        while (auto c = ctx.next_chunk(classifier::kSamples)) take(*c, true);
-        if (!pending.empty()) score(pending.data(), pending.size() / m.dim);
-      } else {
-        take(*ctx.in(classifier::kSamples), false);
-      }
+      id = classifier::take_samples(ctx, *cand, m.dim, kBlock, kept, check, score);
     } catch (...) {
       if (lib) svm_free_and_destroy_model(&lib);
       throw;
     }
     if (lib) svm_free_and_destroy_model(&lib);
-    if (id.empty()) throw Error("input 'samples' came as no chunk at all");
     if (bad) throw Error("scene '" + id + "': " + std::to_string(bad) + " sample features are NaN or infinite");
     // Samples to candidates.
     classifier::correct_prior(ctx, *model, p);
