@@ -22,7 +22,7 @@ struct Ran {
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
         const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
-        bool stream = true, std::size_t chunk_rows = 0, int window = -1) {
+        bool stream = true, std::size_t chunk_rows = 0, int window = -1, bool spill = true) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -37,6 +37,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.stream = stream;
   opt.chunk_rows = chunk_rows;
   opt.window = window;
+  opt.spill = spill;
   std::ostringstream log;
   opt.log = &log;
   opt.progress = 0;
@@ -151,6 +152,52 @@ TEST_CASE("scenes stream through a chain of per-scene nodes: a few are held at o
   CHECK(node_of(w.manifest, "a")["items_held_peak"] == 12);
   // c's outputs are gathered by sum: held whole either way.
   CHECK(node_of(s.manifest, "c")["items_held_peak"] == 12);
+}
+
+// a.y is gathered one by one only (spilled); c.y by a one-by-one gather and a whole one (held).
+const char* kSpill = R"(<graph name="spill" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="12"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="each" stage="test.sum_each"><input port="x" from="a.y"/></node>
+  <node id="c" stage="test.scale"><param name="factor" value="-1"/><input port="x" from="src.out"/></node>
+  <node id="each_c" stage="test.sum_each"><input port="x" from="c.y"/></node>
+  <node id="all_c" stage="test.sum"><input port="x" from="c.y"/></node>
+</graph>)";
+
+TEST_CASE("scenes only gathered one by one wait on disk, not in memory, with the same results", "[run]") {
+  TempDir t;
+  auto f = t.file("spill.xml", kSpill);
+  auto s = run(f, t, 2, true, {}, "spilled");
+  INFO(s.log);
+  REQUIRE(s.res.ok);
+  auto h = run(f, t, 2, false, {}, "held", 0, 0, 0, true, 0, -1, false);
+  INFO(h.log);
+  REQUIRE(h.res.ok);
+  // sum over k < 12 of 2k = 132; of -k = -66
+  for (auto* r : {&s, &h}) {
+    CHECK(node_of(r->manifest, "each")["metrics"]["_"]["sum"] == Approx(132));
+    CHECK(node_of(r->manifest, "each")["metrics"]["_"]["items"] == 12);
+    CHECK(node_of(r->manifest, "each_c")["metrics"]["_"]["sum"] == Approx(-66));
+    CHECK(node_of(r->manifest, "all_c")["metrics"]["_"]["sum"] == Approx(-66));
+  }
+  // a's scenes went to files as they were made, so a never held more than it was making;
+  // held, all 12 waited for the gather. c is also read whole, so it is held either way.
+  CHECK(node_of(s.manifest, "a")["items_spilled"] == 12);
+  CHECK(node_of(s.manifest, "a")["spilled_mb"].get<double>() > 0);
+  CHECK(node_of(s.manifest, "a")["items_held_peak"] == 0);
+  CHECK_FALSE(node_of(h.manifest, "a").contains("items_spilled"));
+  CHECK(node_of(h.manifest, "a")["items_held_peak"] == 12);
+  CHECK_FALSE(node_of(s.manifest, "c").contains("items_spilled"));
+  CHECK(node_of(s.manifest, "c")["items_held_peak"] == 12);
+  // The manifest still describes the spilled scenes, and their folder is gone.
+  REQUIRE(node_of(s.manifest, "a")["outputs"]["y"].size() == 12);
+  CHECK(node_of(s.manifest, "a")["outputs"]["y"][0]["type"] == "scalar");
+  CHECK_FALSE(fs::exists(t / "spilled.spill"));
+  // Reused from the cache the next time, with the same sum.
+  auto again = run(f, t, 2, true, {}, "again");
+  REQUIRE(again.res.ok);
+  CHECK(node_of(again.manifest, "each")["status"] == "reused");
+  CHECK(node_of(again.manifest, "each")["metrics"]["_"]["sum"] == Approx(132));
 }
 
 // c needs a slow whole value (m, a model's stand-in) besides a's scenes: without a window a

@@ -57,6 +57,8 @@ const std::map<std::string, std::string> kHelp = {
      "  --chunks N         hand a big scene's samples from features to prediction in chunks of\n"
      "                     about N rows while both run, never whole (the same results; the two\n"
      "                     ends of such a wire are not cached; e.g. 200000 for a whole floor)\n"
+     "  --no-spill         hold every scene a gather reads one by one (a training set's balancing)\n"
+     "                     in memory instead of in files in DIR.spill (more memory, the same results)\n"
      "  --explain          say for each node whether it would run or be reused, and why; run nothing\n"
      "  --shard I/N        compute only shard I (0..N-1) of the scenes of per-scene nodes into the\n"
      "                     cache, leaving what needs every scene; the same command without --shard\n"
@@ -120,7 +122,7 @@ struct Args {
   std::string partition, time_limit, mem, script_dir;
   std::vector<std::string> sbatch_extra;
   long long seed = -1;
-  bool no_cache = false, no_stream = false, explain = false, help = false, print = false;
+  bool no_cache = false, no_stream = false, no_spill = false, explain = false, help = false, print = false;
   int progress = -1;
   std::vector<std::string> errors;
 };
@@ -155,6 +157,7 @@ Args parse_args(int argc, char** argv) {
     else if (s == "--cache") a.cache = value("a folder");
     else if (s == "--no-cache") a.no_cache = true;
     else if (s == "--no-stream") a.no_stream = true;
+    else if (s == "--no-spill") a.no_spill = true;
     else if (s == "--explain") a.explain = true;
     else if (s == "--print" && a.command == "validate") a.print = true;
     else if (s == "--progress") a.progress = 1;
@@ -231,7 +234,7 @@ Args parse_args(int argc, char** argv) {
       if (name.find('.') != std::string::npos) a.ov.params.emplace_back(name, val);
       else a.ov.vars[name] = val;
     } else if (s.size() > 1 && s[0] == '-') {
-      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--window", "--chunks", "--explain", "--shard", "--shard-by",
+      std::vector<std::string> known{"--out", "--set", "--jobs", "--seed", "--cache", "--no-cache", "--no-stream", "--no-spill", "--window", "--chunks", "--explain", "--shard", "--shard-by",
                                      "--plugin-path", "--progress", "--no-progress", "--help"};
       if (a.command == "validate") known.push_back("--print");
       if (a.command == "slurm")
@@ -680,6 +683,7 @@ int main(int argc, char** argv) {
   opt.cache_dir = a.cache;
   opt.use_cache = !a.no_cache;
   opt.stream = !a.no_stream;
+  opt.spill = !a.no_spill;
   opt.window = a.window;
   opt.chunk_rows = static_cast<std::size_t>(std::max(0LL, a.chunk_rows));
   opt.progress = a.progress;

@@ -220,6 +220,8 @@ struct NodeRun {
   std::size_t live = 0, live_peak = 0;
   std::atomic<std::size_t> chunked{0};  // items whose input or output went in chunks
   std::atomic<std::size_t> made_later{0};  // values emitted for later (Context::emit_later)
+  std::atomic<std::size_t> spilled{0};           // scenes written to disk for a one-by-one gather (Runner::spill)
+  std::atomic<std::uint64_t> spilled_bytes{0};
   std::atomic<std::size_t> read_when_needed{0};  // a reused node's scenes read by the task that needs each (ensure_loaded)
 };
 

@@ -75,6 +75,11 @@ json node_record(const Plan& plan, const PlanNode& n, const NodeRun& r, std::map
   if (r.made_later) jn["items_made_later"] = r.made_later.load();  // made by their readers (emit_later)
   if (r.streaming) jn["streamed"] = true;
   if (r.chunked) jn["items_chunked"] = r.chunked.load();
+  // Scenes that waited on disk for a gather reading them one by one (RunOptions::spill).
+  if (r.spilled) {
+    jn["items_spilled"] = r.spilled.load();
+    jn["spilled_mb"] = static_cast<double>(r.spilled_bytes.load()) / (1024.0 * 1024.0);
+  }
   if (r.status == Status::Reused) jn["cache_loaded"] = r.loaded;
   // Of a reused node's scenes, how many were read one at a time by the task that needed
   // each (every reader takes them scene by scene), not all at once.

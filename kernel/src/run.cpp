@@ -125,6 +125,7 @@ class RunContext final : public Context {
   void output_chunk(const std::string& port, DataPtr value) override;
   bool chunked(const std::string& port) const override;
   DataPtr next_chunk(const std::string& port) override;
+  void each_gathered(const std::string& port, const std::function<void(const std::string&, DataPtr)>& fn) const override;
 
   std::map<std::string, DataPtr> single;
   std::map<std::string, std::vector<std::pair<std::string, DataPtr>>> gathered;
@@ -1278,8 +1279,12 @@ struct Runner {
         }
         // Values emitted for later are made now, once for this task.
         for (auto& kv : ctx.single) kv.second = Later::made(kv.second);
-        for (auto& kv : ctx.gathered)
+        for (auto& kv : ctx.gathered) {
+          auto in = std::find_if(pn(k).stage->spec.inputs.begin(), pn(k).stage->spec.inputs.end(),
+                                 [&](const PortSpec& p) { return p.name == kv.first; });
+          if (in != pn(k).stage->spec.inputs.end() && in->one_by_one) continue;  // made by each(), one at a time
           for (auto& x : kv.second) x.second = Later::made(x.second);
+        }
         open_chunks(k, i, res);
         // The writer's queues close ok once its digest is set; on a failure only after
         // Runner::fail (the catches below), so its reader ends as cancelled, not as failed.
@@ -1355,6 +1360,7 @@ struct Runner {
             for (auto& f : res.files) files.push_back(f.first);
             store_item(k, i, files);
           }
+          spill(k, res);
         }
       } catch (const Cancelled&) {
         close_chunks(res);
@@ -1363,7 +1369,11 @@ struct Runner {
         close_chunks(res);
       }
       std::lock_guard<std::mutex> lk(values_m);
-      for (auto& kv : res.out) run.live += kv.second.size();
+      for (auto& kv : res.out)
+        for (auto& it : kv.second) {
+          auto l = Later::of(it.data);
+          run.live += !(l && l->stored);  // a spilled scene is on disk, not here
+        }
       run.live_peak = std::max(run.live_peak, run.live);
     }
     item_read(k, i);
@@ -1391,6 +1401,61 @@ struct Runner {
   // one scene per item; both nodes per scene; streaming on; not a --shard run.
   std::vector<std::map<std::string, std::pair<std::size_t, std::string>>> chunk_wires;
   std::vector<std::thread> chunk_threads;  // guarded by m: readers' items (joined by schedule)
+  // Spilling (RunOptions::spill), per node: the output ports every reader of which gathers
+  // them one by one (PortSpec::one_by_one); decided once (schedule).
+  std::vector<std::set<std::string>> spill_ports;
+  std::string spill_dir;  // <out>.spill while the run goes
+  std::atomic<std::size_t> spill_seq{0};
+  struct SpillFile {  // removed with the last value that can read it
+    std::string path;
+    ~SpillFile() {
+      std::error_code ec;
+      fs::remove(path, ec);
+    }
+  };
+
+  // A computed scene whose every reader gathers it one by one goes to a file in
+  // <out>.spill (after the cache has stored it), and its place holds a Later that reads it
+  // back when each() gets to it. A gather of many scenes' samples (a training set) then
+  // holds one scene at a time, not all of them; the values are the same bits.
+  void spill(std::size_t k, TaskResult& res) {
+    if (k >= spill_ports.size() || spill_ports[k].empty()) return;
+    auto& run = *runs[k];
+    for (auto& [port, items] : res.out) {
+      if (!spill_ports[k].count(port)) continue;
+      for (auto& it : items) {
+        if (!it.data || Later::of(it.data)) continue;  // made by its reader anyway
+        std::error_code ec;
+        fs::create_directories(spill_dir, ec);
+        auto file = std::make_shared<SpillFile>();
+        file->path = spill_dir + "/" + std::to_string(k) + "-" + std::to_string(spill_seq++) + ".value";
+        {
+          std::ofstream out(file->path, std::ios::binary);
+          if (out) it.data->save(out);
+          out.close();
+          if (!out)
+            throw Failure(RunError::Kind::Output, "cannot write " + file->path +
+                                                      " (the scene waits there for its gathering reader; disk full? "
+                                                      "--no-spill keeps such scenes in memory)");
+        }
+        const std::string type = it.data->type_name(), who = "the spill file of node '" + label(k) + "'";
+        auto read = [file, type, who]() -> DataPtr {
+          std::ifstream in(file->path, std::ios::binary);
+          if (!in) throw Failure(RunError::Kind::Kernel, who + " " + file->path + " is gone");
+          try {
+            return load_data(type, in);
+          } catch (const std::exception& e) {
+            throw Failure(RunError::Kind::Kernel, who + " " + file->path + " is unreadable (" + e.what() + ")");
+          }
+        };
+        auto bytes = fs::file_size(file->path, ec);
+        run.spilled_bytes += ec ? 0 : bytes;
+        ++run.spilled;
+        it.data = std::make_shared<Later>(type, read, it.data->summary(), who, nullptr, std::vector<std::string>{},
+                                          std::string(), true);
+      }
+    }
+  }
 
   // Writer k is about to run scene i: where its reader has started streaming and has every
   // other input of scene i, the reader's item starts now on a thread of its own, reading
@@ -1672,6 +1737,27 @@ struct Runner {
           chunk_reader[rs[0].first] = 1;
         }
       }
+    }
+    // Ports every reader gathers one by one can wait on disk (spill). Not in a --shard run
+    // (its gathers are left to the gather run), nor where every output is kept.
+    spill_ports.assign(n, {});
+    if (opt.spill && !opt.keep_outputs && !any_shard()) {
+      std::map<std::pair<std::size_t, std::string>, bool> one_by_one;
+      for (std::size_t u = 0; u < n; ++u)
+        for (auto& [port, wires] : pn(u).inputs) {
+          bool yes = u != select_k && pn(u).stage;
+          if (yes) {
+            const auto& ins = pn(u).stage->spec.inputs;
+            auto in = std::find_if(ins.begin(), ins.end(), [&](const auto& x) { return x.name == port; });
+            yes = in != ins.end() && in->gather && in->one_by_one;
+          }
+          for (auto& w : wires) {
+            auto f = one_by_one.find({w.node, w.port});
+            one_by_one[{w.node, w.port}] = (f == one_by_one.end() || f->second) && yes;
+          }
+        }
+      for (auto& [src, yes] : one_by_one)
+        if (yes && src.first != select_k && !chunk_wires[src.first].count(src.second)) spill_ports[src.first].insert(src.second);
     }
     std::vector<std::size_t> users_left(n);
     for (std::size_t k = 0; k < n; ++k) users_left[k] = users[k].size();
@@ -2032,13 +2118,25 @@ DataPtr RunContext::input_data(const std::string& port) const {
 }
 std::vector<std::pair<std::string, DataPtr>> RunContext::gather_data(const std::string& port) const {
   auto it = gathered.find(port);
-  if (it != gathered.end()) return it->second;
+  if (it != gathered.end()) {
+    auto all = it->second;  // (a gather read one by one holds Laters: read whole, all are made)
+    for (auto& x : all) x.second = Later::made(x.second);
+    return all;
+  }
   for (auto& in : r_.pn(node_).stage->spec.inputs)
     if (in.name == port) {
       if (!in.gather) throw ContractError("input '" + port + "' is per scene: read it with input(), not gather()");
       return {};
     }
   throw ContractError("the stage has no input port '" + port + "'");
+}
+void RunContext::each_gathered(const std::string& port, const std::function<void(const std::string&, DataPtr)>& fn) const {
+  auto it = gathered.find(port);
+  if (it == gathered.end()) {
+    gather_data(port);  // (the same errors: no such port, a per-scene port)
+    return;
+  }
+  for (auto& x : it->second) fn(x.first, Later::made(x.second));  // made now, let go after fn
 }
 bool RunContext::connected(const std::string& port) const { return r_.pn(node_).inputs.count(port) > 0; }
 const ParamValue& RunContext::param(const std::string& name) const {
@@ -2268,8 +2366,10 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   fs::path outp = fs::absolute(opt.out_dir).lexically_normal();
   std::string final_dir = outp.string();
   r.tmp_dir = final_dir + ".incomplete";
+  r.spill_dir = final_dir + ".spill";
   std::error_code ec;
   fs::remove_all(r.tmp_dir, ec);
+  fs::remove_all(r.spill_dir, ec);  // (left by a run that was killed)
   fs::create_directories(r.tmp_dir);
   if (r.use_cache) fs::create_directories(r.cache.dir(), ec);
   log.open_file(r.tmp_dir + "/run.log");
@@ -2280,6 +2380,7 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   if (!plan.unused.empty())
     log.line("ctx3d: left out (run=\"if-used\", nothing reads them): " + join(plan.unused, ", "));
   r.schedule();
+  fs::remove_all(r.spill_dir, ec);  // (its files go with their values; this catches the rest)
   log.finish();
   bool ok = !r.failed();
   double wall = seconds_since(t0);

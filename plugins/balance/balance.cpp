@@ -36,31 +36,43 @@ class Balance : public Stage {
         .param(Param::Float(kExtractionNegativeShare, 1).range(1e-9, 1)
                    .describe("the negative_share the feature stage kept negatives with, so the class prior before "
                              "extraction and balancing can be recorded (prior.samples) for prior-corrected prediction"))
+        .gathered_one_by_one(kSamplesIn)
         .with_version("3");  // 3: records the priors (provenance prior.samples, prior.training_set)
   }
 
   void run(Context& ctx) override {
-    auto items = ctx.all(kSamplesIn);
-    if (items.empty()) throw Error("no samples are connected");
+    // Two passes, one scene at a time (the kernel may keep the scenes on disk meanwhile):
+    // the labels decide which rows are drawn, then the drawn rows are copied. So the set
+    // never needs every scene's samples in memory at once.
     std::vector<std::pair<std::size_t, std::size_t>> pos, neg;  // (item, row)
-    for (std::size_t i = 0; i < items.size(); ++i) {
-      const auto& s = *items[i].second;
-      if (s.dim != items[0].second->dim) throw Error("scene '" + items[i].first + "' has another feature layout");
+    std::vector<std::string> keys, scene_ids;
+    std::vector<provenance::Map> provs;
+    uint32_t dim = 0;
+    std::vector<FeatureBlock> blocks;
+    ctx.each(kSamplesIn, [&](const std::string& key, const Samples& s) {
+      const std::size_t i = keys.size();
+      if (i == 0) dim = s.dim, blocks = s.blocks;
+      if (s.dim != dim) throw Error("scene '" + key + "' has another feature layout");
       for (std::size_t r = 0; r < s.rows(); ++r) {
         if (s.y[r] > 0) pos.emplace_back(i, r);
         else if (s.y[r] < 0) neg.emplace_back(i, r);
       }
-    }
+      keys.push_back(key);
+      scene_ids.push_back(s.scene_ids.empty() ? key : s.scene_ids[0]);
+      provs.push_back(s.provenance);
+    });
+    const std::size_t scenes = keys.size();
+    if (scenes == 0) throw Error("no samples are connected");
     // One preprocessing for all scenes (spacing, normal radius, object size, blocks, ...).
     std::vector<std::pair<std::string, const provenance::Map*>> records;
-    for (auto& it : items) records.emplace_back(it.first, &it.second->provenance);
+    for (std::size_t i = 0; i < scenes; ++i) records.emplace_back(keys[i], &provs[i]);
     std::size_t unrecorded = 0;
     auto merged = provenance::merge(records, &unrecorded);
-    if (unrecorded && unrecorded < items.size())
-      ctx.warn(std::to_string(unrecorded) + " of " + std::to_string(items.size()) +
+    if (unrecorded && unrecorded < scenes)
+      ctx.warn(std::to_string(unrecorded) + " of " + std::to_string(scenes) +
                " scenes' samples record no preprocessing; the model records that of the others");
-    if (pos.empty()) throw Error("no positive samples in " + std::to_string(items.size()) + " scenes: is object_class right?");
-    if (neg.empty()) throw Error("no negative samples in " + std::to_string(items.size()) + " scenes");
+    if (pos.empty()) throw Error("no positive samples in " + std::to_string(scenes) + " scenes: is object_class right?");
+    if (neg.empty()) throw Error("no negative samples in " + std::to_string(scenes) + " scenes");
     std::size_t want_neg;
     if (ctx.get(kMode) == "ratio") {
       want_neg = static_cast<std::size_t>(std::llround(ctx.get(kK) * static_cast<double>(pos.size())));
@@ -96,24 +108,26 @@ class Balance : public Stage {
     all.insert(all.end(), neg.begin(), neg.end());
     std::sort(all.begin(), all.end());  // keep scene and row order
     auto out = std::make_shared<Samples>();
-    out->dim = items[0].second->dim;
-    out->blocks = items[0].second->blocks;
+    out->dim = dim;
+    out->blocks = blocks;
     out->provenance = std::move(merged);
-    std::vector<uint32_t> scene_index(items.size(), 0);
-    for (std::size_t i = 0; i < items.size(); ++i) {
-      scene_index[i] = static_cast<uint32_t>(out->scene_ids.size());
-      out->scene_ids.push_back(items[i].second->scene_ids.empty() ? items[i].first : items[i].second->scene_ids[0]);
-    }
+    out->scene_ids = scene_ids;
     out->x.resize(all.size() * out->dim);
-    for (std::size_t k = 0; k < all.size(); ++k) {
-      const auto& s = *items[all[k].first].second;
-      std::size_t r = all[k].second;
-      std::copy(s.row(r), s.row(r) + s.dim, out->x.data() + k * out->dim);
-      out->y.push_back(s.y[r]);
-      out->scene.push_back(scene_index[all[k].first]);
-      out->qpoint.push_back(s.qpoint[r]);
-      out->candidate.push_back(s.candidate[r]);
-    }
+    out->y.reserve(all.size()), out->scene.reserve(all.size());
+    out->qpoint.reserve(all.size()), out->candidate.reserve(all.size());
+    std::size_t k = 0, i = 0;  // all is sorted by (item, row): each scene's drawn rows in one go
+    ctx.each(kSamplesIn, [&](const std::string& key, const Samples& s) {
+      if (i >= scenes || key != keys[i]) throw Error("the scenes came in another order the second time (at '" + key + "')");
+      for (; k < all.size() && all[k].first == i; ++k) {
+        std::size_t r = all[k].second;
+        std::copy(s.row(r), s.row(r) + s.dim, out->x.data() + k * out->dim);
+        out->y.push_back(s.y[r]);
+        out->scene.push_back(static_cast<uint32_t>(i));
+        out->qpoint.push_back(s.qpoint[r]);
+        out->candidate.push_back(s.candidate[r]);
+      }
+      ++i;
+    });
     out->provenance["prior.samples"] = provenance::num(prior_samples);
     out->provenance["prior.training_set"] = provenance::num(static_cast<double>(pos.size()) / static_cast<double>(all.size()));
     ctx.metric("prior_samples", prior_samples);

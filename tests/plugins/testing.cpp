@@ -119,6 +119,30 @@ class Sum : public Stage {
   }
 };
 
+// A gather read one scene at a time, twice (Context::each): the kernel may keep the scenes
+// on disk meanwhile (RunOptions::spill).
+class SumEach : public Stage {
+ public:
+  static constexpr Gather<Scalar> kX{"x"};
+  static constexpr Out<Scalar> kSum{"sum"};
+  static StageSpec spec() {
+    return StageSpec("test.sum_each", "Sum of every item, reading them one at a time (twice: the passes must agree).")
+        .gather_input(kX, "items")
+        .gathered_one_by_one(kX)
+        .output(kSum, "their sum");
+  }
+  void run(Context& ctx) override {
+    double first = 0, second = 0;
+    std::size_t n = 0;
+    ctx.each(kX, [&](const std::string&, const Scalar& x) { first += x.value, ++n; });
+    ctx.each(kX, [&](const std::string&, const Scalar& x) { second += x.value; });
+    if (first != second) throw Error("the second pass read other values");
+    ctx.metric("sum", first);
+    ctx.metric("items", static_cast<double>(n));
+    ctx.out(kSum, std::make_shared<Scalar>(first));
+  }
+};
+
 // Reads a float parameter as an int: the kernel names the parameter.
 class WrongType : public Stage {
  public:
@@ -470,5 +494,5 @@ class RowSum : public Stage {
 
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Sum, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
+CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Sum, SumEach, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
              GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum)

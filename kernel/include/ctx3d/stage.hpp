@@ -166,6 +166,10 @@ struct PortSpec {
   // Chunks (Context::chunk_rows): an output the stage can hand over in parts, or an input
   // it can read in parts; the kernel uses them where both ends of a wire can.
   bool chunks = false;
+  // A gather the stage reads one scene at a time (Context::each): the kernel may keep the
+  // scenes out of memory (written to disk) until each() hands them over, so a gather of
+  // many scenes' samples holds one scene, not all (RunOptions::spill).
+  bool one_by_one = false;
 };
 
 // ---- the stage's declaration --------------------------------------------------------
@@ -234,6 +238,16 @@ struct StageSpec {
   StageSpec& chunkable_output(Out<T> h) { return mark_chunks(outputs, h.name); }
   template <class T>
   StageSpec& chunkable_input(In<T> h) { return mark_chunks(inputs, h.name); }
+  // The gather input is read with Context::each, one scene at a time (PortSpec::one_by_one).
+  template <class T>
+  StageSpec& gathered_one_by_one(Gather<T> h) {
+    for (auto& p : inputs)
+      if (p.name == h.name && p.gather) {
+        p.one_by_one = true;
+        return *this;
+      }
+    throw Error("stage " + name + ": no gather input '" + std::string(h.name) + "' to read one by one");
+  }
   StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
   StageSpec& not_cacheable() { cacheable = false; return *this; }
   StageSpec& uses_seed() { seeded = true; return *this; }
@@ -341,6 +355,14 @@ class CTX3D_API Context {
     throw ContractError("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
   }
 
+  // A gather input's values one at a time, in upstream order, each made (read back from
+  // disk, if the kernel spilled it) just before fn sees it and let go after: a stage that
+  // keeps only what it needs of each scene holds one scene at a time. May be called more
+  // than once (a second pass reads the scenes again).
+  virtual void each_gathered(const std::string& port, const std::function<void(const std::string&, DataPtr)>& fn) const {
+    for (auto& kv : gather_data(port)) fn(kv.first, kv.second);
+  }
+
   // Typed conveniences.
   template <class T>
   T get(const std::string& name) const {
@@ -361,6 +383,16 @@ class CTX3D_API Context {
   std::vector<std::pair<std::string, std::shared_ptr<const T>>> all(Gather<T> h) const { return gather<T>(h.name); }
   template <class T>
   bool connected(Gather<T> h) const { return connected(std::string(h.name)); }
+  // fn(key, const T&) for every scene of the gather, one at a time (each_gathered).
+  template <class T, class F>
+  void each(Gather<T> h, F&& fn) const {
+    each_gathered(h.name, [&](const std::string& key, DataPtr d) {
+      auto t = data_cast<T>(d);
+      if (!t)
+        throw ContractError("input '" + std::string(h.name) + "' holds a '" + d->type_name() + "', expected '" + T::kType + "'");
+      fn(key, *t);
+    });
+  }
   template <class T, class V>
   void out(Out<T> h, std::shared_ptr<V> value) {
     static_assert(std::is_base_of_v<T, std::remove_const_t<V>>, "the value is not of the output's type");

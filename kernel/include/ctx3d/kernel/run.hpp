@@ -48,6 +48,12 @@ struct RunOptions {
   // goes from writer to reader in chunks of about N rows through a bounded queue while both
   // run, and is never held whole (nor cached: neither end's scene is stored). 0: off.
   std::size_t chunk_rows = 0;
+  // Where every reader of a per-scene output gathers it one scene at a time
+  // (StageSpec::gathered_one_by_one: a training set's balancing), each computed scene
+  // waits in a file in <out>.spill instead of memory and is read back when the reader gets
+  // to it, so such a gather holds one scene at a time. Results are the same bits either
+  // way (false: --no-spill, every scene held).
+  bool spill = true;
 };
 
 // Why a run failed, as a value: what kind of failure, where, and the message. Callers
