@@ -51,7 +51,7 @@ row() {  # label target_gib target_s name args...
   if [ "$target_s" != - ]; then
     python3 -c "import sys; sys.exit(0 if $wall <= $target_s else 1)" || verdict="not met (time)"
   fi
-  rows+=("| $label | $(gib "$kb") GiB, ${wall} s | $before | ≤ $target GiB$([ "$target_s" != - ] && echo ", ≤ $target_s s") | $verdict |")
+  rows+=("| $label | $(gib "$kb") GiB, ${wall} s | $before | ≤ $target GiB$([ "$target_s" = - ] || echo ", ≤ $target_s s") | $verdict |")
   echo "${rows[-1]}"
 }
 

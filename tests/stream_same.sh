@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # A whole graph streamed with chunks (the default, plus --chunks 2000: the features reach
-# prediction in parts) and node after node (--no-stream), both from scratch: every result
+# prediction in parts; training scenes spilled for their balancing) and node after node with
+# every scene in memory (--no-stream --no-spill), both from scratch: every result
 # file equal byte for byte, every node's metrics (but timings) and infos equal, the
 # streamed run's per-scene nodes holding fewer scenes at once, and some scenes chunked.
 #   tests/stream_same.sh CTX3D [GRAPH [--set ...]]     exit 0 pass, 1 fail
@@ -15,7 +16,7 @@ work=$(mktemp -d /tmp/ctx3d-stream.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 for mode in streamed whole; do
-  extra=(--chunks 2000); [ $mode = whole ] && extra=(--no-stream)
+  extra=(--chunks 2000); [ $mode = whole ] && extra=(--no-stream --no-spill)
   /usr/bin/time -f "%M" -o "$work/$mode.rss" "$ctx3d" run "$graph" --no-cache --no-progress "${extra[@]}" \
     --out "$work/$mode" "${sets[@]}" >"$work/$mode.log" 2>&1 || { tail -20 "$work/$mode.log"; fail "$mode run"; }
 done
@@ -35,7 +36,7 @@ def timeless(m):
 sn = {n["id"]: n for n in s["nodes"]}
 wn = {n["id"]: n for n in w["nodes"]}
 ok = sn.keys() == wn.keys()
-held_s = held_w = streamed = chunked = 0
+held_s = held_w = streamed = chunked = spilled = 0
 for i, n in sn.items():
     sm, wm = timeless(n["metrics"]), timeless(wn[i]["metrics"])
     if n.get("items_made_later"):
@@ -48,13 +49,18 @@ for i, n in sn.items():
         print(f"node {i}: metrics or info differ"); ok = False
     streamed += bool(n.get("streamed"))
     chunked += n.get("items_chunked", 0)
+    spilled += n.get("items_spilled", 0)
+    if wn[i].get("items_spilled"):
+        print(f"node {i} spilled with --no-spill"); ok = False
     held_s += n["items_held_peak"]; held_w += wn[i]["items_held_peak"]
-print(f"{streamed} nodes streamed, {chunked} node scenes in chunks; values held at once, summed over nodes: "
+print(f"{streamed} nodes streamed, {chunked} node scenes in chunks, {spilled} spilled; values held at once, summed over nodes: "
       f"{held_s} streamed, {held_w} node after node")
 if streamed == 0 or held_s >= held_w:
     print("streaming did not hold fewer values"); ok = False
 if chunked == 0:
     print("no scene went in chunks"); ok = False
+if spilled == 0:
+    print("no scene was spilled"); ok = False
 sys.exit(0 if ok else 1)
 PY
 echo "result files equal: $n; peak RSS streamed $(cat "$work/streamed.rss") kB, node after node $(cat "$work/whole.rss") kB"

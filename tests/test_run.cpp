@@ -158,7 +158,8 @@ TEST_CASE("scenes stream through a chain of per-scene nodes: a few are held at o
 const char* kSpill = R"(<graph name="spill" seed="3">
   <node id="src" stage="test.source"><param name="count" value="12"/></node>
   <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
-  <node id="each" stage="test.sum_each"><input port="x" from="a.y"/></node>
+  <var name="strict" value="true"/>
+  <node id="each" stage="test.sum_each"><param name="one_at_a_time" value="${strict}"/><input port="x" from="a.y"/></node>
   <node id="c" stage="test.scale"><param name="factor" value="-1"/><input port="x" from="src.out"/></node>
   <node id="each_c" stage="test.sum_each"><input port="x" from="c.y"/></node>
   <node id="all_c" stage="test.sum"><input port="x" from="c.y"/></node>
@@ -170,7 +171,9 @@ TEST_CASE("scenes only gathered one by one wait on disk, not in memory, with the
   auto s = run(f, t, 2, true, {}, "spilled");
   INFO(s.log);
   REQUIRE(s.res.ok);
-  auto h = run(f, t, 2, false, {}, "held", 0, 0, 0, true, 0, -1, false);
+  Overrides lax;
+  lax.vars["strict"] = "false";
+  auto h = run(f, t, 2, false, lax, "held", 0, 0, 0, true, 0, -1, false);
   INFO(h.log);
   REQUIRE(h.res.ok);
   // sum over k < 12 of 2k = 132; of -k = -66
@@ -193,11 +196,25 @@ TEST_CASE("scenes only gathered one by one wait on disk, not in memory, with the
   REQUIRE(node_of(s.manifest, "a")["outputs"]["y"].size() == 12);
   CHECK(node_of(s.manifest, "a")["outputs"]["y"][0]["type"] == "scalar");
   CHECK_FALSE(fs::exists(t / "spilled.spill"));
+  // Held in memory, each scene outlives its turn: the strict reader says so.
+  auto strict_held = run(f, t, 2, false, {}, "strict_held", 0, 0, 0, true, 0, -1, false);
+  CHECK_FALSE(strict_held.res.ok);
+  CHECK(strict_held.res.error.find("is still in memory") != std::string::npos);
   // Reused from the cache the next time, with the same sum.
   auto again = run(f, t, 2, true, {}, "again");
   REQUIRE(again.res.ok);
   CHECK(node_of(again.manifest, "each")["status"] == "reused");
   CHECK(node_of(again.manifest, "each")["metrics"]["_"]["sum"] == Approx(132));
+  // a reused, each run again (another parameter): a's scenes are read from their cache
+  // entries one at a time, as each() gets to them, not all at once (strict still holds).
+  Overrides offset;
+  offset.params.emplace_back("each.offset", "1");
+  auto reread = run(f, t, 2, true, offset, "reread");
+  INFO(reread.log);
+  REQUIRE(reread.res.ok);
+  CHECK(node_of(reread.manifest, "a")["status"] == "reused");
+  CHECK(node_of(reread.manifest, "a")["cache_items_read_when_needed"] == 36);  // 12 scenes, each's three passes
+  CHECK(node_of(reread.manifest, "each")["metrics"]["_"]["sum"] == Approx(133));
 }
 
 // c needs a slow whole value (m, a model's stand-in) besides a's scenes: without a window a

@@ -348,7 +348,7 @@ int cmd_inspect(const Args& a, const Registry& reg) {
   std::cout << "\ninputs:\n";
   if (sp.inputs.empty()) std::cout << "  (none: a source)\n";
   for (auto& p : sp.inputs)
-    std::cout << "  " << p.name << " : " << p.type << (p.gather ? "  [gathers every scene]" : "  [per scene]")
+    std::cout << "  " << p.name << " : " << p.type << (p.gather ? (p.one_by_one ? "  [gathers every scene, one at a time]" : "  [gathers every scene]") : "  [per scene]")
               << (p.optional ? "  (optional)" : "") << (p.chunks ? "  [may come in chunks]" : "") << "\n      " << p.doc << "\n";
   std::cout << "\noutputs:\n";
   for (auto& p : sp.outputs)

@@ -39,6 +39,8 @@ struct Failure : Error {
 inline Failure stage_failure(std::exception_ptr p) {
   try {
     std::rethrow_exception(p);
+  } catch (const Failure& f) {
+    return f;  // the kernel's own (a spilled or cached value the stage read back), already classed
   } catch (const ContractError& e) {
     return Failure(RunError::Kind::Contract, e.what());
   } catch (const Error& e) {

@@ -17,10 +17,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -351,7 +353,8 @@ struct Runner {
     const std::string who = "cache entry of node '" + label(k) + "'";
     for (auto& [port, items] : run.lazy_outputs.items()) {
       Batch b;
-      const bool per_scene = !opt.keep_outputs && run.item_users.count(port) > 0;
+      // (Also a port only gathered one by one: each() reads its scenes one at a time.)
+      const bool per_scene = !opt.keep_outputs && (run.item_users.count(port) > 0 || (k < spill_ports.size() && spill_ports[k].count(port)));
       for (auto& it : items) {
         // A mapped node's items live in entries of their own (an absolute "path").
         auto file = it.contains("path") ? it["path"].get<std::string>() : run.lazy_dir + "/" + it["file"].get<std::string>();
@@ -1406,6 +1409,7 @@ struct Runner {
   std::vector<std::set<std::string>> spill_ports;
   std::string spill_dir;  // <out>.spill while the run goes
   std::atomic<std::size_t> spill_seq{0};
+  std::atomic<bool> spill_failed{false};  // a spill file could not be written: hold the rest
   struct SpillFile {  // removed with the last value that can read it
     std::string path;
     ~SpillFile() {
@@ -1419,7 +1423,7 @@ struct Runner {
   // back when each() gets to it. A gather of many scenes' samples (a training set) then
   // holds one scene at a time, not all of them; the values are the same bits.
   void spill(std::size_t k, TaskResult& res) {
-    if (k >= spill_ports.size() || spill_ports[k].empty()) return;
+    if (k >= spill_ports.size() || spill_ports[k].empty() || spill_failed) return;
     auto& run = *runs[k];
     for (auto& [port, items] : res.out) {
       if (!spill_ports[k].count(port)) continue;
@@ -1430,13 +1434,19 @@ struct Runner {
         auto file = std::make_shared<SpillFile>();
         file->path = spill_dir + "/" + std::to_string(k) + "-" + std::to_string(spill_seq++) + ".value";
         {
+          errno = 0;
           std::ofstream out(file->path, std::ios::binary);
           if (out) it.data->save(out);
           out.close();
-          if (!out)
-            throw Failure(RunError::Kind::Output, "cannot write " + file->path +
-                                                      " (the scene waits there for its gathering reader; disk full? "
-                                                      "--no-spill keeps such scenes in memory)");
+          if (!out) {
+            // Spilling only saves memory: like a cache that cannot store, it never decides
+            // the run. The scene (and every later one) stays in memory.
+            const std::string why = errno ? std::strerror(errno) : "write failed";
+            if (!spill_failed.exchange(true))
+              log.line("ctx3d: warning: cannot write " + file->path + " (" + why +
+                       "); scenes waiting for a gather stay in memory from now on");
+            return;
+          }
         }
         const std::string type = it.data->type_name(), who = "the spill file of node '" + label(k) + "'";
         auto read = [file, type, who]() -> DataPtr {

@@ -128,6 +128,7 @@ class Balance : public Stage {
       }
       ++i;
     });
+    if (i != scenes || k != all.size()) throw Error("the scenes came as " + std::to_string(i) + ", not " + std::to_string(scenes) + ", the second time");
     out->provenance["prior.samples"] = provenance::num(prior_samples);
     out->provenance["prior.training_set"] = provenance::num(static_cast<double>(pos.size()) / static_cast<double>(all.size()));
     ctx.metric("prior_samples", prior_samples);

@@ -129,14 +129,23 @@ class SumEach : public Stage {
     return StageSpec("test.sum_each", "Sum of every item, reading them one at a time (twice: the passes must agree).")
         .gather_input(kX, "items")
         .gathered_one_by_one(kX)
-        .output(kSum, "their sum");
+        .output(kSum, "their sum")
+        .param(Param::Bool("one_at_a_time", false).describe("fail unless each scene is let go before the next is made"))
+        .param(Param::Float("offset", 0).describe("added to the sum"));
   }
   void run(Context& ctx) override {
     double first = 0, second = 0;
     std::size_t n = 0;
+    std::weak_ptr<const Data> previous;
+    const bool strict = ctx.get<bool>("one_at_a_time");
+    ctx.each_gathered("x", [&](const std::string& key, DataPtr d) {
+      if (strict && !previous.expired()) throw Error("the scene before '" + key + "' is still in memory");
+      previous = d;
+    });
     ctx.each(kX, [&](const std::string&, const Scalar& x) { first += x.value, ++n; });
     ctx.each(kX, [&](const std::string&, const Scalar& x) { second += x.value; });
     if (first != second) throw Error("the second pass read other values");
+    first += ctx.get<double>("offset");
     ctx.metric("sum", first);
     ctx.metric("items", static_cast<double>(n));
     ctx.out(kSum, std::make_shared<Scalar>(first));
