@@ -364,7 +364,8 @@ namespace {
 const char* kChunks = R"(<graph name="chunks" seed="3">
   <var name="fail_at" value="-1"/>
   <var name="fail_after" value="-1"/>
-  <node id="src" stage="test.source"><param name="count" value="3"/></node>
+  <var name="count" value="3"/>
+  <node id="src" stage="test.source"><param name="count" value="${count}"/></node>
   <node id="a" stage="test.scale"><param name="factor" value="1"/><input port="x" from="src.out"/></node>
   <node id="r" stage="test.rows"><param name="rows" value="10"/><param name="fail_at" value="${fail_at}"/>
     <input port="x" from="a.y"/></node>
@@ -401,19 +402,86 @@ TEST_CASE("chunks (run --chunks): a chunkable output and its reader pass each sc
   CHECK_FALSE(node_of(whole.manifest, "r").contains("items_chunked"));
 }
 
-TEST_CASE("chunks (run --chunks): the reader's scenes are cached under the keys they have whole, the writer's are not stored", "[run][cache]") {
+TEST_CASE("chunks (run --chunks): the writer's scene is stored as its chunks, and a reader that runs again reads them from the cache part by part", "[run][cache]") {
   TempDir t;
   auto f = t.file("chunks.xml", kChunks);
   auto first = run_chunks(f, t, 4, "first", true);
   INFO(first.log);
   REQUIRE(first.res.ok);
-  auto again = run_chunks(f, t, 0, "again", true);  // whole: r has no entries, s has
+  CHECK(first.log.find("not cached") == std::string::npos);
+  // Each of r's three scenes is an entry of three part files (10 rows in fours), none whole.
+  std::size_t parts = 0, wholes = 0;
+  for (auto& e : fs::recursive_directory_iterator(t / "cache/objects")) {
+    auto name = e.path().filename().string();
+    parts += name.rfind("out.samples.0.part.", 0) == 0;
+    wholes += name == "out.samples.0.bin";
+  }
+  CHECK(parts == 9);
+  CHECK(wholes == 0);
+  CHECK_FALSE((fs::exists(t / "cache/tmp") && !fs::is_empty(t / "cache/tmp")));  // no staging left behind
+  // Same graph, no --chunks: everything reused, nothing read.
+  auto again = run_chunks(f, t, 0, "again", true);
   INFO(again.log);
   REQUIRE(again.res.ok);
-  CHECK(node_of(again.manifest, "r")["status"] == "ran");
-  CHECK(again.log.find("s: 3 of 3 scenes from the cache") != std::string::npos);
-  CHECK(node_of(again.manifest, "sum")["status"] == "reused");
+  CHECK(node_of(again.manifest, "r")["status"] == "reused");
   CHECK(node_of(again.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+  // The reader changes (a parameter that changes nothing it computes): r is reused, and s
+  // reads each scene from r's entries in its three parts, with or without --chunks.
+  Overrides ov;
+  ov.vars["fail_after"] = "1000";
+  for (std::size_t chunks : {std::size_t(0), std::size_t(2)}) {
+    auto reader = run_chunks(f, t, chunks, "reader" + std::to_string(chunks), true, ov);
+    INFO(reader.log);
+    REQUIRE(reader.res.ok);
+    CHECK(node_of(reader.manifest, "r")["status"] == "reused");
+    CHECK(node_of(reader.manifest, "s")["status"] == "ran");
+    CHECK(node_of(reader.manifest, "s")["items_chunked"] == 3);
+    for (auto scene : {"s0", "s1", "s2"}) {
+      CHECK(node_of(reader.manifest, "s")["metrics"][scene]["parts_read"] == 3);
+      CHECK(node_of(reader.manifest, "s")["metrics"][scene]["rows"] == 10);
+    }
+    CHECK(node_of(reader.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+    ov.vars["fail_after"] = "1001";  // (the second pass runs s again too)
+  }
+  // A reader that takes the scene only whole: the chunked entries are no use to it, so r runs.
+  std::string g = kChunks;
+  g.insert(g.rfind("</graph>"), R"(<node id="c" stage="test.rowcount"><input port="samples" from="r.samples"/></node>)");
+  auto whole = run_chunks(t.file("whole.xml", g), t, 4, "whole", true);
+  INFO(whole.log);
+  REQUIRE(whole.res.ok);
+  CHECK(node_of(whole.manifest, "r")["status"] == "ran");
+  CHECK(node_of(whole.manifest, "c")["metrics"]["s1"]["rows"] == 10);
+  CHECK(node_of(whole.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+}
+
+TEST_CASE("chunks (run --chunks): scenes stored as chunks beside scenes to compute: each read part by part", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chunks.xml", kChunks);
+  Overrides two;
+  two.vars["count"] = "2";
+  auto first = run_chunks(f, t, 4, "first", true, two);
+  INFO(first.log);
+  REQUIRE(first.res.ok);
+  Overrides three;
+  three.vars["fail_after"] = "1000";
+  auto next = run_chunks(f, t, 4, "next", true, three);
+  INFO(next.log);
+  REQUIRE(next.res.ok);
+  CHECK(next.log.find("r: 2 of 3 scenes from the cache") != std::string::npos);
+  for (auto scene : {"s0", "s1", "s2"}) CHECK(node_of(next.manifest, "s")["metrics"][scene]["parts_read"] == 3);
+  CHECK(node_of(next.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+}
+
+TEST_CASE("chunks (run --chunks): a scene whose chunks outgrow the cache's share is not stored, and the run goes on", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("chunks.xml", kChunks);
+  // Each part holds 4 rows; a quarter of a 400-byte cache is less than one scene's parts.
+  auto r = run(f, t, 2, true, {}, "small", 400, 0, 0, true, 4);
+  INFO(r.log);
+  REQUIRE(r.res.ok);
+  CHECK(r.log.find("r [s0]: not cached (its chunks pass a quarter of") != std::string::npos);
+  CHECK(node_of(r.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+  CHECK_FALSE((fs::exists(t / "cache/tmp") && !fs::is_empty(t / "cache/tmp")));
 }
 
 TEST_CASE("chunks (run --chunks): a writer or a reader failing mid-scene ends the run with its own message", "[run]") {

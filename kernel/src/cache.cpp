@@ -97,8 +97,14 @@ std::optional<json> CacheStore::find(const std::string& key, std::vector<FileRea
       reads.push_back(fr);
     }
     for (auto& [port, items] : meta["outputs"].items())
-      for (auto& it : items)
-        if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) return std::nullopt;
+      for (auto& it : items) {
+        if (it.contains("chunks")) {  // a scene stored as its chunks, one file each
+          for (auto& f : it["chunks"])
+            if (!fs::is_regular_file(dir + "/" + f.get<std::string>())) return std::nullopt;
+        } else if (!fs::is_regular_file(dir + "/" + it["file"].get<std::string>())) {
+          return std::nullopt;
+        }
+      }
     for (auto& rel : meta["files"])
       if (!fs::is_regular_file(fs::path(dir) / "files" / rel.get<std::string>())) return std::nullopt;
   } catch (...) {

@@ -3,6 +3,7 @@
 // turns a node into a key and its outputs into files).
 //
 //   DIR/objects/ab/abcd...   one entry: meta.json, out.PORT.I.bin, files/ (what the node wrote)
+//                            (a scene a chunked writer made: out.PORT.I.part.J.bin, its chunks)
 //   DIR/tmp/                 entries being written; published by rename, so a reader never
 //                            sees a torn entry and two writers of one key keep the first
 //   DIR/index/G/NODE.json    the last key components of a node of graph file G (--explain)

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <deque>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -109,6 +110,41 @@ class Later final : public Data {
 };
 using Batch = std::vector<Item>;
 
+// A scene a chunked writer stored in the cache as its chunks (one file each, in order):
+// never whole, so only a chunkable input reads it, part by part (RunContext::next_chunk).
+// It holds its entry against eviction for as long as someone may read it.
+class StoredChunks final : public Data {
+ public:
+  StoredChunks(std::string type, std::vector<std::string> files, std::string who, std::shared_ptr<CacheStore::Lease> lease)
+      : files(std::move(files)), who(std::move(who)), type_(std::move(type)), lease_(std::move(lease)) {}
+  static const StoredChunks* of(const DataPtr& d) { return dynamic_cast<const StoredChunks*>(d.get()); }
+  const std::vector<std::string> files;  // absolute, in the writer's order
+  const std::string who;                 // the entry, for messages
+  const char* type_name() const override { return type_.c_str(); }
+  void save(std::ostream&) const override {
+    throw Failure(RunError::Kind::Kernel, who + " holds its scene in chunks; only a chunkable input can read it");
+  }
+  std::string summary() const override { return "in " + std::to_string(files.size()) + " chunks (cached)"; }
+
+ private:
+  std::string type_;
+  std::shared_ptr<CacheStore::Lease> lease_;
+};
+
+// A chunked output's parts as they go by, saved for its cache entry (Runner::stage_chunk);
+// whatever is not published goes with it.
+struct ChunkStage {
+  std::string dir;
+  std::vector<std::string> files;  // names in dir, in order
+  std::string type;
+  uint64_t bytes = 0;
+  bool ok = true;  // false: too big, or a write failed (the scene is not stored)
+  ~ChunkStage() {
+    std::error_code ec;
+    if (!dir.empty()) std::filesystem::remove_all(dir, ec);
+  }
+};
+
 struct TaskResult {
   std::map<std::string, std::vector<Item>> out;
   bool later = false;  // some of out are Later values (Context::emit_later): not stored
@@ -116,6 +152,10 @@ struct TaskResult {
   // queue from its writer.
   std::map<std::string, std::shared_ptr<Channel>> out_ch, in_ch;
   std::set<std::string> chunked_in;  // input ports that came in chunks (item_read: nothing to drop)
+  // Chunks read from a cache entry (a reused writer's StoredChunks): input port -> the
+  // entry and the next part; and a chunked output's parts saved for this item's entry.
+  std::map<std::string, std::pair<std::shared_ptr<const StoredChunks>, std::size_t>> in_parts;
+  std::map<std::string, std::shared_ptr<ChunkStage>> out_stage;
   std::vector<std::string> reads;
   std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path
   std::vector<std::pair<std::string, double>> metrics;

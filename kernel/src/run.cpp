@@ -99,6 +99,19 @@ using namespace ctx3d::detail;
 // ---- the stage's view ----------------------------------------------------------------------
 struct Runner;
 
+// A value saved in a file of the kernel's (a cache entry's part, a spill file), read back.
+// A missing or unreadable file is a Failure of `kind`, named by `who`; `hint` says what to do.
+DataPtr read_value_file(const std::string& path, const std::string& type, const std::string& who, RunError::Kind kind,
+                        const std::string& hint = "") {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Failure(kind, who + " lost its file " + path + hint);
+  try {
+    return load_data(type, in);
+  } catch (const std::exception& e) {
+    throw Failure(kind, who + ": " + path + " is unreadable (" + e.what() + ")" + hint);
+  }
+}
+
 class RunContext final : public Context {
  public:
   RunContext(Runner& r, std::size_t node, std::size_t item, TaskResult& res);
@@ -356,17 +369,16 @@ struct Runner {
       // (Also a port only gathered one by one: each() reads its scenes one at a time.)
       const bool per_scene = !opt.keep_outputs && (run.item_users.count(port) > 0 || (k < spill_ports.size() && spill_ports[k].count(port)));
       for (auto& it : items) {
+        if (it.contains("parts")) {  // stored as its chunks: read part by part by its reader
+          b.push_back({it["key"], std::make_shared<StoredChunks>(it["type"], it["parts"].get<std::vector<std::string>>(), who, nullptr)});
+          deferred = true;  // (the entry's lease stays with the node)
+          continue;
+        }
         // A mapped node's items live in entries of their own (an absolute "path").
         auto file = it.contains("path") ? it["path"].get<std::string>() : run.lazy_dir + "/" + it["file"].get<std::string>();
         std::string type = it["type"];
         auto read = [file, type, who]() -> DataPtr {
-          std::ifstream in(file, std::ios::binary);
-          if (!in) throw Failure(RunError::Kind::Cache, who + " lost its file " + file + " (run again, or with --no-cache)");
-          try {
-            return load_data(type, in);
-          } catch (const std::exception& e) {
-            throw Failure(RunError::Kind::Cache, who + " is unreadable (" + e.what() + "); run again with --no-cache");
-          }
+          return read_value_file(file, type, who, RunError::Kind::Cache, " (run again, or with --no-cache)");
         };
         if (per_scene && it.contains("path")) {
           auto* reads = &run.read_when_needed;
@@ -648,12 +660,36 @@ struct Runner {
     std::vector<FileRead> reads;
     auto meta = cache.find(t.key, reads);
     if (!meta) return false;
+    // A scene stored as its chunks is of use only where every reader takes it in chunks.
+    for (auto& [port, items] : (*meta)["outputs"].items())
+      for (auto& it : items)
+        if (it.contains("chunks") && !chunks_readable(k, port)) return false;
     t.hit = true;
     t.meta = std::move(*meta);
     t.lease = std::move(lease);
     t.read_files = std::move(reads);
     t.digest = digest_of(t.key, t.read_files);
     return true;
+  }
+
+  // Whether every reader of node k's output `port` can take a scene in chunks (a
+  // chunkable input of one wire, not a gather), so a scene stored as its chunks serves.
+  bool chunks_readable(std::size_t k, const std::string& port) const {
+    if (opt.keep_outputs) return false;  // the caller gets the values whole
+    for (std::size_t u = 0; u < plan.nodes.size(); ++u)
+      for (auto& [in, wires] : pn(u).inputs)
+        for (auto& w : wires) {
+          if (w.node != k || w.port != port) continue;
+          if (u == select_k || !pn(u).stage || wires.size() != 1) return false;
+          if (!chunks_readable_input(u, in)) return false;
+        }
+    return true;
+  }
+
+  bool chunks_readable_input(std::size_t u, const std::string& in) const {
+    for (auto& p : pn(u).stage->spec.inputs)
+      if (p.name == in) return p.chunks && !p.gather && !p.many;
+    return false;
   }
 
   // Every item of mapped node k was a hit: restored lazily, like a node entry.
@@ -668,6 +704,11 @@ struct Runner {
       for (auto& [port, items] : t.meta["outputs"].items())
         for (auto it : items) {
           run.index[port].emplace_back(it["key"], port_digest(t.digest, port, it["key"]));
+          if (it.contains("chunks")) {
+            for (auto& f : it["chunks"]) it["parts"].push_back(dir + "/" + f.get<std::string>());
+            run.lazy_outputs[port].push_back(it);
+            continue;
+          }
           it["path"] = dir + "/" + it["file"].get<std::string>();
           run.lazy_outputs[port].push_back(it);
         }
@@ -768,7 +809,8 @@ struct Runner {
   json write_entry(std::size_t k, const std::string& key, const std::vector<FileRead>& reads,
                    const std::map<std::string, Batch>& outputs, const std::vector<std::string>& files, const json& metrics,
                    const json& infos, const std::vector<std::string>& keys, const json& extra, bool content,
-                   const std::map<std::string, long long>* ordinals = nullptr) {
+                   const std::map<std::string, long long>* ordinals = nullptr,
+                   const std::map<std::string, std::shared_ptr<ChunkStage>>* staged = nullptr) {
     uint64_t bytes = 0;
     json written;
     auto fill = [&](const std::string& tmp) {
@@ -795,6 +837,18 @@ struct Runner {
         }
         meta["outputs"][port] = items;
       }
+      // A chunked output: the parts saved as they went by move into the entry, in order.
+      if (staged)
+        for (auto& [port, st] : *staged) {
+          json names = json::array();
+          for (std::size_t j = 0; j < st->files.size(); ++j) {
+            std::string file = "out." + port + ".0.part." + std::to_string(j) + ".bin";
+            fs::rename(fs::path(st->dir) / st->files[j], fs::path(tmp) / file);
+            names.push_back(file);
+          }
+          meta["outputs"][port] = json::array({{{"key", keys.at(0)}, {"type", st->type}, {"chunks", names},
+                                                {"summary", "in " + std::to_string(names.size()) + " chunks"}}});
+        }
       meta["files"] = files;
       for (auto& rel : files) {
         auto dst = fs::path(tmp) / "files" / rel;
@@ -968,7 +1022,38 @@ struct Runner {
     extra["item"] = scene;
     extra["warnings"] = t.warnings;
     extra["computed_by"] = computed_here();
-    write_entry(k, t.key, t.read_files, t.out, files, metrics, infos, {scene}, extra, false);
+    write_entry(k, t.key, t.read_files, t.out, files, metrics, infos, {scene}, extra, false, nullptr,
+                t.out_stage.empty() ? nullptr : &t.out_stage);
+  }
+
+  // A chunked output's part, on its way to the reader: saved for the item's cache entry
+  // first (where the node is cached), so the scene is stored as its chunks. Too big for
+  // the cache (a quarter of its limit, as publish() would refuse) or unwritable: the
+  // scene goes unstored, and the run goes on.
+  void push_chunk(std::size_t k, const std::string& key, TaskResult& res, const std::string& port, const DataPtr& v) {
+    auto st = res.out_stage.find(port);
+    if (st != res.out_stage.end() && st->second->ok) {
+      auto& s = *st->second;
+      std::error_code ec;
+      if (s.files.empty()) fs::create_directories(s.dir, ec);
+      s.type = v->type_name();
+      auto name = std::to_string(s.files.size()) + ".bin";
+      std::ofstream o(s.dir + "/" + name, std::ios::binary);
+      if (o) v->save(o);
+      o.close();
+      s.files.push_back(name);
+      s.bytes += o ? fs::file_size(s.dir + "/" + name, ec) : 0;
+      std::string why;
+      if (!o) why = "cannot write " + s.dir + "/" + name;
+      else if (s.bytes > cache.max_bytes() / 4)
+        why = "its chunks pass a quarter of the " + std::to_string(cache.max_bytes() >> 20) + " MiB cache limit";
+      if (!why.empty()) {
+        s.ok = false;
+        fs::remove_all(s.dir, ec);
+        log.line("ctx3d: " + label(k) + " [" + key + "]: not cached (" + why + ")");
+      }
+    }
+    res.out_ch.at(port)->push(v);
   }
 
   void evict() {
@@ -1220,8 +1305,16 @@ struct Runner {
   void load_item(std::size_t k, std::size_t i) {
     auto& t = runs[k]->tasks[i];
     const auto dir = cache.entry_dir(t.key);
+    std::shared_ptr<CacheStore::Lease> lease;  // shared by its scene's chunks, if any
     for (auto& [port, items] : t.meta["outputs"].items())
       for (auto& it : items) {
+        if (it.contains("chunks")) {  // read part by part by its reader, later
+          if (!lease) lease = std::make_shared<CacheStore::Lease>(std::move(t.lease));
+          std::vector<std::string> parts;
+          for (auto& f : it["chunks"]) parts.push_back(dir + "/" + f.get<std::string>());
+          t.out[port].push_back({it["key"], std::make_shared<StoredChunks>(it["type"], parts, "cache entry of node '" + label(k) + "'", lease)});
+          continue;
+        }
         std::ifstream in(dir + "/" + it["file"].get<std::string>(), std::ios::binary);
         if (!in) throw Error("cache entry " + t.key.substr(0, 12) + " lost its file " + it["file"].get<std::string>());
         t.out[port].push_back({it["key"], load_data(it["type"], in)});
@@ -1280,6 +1373,18 @@ struct Runner {
             ctx.single[in.name] = x->data;
           }
         }
+        // A scene a reused writer stored as its chunks is read part by part (next_chunk).
+        for (auto it = ctx.single.begin(); it != ctx.single.end();) {
+          auto stored = std::dynamic_pointer_cast<const StoredChunks>(it->second);
+          if (!stored) {
+            ++it;
+            continue;
+          }
+          if (!chunks_readable_input(k, it->first))
+            throw Failure(RunError::Kind::Kernel, "input '" + it->first + "' is a scene stored in chunks, and this input takes it whole");
+          res.in_parts[it->first] = {stored, 0};
+          it = ctx.single.erase(it);
+        }
         // Values emitted for later are made now, once for this task.
         for (auto& kv : ctx.single) kv.second = Later::made(kv.second);
         for (auto& kv : ctx.gathered) {
@@ -1289,6 +1394,12 @@ struct Runner {
           for (auto& x : kv.second) x.second = Later::made(x.second);
         }
         open_chunks(k, i, res);
+        if (use_cache && pn(k).stage->spec.cacheable)
+          for (auto& [port, ch] : res.out_ch) {
+            auto st = std::make_shared<ChunkStage>();
+            st->dir = cache.dir() + "/tmp/chunks." + std::to_string(::getpid()) + "." + std::to_string(chunk_seq++);
+            res.out_stage[port] = st;
+          }
         // The writer's queues close ok once its digest is set; on a failure only after
         // Runner::fail (the catches below), so its reader ends as cancelled, not as failed.
         struct Closer {
@@ -1329,7 +1440,7 @@ struct Runner {
         for (auto& [port, ch] : res.out_ch) {  // a chunked output given whole: one chunk
           auto o = res.out.find(port);
           if (o == res.out.end()) continue;
-          for (auto& it : o->second) ch->push(it.data);
+          for (auto& it : o->second) push_chunk(k, key, res, port, it.data);
           res.out.erase(o);
         }
         for (auto& out : pn(k).stage->spec.outputs) {
@@ -1344,7 +1455,8 @@ struct Runner {
           res.key = item_key(k, key);  // its writer's digest is known now
           ++run.chunked;
         }
-        if (!res.out_ch.empty()) ++run.chunked;
+        if (!res.out_ch.empty() || !res.in_parts.empty()) ++run.chunked;
+        res.in_parts.clear();  // (the entry's lease goes with its last value)
         for (auto& f : res.files) {
           auto dst = fs::path(tmp_dir) / f.first;
           std::error_code rc;
@@ -1357,8 +1469,13 @@ struct Runner {
             if (seen.insert(p).second) res.read_files.push_back(hash_read(p));
           res.digest = digest_of(res.key, res.read_files);
           closer.ok = true;
-          // (An item whose output went in chunks has no value to store for it.)
-          if (use_cache && pn(k).stage->spec.cacheable && res.out_ch.empty()) {
+          // (An item whose output went in chunks is stored as its chunks, when all were saved.)
+          bool parts_saved = true;
+          for (auto& [port, ch] : res.out_ch) {
+            auto st = res.out_stage.find(port);
+            parts_saved = parts_saved && st != res.out_stage.end() && st->second->ok;
+          }
+          if (use_cache && pn(k).stage->spec.cacheable && parts_saved) {
             std::vector<std::string> files;
             for (auto& f : res.files) files.push_back(f.first);
             store_item(k, i, files);
@@ -1409,6 +1526,7 @@ struct Runner {
   std::vector<std::set<std::string>> spill_ports;
   std::string spill_dir;  // <out>.spill while the run goes
   std::atomic<std::size_t> spill_seq{0};
+  std::atomic<std::size_t> chunk_seq{0};  // staging folders of chunks for the cache (push_chunk)
   std::atomic<bool> spill_failed{false};  // a spill file could not be written: hold the rest
   struct SpillFile {  // removed with the last value that can read it
     std::string path;
@@ -1449,15 +1567,7 @@ struct Runner {
           }
         }
         const std::string type = it.data->type_name(), who = "the spill file of node '" + label(k) + "'";
-        auto read = [file, type, who]() -> DataPtr {
-          std::ifstream in(file->path, std::ios::binary);
-          if (!in) throw Failure(RunError::Kind::Kernel, who + " " + file->path + " is gone");
-          try {
-            return load_data(type, in);
-          } catch (const std::exception& e) {
-            throw Failure(RunError::Kind::Kernel, who + " " + file->path + " is unreadable (" + e.what() + ")");
-          }
-        };
+        auto read = [file, type, who]() -> DataPtr { return read_value_file(file->path, type, who, RunError::Kind::Kernel); };
         auto bytes = fs::file_size(file->path, ec);
         run.spilled_bytes += ec ? 0 : bytes;
         ++run.spilled;
@@ -2236,10 +2346,16 @@ void RunContext::output_chunk(const std::string& port, DataPtr value) {
   if (ch == res_.out_ch.end()) throw ContractError("output_chunk('" + port + "'): this run does not take chunks (check chunk_rows first)");
   if (!value || o->type != value->type_name())
     throw ContractError("output '" + port + "' is declared '" + o->type + "' but was given a '" + (value ? value->type_name() : "null") + "'");
-  ch->second->push(pin_to_library(std::move(value), r_.pn(node_).stage->plugin));
+  r_.push_chunk(node_, key_, res_, port, pin_to_library(std::move(value), r_.pn(node_).stage->plugin));
 }
-bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0; }
+bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0 || res_.in_parts.count(port) > 0; }
 DataPtr RunContext::next_chunk(const std::string& port) {
+  if (auto p = res_.in_parts.find(port); p != res_.in_parts.end()) {  // from a cache entry, part by part
+    auto& [stored, next] = p->second;
+    if (next >= stored->files.size()) return nullptr;
+    return read_value_file(stored->files[next++], stored->type_name(), stored->who, RunError::Kind::Cache,
+                           " (run again, or with --no-cache)");
+  }
   auto ch = res_.in_ch.find(port);
   if (ch == res_.in_ch.end()) throw ContractError("next_chunk('" + port + "'): this input does not come in chunks (check chunked first)");
   return ch->second->pop();

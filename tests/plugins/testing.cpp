@@ -501,7 +501,22 @@ class RowSum : public Stage {
   }
 };
 
+// test.rowcount: the rows of a samples input it takes only whole (not chunkable).
+class RowCount : public Stage {
+ public:
+  static StageSpec spec() {
+    return StageSpec("test.rowcount", "Number of rows of samples it reads whole.")
+        .input("samples", "samples", "rows")
+        .output("y", "scalar", "how many");
+  }
+  void run(Context& ctx) override {
+    auto n = static_cast<double>(ctx.input<Samples>("samples")->candidate.size());
+    ctx.metric("rows", n);
+    ctx.output("y", std::make_shared<Scalar>(n));
+  }
+};
+
 }  // namespace
 
 CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Sum, SumEach, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
-             GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum)
+             GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum, RowCount)
