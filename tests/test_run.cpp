@@ -452,6 +452,20 @@ TEST_CASE("chunks (run --chunks): the writer's scene is stored as its chunks, an
   CHECK(node_of(whole.manifest, "r")["status"] == "ran");
   CHECK(node_of(whole.manifest, "c")["metrics"]["s1"]["rows"] == 10);
   CHECK(node_of(whole.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
+  // ... and its whole scenes replace the chunked entries, so it runs only once.
+  auto twice = run_chunks(t.file("whole.xml", g), t, 4, "twice", true);
+  INFO(twice.log);
+  REQUIRE(twice.res.ok);
+  CHECK(node_of(twice.manifest, "r")["status"] == "reused");
+  CHECK(node_of(twice.manifest, "c")["status"] == "reused");
+  // The first graph's reader, run again, now gets r's scenes whole from the cache.
+  ov.vars["fail_after"] = "1002";
+  auto back = run_chunks(f, t, 4, "back", true, ov);
+  INFO(back.log);
+  REQUIRE(back.res.ok);
+  CHECK(node_of(back.manifest, "r")["status"] == "reused");
+  CHECK(node_of(back.manifest, "s")["metrics"]["s2"]["parts_read"] == 1);
+  CHECK(node_of(back.manifest, "sum")["metrics"]["_"]["sum"] == Approx(30135));
 }
 
 TEST_CASE("chunks (run --chunks): scenes stored as chunks beside scenes to compute: each read part by part", "[run][cache]") {
@@ -489,9 +503,10 @@ TEST_CASE("chunks (run --chunks): a writer or a reader failing mid-scene ends th
   auto f = t.file("chunks.xml", kChunks);
   Overrides w;
   w.vars["fail_at"] = "5";
-  auto writer = run_chunks(f, t, 2, "writer", false, w);
+  auto writer = run_chunks(f, t, 2, "writer", true, w);  // (cached: its parts must not stay behind)
   INFO(writer.log);
   CHECK_FALSE(writer.res.ok);
+  CHECK_FALSE((fs::exists(t / "cache/tmp") && !fs::is_empty(t / "cache/tmp")));
   CHECK(writer.res.error.find("node 'r'") != std::string::npos);
   CHECK(writer.res.error.find("row 5 is bad") != std::string::npos);
   CHECK(node_of(writer.manifest, "r")["status"] == "failed");

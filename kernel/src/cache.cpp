@@ -153,14 +153,20 @@ void CacheStore::mark_used(const std::string& key) const {
 }
 
 CacheStore::Published CacheStore::publish(const std::string& key, const std::function<json(const std::string&)>& fill,
-                                          uint64_t& bytes) const {
+                                          uint64_t& bytes, bool whole) const {
   auto final_dir = entry_dir(key);
   bytes = 0;
   if (fs::exists(final_dir)) {
     // A stale entry (a file it read has changed, or it is incomplete) is replaced, unless
-    // a run holds it; a valid one stays (it holds the same result).
+    // a run holds it; a valid one stays (it holds the same result), except that a whole
+    // result replaces one stored as chunks (the whole one serves every reader).
     std::vector<FileRead> reads;
-    if (find(key, reads)) return Published::Exists;
+    if (auto meta = find(key, reads)) {
+      bool chunked = false;
+      for (auto& [port, items] : (*meta)["outputs"].items())
+        for (auto& it : items) chunked = chunked || it.contains("chunks");
+      if (!whole || !chunked) return Published::Exists;
+    }
     int fd = ::open((final_dir + "/meta.json").c_str(), O_RDONLY | O_CLOEXEC);
     if (fd >= 0 && ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd);

@@ -73,9 +73,10 @@ class CTX3D_API CacheStore {
   // Writes a new entry: `fill(tmp)` writes its files into tmp and returns its meta.json;
   // the entry is published by rename. A stale entry under the key (find() refuses it) is
   // replaced unless someone holds it; a valid one stays (Exists, fill not called). One entry may take at most a quarter of the limit
-  // (TooBig: nothing stored; `bytes` says how much it would have taken).
+  // (TooBig: nothing stored; `bytes` says how much it would have taken). `whole`: the new
+  // entry holds every value whole, and replaces a valid one that holds some in chunks.
   Published publish(const std::string& key, const std::function<nlohmann::json(const std::string& tmp)>& fill,
-                    uint64_t& bytes) const;
+                    uint64_t& bytes, bool whole = false) const;
   // Removes least recently used entries until the cache fits its limit, never one that is
   // leased (by any process); how many.
   std::size_t evict() const;

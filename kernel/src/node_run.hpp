@@ -131,7 +131,7 @@ class StoredChunks final : public Data {
   std::shared_ptr<CacheStore::Lease> lease_;
 };
 
-// A chunked output's parts as they go by, saved for its cache entry (Runner::stage_chunk);
+// A chunked output's parts as they go by, saved for its cache entry (Runner::push_chunk);
 // whatever is not published goes with it.
 struct ChunkStage {
   std::string dir;

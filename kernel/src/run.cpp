@@ -19,6 +19,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -98,6 +99,13 @@ using namespace ctx3d::detail;
 
 // ---- the stage's view ----------------------------------------------------------------------
 struct Runner;
+
+// Whether a value is held here, not only a way to read it from disk (a spilled or
+// cached scene, a scene stored as its chunks): the manifest's items_held counts.
+bool in_memory(const DataPtr& d) {
+  auto l = Later::of(d);
+  return !(l && l->stored) && !StoredChunks::of(d);
+}
 
 // A value saved in a file of the kernel's (a cache entry's part, a spill file), read back.
 // A missing or unreadable file is a Failure of `kind`, named by `who`; `hint` says what to do.
@@ -635,6 +643,24 @@ struct Runner {
     return std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count) + (opt.shard_by_variant ? " by variant" : "");
   }
 
+  static std::string host_name() {
+    char host[256] = {0};
+    ::gethostname(host, sizeof host - 1);
+    return host;
+  }
+  // Staging folders of chunks (push_chunk) that a killed process of this host left in the
+  // cache's tmp/ (chunks.HOST.PID.N, PID no longer running). Another host's are its own.
+  void sweep_chunk_stages() {
+    std::error_code ec;
+    const std::string mine = "chunks." + host_name() + ".";
+    for (auto& e : fs::directory_iterator(cache.dir() + "/tmp", ec)) {
+      auto name = e.path().filename().string();
+      if (name.rfind(mine, 0) != 0) continue;
+      long pid = std::atol(name.c_str() + mine.size());
+      if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
+    }
+  }
+
   // Who computed an item (the gather run's manifest names it for every reused item).
   json computed_here() const {
     json j;
@@ -863,7 +889,7 @@ struct Runner {
     };
     CacheStore::Published published;
     try {
-      published = cache.publish(key, fill, bytes);
+      published = cache.publish(key, fill, bytes, !staged);
     } catch (const std::exception& e) {
       // The cache saves work; it never decides a result. A full disk or an unwritable cache
       // folder leaves this result unstored, and the run goes on.
@@ -1038,14 +1064,18 @@ struct Runner {
       if (s.files.empty()) fs::create_directories(s.dir, ec);
       s.type = v->type_name();
       auto name = std::to_string(s.files.size()) + ".bin";
-      std::ofstream o(s.dir + "/" + name, std::ios::binary);
-      if (o) v->save(o);
-      o.close();
-      s.files.push_back(name);
-      s.bytes += o ? fs::file_size(s.dir + "/" + name, ec) : 0;
       std::string why;
-      if (!o) why = "cannot write " + s.dir + "/" + name;
-      else if (s.bytes > cache.max_bytes() / 4)
+      try {
+        std::ofstream o(s.dir + "/" + name, std::ios::binary);
+        if (o) v->save(o);
+        o.close();
+        if (!o) why = "cannot write " + s.dir + "/" + name;
+      } catch (const std::exception& e) {  // (the value's own save: the reader still gets the value)
+        why = "cannot save a part (" + std::string(e.what()) + ")";
+      }
+      s.files.push_back(name);
+      s.bytes += why.empty() ? fs::file_size(s.dir + "/" + name, ec) : 0;
+      if (why.empty() && s.bytes > cache.max_bytes() / 4)
         why = "its chunks pass a quarter of the " + std::to_string(cache.max_bytes() >> 20) + " MiB cache limit";
       if (!why.empty()) {
         s.ok = false;
@@ -1100,8 +1130,7 @@ struct Runner {
       if (left.empty()) left.assign(n, users->second);
       if (at >= left.size() || left[at] <= 0 || --left[at] > 0 || !it->data) continue;
       src.dropped[wires[0].port][at] = item_summary(src, wires[0].port, at, *it);
-      auto l = Later::of(it->data);
-      const bool counted = !(l && l->stored);  // a scene still in its cache entry was never in memory here
+      const bool counted = in_memory(it->data);  // a scene still in its cache entry was never in memory here
       it->data.reset();
       if (counted && src.live > 0) --src.live;
     }
@@ -1397,7 +1426,7 @@ struct Runner {
         if (use_cache && pn(k).stage->spec.cacheable)
           for (auto& [port, ch] : res.out_ch) {
             auto st = std::make_shared<ChunkStage>();
-            st->dir = cache.dir() + "/tmp/chunks." + std::to_string(::getpid()) + "." + std::to_string(chunk_seq++);
+            st->dir = cache.dir() + "/tmp/chunks." + host_name() + "." + std::to_string(::getpid()) + "." + std::to_string(chunk_seq++);
             res.out_stage[port] = st;
           }
         // The writer's queues close ok once its digest is set; on a failure only after
@@ -1480,6 +1509,7 @@ struct Runner {
             for (auto& f : res.files) files.push_back(f.first);
             store_item(k, i, files);
           }
+          res.out_stage.clear();  // stored, or not to be: its staging folder goes now
           spill(k, res);
         }
       } catch (const Cancelled&) {
@@ -1488,12 +1518,10 @@ struct Runner {
         fail(k, key, e);
         close_chunks(res);
       }
+      res.out_stage.clear(), res.in_parts.clear();  // (a failed item's parts and entry leases too)
       std::lock_guard<std::mutex> lk(values_m);
       for (auto& kv : res.out)
-        for (auto& it : kv.second) {
-          auto l = Later::of(it.data);
-          run.live += !(l && l->stored);  // a spilled scene is on disk, not here
-        }
+        for (auto& it : kv.second) run.live += in_memory(it.data);  // a spilled scene is on disk, not here
       run.live_peak = std::max(run.live_peak, run.live);
     }
     item_read(k, i);
@@ -2497,7 +2525,10 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   fs::remove_all(r.tmp_dir, ec);
   fs::remove_all(r.spill_dir, ec);  // (left by a run that was killed)
   fs::create_directories(r.tmp_dir);
-  if (r.use_cache) fs::create_directories(r.cache.dir(), ec);
+  if (r.use_cache) {
+    fs::create_directories(r.cache.dir(), ec);
+    r.sweep_chunk_stages();
+  }
   log.open_file(r.tmp_dir + "/run.log");
   std::string started = now_iso();
   auto t0 = Clock::now();
