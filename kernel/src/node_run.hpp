@@ -154,7 +154,12 @@ struct TaskResult {
   std::set<std::string> chunked_in;  // input ports that came in chunks (item_read: nothing to drop)
   // Chunks read from a cache entry (a reused writer's StoredChunks): input port -> the
   // entry and the next part; and a chunked output's parts saved for this item's entry.
-  std::map<std::string, std::pair<std::shared_ptr<const StoredChunks>, std::size_t>> in_parts;
+  struct PartsIn {
+    std::shared_ptr<const StoredChunks> stored;
+    std::size_t next = 0;  // guarded by m (a stage may call next_chunk from its helper threads)
+    std::mutex m;
+  };
+  std::map<std::string, std::shared_ptr<PartsIn>> in_parts;
   std::map<std::string, std::shared_ptr<ChunkStage>> out_stage;
   std::vector<std::string> reads;
   std::vector<std::pair<std::string, std::string>> files;  // relative, temporary path

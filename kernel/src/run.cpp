@@ -1411,7 +1411,8 @@ struct Runner {
           }
           if (!chunks_readable_input(k, it->first))
             throw Failure(RunError::Kind::Kernel, "input '" + it->first + "' is a scene stored in chunks, and this input takes it whole");
-          res.in_parts[it->first] = {stored, 0};
+          res.in_parts[it->first] = std::make_shared<TaskResult::PartsIn>();
+          res.in_parts[it->first]->stored = stored;
           it = ctx.single.erase(it);
         }
         // Values emitted for later are made now, once for this task.
@@ -2379,9 +2380,14 @@ void RunContext::output_chunk(const std::string& port, DataPtr value) {
 bool RunContext::chunked(const std::string& port) const { return res_.in_ch.count(port) > 0 || res_.in_parts.count(port) > 0; }
 DataPtr RunContext::next_chunk(const std::string& port) {
   if (auto p = res_.in_parts.find(port); p != res_.in_parts.end()) {  // from a cache entry, part by part
-    auto& [stored, next] = p->second;
-    if (next >= stored->files.size()) return nullptr;
-    return read_value_file(stored->files[next++], stored->type_name(), stored->who, RunError::Kind::Cache,
+    auto& in = *p->second;
+    std::string file;
+    {
+      std::lock_guard<std::mutex> lk(in.m);
+      if (in.next >= in.stored->files.size()) return nullptr;
+      file = in.stored->files[in.next++];
+    }
+    return read_value_file(file, in.stored->type_name(), in.stored->who, RunError::Kind::Cache,
                            " (run again, or with --no-cache)");
   }
   auto ch = res_.in_ch.find(port);
