@@ -446,6 +446,18 @@ TEST_CASE("chunks (run --chunks): the writer's scene is stored as its chunks, an
   // A reader that takes the scene only whole: the chunked entries are no use to it, so r runs.
   std::string g = kChunks;
   g.insert(g.rfind("</graph>"), R"(<node id="c" stage="test.rowcount"><input port="samples" from="r.samples"/></node>)");
+  {  // --explain says why
+    auto p = plan_file(t.file("whole.xml", g));
+    REQUIRE(p.ok);
+    RunOptions opt;
+    opt.cache_dir = t / "cache";
+    opt.chunk_rows = 4;
+    auto lines = explain_plan(p.plan, opt);
+    bool said = false;
+    for (auto& l : lines) said = said || l.find("r (test.rows): run: 3 of its 3 scenes are stored in chunks and a reader takes them whole") == 0;
+    INFO(join(lines, "\n"));
+    CHECK(said);
+  }
   auto whole = run_chunks(t.file("whole.xml", g), t, 4, "whole", true);
   INFO(whole.log);
   REQUIRE(whole.res.ok);

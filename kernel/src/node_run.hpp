@@ -169,6 +169,7 @@ struct TaskResult {
   // A mapped node's item: its cache key, and its digest once computed or restored.
   std::string key, digest;
   bool hit = false;                    // restored from its item entry, not run
+  bool chunks_refused = false;         // its entry holds it in chunks, and some reader takes it whole
   json meta;                           // a hit: the entry's meta.json
   CacheStore::Lease lease;             // a hit: held against eviction while the run may read it
   std::vector<FileRead> read_files;    // hashed files it read

@@ -689,7 +689,7 @@ struct Runner {
     // A scene stored as its chunks is of use only where every reader takes it in chunks.
     for (auto& [port, items] : (*meta)["outputs"].items())
       for (auto& it : items)
-        if (it.contains("chunks") && !chunks_readable(k, port)) return false;
+        if (it.contains("chunks") && !chunks_readable(k, port)) return !(t.chunks_refused = true);
     t.hit = true;
     t.meta = std::move(*meta);
     t.lease = std::move(lease);
@@ -2745,7 +2745,13 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       } catch (const std::exception& e) {
         why = std::string("run (and fail): ") + e.what();
       }
+      std::size_t refused = 0;
+      if (r.runs[k]->mapped)
+        for (auto& t : r.runs[k]->tasks) refused += t.chunks_refused;
       if (reused || !why.empty()) {
+      } else if (refused > 0) {
+        why = "run: " + std::to_string(refused) + " of its " + std::to_string(items) +
+              " scenes are stored in chunks and a reader takes them whole (this run stores them whole)";
       } else if (hits > 0) {
         why = "run: " + std::to_string(items - hits) + " of its " + std::to_string(items) +
               " scenes are not in the cache (the others are reused)";
