@@ -122,6 +122,12 @@
     <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
     <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
     <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
+  <!-- calibrated on the validation rooms themselves (standardised over them): the rooms on
+       which a variant of the combination may be chosen (scripts/place_calibrated_variants.py). -->
+  <node id="calibrated_val" stage="place.score"><param name="method" value="calibrated"/><param name="prefix" value="calibrated_val_"/>
+    <input port="probabilities" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
+    <input port="scenes" from="val_world.scene"/><input port="kb" from="kb.kb"/></node>
   <node id="calibrated_removed" stage="place.score"><param name="method" value="calibrated"/><param name="prefix" value="calibrated_removed_"/>
     <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities"/>
     <input port="reference" from="c1_predict_val.probabilities c2_predict_val.probabilities c3_predict_val.probabilities c4_predict_val.probabilities c5_predict_val.probabilities c6_predict_val.probabilities"/>
