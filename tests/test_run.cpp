@@ -629,7 +629,9 @@ TEST_CASE("the manifest records each node's CPU time: two busy threads use more 
     CHECK(cpu <= 2 * 0.6 + 0.3);   // and not the sleeping node's or the kernel's
     CHECK(spin["cores_used"].get<double>() == Approx(cpu / wall));
     CHECK(slow["cpu_s"].get<double>() < 0.5 * slow["wall_s"].get<double>());  // sleeping is not CPU
-    CHECK(m["cpu_s"].get<double>() >= cpu);
+    // The run's CPU (the process's, read at the schedule's ends) covers the node's, within
+    // the tracker's 20 ms sampling of helper threads (a CI run once gave 1.2067 vs 1.2094).
+    CHECK(m["cpu_s"].get<double>() >= cpu - 0.02);
     last_ratio = cpu / wall;
     parallel = cpu > 1.3 * wall;
   }
