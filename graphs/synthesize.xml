@@ -12,6 +12,7 @@
   <var name="views" value="12"/>
   <var name="leaf" value="0.02"/>
   <var name="remove" value=""/>
+  <var name="appliances" value="false" doc="also place refrigerators, stoves, bathtubs and coat racks (the place graphs' discriminative classes)"/>
   <node id="synth" stage="scene.synthesize">
     <param name="rooms" value="${rooms}"/>
     <param name="seed" value="${seed}"/>
@@ -21,6 +22,7 @@
     <param name="views" value="${views}"/>
     <param name="leaf" value="${leaf}"/>
     <param name="remove" value="${remove}"/>
+    <param name="appliances" value="${appliances}"/>
     <param name="kb" value="${data}/kb"/>
   </node>
 </graph>

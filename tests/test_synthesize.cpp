@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <pcl/io/pcd_io.h>
@@ -32,9 +33,11 @@ void to_world(const pcl::PointCloud<pcl::PointXYZRGBL>& c, const pcl::PointXYZRG
 }  // namespace
 
 TEST_CASE("synthesize: every labelled point lies on its object's surface", "[synth]") {
+ for (std::string appliances : {"false", "true"}) {
+  INFO("appliances=" << appliances);
   TempDir t;
   auto r = run_graph(t, synth_graph(p("rooms", "5") + p("views", "4") + p("width", "200") + p("height", "150") + p("leaf", "0") +
-                                    p("noise", "false")));
+                                    p("noise", "false") + p("appliances", appliances)));
   INFO(r.res.error << r.log);
   REQUIRE(r.res.ok);
   REQUIRE(r.count("synth", "scenes") == 5);
@@ -60,6 +63,7 @@ TEST_CASE("synthesize: every labelled point lies on its object's surface", "[syn
   INFO(far << " of " << checked << " points off their object's surface");
   CHECK(checked > 50000);
   CHECK(far == 0);
+ }
 }
 
 TEST_CASE("synthesize: depth noise follows sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 within 10%", "[synth]") {
@@ -273,6 +277,49 @@ TEST_CASE("synthesize: a walls room is the same whatever else the style list hol
   }
   CHECK(walls >= 2);
   CHECK(open >= 2);
+}
+
+TEST_CASE("synthesize: appliances add their objects to the same rooms, each in the places that have it", "[synth]") {
+  TempDir t;
+  std::string common = p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "walls,open");
+  auto a = run_graph_on(stage_registry(), t, synth_graph(common), "a.xml", {}, 2);
+  auto b = run_graph_on(stage_registry(), t, synth_graph(common + p("appliances", "true")), "b.xml", {}, 2);
+  REQUIRE(a.res.ok);
+  REQUIRE(b.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  const std::map<std::string, std::set<std::string>> allowed = {
+      {"kitchen", {"refrigerator", "stove"}}, {"bathroom", {"bathtub"}}, {"corridor", {"coat rack"}}, {"office", {"coat rack"}}};
+  // An objects.csv row without its last column (the points scanned on it, which an
+  // appliance in front of an object changes).
+  auto rows = [](const std::string& file) {
+    std::vector<std::string> out;
+    std::istringstream in(read_text_file(file));
+    for (std::string line; std::getline(in, line);) out.push_back(line.substr(0, line.rfind(',')));
+    return out;
+  };
+  std::map<std::string, int> added;
+  for (int i = 0; i < 15; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    const std::string f = id, place = names[i % 5];
+    INFO(f);
+    auto ra = rows(a.res.out_dir + "/" + f + ".objects.csv"), rb = rows(b.res.out_dir + "/" + f + ".objects.csv");
+    REQUIRE(rb.size() >= ra.size());
+    for (std::size_t k = 0; k < ra.size(); ++k) CHECK(ra[k] == rb[k]);  // every other object where it stood
+    for (std::size_t k = ra.size(); k < rb.size(); ++k) {
+      std::string cls = rb[k].substr(rb[k].find(',') + 1);
+      cls = cls.substr(0, cls.find(','));
+      INFO(cls);
+      CHECK(allowed.count(place));
+      if (allowed.count(place)) CHECK(allowed.at(place).count(cls));
+      ++added[cls];
+    }
+    if (!allowed.count(place))  // nothing added: the scan is the same bytes
+      CHECK(read_text_file(a.res.out_dir + "/" + f + ".pcd") == read_text_file(b.res.out_dir + "/" + f + ".pcd"));
+  }
+  CHECK(added["refrigerator"] >= 2);
+  CHECK(added["stove"] >= 1);
+  CHECK(added["bathtub"] + added["coat rack"] >= 2);
 }
 
 TEST_CASE("synthesize: removed_points scans the removed bins apart, and the floor under them is scanned", "[synth]") {

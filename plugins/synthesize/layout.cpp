@@ -434,6 +434,57 @@ struct Builder {
     lbox(o, f, w - 0.15, w, 0.2, d, 0.42, 0.62);
     if (open) tall.push_back({f, w});
   }
+
+  // ---- appliances (make_room's `appliances`): objects that separate places ------------
+  // A free-standing cooker: body, a dark hob with four burners, a back guard.
+  void stove() {
+    double w = r.u(0.5, 0.65), d = 0.6, top = r.normal(h.counter, h.counter_iqr, 0.85, 0.95);
+    Frame f;
+    if (!against_wall(w, d + 0.1, f)) return;
+    auto o = L.add_object("stove", r.jitter(kWhite, 15));
+    lbox(o, f, 0, w, 0, d, 0, top - 0.01);
+    lbox(o, f, 0, w, 0, 0.05, top - 0.01, top + 0.14);  // back guard
+    lbox(o, f, 0.02, w - 0.02, 0.07, d - 0.02, top - 0.01, top);  // hob
+    for (int k = 0; k < 4; ++k) lcyl(o, f, w * (k % 2 ? 0.72 : 0.28), 0.07 + (d - 0.09) * (k / 2 ? 0.72 : 0.28), top, 0.07, 0.015);
+  }
+  // A bathtub: a basin of rims around a low inner floor.
+  void bathtub() {
+    double w = r.u(1.4, 1.7), d = r.u(0.7, 0.8), height = r.u(0.5, 0.6), t = 0.07;
+    Frame f;
+    if (!against_wall(w, d, f, 60)) return;
+    auto o = L.add_object("bathtub", kCeramic);
+    lbox(o, f, 0, w, 0, d, 0, 0.12);          // floor of the basin
+    lbox(o, f, 0, w, 0, t, 0.12, height);      // rims
+    lbox(o, f, 0, w, d - t, d, 0.12, height);
+    lbox(o, f, 0, t, t, d - t, 0.12, height);
+    lbox(o, f, w - t, w, t, d - t, 0.12, height);
+  }
+  // A coat rack: a pole on a round foot, four pegs near the top.
+  void coat_rack() {
+    Frame f;
+    if (!against_wall(0.45, 0.45, f)) return;
+    auto o = L.add_object("coat rack", r.jitter(kWood, 25));
+    double height = r.u(1.65, 1.85);
+    lcyl(o, f, 0.225, 0.225, 0, 0.2, 0.03);
+    lcyl(o, f, 0.225, 0.225, 0.03, 0.022, height - 0.03);
+    double z = height - 0.15;
+    lbox(o, f, 0.225 - 0.16, 0.225 + 0.16, 0.21, 0.24, z, z + 0.025);
+    lbox(o, f, 0.21, 0.24, 0.225 - 0.16, 0.225 + 0.16, z - 0.1, z - 0.075);
+  }
+  // Appliances per place, drawn from their own stream after the room's furniture, so the
+  // rest of the room is the same with or without them.
+  void appliances(const std::string& place) {
+    if (place == "kitchen") {
+      if (!open) refrigerator();  // the open style's kitchens have one already
+      if (r.chance(0.85)) stove();
+    } else if (place == "bathroom") {
+      if (r.chance(0.6)) bathtub();
+    } else if (place == "corridor") {
+      if (r.chance(0.7)) coat_rack();
+    } else if (place == "office") {
+      if (r.chance(0.2)) coat_rack();
+    }
+  }
 };
 
 }  // namespace
@@ -571,7 +622,7 @@ void make_open_room(Builder& b, Layout& L, const std::string& place, double W, d
 }
 
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
-               Style style) {
+               Style style, uint64_t appliance_seed) {
   R r{rng};
   double W, D;
   if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
@@ -673,6 +724,13 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
     rm.viewpoints.push_back({rm.lo[0] + 2 * W / 3, cy, r.u(1.1, 1.5)});
   } else {
     rm.viewpoints.push_back({cx + r.u(-0.2, 0.2), cy + r.u(-0.2, 0.2), r.u(1.1, 1.5)});
+  }
+  if (appliance_seed) {
+    std::mt19937_64 g2(appliance_seed);
+    R r2{g2};
+    Builder a{L, rm, r2, h, b.used};
+    a.open = b.open;
+    a.appliances(place);
   }
 }
 

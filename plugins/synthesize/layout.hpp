@@ -73,8 +73,11 @@ enum class Style { Walls, Open };
 const std::vector<std::string>& style_names();
 Style style_from(const std::string& name);  // throws on an unknown name
 
-// Adds one room of the given place with its interior at x0, y0 (walls around it).
+// Adds one room of the given place with its interior at x0, y0 (walls around it). With an
+// appliance_seed (not 0) the room also gets, from a stream of that seed, the objects that
+// separate places: a refrigerator and a stove in a kitchen, a bathtub in a bathroom, a
+// coat rack in a corridor or (sometimes) an office; everything else is the same room.
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
-               Style style = Style::Walls);
+               Style style = Style::Walls, uint64_t appliance_seed = 0);
 
 }  // namespace synth

@@ -311,6 +311,7 @@ class Synthesize : public Stage {
   static constexpr Par<bool> kNoise{"noise"};
   static constexpr Par<std::vector<std::string>> kRemove{"remove"};
   static constexpr Par<bool> kRemovedPoints{"removed_points"};
+  static constexpr Par<bool> kAppliances{"appliances"};
   static constexpr Par<std::string> kKb{"kb"};
   static constexpr Par<std::string> kIdPrefix{"id_prefix"};
   static constexpr Par<bool> kWrite{"write"};
@@ -340,6 +341,9 @@ class Synthesize : public Stage {
         .param(Param::Bool(kRemovedPoints, false)
                    .describe("scan the removed objects too, apart, into the scene's removed points (labels kept), as "
                              "scene.remove_objects leaves them, but with nothing under or behind them missing from the scan"))
+        .param(Param::Bool(kAppliances, false)
+                   .describe("also place the objects that separate places (refrigerator, stove, bathtub, coat rack), "
+                             "from their own random stream: every other object stays where it was"))
         .param(Param::Path(kKb, "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
         .param(Param::String(kIdPrefix, "room").describe("scene ids are <prefix>_<index>_<place>"))
         .param(Param::Bool(kWrite, true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
@@ -359,7 +363,7 @@ class Synthesize : public Stage {
     int n_scenes = 0, per = 1, views = 0, first = 0;
     bool reg = true;
     double leaf = 0;
-    bool removed_points = false;
+    bool removed_points = false, appliances = false;
     uint64_t seed = 0;
     std::string id_prefix;
     std::string id(int s) const {
@@ -403,7 +407,9 @@ class Synthesize : public Stage {
       // The style comes from its own hash of (seed, scene, room), not from the layout's
       // stream, so a walls room is the same room whatever else the list holds.
       std::size_t si = styles.size() == 1 ? 0 : splitmix(seed ^ splitmix(0x57e1e5ull + index * 401ull + k)) % styles.size();
-      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si]);
+      // Appliances too draw from their own stream, so the room's other objects stay put.
+      const uint64_t app = R.appliances ? splitmix(seed ^ splitmix(0xa991ull + index * 401ull + k)) | 1 : 0;
+      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app);
       style_text += (k ? "," : "") + style_list[si];
     }
     for (auto& o : L.objects)
@@ -577,6 +583,7 @@ class Synthesize : public Stage {
     R->n_scenes = n_scenes, R->per = per, R->views = views, R->first = first;
     R->reg = reg, R->leaf = leaf, R->seed = seed;
     R->removed_points = ctx.get(kRemovedPoints);
+    R->appliances = ctx.get(kAppliances);
     R->id_prefix = ctx.get(kIdPrefix);
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
     // Nothing to write: where every reader takes the rooms one at a time, each is made when
