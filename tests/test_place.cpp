@@ -286,6 +286,15 @@ TEST_CASE("place.score: calibrated - prior-corrected scores standardised over re
   CHECK(place::prior_correct(0.7, 0.5, 0.5) == Approx(0.7));
   CHECK(place::prior_correct(0, 1.0 / 3, 0.005) == 0);
   CHECK(place::calibrated_sc({0.5f, 0.9f, 0.0f}, 1.0 / 3, 0.005) == Approx((k / (1 + k) + 9 * k / (1 + 9 * k)) / 3));
+  // top_k: the mean over the k most likely candidates only; a room with fewer uses them all.
+  CHECK(place::calibrated_top_sc({0.5f, 0.0f, 0.9f, 0.1f}, 1.0 / 3, 0.005, 2) == Approx((k / (1 + k) + 9 * k / (1 + 9 * k)) / 2));
+  CHECK(place::calibrated_top_sc({0.5f, 0.9f}, 1.0 / 3, 0.005, 10) == Approx((k / (1 + k) + 9 * k / (1 + 9 * k)) / 2));
+  CHECK(place::calibrated_top_sc({0.7f, 0.2f, 0.1f}, 0.5, 0.5, 1) == Approx(0.7));
+  // The same best places in a room four times as big score the same (the mean over all does not).
+  std::vector<float> small = {0.9f, 0.8f, 0.1f, 0.1f}, big = small;
+  big.resize(16, 0.1f);
+  CHECK(place::calibrated_top_sc(small, 0.5, 0.5, 2) == Approx(place::calibrated_top_sc(big, 0.5, 0.5, 2)));
+  CHECK(place::calibrated_sc(small, 0.5, 0.5) > place::calibrated_sc(big, 0.5, 0.5));
   auto st = place::standard({0.2, 0.4});
   CHECK(st.mean == Approx(0.3));
   CHECK(st.sd == Approx(std::sqrt(0.02)));

@@ -234,6 +234,33 @@ TEST_CASE("place_learn: two classes equal penalised binary logistic regression, 
   CHECK(c.weights[0][0] == Approx(0.5 * std::log(3.0)).epsilon(1e-10));
 }
 
+TEST_CASE("place_learn: clip clamps standardised values in fit and prediction, and survives the payload", "[place_learn]") {
+  // Column x separates the classes; a new room 100 training sds out.
+  lr::Matrix X = {{0.0}, {0.1}, {0.2}, {0.9}, {1.0}, {1.1}};
+  std::vector<int> y = {0, 0, 0, 1, 1, 1};
+  lr::Options opt;
+  opt.clip = 1.0;
+  auto m = lr::fit(X, {"x"}, y, {"A", "B"}, 0.1, opt);
+  auto free = lr::fit(X, {"x"}, y, {"A", "B"}, 0.1);
+  REQUIRE(m.converged);
+  CHECK(m.clip == 1.0);
+  const double mu = m.mean[0], sd = m.sd[0];
+  // Clamped: any value beyond mean + sd predicts what mean + sd predicts.
+  CHECK(lr::predict(m, {mu + 100 * sd})[1] == Approx(lr::predict(m, {mu + sd})[1]).epsilon(1e-12));
+  CHECK(lr::predict(m, {mu - 100 * sd})[0] == Approx(lr::predict(m, {mu - sd})[0]).epsilon(1e-12));
+  CHECK(lr::predict(m, {mu + 100 * sd})[1] < 0.99);
+  CHECK(lr::predict(free, {mu + 100 * sd})[1] > 1 - 1e-9);  // without it: certain
+  // The fit saw clamped rows: its objective is the one on clamped standardised values.
+  lr::Matrix Z = lr::standardise(X, m);
+  for (auto& r : Z) CHECK(std::abs(r[0]) <= 1.0);
+  lr::Problem pb{&Z, &y, 2, 1, 0.1};
+  CHECK(pb.objective(lr::theta_of(m)) == Approx(m.objective).epsilon(1e-12));
+  auto back = lr::from_payload(lr::to_payload(m));
+  CHECK(back.clip == 1.0);
+  CHECK(lr::predict(back, {mu + 100 * sd})[1] == Approx(lr::predict(m, {mu + 100 * sd})[1]).epsilon(1e-12));
+  CHECK(lr::from_payload(lr::to_payload(free)).clip == 0);
+}
+
 TEST_CASE("place_learn: stratified folds are balanced and depend on the seed only", "[place_learn]") {
   std::vector<int> y;
   for (int k = 0; k < 3; ++k)

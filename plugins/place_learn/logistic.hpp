@@ -44,6 +44,10 @@ struct LrError : std::runtime_error {
 struct Options {
   double tol = 1e-9;      // on max |gradient|
   int max_iterations = 100;
+  // > 0: standardised values are clamped to [-clip, clip], in the fit and in prediction, so
+  // a column nearly constant on the training rows (a saturated score) cannot push a new
+  // room's prediction to certainty from a value many training sds away. 0: no clamp.
+  double clip = 0;
 };
 
 // A fitted model. columns/mean/sd describe the kept (non-constant) columns; source holds
@@ -56,6 +60,7 @@ struct Model {
   std::vector<std::string> dropped;   // constant on the training rows
   std::vector<std::size_t> source;    // index of each kept column in the fitted matrix
   double lambda = 0;
+  double clip = 0;                    // Options::clip the model was fitted with
   Matrix weights;                     // K rows of 1 + D: intercept, then one per column
   int iterations = 0;
   bool converged = false;
@@ -63,6 +68,10 @@ struct Model {
   double gradient_max = 0;
 
   std::size_t dim() const { return columns.size(); }
+  double z(std::size_t j, double x) const {
+    double v = (x - mean[j]) / sd[j];
+    return clip > 0 ? std::clamp(v, -clip, clip) : v;
+  }
   std::size_t classes() const { return places.size(); }
 };
 
@@ -204,7 +213,7 @@ struct Problem {
 inline Matrix standardise(const Matrix& X, const Model& m) {
   Matrix Z(X.size(), std::vector<double>(m.dim()));
   for (std::size_t i = 0; i < X.size(); ++i)
-    for (std::size_t j = 0; j < m.dim(); ++j) Z[i][j] = (X[i][m.source[j]] - m.mean[j]) / m.sd[j];
+    for (std::size_t j = 0; j < m.dim(); ++j) Z[i][j] = m.z(j, X[i][m.source[j]]);
   return Z;
 }
 
@@ -234,6 +243,7 @@ inline Model fit(const Matrix& X, const std::vector<std::string>& names, const s
   Model m;
   m.places = places;
   m.lambda = lambda;
+  m.clip = opt.clip;
   for (std::size_t c = 0; c < names.size(); ++c) {
     double lo = X[0][c], hi = X[0][c], sum = 0;
     for (auto& r : X) {
@@ -332,7 +342,7 @@ inline std::vector<double> predict(const Model& m, const std::vector<double>& x)
   std::vector<double> s(m.classes());
   for (std::size_t k = 0; k < m.classes(); ++k) {
     double v = m.weights[k][0];
-    for (std::size_t j = 0; j < m.dim(); ++j) v += m.weights[k][1 + j] * (x[j] - m.mean[j]) / m.sd[j];
+    for (std::size_t j = 0; j < m.dim(); ++j) v += m.weights[k][1 + j] * m.z(j, x[j]);
     s[k] = v;
   }
   softmax(s);
@@ -433,6 +443,7 @@ inline std::string to_payload(const Model& m) {
   j["sd"] = m.sd;
   j["dropped"] = m.dropped;
   j["lambda"] = m.lambda;
+  if (m.clip > 0) j["clip"] = m.clip;
   j["weights"] = m.weights;
   j["iterations"] = m.iterations;
   j["converged"] = m.converged;
@@ -456,6 +467,7 @@ inline Model from_payload(const std::string& text) {
     m.sd = j.at("sd").get<std::vector<double>>();
     m.dropped = j.value("dropped", std::vector<std::string>{});
     m.lambda = j.at("lambda").get<double>();
+    m.clip = j.value("clip", 0.0);
     m.weights = j.at("weights").get<Matrix>();
     m.iterations = j.value("iterations", 0);
     m.converged = j.value("converged", true);

@@ -41,6 +41,7 @@ class Train : public Stage {
   static constexpr Par<std::vector<double>> kLambda{"lambda"};
   static constexpr Par<std::string> kSelect{"select"};
   static constexpr Par<int> kFolds{"folds"};
+  static constexpr Par<double> kClip{"clip"};
   static constexpr Par<std::string> kPrefix{"prefix"};
 
   static StageSpec spec();

@@ -32,6 +32,9 @@ StageSpec Train::spec() {
                  .describe("what chooses lambda: the highest cross-validated accuracy or the lowest cross-validated "
                            "log-loss (mean -log p of the true place); ties to the larger lambda"))
       .param(Param::Int(kFolds, 5).range(2, 100000).describe("cross-validation folds (at most the number of rooms)"))
+      .param(Param::Float(kClip, 0).range(0, 1e6).describe(
+          "clamp standardised features to [-clip, clip] in fit and prediction (0: no clamp), so a column nearly "
+          "constant on the training rooms cannot make a new room's prediction certain"))
       .param(Param::String(kPrefix, "").describe("prefix of the written file (place_cv.csv)"));
 }
 
@@ -125,9 +128,11 @@ void Train::run(Context& ctx) {
   lr::CvResult cv;
   lr::Model m;
   try {
-    cv = lr::cross_validate(X, names, y, places, lambdas, folds, ctx.seed());
+    lr::Options opt;
+    opt.clip = ctx.get(kClip);
+    cv = lr::cross_validate(X, names, y, places, lambdas, folds, ctx.seed(), opt);
     cv.best = lr::select_lambda(cv, select == "log_loss" ? lr::Select::log_loss : lr::Select::accuracy);
-    m = lr::fit(X, names, y, places, lambdas[cv.best]);
+    m = lr::fit(X, names, y, places, lambdas[cv.best], opt);
   } catch (const lr::LrError& e) {
     throw Error(e.what());
   }

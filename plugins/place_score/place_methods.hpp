@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <set>
 #include <string>
@@ -113,6 +114,19 @@ inline double calibrated_sc(const std::vector<float>& p, double pi_train, double
   double s = 0;
   for (float x : p) s += prior_correct(x, pi_train, pi_room);
   return s / static_cast<double>(p.size());
+}
+
+// The same from the room's k most likely candidates only (all of them if it has fewer):
+// how strongly the room's best places look like the class's context, whatever its size.
+// Prior correction is monotone, so the k highest corrected are the k highest p.
+inline double calibrated_top_sc(const std::vector<float>& p, double pi_train, double pi_room, std::size_t k) {
+  if (p.empty()) return 0;
+  std::vector<float> top(p);
+  k = std::min(k, top.size());
+  std::nth_element(top.begin(), top.begin() + static_cast<long>(k - 1), top.end(), std::greater<float>());
+  double s = 0;
+  for (std::size_t i = 0; i < k; ++i) s += prior_correct(top[i], pi_train, pi_room);
+  return s / static_cast<double>(k);
 }
 
 // A pair's score from its classes' scores: the geometric mean.

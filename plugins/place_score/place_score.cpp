@@ -63,6 +63,7 @@ class PlaceScore : public Stage {
   static constexpr Par<double> kPiTrain{"pi_train"};
   static constexpr Par<double> kPiRoom{"pi_room"};
   static constexpr Par<double> kPresenceL2{"presence_l2"};
+  static constexpr Par<int> kTopK{"top_k"};
   static constexpr Par<std::size_t> kMinPoints{"min_points"};
   static constexpr Par<std::string> kPrefix{"prefix"};
 
@@ -94,6 +95,9 @@ class PlaceScore : public Stage {
                      "calibrated: positive share the probabilities were trained at (samples.balance k=2: 1/3)"))
                  .param(Param::Float(kPiRoom, 0.005).range(1e-6, 1 - 1e-6).describe(
                      "calibrated: prior of a candidate being a class's context in a room"))
+                 .param(Param::Int(kTopK, 0).range(0, 1e9).describe(
+                     "calibrated: 0 scores a class by the mean prior-corrected probability over all the room's candidates; "
+                     "k > 0 by the mean of its k highest (a count, not a share, so a small room is not favoured)"))
                  .param(Param::Float(kPresenceL2, 1).range(0, 1e6).describe(
                      "calibrated_nb: L2 penalty on the slope of each class's presence curve (scores standardised)"))
                  .param(Param::Int(kMinPoints, 50).range(1, 1e9).describe(
@@ -181,6 +185,7 @@ class PlaceScore : public Stage {
 
     // Per room: the class and pair scores.
     double pi_train = ctx.get(kPiTrain), pi_room = ctx.get(kPiRoom);
+    const int top_k = ctx.get(kTopK);
     std::size_t min_points = ctx.get(kMinPoints);
     auto scores_of = [&](const std::map<std::string, std::shared_ptr<const Probabilities>>* per, const Scene* scene) {
       std::map<std::string, double> v;
@@ -189,7 +194,9 @@ class PlaceScore : public Stage {
           v[c] = present(*scene, c, min_points) ? 1.0 : 0.0;
         } else if (per && per->count(c)) {
           auto& p = per->at(c)->p;
-          v[c] = calibrated ? calibrated_sc(p, pi_train, pi_room) : thesis_sc(p, thr);
+          v[c] = !calibrated ? thesis_sc(p, thr)
+                 : top_k > 0 ? calibrated_top_sc(p, pi_train, pi_room, static_cast<std::size_t>(top_k))
+                             : calibrated_sc(p, pi_train, pi_room);
         }
       }
       for (auto& o : pairs) {
