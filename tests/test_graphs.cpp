@@ -184,7 +184,10 @@ TEST_CASE("train_objects=mixed: each training scan once as it is and once with t
 
 TEST_CASE("place_classify graph: every place method and competitor runs, with accuracy floors on a small set", "[graphs][slow]") {
   Overrides ov;
-  ov.vars = {{"train_rooms", "5"}, {"val_rooms", "10"}, {"test_rooms", "10"}, {"removed_rooms", "5"}, {"max_train_samples", "1000"}};
+  // Five training rooms hold no bathtub (one bathroom, too small for one): the mirror,
+  // another bathroom-only class, stands in for it.
+  ov.vars = {{"train_rooms", "5"}, {"val_rooms", "10"}, {"test_rooms", "10"}, {"removed_rooms", "5"}, {"max_train_samples", "1000"},
+             {"class_9", "mirror"}};
   auto run = run_fixed("place_classify.xml", "place", ov);
   auto& res = run->res;
   INFO(res.error << run->log);
