@@ -324,6 +324,11 @@ TEST_CASE("place.score: calibrated - prior-corrected scores standardised over re
   CHECK(cell(*places, "r1", "predicted_place") == "office");
   CHECK(std::stod(cell(*places, "r2", "score.office")) == Approx(0.1 * (-0.1 / s) + 0.4 * (0.2 / s)));
   CHECK(cell(*places, "r2", "predicted_place") == "office");
+  // top_k = 1: each class scored by its best candidate (q1 bin 0.3, q2 bin 0.4; r1 bin 0.5).
+  auto top = score(t, rooms, kb, 0.5, prm("method", "calibrated") + prm("pi_train", "0.5") + prm("pi_room", "0.5") + prm("top_k", "1"), ref);
+  REQUIRE(top.res.ok);
+  CHECK(std::stod(cell(*top.get<Table>("place", "places"), "r1", "Sc.bin")) == Approx(0.5));
+  CHECK(std::stod(cell(*top.get<Table>("place", "places"), "r1", "z.bin")) == Approx((0.5 - 0.35) / std::sqrt(0.005)));
   auto th = score(t, rooms, kb, 0.5, "", ref);
   REQUIRE(th.res.ok);
   CHECK(cell(*th.get<Table>("place", "places"), "r1", "predicted_place") == "kitchen");

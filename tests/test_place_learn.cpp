@@ -259,6 +259,9 @@ TEST_CASE("place_learn: clip clamps standardised values in fit and prediction, a
   CHECK(back.clip == 1.0);
   CHECK(lr::predict(back, {mu + 100 * sd})[1] == Approx(lr::predict(m, {mu + 100 * sd})[1]).epsilon(1e-12));
   CHECK(lr::from_payload(lr::to_payload(free)).clip == 0);
+  auto bad = nlohmann::json::parse(lr::to_payload(m));
+  bad["clip"] = -1;
+  CHECK_THROWS_WITH(lr::from_payload(bad.dump()), Catch::Contains("clip is negative"));
 }
 
 TEST_CASE("place_learn: stratified folds are balanced and depend on the seed only", "[place_learn]") {

@@ -61,7 +61,7 @@ void Classify::run(Context& ctx) {
   table->columns = {"scene", "true_place", "predicted_place"};
   for (auto& p : m.places) table->columns.push_back("p." + p);
   json j;
-  j["model"] = {{"places", m.places}, {"columns", m.columns}, {"lambda", m.lambda}};
+  j["model"] = {{"places", m.places}, {"columns", m.columns}, {"lambda", m.lambda}, {"clip", m.clip}};
   if (model->meta.count("cv_accuracy")) j["model"]["cv_accuracy"] = std::stod(model->meta.at("cv_accuracy"));
   j["rooms"] = json::object();
   std::map<std::string, std::map<std::string, int>> confusion;  // truth -> predicted -> rooms

@@ -474,6 +474,7 @@ inline Model from_payload(const std::string& text) {
   } catch (const std::exception& e) {
     throw LrError(std::string("the model payload is incomplete: ") + e.what());
   }
+  if (!(m.clip >= 0)) throw LrError("the model payload's clip is negative");
   if (m.places.size() < 2 || m.mean.size() != m.columns.size() || m.sd.size() != m.columns.size() ||
       m.weights.size() != m.places.size())
     throw LrError("the model payload's sizes disagree");

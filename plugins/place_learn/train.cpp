@@ -2,6 +2,7 @@
 // training rooms to their place; λ chosen by stratified k-fold cross-validation on those
 // rooms only (highest accuracy, or with select=log_loss lowest log-loss), then the model
 // refitted on all of them.
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <set>
@@ -162,6 +163,7 @@ void Train::run(Context& ctx) {
   model->meta["dropped_columns"] = join(m.dropped, ",");
   model->meta["places"] = join(places, ",");
   model->meta["lambda"] = Param::format_number(m.lambda);
+  model->meta["clip"] = Param::format_number(m.clip);
   model->meta["cv_accuracy"] = Param::format_number(cv.accuracy[cv.best]);
   model->meta["cv_log_loss"] = Param::format_number(cv.log_loss[cv.best]);
   model->meta["select"] = select;
@@ -173,6 +175,10 @@ void Train::run(Context& ctx) {
   ctx.metric("cv_accuracy", cv.accuracy[cv.best]);
   ctx.metric("cv_log_loss", cv.log_loss[cv.best]);
   ctx.metric("lambda", m.lambda);
+  ctx.metric("clip", m.clip);
+  if (lambdas.size() > 1 && m.lambda == *std::min_element(lambdas.begin(), lambdas.end()))
+    ctx.warn("the chosen lambda " + Param::format_number(m.lambda) +
+             " is the smallest candidate: the best penalty may lie below the list (add smaller values to lambda)");
   ctx.metric("rooms", static_cast<double>(X.size()));
   ctx.metric("places", static_cast<double>(places.size()));
   ctx.metric("columns", static_cast<double>(m.columns.size()));
