@@ -27,7 +27,7 @@
      <method>_confusion.csv, metrics in the manifest. -->
 <graph name="place_classify" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
-  <var name="train_rooms" value="20"/>
+  <var name="train_rooms" value="40" doc="rooms the context models learn from (8 per place). 40: chosen over 20 on the validation rooms (CV log-loss of learned 0.222 vs 0.262, of context + geometry 0.082 vs 0.112; calibrated 0.65 vs 0.53), docs/results.md 2026-12-24"/>
   <var name="val_rooms" value="40"/>
   <var name="test_rooms" value="50"/>
   <var name="removed_rooms" value="25" doc="the first of the test rooms, again, with the objects taken out"/>
