@@ -41,6 +41,11 @@ uint64_t splitmix(uint64_t x) {
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
 }
+// A stream of its own for room k of scene `index` (the style draw, the appliances), apart
+// from the layout's stream; `salt` tells the streams apart.
+uint64_t room_hash(uint64_t seed, uint64_t salt, int index, int k) {
+  return splitmix(seed ^ splitmix(salt + static_cast<uint64_t>(index) * 401ull + static_cast<uint64_t>(k)));
+}
 struct PixelRng {
   uint64_t s;
   double uniform() {  // (0, 1)
@@ -406,9 +411,9 @@ class Synthesize : public Stage {
       std::string pk = per == 1 ? place : places[(index * per + k) % places.size()];
       // The style comes from its own hash of (seed, scene, room), not from the layout's
       // stream, so a walls room is the same room whatever else the list holds.
-      std::size_t si = styles.size() == 1 ? 0 : splitmix(seed ^ splitmix(0x57e1e5ull + index * 401ull + k)) % styles.size();
+      std::size_t si = styles.size() == 1 ? 0 : room_hash(seed, 0x57e1e5ull, index, k) % styles.size();
       // Appliances too draw from their own stream, so the room's other objects stay put.
-      const uint64_t app = R.appliances ? splitmix(seed ^ splitmix(0xa991ull + index * 401ull + k)) | 1 : 0;
+      const uint64_t app = R.appliances ? room_hash(seed, 0xa991ull, index, k) | 1 : 0;
       synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app);
       style_text += (k ? "," : "") + style_list[si];
     }
