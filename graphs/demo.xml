@@ -14,6 +14,7 @@
   <var name="test_rooms" value="5"/>
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
   <var name="max_train_samples" value="4000"/>
+  <var name="distractors" value="0" doc="clutter of a bin's size per room (boxes, bags, potted plants; scene.synthesize), in every room"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
     <param name="places" value="${places}"/>
@@ -21,6 +22,7 @@
     <param name="id_prefix" value="train"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="distractors" value="${distractors}"/>
   </node>
   <node id="synth_test" stage="scene.synthesize">
     <param name="rooms" value="${test_rooms}"/>
@@ -30,6 +32,7 @@
     <param name="id_prefix" value="test"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="distractors" value="${distractors}"/>
   </node>
   <node id="synth_removed" stage="scene.synthesize">
     <param name="rooms" value="${test_rooms}"/>
@@ -39,6 +42,7 @@
     <param name="id_prefix" value="removed"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="distractors" value="${distractors}"/>
   </node>
   <include file="parts/evaluate_core.xml" pass="object_class object_size max_train_samples">
     <input name="train_source" from="synth_train.scenes"/>

@@ -13,6 +13,7 @@
   <var name="leaf" value="0.02"/>
   <var name="remove" value=""/>
   <var name="appliances" value="false" doc="also place refrigerators, stoves, bathtubs and coat racks (the place graphs' discriminative classes)"/>
+  <var name="distractors" value="0" doc="tries per room at clutter of a trash bin's size (boxes, bags, potted plants) on the floor"/>
   <node id="synth" stage="scene.synthesize">
     <param name="rooms" value="${rooms}"/>
     <param name="seed" value="${seed}"/>
@@ -23,6 +24,7 @@
     <param name="leaf" value="${leaf}"/>
     <param name="remove" value="${remove}"/>
     <param name="appliances" value="${appliances}"/>
+    <param name="distractors" value="${distractors}"/>
     <param name="kb" value="${data}/kb"/>
   </node>
 </graph>

@@ -34,10 +34,11 @@ void to_world(const pcl::PointCloud<pcl::PointXYZRGBL>& c, const pcl::PointXYZRG
 
 TEST_CASE("synthesize: every labelled point lies on its object's surface", "[synth]") {
  for (std::string appliances : {"false", "true"}) {
-  INFO("appliances=" << appliances);
+  INFO("appliances=" << appliances << " (and distractors)");
   TempDir t;
   auto r = run_graph(t, synth_graph(p("rooms", "5") + p("views", "4") + p("width", "200") + p("height", "150") + p("leaf", "0") +
-                                    p("noise", "false") + p("appliances", appliances)));
+                                    p("noise", "false") + p("appliances", appliances) +
+                                    p("distractors", appliances == "true" ? "3" : "0")));
   INFO(r.res.error << r.log);
   REQUIRE(r.res.ok);
   REQUIRE(r.count("synth", "scenes") == 5);
@@ -320,6 +321,87 @@ TEST_CASE("synthesize: appliances add their objects to the same rooms, each in t
   CHECK(added["refrigerator"] >= 2);
   CHECK(added["stove"] >= 1);
   CHECK(added["bathtub"] + added["coat rack"] >= 2);
+}
+
+TEST_CASE("synthesize: distractors add bin-sized clutter on free floor, and nothing else moves", "[synth]") {
+  TempDir t;
+  std::string common = p("rooms", "10") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "walls,open") +
+                       p("appliances", "true");
+  auto a = run_graph_on(stage_registry(), t, synth_graph(common), "a.xml", {}, 2);
+  auto b = run_graph_on(stage_registry(), t, synth_graph(common + p("distractors", "4")), "b.xml", {}, 2);
+  REQUIRE(a.res.ok);
+  REQUIRE(b.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  struct Row {
+    std::string line, cls;
+    double c[3], s[3];  // world centre and size
+  };
+  auto rows = [](const std::string& file) {
+    std::vector<Row> out;
+    std::istringstream in(read_text_file(file));
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::istringstream ls(line);
+      for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+      REQUIRE(f.size() == 13);
+      Row r{line.substr(0, line.rfind(',')), f[1], {std::stod(f[9]), std::stod(f[10]), std::stod(f[11])},
+            {std::stod(f[6]), std::stod(f[7]), std::stod(f[8])}};
+      out.push_back(r);
+    }
+    return out;
+  };
+  std::map<std::string, int> added;
+  int by_wall = 0, free_standing = 0;
+  for (int i = 0; i < 10; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    const std::string f = id;
+    INFO(f);
+    auto ra = rows(a.res.out_dir + "/" + f + ".objects.csv"), rb = rows(b.res.out_dir + "/" + f + ".objects.csv");
+    REQUIRE(rb.size() >= ra.size());
+    CHECK(rb.size() - ra.size() <= 4);
+    for (std::size_t k = 0; k < ra.size(); ++k) CHECK(ra[k].line == rb[k].line);  // every other object where it stood
+    const Row& floor = ra[0];
+    REQUIRE(floor.cls == "floor");
+    for (std::size_t k = ra.size(); k < rb.size(); ++k) {
+      const Row& d = rb[k];
+      INFO(d.line);
+      CHECK((d.cls == "box" || d.cls == "bag" || d.cls == "plant"));
+      ++added[d.cls];
+      CHECK(std::abs(d.c[2] - d.s[2] / 2) < 1e-4);  // standing on the floor
+      CHECK(d.s[2] >= 0.2);
+      CHECK(d.s[2] <= 1.0);
+      CHECK(std::max(d.s[0], d.s[1]) <= 0.55);  // a bin's size, not furniture
+      // Inside the room, and off every other object's footprint that reaches below its top.
+      double lo[2], hi[2], in_lo[2], in_hi[2];  // its footprint; the room's (the floor slab runs 0.1 m under the walls)
+      for (int a2 = 0; a2 < 2; ++a2) {
+        lo[a2] = d.c[a2] - d.s[a2] / 2, hi[a2] = d.c[a2] + d.s[a2] / 2;
+        in_lo[a2] = floor.c[a2] - floor.s[a2] / 2 + 0.1, in_hi[a2] = floor.c[a2] + floor.s[a2] / 2 - 0.1;
+        CHECK(lo[a2] >= in_lo[a2] - 1e-6);
+        CHECK(hi[a2] <= in_hi[a2] + 1e-6);
+      }
+      double wall_gap = 1e9;
+      for (int a2 = 0; a2 < 2; ++a2) wall_gap = std::min({wall_gap, lo[a2] - in_lo[a2], in_hi[a2] - hi[a2]});
+      (wall_gap < 0.03 ? by_wall : free_standing)++;
+      for (std::size_t j = 0; j < k; ++j) {
+        const Row& o = rb[j];
+        if (o.cls == "floor" || o.cls == "wall" || o.cls == "ceiling") continue;
+        if (o.c[2] - o.s[2] / 2 >= d.s[2]) continue;  // above it (a wall cabinet, a whiteboard)
+        bool overlap = true;
+        for (int a2 = 0; a2 < 2; ++a2)
+          overlap = overlap && lo[a2] < o.c[a2] + o.s[a2] / 2 - 1e-3 && o.c[a2] - o.s[a2] / 2 < hi[a2] - 1e-3;
+        INFO(o.line);
+        CHECK_FALSE(overlap);
+      }
+    }
+  }
+  CHECK(added["box"] >= 3);
+  CHECK(added["bag"] >= 3);
+  CHECK(added["plant"] >= 3);
+  CHECK(by_wall >= 5);
+  CHECK(free_standing >= 5);
 }
 
 TEST_CASE("synthesize: removed_points scans the removed bins apart, and the floor under them is scanned", "[synth]") {

@@ -471,6 +471,62 @@ struct Builder {
     lbox(o, f, 0.225 - 0.16, 0.225 + 0.16, 0.21, 0.24, z, z + 0.025);
     lbox(o, f, 0.21, 0.24, 0.225 - 0.16, 0.225 + 0.16, z - 0.1, z - 0.075);
   }
+  // ---- distractors (make_room's `distractors`): clutter of a trash bin's size ----------
+  // Boxes, bags and potted plants on the floor: the size and height of a bin, and a plant
+  // pot its shape, but no rule ties them to desks, counters or toilets. Half stand against
+  // a wall (where bins stand too), half anywhere free, so neither "low, near a wall" nor
+  // "a bin-sized thing on the floor" singles out the bin.
+  bool floor_spot(double w, double d, Frame& f) {
+    if (r.chance(0.5) && against_wall(w, d, f, 30, -1, 0.02)) return true;
+    for (int k = 0; k < 40; ++k) {
+      double x = r.u(room.lo[0] + 0.05, room.hi[0] - w - 0.05), y = r.u(room.lo[1] + 0.05, room.hi[1] - d - 0.05);
+      Frame fr = centre_frame(x, y);
+      if (take(footprint(fr, 0, w, 0, d), 0.05)) {
+        f = fr;
+        return true;
+      }
+    }
+    return false;
+  }
+  void cardboard_box() {
+    double w = r.u(0.25, 0.45), d = r.u(0.2, 0.4), height = r.u(0.2, 0.45);
+    Frame f;
+    if (!floor_spot(w, d, f)) return;
+    auto o = L.add_object("box", r.jitter(kLightWood, 30));
+    lbox(o, f, 0, w, 0, d, 0, height);
+    if (r.chance(0.5)) lbox(o, f, 0, w, 0, 0.01, height, height + d * 0.6);  // an open flap
+  }
+  void bag() {
+    double w = r.u(0.3, 0.45), d = r.u(0.15, 0.25), height = r.u(0.28, 0.42);
+    Frame f;
+    if (!floor_spot(w, d, f)) return;
+    auto o = L.add_object("bag", r.jitter(kFabric, 60));
+    lbox(o, f, 0, w, 0, d, 0, height - 0.04);
+    lbox(o, f, 0.03, w - 0.03, 0.02, d - 0.02, height - 0.04, height);  // the soft top
+    for (double u : {0.25 * w, 0.75 * w - 0.02}) lbox(o, f, u, u + 0.02, d / 2 - 0.01, d / 2 + 0.01, height, height + 0.12);
+  }
+  void plant() {
+    double rad = r.u(0.1, 0.16), pot = r.u(0.2, 0.35), top = pot + r.u(0.25, 0.6);
+    Frame f;
+    if (!floor_spot(2 * rad + 0.1, 2 * rad + 0.1, f)) return;
+    auto o = L.add_object("plant", r.jitter(kRed, 30));  // a terracotta pot
+    double c = rad + 0.05;
+    lcyl(o, f, c, c, 0, rad, pot);
+    // Foliage: stacked discs, widest in the middle.
+    int n = 4;
+    for (int k = 0; k < n; ++k) {
+      double z0 = pot + (top - pot) * k / n, t = (k + 0.5) / n;
+      lcyl(o, f, c + r.u(-0.03, 0.03), c + r.u(-0.03, 0.03), z0, (rad + 0.05) * (0.6 + 0.8 * t * (1 - t)), (top - pot) / n);
+    }
+  }
+  void distractors(int n) {
+    for (int k = 0; k < n; ++k) {
+      int kind = r.i(0, 2);
+      if (kind == 0) cardboard_box();
+      else if (kind == 1) bag();
+      else plant();
+    }
+  }
   // Appliances per place, drawn from their own stream after the room's furniture, so the
   // rest of the room is the same with or without them.
   void appliances(const std::string& place) {
@@ -622,7 +678,7 @@ void make_open_room(Builder& b, Layout& L, const std::string& place, double W, d
 }
 
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
-               Style style, uint64_t appliance_seed) {
+               Style style, uint64_t appliance_seed, int distractors, uint64_t distractor_seed) {
   R r{rng};
   double W, D;
   if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
@@ -725,12 +781,23 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
   } else {
     rm.viewpoints.push_back({cx + r.u(-0.2, 0.2), cy + r.u(-0.2, 0.2), r.u(1.1, 1.5)});
   }
+  // Appliances, then distractors, each from a stream of its own and after what came before,
+  // so adding either leaves the rest of the room where it was.
+  std::vector<Rect> used = b.used;
   if (appliance_seed) {
     std::mt19937_64 g2(appliance_seed);
     R r2{g2};
-    Builder a{L, rm, r2, h, b.used};
+    Builder a{L, rm, r2, h, used};
     a.open = b.open;
     a.appliances(place);
+    used = a.used;
+  }
+  if (distractors > 0) {
+    std::mt19937_64 g3(distractor_seed);
+    R r3{g3};
+    Builder d{L, rm, r3, h, used};
+    d.open = b.open;
+    d.distractors(distractors);
   }
 }
 

@@ -77,7 +77,10 @@ Style style_from(const std::string& name);  // throws on an unknown name
 // appliance_seed (not 0) the room also gets, from a stream of that seed, the objects that
 // separate places: a refrigerator and a stove in a kitchen, a bathtub in a bathroom, a
 // coat rack in a corridor or (sometimes) an office; everything else is the same room.
+// With distractors > 0 it then gets that many tries at clutter of a trash bin's size (a
+// box, a bag or a potted plant on the floor), from a stream of distractor_seed.
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
-               Style style = Style::Walls, uint64_t appliance_seed = 0);
+               Style style = Style::Walls, uint64_t appliance_seed = 0, int distractors = 0,
+               uint64_t distractor_seed = 0);
 
 }  // namespace synth

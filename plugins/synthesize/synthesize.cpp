@@ -41,7 +41,7 @@ uint64_t splitmix(uint64_t x) {
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
   return x ^ (x >> 31);
 }
-// A stream of its own for room k of scene `index` (the style draw, the appliances), apart
+// A stream of its own for room k of scene `index` (the style draw, appliances, distractors), apart
 // from the layout's stream; `salt` tells the streams apart.
 uint64_t room_hash(uint64_t seed, uint64_t salt, int index, int k) {
   return splitmix(seed ^ splitmix(salt + static_cast<uint64_t>(index) * 401ull + static_cast<uint64_t>(k)));
@@ -317,6 +317,7 @@ class Synthesize : public Stage {
   static constexpr Par<std::vector<std::string>> kRemove{"remove"};
   static constexpr Par<bool> kRemovedPoints{"removed_points"};
   static constexpr Par<bool> kAppliances{"appliances"};
+  static constexpr Par<int> kDistractors{"distractors"};
   static constexpr Par<std::string> kKb{"kb"};
   static constexpr Par<std::string> kIdPrefix{"id_prefix"};
   static constexpr Par<bool> kWrite{"write"};
@@ -349,6 +350,9 @@ class Synthesize : public Stage {
         .param(Param::Bool(kAppliances, false)
                    .describe("also place the objects that separate places (refrigerator, stove, bathtub, coat rack), "
                              "from their own random stream: every other object stays where it was"))
+        .param(Param::Int(kDistractors, 0).range(0, 50).with_unit("per room")
+                   .describe("tries at clutter of a trash bin's size on the floor (box, bag, potted plant), half "
+                             "against a wall, from their own random stream: every other object stays where it was"))
         .param(Param::Path(kKb, "").describe("SUN RGB-D statistics folder: furniture heights from spatial_summary.csv"))
         .param(Param::String(kIdPrefix, "room").describe("scene ids are <prefix>_<index>_<place>"))
         .param(Param::Bool(kWrite, true).describe("write scenes/<id>.pcd, sidecars and the scene list into the run folder"))
@@ -369,6 +373,7 @@ class Synthesize : public Stage {
     bool reg = true;
     double leaf = 0;
     bool removed_points = false, appliances = false;
+    int distractors = 0;
     uint64_t seed = 0;
     std::string id_prefix;
     std::string id(int s) const {
@@ -414,7 +419,8 @@ class Synthesize : public Stage {
       std::size_t si = styles.size() == 1 ? 0 : room_hash(seed, 0x57e1e5ull, index, k) % styles.size();
       // Appliances too draw from their own stream, so the room's other objects stay put.
       const uint64_t app = R.appliances ? room_hash(seed, 0xa991ull, index, k) | 1 : 0;
-      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app);
+      const uint64_t dis = room_hash(seed, 0xd157ull, index, k) | 1;
+      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app, R.distractors, dis);
       style_text += (k ? "," : "") + style_list[si];
     }
     for (auto& o : L.objects)
@@ -589,6 +595,7 @@ class Synthesize : public Stage {
     R->reg = reg, R->leaf = leaf, R->seed = seed;
     R->removed_points = ctx.get(kRemovedPoints);
     R->appliances = ctx.get(kAppliances);
+    R->distractors = ctx.get(kDistractors);
     R->id_prefix = ctx.get(kIdPrefix);
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
     // Nothing to write: where every reader takes the rooms one at a time, each is made when
