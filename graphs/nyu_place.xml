@@ -39,7 +39,7 @@
     <param name="sunrgbd" value="${data}/kb"/>
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
-    <param name="classes" value="keyboard,monitor,mug,books,counter,desk"/>
+    <param name="classes" value="${class_1},${class_2},${class_3},${class_4},${class_5},${class_6}"/>
     <param name="places" value="${kb_places}"/>
   </node>
   <node id="nyu_read" stage="scene.read">
