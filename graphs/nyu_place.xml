@@ -17,6 +17,7 @@
   <var name="class_6" value="desk"/>
   <var name="object_size" value="0.2"/>
   <var name="normal_radius" value="0.03"/>
+  <var name="appliances" value="false" doc="training rooms with refrigerators, stoves, bathtubs and coat racks (for those classes)"/>
   <var name="threshold" value="0.5" doc="place.score's threshold on the context probabilities"/>
   <var name="kb_places" value="bathroom,bedroom,classroom,dining_room,kitchen,living_room,office" doc="places the knowledge base may answer"/>
   <node id="synth_train" stage="scene.synthesize">
@@ -25,6 +26,7 @@
     <param name="id_prefix" value="train"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="appliances" value="${appliances}"/>
   </node>
   <!-- The training rooms' frame, normals and QPoints, shared by the six context models. -->
   <node id="train_world" stage="scene.transform"><input port="scene" from="synth_train.scenes"/></node>
@@ -81,4 +83,9 @@
     <input port="scenes" from="test_world.scene"/>
     <input port="kb" from="kb.kb"/>
   </node>
+  <!-- The upper bound: naive Bayes on the frames' labelled presence and absence of the same
+       classes (presence_nb_places.csv). Perfect context models could not do better. -->
+  <node id="presence" stage="place.score"><param name="method" value="presence_nb"/><param name="prefix" value="presence_nb_"/>
+    <input port="probabilities" from="c1_predict_test.probabilities c2_predict_test.probabilities c3_predict_test.probabilities c4_predict_test.probabilities c5_predict_test.probabilities c6_predict_test.probabilities"/>
+    <input port="scenes" from="test_world.scene"/><input port="kb" from="kb.kb"/></node>
 </graph>
