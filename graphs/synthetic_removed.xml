@@ -28,6 +28,7 @@
   <var name="train_scan_without" value="" doc="the same for the training rooms: set it to the object_class to train on the surroundings (positives where a bin stood, no sample sees one)"/>
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
+  <var name="distractors" value="0" doc="clutter of a bin's size per room (boxes, bags, potted plants; scene.synthesize), in training and test rooms"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
     <param name="places" value="${train_places}"/>
@@ -38,6 +39,7 @@
     <param name="styles" value="${train_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="distractors" value="${distractors}"/>
   </node>
   <node id="synth_removed" stage="scene.synthesize">
     <param name="rooms" value="${test_rooms}"/>
@@ -50,6 +52,7 @@
     <param name="styles" value="${test_styles}"/>
     <param name="kb" value="${data}/kb"/>
     <param name="write" value="false"/>
+    <param name="distractors" value="${distractors}"/>
   </node>
   <include file="parts/train_core.xml" pass="object_class object_size max_train_samples">
     <input name="train_source" from="synth_train.scenes"/>
