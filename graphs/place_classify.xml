@@ -36,6 +36,7 @@
   <var name="normal_radius" value="0.03"/>
   <var name="place_select" value="log_loss" doc="what chooses the learned methods' penalty by cross-validation on the validation rooms: log_loss (the default since 2026-12-21, confirmed on fresh test rooms; docs/results.md) or accuracy"/>
   <var name="place_clip" value="2" doc="the learned methods' clamp on standardised features (place.train clip; 0: none). 2: chosen among 0, 2, 3, 5 by cross-validated log-loss on the validation rooms (docs/results.md, 2026-12-24)"/>
+  <var name="place_lambda" value="0.001,0.01,0.1,1,10" doc="the learned methods' candidate L2 penalties (place.train lambda), chosen among by cross-validation on the validation rooms"/>
   <var name="calibrated_top_k" value="0" doc="the calibrated methods' class score: 0 the mean prior-corrected probability over all of a room's candidates, k the mean over its k most likely (place.score top_k)"/>
   <var name="class_1" value="trash bin"/>
   <var name="class_2" value="telephone"/>
@@ -114,9 +115,9 @@
     <input port="probabilities" from="c1_predict_removed.probabilities c2_predict_removed.probabilities c3_predict_removed.probabilities c4_predict_removed.probabilities c5_predict_removed.probabilities c6_predict_removed.probabilities c7_predict_removed.probabilities c8_predict_removed.probabilities c9_predict_removed.probabilities c10_predict_removed.probabilities"/>
     <input port="scenes" from="c10_remove.scene"/></node>
   <!-- learned: context features only; geometry: the competitor. -->
-  <node id="learned_fit" stage="place.train"><param name="prefix" value="learned_"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="ctx.*"/><input port="features" from="val_rooms_table.features"/></node>
-  <node id="geometry_fit" stage="place.train"><param name="prefix" value="geometry_"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="geom.*"/><input port="features" from="val_rooms_table.features"/></node>
-  <node id="combined_fit" stage="place.train"><param name="prefix" value="combined_"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="ctx.*,geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="learned_fit" stage="place.train"><param name="prefix" value="learned_"/><param name="lambda" value="${place_lambda}"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="ctx.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="geometry_fit" stage="place.train"><param name="prefix" value="geometry_"/><param name="lambda" value="${place_lambda}"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="geom.*"/><input port="features" from="val_rooms_table.features"/></node>
+  <node id="combined_fit" stage="place.train"><param name="prefix" value="combined_"/><param name="lambda" value="${place_lambda}"/><param name="select" value="${place_select}"/><param name="clip" value="${place_clip}"/><param name="columns" value="ctx.*,geom.*"/><input port="features" from="val_rooms_table.features"/></node>
   <node id="combined" stage="place.classify"><param name="prefix" value="combined_"/>
     <input port="model" from="combined_fit.model"/><input port="features" from="test_rooms_table.features"/></node>
   <node id="combined_removed" stage="place.classify"><param name="prefix" value="combined_removed_"/>
