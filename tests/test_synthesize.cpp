@@ -354,18 +354,12 @@ TEST_CASE("synthesize: distractors add bin-sized clutter on free floor, and noth
   };
   std::map<std::string, int> added;
   int by_wall = 0, free_standing = 0;
-  for (int i = 0; i < 10; ++i) {
-    char id[64];
-    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
-    const std::string f = id;
-    INFO(f);
-    auto ra = rows(a.res.out_dir + "/" + f + ".objects.csv"), rb = rows(b.res.out_dir + "/" + f + ".objects.csv");
-    REQUIRE(rb.size() >= ra.size());
-    CHECK(rb.size() - ra.size() <= 4);
-    for (std::size_t k = 0; k < ra.size(); ++k) CHECK(ra[k].line == rb[k].line);  // every other object where it stood
-    const Row& floor = ra[0];
+  // Rows first.. of a room are distractors: each on the floor, a bin's size, inside the
+  // room and off the footprint of every object before it that reaches below its top.
+  auto check_distractors = [&](const std::vector<Row>& rb, std::size_t first) {
+    const Row& floor = rb[0];
     REQUIRE(floor.cls == "floor");
-    for (std::size_t k = ra.size(); k < rb.size(); ++k) {
+    for (std::size_t k = first; k < rb.size(); ++k) {
       const Row& d = rb[k];
       INFO(d.line);
       CHECK((d.cls == "box" || d.cls == "bag" || d.cls == "plant"));
@@ -374,7 +368,6 @@ TEST_CASE("synthesize: distractors add bin-sized clutter on free floor, and noth
       CHECK(d.s[2] >= 0.2);
       CHECK(d.s[2] <= 1.0);
       CHECK(std::max(d.s[0], d.s[1]) <= 0.55);  // a bin's size, not furniture
-      // Inside the room, and off every other object's footprint that reaches below its top.
       double lo[2], hi[2], in_lo[2], in_hi[2];  // its footprint; the room's (the floor slab runs 0.1 m under the walls)
       for (int a2 = 0; a2 < 2; ++a2) {
         lo[a2] = d.c[a2] - d.s[a2] / 2, hi[a2] = d.c[a2] + d.s[a2] / 2;
@@ -396,7 +389,37 @@ TEST_CASE("synthesize: distractors add bin-sized clutter on free floor, and noth
         CHECK_FALSE(overlap);
       }
     }
+  };
+  for (int i = 0; i < 10; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    const std::string f = id;
+    INFO(f);
+    auto ra = rows(a.res.out_dir + "/" + f + ".objects.csv"), rb = rows(b.res.out_dir + "/" + f + ".objects.csv");
+    REQUIRE(rb.size() >= ra.size());
+    CHECK(rb.size() - ra.size() <= 4);
+    for (std::size_t k = 0; k < ra.size(); ++k) CHECK(ra[k].line == rb[k].line);  // every other object where it stood
+    check_distractors(rb, ra.size());
   }
+  // Crowded open-style rooms: doors (whose frames jut beyond the floor they reserve) and
+  // many tries, so a distractor that touched a door frame or furniture would show.
+  auto c = run_graph_on(stage_registry(), t,
+                        synth_graph(p("rooms", "20") + p("views", "1") + p("width", "32") + p("height", "24") +
+                                    p("styles", "open") + p("appliances", "true") + p("distractors", "30")),
+                        "c.xml", {}, 2);
+  REQUIRE(c.res.ok);
+  int doors = 0;
+  for (int i = 0; i < 20; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    INFO(id);
+    auto rc = rows(c.res.out_dir + "/" + id + ".objects.csv");
+    std::size_t first = 0;
+    while (first < rc.size() && rc[first].cls != "box" && rc[first].cls != "bag" && rc[first].cls != "plant") ++first;
+    for (auto& r : rc) doors += r.cls == "door frame";
+    check_distractors(rc, first);
+  }
+  CHECK(doors >= 20);
   CHECK(added["box"] >= 3);
   CHECK(added["bag"] >= 3);
   CHECK(added["plant"] >= 3);

@@ -793,6 +793,9 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
     used = a.used;
   }
   if (distractors > 0) {
+    // A door's reserved floor spans its leaf; its frame juts 6 cm beyond on either side,
+    // more than a distractor's 2 cm clearance by a wall, so it is reserved here too.
+    for (const auto& d : b.doors) used.push_back(b.footprint(d.f, -0.06, d.w + 0.06, 0, 0.03));
     std::mt19937_64 g3(distractor_seed);
     R r3{g3};
     Builder d{L, rm, r3, h, used};
