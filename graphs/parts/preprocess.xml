@@ -10,6 +10,7 @@
 <graph name="preprocess">
   <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
+  <var name="pose" value="auto" doc="scene.transform pose: auto, or estimate (the frame fitted to the floor, its heading the sensor's: walls off the axes), viewpoint, file, none"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
   <var name="spacing" value="0" doc="voxel-grid resampling to this point spacing before normals and features, m (0: keep each scan's own density); training and test scenes must use the same (svm.predict refuses a model trained otherwise)"/>
@@ -23,6 +24,7 @@
   <var name="fill_jitter" value="false" doc="with fill_holes: jitter the fill like the surface around it (cell position, the support's spread), so the patch is not a noise-free grid"/>
   <node id="world" stage="scene.transform">
     <param name="reference" value="${reference}"/>
+    <param name="pose" value="${pose}"/>
     <input port="scene" from="${source}"/>
   </node>
   <node id="resample" stage="scene.resample">
