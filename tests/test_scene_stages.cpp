@@ -475,6 +475,48 @@ std::shared_ptr<Scene> synthetic_room(unsigned seed) {
 }
 }  // namespace
 
+TEST_CASE("candidates: supported drops the cells with nothing scanned below, outside a room off the axes", "[stages]") {
+  // A 3 x 2 m room turned 30 degrees about z: floor, two walls and a table. Its bounding box
+  // holds free cells outside the walls; supported=true keeps the cells over the floor and
+  // the table, with the same positions and labels as without it.
+  auto s = synthetic_room(7);
+  const float c = std::cos(0.5236f), sn = std::sin(0.5236f);
+  for (Cloud* cl : {s->cloud.get(), s->removed.get()})
+    for (auto& p : *cl) {
+      float x = p.x, y = p.y;
+      p.x = c * x - sn * y, p.y = sn * x + c * y;
+    }
+  std::map<std::string, std::string> params = {{"object_class", "bin"}};
+  auto all = run_candidates(s, 2, params);
+  params["supported"] = "true";
+  auto kept = run_candidates(s, 2, params);
+  auto kept1 = run_candidates(s, 1, params);
+  check_same(*kept.c, *kept1.c);
+  REQUIRE(kept.c->points.size() > 1000);
+  CHECK(kept.c->points.size() < all.c->points.size());
+  CHECK(kept.metrics.at("positives") == all.metrics.at("positives"));  // the bins stand in the room
+  // A subset, in order, with its labels; a cell is kept exactly when it lies inside the
+  // room's floor rectangle, give or take the 3 x 3-column neighbourhood (one step: 0.15 m).
+  std::size_t j = 0, inside_dropped = 0, outside_kept = 0;
+  const double step = 0.15;
+  for (std::size_t k = 0; k < all.c->points.size(); ++k) {
+    const auto& q = all.c->points[k];
+    double u = c * q[0] + sn * q[1], v = -sn * q[0] + c * q[1];  // back into the room's frame
+    bool in_room = u > -0.3 + 1e-3 && u < 3.7 - 1e-3 && v > 0.2 + 1e-3 && v < 3.2 - 1e-3;
+    bool far_out = u < -0.3 - 2.2 * step || u > 3.7 + 2.2 * step || v < 0.2 - 2.2 * step || v > 3.2 + 2.2 * step;
+    bool is_kept = j < kept.c->points.size() && std::memcmp(&kept.c->points[j], &q, sizeof q) == 0;
+    if (is_kept) {
+      CHECK(kept.c->label[j] == all.c->label[k]);
+      ++j;
+    }
+    inside_dropped += in_room && q[2] > 0.05 && !is_kept;
+    outside_kept += far_out && is_kept;
+  }
+  CHECK(j == kept.c->points.size());
+  CHECK(inside_dropped == 0);
+  CHECK(outside_kept == 0);
+}
+
 TEST_CASE("candidates: the same output for 1 2 and 3 threads and the kd-tree search decisions", "[stages][data]") {
   TempDir t;
   auto g = run_graph(t, R"(<graph>
