@@ -29,7 +29,7 @@
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
   <var name="test_pose" value="auto" doc="scene.transform pose of the test rooms: auto reads the generator's pose from VIEWPOINT; estimate fits the frame to the floor, its heading the sensor's, so the walls are off the lattice's axes"/>
-  <var name="test_supported" value="false" doc="test candidates only over a scanned surface (scene.candidates supported): with test_pose=estimate, no cells outside the walls"/>
+  <var name="test_footprint" value="false" doc="test candidates only over the scan's footprint (scene.candidates footprint): with test_pose=estimate, no cells outside the walls"/>
   <var name="distractors" value="0" doc="clutter of a bin's size per room (boxes, bags, potted plants; scene.synthesize), in training and test rooms"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
@@ -65,7 +65,7 @@
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
     <var name="pose" value="${test_pose}"/>
-    <var name="supported" value="${test_supported}"/>
+    <var name="footprint" value="${test_footprint}"/>
     <input name="model_source" from="train.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>

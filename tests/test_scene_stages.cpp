@@ -475,11 +475,16 @@ std::shared_ptr<Scene> synthetic_room(unsigned seed) {
 }
 }  // namespace
 
-TEST_CASE("candidates: supported drops the cells with nothing scanned below, outside a room off the axes", "[stages]") {
+TEST_CASE("candidates: footprint drops the cells outside a room off the axes, and keeps those under a table", "[stages]") {
   // A 3 x 2 m room turned 30 degrees about z: floor, two walls and a table. Its bounding box
-  // holds free cells outside the walls; supported=true keeps the cells over the floor and
-  // the table, with the same positions and labels as without it.
+  // holds free cells outside the walls; footprint=true keeps the cells over the room, with
+  // the same positions and labels as without it. The floor under the table is cut away
+  // (unseen, as under a real desk): the cells there stay, the table top is above them.
   auto s = synthetic_room(7);
+  Cloud seen;
+  for (auto& p : *s->cloud)
+    if (!(p.label == 1 && p.x > 1.0f && p.x < 2.2f && p.y > 1.0f && p.y < 1.8f)) seen.push_back(p);
+  *s->cloud = seen;
   const float c = std::cos(0.5236f), sn = std::sin(0.5236f);
   for (Cloud* cl : {s->cloud.get(), s->removed.get()})
     for (auto& p : *cl) {
@@ -488,7 +493,7 @@ TEST_CASE("candidates: supported drops the cells with nothing scanned below, out
     }
   std::map<std::string, std::string> params = {{"object_class", "bin"}};
   auto all = run_candidates(s, 2, params);
-  params["supported"] = "true";
+  params["footprint"] = "true";
   auto kept = run_candidates(s, 2, params);
   auto kept1 = run_candidates(s, 1, params);
   check_same(*kept.c, *kept1.c);

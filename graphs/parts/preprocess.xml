@@ -10,7 +10,7 @@
 <graph name="preprocess">
   <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
-  <var name="supported" value="false" doc="candidates only over a scanned surface (scene.candidates supported): no cells outside the walls of a room off the axes"/>
+  <var name="footprint" value="false" doc="candidates only over the scan's footprint (scene.candidates footprint): no cells outside the walls of a room off the axes"/>
   <var name="pose" value="auto" doc="scene.transform pose: auto, or estimate (the frame fitted to the floor, its heading the sensor's: walls off the axes), viewpoint, file, none"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
@@ -49,7 +49,7 @@
   <node id="candidates" stage="scene.candidates">
     <param name="object_size" value="${object_size}"/>
     <param name="object_class" value="${object_class}"/>
-    <param name="supported" value="${supported}"/>
+    <param name="footprint" value="${footprint}"/>
     <input port="scene" from="remove.scene"/>
   </node>
   <!-- The candidates' geometric descriptors: the evaluator's competitors are fitted on

@@ -7,7 +7,6 @@
 // in order.
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <memory>
 #include <vector>
 
@@ -30,7 +29,7 @@ class Candidates_ : public Stage {
   static constexpr Par<double> kStep{"step"};
   static constexpr Par<double> kClearance{"clearance"};
   static constexpr Par<double> kMaxSurface{"max_surface_distance"};
-  static constexpr Par<bool> kSupported{"supported"};
+  static constexpr Par<bool> kFootprint{"footprint"};
   static constexpr Par<std::string> kObjectClass{"object_class"};
   static constexpr Par<double> kPositiveRadius{"positive_radius"};
   static constexpr Par<int> kMaxCandidates{"max_candidates"};
@@ -47,9 +46,10 @@ class Candidates_ : public Stage {
         .param(Param::Float(kClearance, 0).with_unit("m").range(0, 100).describe("free if no scene point is this close (0: step / 2)"))
         .param(Param::Float(kMaxSurface, 0).with_unit("m").range(0, 100)
                    .describe("keep only candidates with a scene point within this distance (0: keep all)"))
-        .param(Param::Bool(kSupported, false)
-                   .describe("keep only cells with a scanned point below them (within one step across): drops the free "
-                             "cells outside a room's walls that a bounding box off the room's axes, or an L-shaped room, holds"))
+        .param(Param::Bool(kFootprint, false)
+                   .describe("keep only cells over the scan's footprint (a scanned point in its lattice column or the 8 "
+                             "around it, at any height): drops the free cells outside a room's walls that a bounding box off "
+                             "the room's axes, or an L-shaped room, holds"))
         .param(Param::String(kObjectClass, "").describe("class whose points make a candidate positive ('' : unlabelled)"))
         .param(sizes::derived_length(kPositiveRadius.name, sizes::kOPointRadius, "OPoint radius r for the label"))
         .param(Param::Int(kMaxCandidates, 20000000).range(1, 2000000000).describe("refuse lattices larger than this"));
@@ -92,29 +92,26 @@ class Candidates_ : public Stage {
     std::unique_ptr<PointGrid> surface;
     if (max_surf > 0) surface.reset(new PointGrid(ctx, pts, max_surf));
     std::vector<P3>().swap(pts);
-    // supported: the lowest scanned point of each lattice column, then of its 3 x 3
-    // neighbourhood; a cell is kept when that lies below it. Outside the walls no column
-    // holds a point, so those cells go; under a table the floor is below.
-    std::vector<float> below;
-    if (ctx.get(kSupported)) {
+    // footprint: which lattice columns hold a scanned point, then which have one in their
+    // 3 x 3 neighbourhood. Outside the walls no column does, so those cells go. Any height
+    // counts, not only below the cell: under a desk the floor is often unseen, the desk top
+    // is not.
+    std::vector<char> over;
+    if (ctx.get(kFootprint)) {
       const std::size_t nx = static_cast<std::size_t>(count[0]), ny = static_cast<std::size_t>(count[1]);
-      std::vector<float> lowest(nx * ny, std::numeric_limits<float>::infinity());
+      std::vector<char> hit(nx * ny, 0);
       auto bin = [&](float v, int a) {
         long long b = std::llround(v / step) - first[a];
         return static_cast<std::size_t>(std::clamp(b, 0ll, count[a] - 1));
       };
       if (nx && ny)
         for (auto& p : cloud)
-          if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-            float& m = lowest[bin(p.x, 0) * ny + bin(p.y, 1)];
-            m = std::min(m, p.z);
-          }
-      below.assign(nx * ny, std::numeric_limits<float>::infinity());
+          if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) hit[bin(p.x, 0) * ny + bin(p.y, 1)] = 1;
+      over.assign(nx * ny, 0);
       for (std::size_t i = 0; i < nx; ++i)
         for (std::size_t j = 0; j < ny; ++j)
           for (std::size_t a = i ? i - 1 : 0; a <= std::min(nx - 1, i + 1); ++a)
-            for (std::size_t b = j ? j - 1 : 0; b <= std::min(ny - 1, j + 1); ++b)
-              below[i * ny + j] = std::min(below[i * ny + j], lowest[a * ny + b]);
+            for (std::size_t b = j ? j - 1 : 0; b <= std::min(ny - 1, j + 1); ++b) over[i * ny + j] |= hit[a * ny + b];
     }
     auto out = std::make_shared<Candidates>();
     out->scene_id = scene->id;
@@ -129,7 +126,7 @@ class Candidates_ : public Stage {
           P3 q{static_cast<float>((first[0] + static_cast<long long>(i)) * step), static_cast<float>((first[1] + j) * step),
                static_cast<float>((first[2] + k) * step)};
           if (occupied.any(q, [&](float d2) { return std::sqrt(d2) < clearance; })) continue;  // occupied
-          if (!below.empty() && !(below[i * static_cast<std::size_t>(count[1]) + static_cast<std::size_t>(j)] < q[2])) continue;  // nothing scanned below
+          if (!over.empty() && !over[i * static_cast<std::size_t>(count[1]) + static_cast<std::size_t>(j)]) continue;  // off the scan's footprint
           if (surface && !surface->any(q, [&](float d2) { return std::sqrt(d2) <= max_surf; })) continue;  // too far from any surface
           rows[i].push_back(q);
         }
