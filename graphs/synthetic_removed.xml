@@ -30,6 +30,7 @@
   <var name="test_styles" value="walls" doc="placement styles of the test rooms: another style than training tests rooms the generator never made for the model"/>
   <var name="test_pose" value="auto" doc="scene.transform pose of the test rooms: auto reads the generator's pose from VIEWPOINT; estimate fits the frame to the floor, its heading the sensor's, so the walls are off the lattice's axes"/>
   <var name="test_footprint" value="false" doc="test candidates only over the scan's footprint (scene.candidates footprint): with test_pose=estimate, no cells outside the walls"/>
+  <var name="test_enclosed" value="false" doc="test candidates only inside the scan's outline (scene.candidates enclosed): with test_pose=estimate, not even the band outside the walls that test_footprint keeps"/>
   <var name="distractors" value="0" doc="clutter of a bin's size per room (boxes, bags, potted plants; scene.synthesize), in training and test rooms"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
@@ -66,6 +67,7 @@
     <var name="title" value="rooms with the object removed"/>
     <var name="pose" value="${test_pose}"/>
     <var name="footprint" value="${test_footprint}"/>
+    <var name="enclosed" value="${test_enclosed}"/>
     <input name="model_source" from="train.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>

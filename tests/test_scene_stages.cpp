@@ -1,8 +1,10 @@
 // Scene stages on the real scans in ../shared/data, each compared with direct PCL calls,
 // and the bad inputs each must refuse with a clear message.
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <set>
 
 #include <catch2/catch.hpp>
 #include <pcl/features/normal_3d_omp.h>
@@ -475,22 +477,37 @@ std::shared_ptr<Scene> synthetic_room(unsigned seed) {
 }
 }  // namespace
 
-TEST_CASE("candidates: footprint drops the cells outside a room off the axes, and keeps those under a table", "[stages]") {
-  // A 3 x 2 m room turned 30 degrees about z: floor, two walls and a table. Its bounding box
-  // holds free cells outside the walls; footprint=true keeps the cells over the room, with
-  // the same positions and labels as without it. The floor under the table is cut away
-  // (unseen, as under a real desk): the cells there stay, the table top is above them.
-  auto s = synthetic_room(7);
+namespace {
+const float kTurn = 0.5236f;  // 30 degrees
+
+// synthetic_room(seed) turned kTurn about z, its floor cut away in the given rectangles
+// (x0, x1, y0, y1 in the room's own frame), as unseen floor is.
+std::shared_ptr<Scene> turned_room(unsigned seed, const std::vector<std::array<float, 4>>& holes) {
+  auto s = synthetic_room(seed);
   Cloud seen;
-  for (auto& p : *s->cloud)
-    if (!(p.label == 1 && p.x > 1.0f && p.x < 2.2f && p.y > 1.0f && p.y < 1.8f)) seen.push_back(p);
+  for (auto& p : *s->cloud) {
+    bool cut = false;
+    for (auto& h : holes) cut |= p.label == 1 && p.x > h[0] && p.x < h[1] && p.y > h[2] && p.y < h[3];
+    if (!cut) seen.push_back(p);
+  }
   *s->cloud = seen;
-  const float c = std::cos(0.5236f), sn = std::sin(0.5236f);
+  const float c = std::cos(kTurn), sn = std::sin(kTurn);
   for (Cloud* cl : {s->cloud.get(), s->removed.get()})
     for (auto& p : *cl) {
       float x = p.x, y = p.y;
       p.x = c * x - sn * y, p.y = sn * x + c * y;
     }
+  return s;
+}
+}  // namespace
+
+TEST_CASE("candidates: footprint drops the cells outside a room off the axes, and keeps those under a table", "[stages]") {
+  // A 3 x 2 m room turned 30 degrees about z: floor, two walls and a table. Its bounding box
+  // holds free cells outside the walls; footprint=true keeps the cells over the room, with
+  // the same positions and labels as without it. The floor under the table is cut away
+  // (unseen, as under a real desk): the cells there stay, the table top is above them.
+  auto s = turned_room(7, {{1.0f, 2.2f, 1.0f, 1.8f}});
+  const float c = std::cos(kTurn), sn = std::sin(kTurn);
   std::map<std::string, std::string> params = {{"object_class", "bin"}};
   auto all = run_candidates(s, 2, params);
   params["footprint"] = "true";
@@ -520,6 +537,64 @@ TEST_CASE("candidates: footprint drops the cells outside a room off the axes, an
   CHECK(j == kept.c->points.size());
   CHECK(inside_dropped == 0);
   CHECK(outside_kept == 0);
+}
+
+TEST_CASE("candidates: enclosed drops every cell outside the walls, and keeps an unseen hole walled in by the scan", "[stages]") {
+  // The turned room again, with a second hole in the floor: 1 x 1 m with nothing above
+  // it (an occlusion shadow), wider than footprint's 3 x 3 columns. enclosed=true keeps a
+  // cell exactly when its column holds a point or is walled in by such columns: every cell
+  // over the room (both holes too) and none farther out than a column's half-diagonal,
+  // where footprint keeps a band one column wide and loses the middle of the shadow.
+  auto s = turned_room(7, {{1.0f, 2.2f, 1.0f, 1.8f}, {2.4f, 3.4f, 0.5f, 1.5f}});
+  const float c = std::cos(kTurn), sn = std::sin(kTurn);
+  std::map<std::string, std::string> params = {{"object_class", "bin"}};
+  auto all = run_candidates(s, 2, params);
+  params["enclosed"] = "true";
+  auto enc = run_candidates(s, 2, params);
+  check_same(*enc.c, *run_candidates(s, 1, params).c);
+  params.erase("enclosed");
+  params["footprint"] = "true";
+  auto foot = run_candidates(s, 2, params);
+  params["enclosed"] = "true";
+  auto both = run_candidates(s, 2, params);
+  CHECK(enc.metrics.at("outside_columns") > 0);
+  CHECK(enc.metrics.at("positives") == all.metrics.at("positives"));
+  const double step = 0.15, half_diagonal = step * 0.7072 + 0.02;  // + the points' noise
+  auto index = [](const Candidates& k) {
+    std::set<std::array<float, 3>> out;
+    for (auto& q : k.points) out.insert({q[0], q[1], q[2]});
+    return out;
+  };
+  auto e = index(*enc.c), f = index(*foot.c), b = index(*both.c);
+  std::size_t in_dropped = 0, out_kept = 0, band_foot = 0, shadow = 0, shadow_foot = 0, both_wrong = 0;
+  for (auto& q : all.c->points) {
+    std::array<float, 3> key{q[0], q[1], q[2]};
+    double u = c * q[0] + sn * q[1], v = -sn * q[0] + c * q[1];
+    bool in_room = u > -0.3 + 1e-3 && u < 3.7 - 1e-3 && v > 0.2 + 1e-3 && v < 3.2 - 1e-3;
+    bool out = u < -0.3 - half_diagonal || u > 3.7 + half_diagonal || v < 0.2 - half_diagonal || v > 3.2 + half_diagonal;
+    bool in_shadow = u > 2.76 && u < 3.04 && v > 0.86 && v < 1.14 && q[2] < 0.5;  // 0.36 m or more inside the second hole
+    in_dropped += in_room && q[2] > 0.05 && !e.count(key);
+    out_kept += out && e.count(key);
+    band_foot += out && f.count(key);
+    shadow += in_shadow && e.count(key);
+    shadow_foot += in_shadow && f.count(key);
+    both_wrong += b.count(key) != (e.count(key) && f.count(key));
+  }
+  CHECK(in_dropped == 0);
+  CHECK(out_kept == 0);
+  CHECK(band_foot > 0);    // what enclosed adds over footprint: the band outside goes
+  CHECK(shadow > 0);       // the walled-in shadow stays
+  CHECK(shadow_foot == 0); // footprint loses its middle
+  CHECK(both_wrong == 0);  // both on: the cells both keep
+  CHECK(enc.c->points.size() < all.c->points.size());
+  // The labels of the kept cells are those of the full lattice (a subset, in order).
+  std::size_t j = 0;
+  for (std::size_t k = 0; k < all.c->points.size() && j < enc.c->points.size(); ++k)
+    if (std::memcmp(&all.c->points[k], &enc.c->points[j], sizeof all.c->points[k]) == 0) {
+      CHECK(all.c->label[k] == enc.c->label[j]);
+      ++j;
+    }
+  CHECK(j == enc.c->points.size());
 }
 
 TEST_CASE("candidates: the same output for 1 2 and 3 threads and the kd-tree search decisions", "[stages][data]") {

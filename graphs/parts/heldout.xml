@@ -16,6 +16,7 @@
   <var name="reference" value="floor"/>
   <var name="pose" value="auto" doc="scene.transform pose of the held-out scenes (estimate: fitted, walls off the axes)"/>
   <var name="footprint" value="false" doc="held-out candidates only over the scan's footprint (preprocess.xml)"/>
+  <var name="enclosed" value="false" doc="held-out candidates only inside the scan's outline (preprocess.xml)"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
   <var name="spacing" value="0"/>
@@ -29,7 +30,7 @@
   <var name="classifier" value="svm" doc="classifier family of the model (svm or gbt)"/>
   <var name="prior" value="training" doc="see predict_core.xml"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files"/>
-  <include file="predict_core.xml" pass="test_source model_source reference pose footprint object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
+  <include file="predict_core.xml" pass="test_source model_source reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
   <!-- The evaluation gathers every held-out scene's objects, not the whole scenes. -->
   <node id="test_objects" stage="scene.objects">
     <param name="classes" value="${object_class}"/>

@@ -11,6 +11,7 @@
   <var name="reference" value="floor"/>
   <var name="pose" value="auto" doc="scene.transform pose of the test scenes (preprocess.xml)"/>
   <var name="footprint" value="false" doc="test candidates only over the scan's footprint (preprocess.xml)"/>
+  <var name="enclosed" value="false" doc="test candidates only inside the scan's outline (preprocess.xml)"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
   <var name="spacing" value="0"/>
@@ -21,7 +22,7 @@
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction"/>
   <var name="remove_class" value="" doc="class taken out of the test scans first ('': none)"/>
   <var name="fill_holes" value="false" doc="fill the support under the objects taken out"/>
-  <include file="preprocess.xml" prefix="test_" pass="reference pose footprint object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes">
+  <include file="preprocess.xml" prefix="test_" pass="reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes">
     <input name="source" from="${test_source}"/>
   </include>
   <var name="classifier" value="svm" doc="classifier family of the model: svm (svm.predict) or gbt (gbt.predict)"/>

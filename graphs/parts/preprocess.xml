@@ -11,6 +11,7 @@
   <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="footprint" value="false" doc="candidates only over the scan's footprint (scene.candidates footprint): no cells outside the walls of a room off the axes"/>
+  <var name="enclosed" value="false" doc="candidates only inside the scan's outline (scene.candidates enclosed): not even the band outside the walls that footprint keeps"/>
   <var name="pose" value="auto" doc="scene.transform pose: auto, or estimate (the frame fitted to the floor, its heading the sensor's: walls off the axes), viewpoint, file, none"/>
   <var name="object_class" value="object"/>
   <var name="object_size" value="0.3"/>
@@ -50,6 +51,7 @@
     <param name="object_size" value="${object_size}"/>
     <param name="object_class" value="${object_class}"/>
     <param name="footprint" value="${footprint}"/>
+    <param name="enclosed" value="${enclosed}"/>
     <input port="scene" from="remove.scene"/>
   </node>
   <!-- The candidates' geometric descriptors: the evaluator's competitors are fitted on

@@ -30,6 +30,7 @@ class Candidates_ : public Stage {
   static constexpr Par<double> kClearance{"clearance"};
   static constexpr Par<double> kMaxSurface{"max_surface_distance"};
   static constexpr Par<bool> kFootprint{"footprint"};
+  static constexpr Par<bool> kEnclosed{"enclosed"};
   static constexpr Par<std::string> kObjectClass{"object_class"};
   static constexpr Par<double> kPositiveRadius{"positive_radius"};
   static constexpr Par<int> kMaxCandidates{"max_candidates"};
@@ -50,6 +51,10 @@ class Candidates_ : public Stage {
                    .describe("keep only cells over the scan's footprint (a scanned point in its lattice column or the 8 "
                              "around it, at any height): drops the free cells outside a room's walls that a bounding box off "
                              "the room's axes, or an L-shaped room, holds"))
+        .param(Param::Bool(kEnclosed, false)
+                   .describe("keep only cells inside the scan's outline: columns with a scanned point, and unscanned "
+                             "columns walled in by them (not reachable from the lattice's edge through unscanned "
+                             "columns); drops every cell outside the walls, also the band that footprint keeps"))
         .param(Param::String(kObjectClass, "").describe("class whose points make a candidate positive ('' : unlabelled)"))
         .param(sizes::derived_length(kPositiveRadius.name, sizes::kOPointRadius, "OPoint radius r for the label"))
         .param(Param::Int(kMaxCandidates, 20000000).range(1, 2000000000).describe("refuse lattices larger than this"));
@@ -92,26 +97,60 @@ class Candidates_ : public Stage {
     std::unique_ptr<PointGrid> surface;
     if (max_surf > 0) surface.reset(new PointGrid(ctx, pts, max_surf));
     std::vector<P3>().swap(pts);
-    // footprint: which lattice columns hold a scanned point, then which have one in their
-    // 3 x 3 neighbourhood. Outside the walls no column does, so those cells go. Any height
-    // counts, not only below the cell: under a desk the floor is often unseen, the desk top
-    // is not.
-    std::vector<char> over;
-    if (ctx.get(kFootprint)) {
-      const std::size_t nx = static_cast<std::size_t>(count[0]), ny = static_cast<std::size_t>(count[1]);
+    // Column masks (one entry per lattice column, x-major): which columns hold a scanned
+    // point, at any height - not only below the cell: under a desk the floor is often
+    // unseen, the desk top is not.
+    //  footprint: a hit in the 3 x 3 neighbourhood. Cheap, forgiving of holes, but it keeps a
+    //    band about one column wide outside each wall (the wall's own points are next door).
+    //  enclosed: a hit, or walled in by hits - a flood from the lattice's edge through
+    //    unscanned columns (4-connected, so it cannot slip between the diagonal steps of a
+    //    wall off the axes) marks the outside; what it cannot reach is inside: the shadow
+    //    behind a sofa, the floor under a removed object. A scan open to the edge (a single
+    //    view's occlusion shadows) loses the unscanned columns the flood reaches.
+    std::vector<char> keep;
+    const bool use_footprint = ctx.get(kFootprint), use_enclosed = ctx.get(kEnclosed);
+    const std::size_t nx = static_cast<std::size_t>(count[0]), ny = static_cast<std::size_t>(count[1]);
+    if ((use_footprint || use_enclosed) && nx && ny) {
       std::vector<char> hit(nx * ny, 0);
       auto bin = [&](float v, int a) {
         long long b = std::llround(v / step) - first[a];
         return static_cast<std::size_t>(std::clamp(b, 0ll, count[a] - 1));
       };
-      if (nx && ny)
-        for (auto& p : cloud)
-          if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) hit[bin(p.x, 0) * ny + bin(p.y, 1)] = 1;
-      over.assign(nx * ny, 0);
-      for (std::size_t i = 0; i < nx; ++i)
-        for (std::size_t j = 0; j < ny; ++j)
-          for (std::size_t a = i ? i - 1 : 0; a <= std::min(nx - 1, i + 1); ++a)
-            for (std::size_t b = j ? j - 1 : 0; b <= std::min(ny - 1, j + 1); ++b) over[i * ny + j] |= hit[a * ny + b];
+      for (auto& p : cloud)
+        if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) hit[bin(p.x, 0) * ny + bin(p.y, 1)] = 1;
+      keep.assign(nx * ny, 1);
+      if (use_footprint) {
+        std::vector<char> near(nx * ny, 0);
+        for (std::size_t i = 0; i < nx; ++i)
+          for (std::size_t j = 0; j < ny; ++j)
+            for (std::size_t a = i ? i - 1 : 0; a <= std::min(nx - 1, i + 1); ++a)
+              for (std::size_t b = j ? j - 1 : 0; b <= std::min(ny - 1, j + 1); ++b) near[i * ny + j] |= hit[a * ny + b];
+        for (std::size_t c = 0; c < keep.size(); ++c) keep[c] &= near[c];
+      }
+      if (use_enclosed) {
+        std::vector<char> outside(nx * ny, 0);
+        std::vector<std::size_t> stack;
+        auto seed = [&](std::size_t c) {
+          if (!hit[c] && !outside[c]) { outside[c] = 1; stack.push_back(c); }
+        };
+        for (std::size_t i = 0; i < nx; ++i) { seed(i * ny); seed(i * ny + ny - 1); }
+        for (std::size_t j = 0; j < ny; ++j) { seed(j); seed((nx - 1) * ny + j); }
+        while (!stack.empty()) {
+          std::size_t c = stack.back();
+          stack.pop_back();
+          std::size_t i = c / ny, j = c % ny;
+          if (i > 0) seed(c - ny);
+          if (i + 1 < nx) seed(c + ny);
+          if (j > 0) seed(c - 1);
+          if (j + 1 < ny) seed(c + 1);
+        }
+        std::size_t dropped = 0;
+        for (std::size_t c = 0; c < keep.size(); ++c) {
+          dropped += outside[c];
+          keep[c] &= !outside[c];
+        }
+        ctx.metric("outside_columns", static_cast<double>(dropped));
+      }
     }
     auto out = std::make_shared<Candidates>();
     out->scene_id = scene->id;
@@ -125,8 +164,9 @@ class Candidates_ : public Stage {
         for (long long k = 0; k < count[2]; ++k) {
           P3 q{static_cast<float>((first[0] + static_cast<long long>(i)) * step), static_cast<float>((first[1] + j) * step),
                static_cast<float>((first[2] + k) * step)};
+          // The column masks first: an array lookup is cheaper than the point-grid query.
+          if (!keep.empty() && !keep[i * ny + static_cast<std::size_t>(j)]) continue;  // off the footprint / outside
           if (occupied.any(q, [&](float d2) { return std::sqrt(d2) < clearance; })) continue;  // occupied
-          if (!over.empty() && !over[i * static_cast<std::size_t>(count[1]) + static_cast<std::size_t>(j)]) continue;  // off the scan's footprint
           if (surface && !surface->any(q, [&](float d2) { return std::sqrt(d2) <= max_surf; })) continue;  // too far from any surface
           rows[i].push_back(q);
         }
