@@ -21,6 +21,7 @@
   <var name="train_rooms" value="10"/>
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
   <var name="max_train_samples" value="4000"/>
+  <var name="enclosed" value="false" doc="test candidates only inside the scan's outline (scene.candidates enclosed): no cells outside the walls of a room off the axes or of an L-shaped one"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/>
     <param name="places" value="${places}"/>
@@ -37,11 +38,11 @@
     <param name="label_map" value="${graph_dir}/labels/classes.csv"/>
     <param name="place_map" value="${graph_dir}/labels/places.csv"/>
   </node>
-  <include file="parts/evaluate_core.xml" pass="object_class object_size spacing max_train_samples">
+  <include file="parts/evaluate_core.xml" pass="object_class object_size spacing max_train_samples enclosed">
     <input name="train_source" from="synth_train.scenes"/>
     <input name="test_source" from="test_read.scenes"/>
   </include>
-  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size spacing">
+  <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size spacing enclosed">
     <input name="test_source" from="test_read.scenes"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>

@@ -18,8 +18,9 @@
   <var name="max_train_samples" value="6000" doc="see train_core.xml"/>
   <var name="train_negative_share" value="0.25" doc="see train_core.xml"/>
   <var name="prior" value="training" doc="see predict_core.xml"/>
+  <var name="enclosed" value="false" doc="held-out candidates only inside the scan's outline (preprocess.xml)"/>
   <include file="train_core.xml" pass="train_source classifier max_train_samples train_negative_share reference object_class object_size spacing normal_radius features feature_set geometry_columns"/>
-  <include file="heldout.xml" pass="test_source classifier prior reference object_class object_size spacing normal_radius features feature_set geometry_columns">
+  <include file="heldout.xml" pass="test_source classifier prior enclosed reference object_class object_size spacing normal_radius features feature_set geometry_columns">
     <input name="model_source" from="train.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>
