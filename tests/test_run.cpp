@@ -900,6 +900,48 @@ TEST_CASE("the cache keeps to its size limit: big entries are not stored, old on
   CHECK(after <= total / 2);
 }
 
+TEST_CASE("the cache keeps to its limit during a run, skipping what the run reuses, with the same results", "[run][cache]") {
+  auto bytes_in = [](const fs::path& objects) {
+    uint64_t n = 0;
+    for (auto& e : fs::recursive_directory_iterator(objects))
+      if (e.is_regular_file()) n += e.file_size();
+    return n;
+  };
+  auto sums = [](const nlohmann::json& m) {
+    return std::make_pair(node_of(m, "sum_b")["metrics"]["_"]["sum"].get<double>(), node_of(m, "sum_c")["metrics"]["_"]["sum"].get<double>());
+  };
+  TempDir roomy_dir;
+  auto f = roomy_dir.file("chain.xml", kChain);
+  auto roomy = run(f, roomy_dir, 2, true, {}, "out", 1ull << 30);
+  REQUIRE(roomy.res.ok);
+  const uint64_t total = bytes_in(roomy_dir / "cache/objects");
+  CHECK(roomy.log.find("during the run") == std::string::npos);  // under the limit: no walk, no eviction
+  // A fresh cache whose limit is a third of what the run stores: entries go while it runs
+  // (an entry is far below a quarter of the limit, so each is stored first).
+  TempDir tight_dir;
+  auto tight = run(tight_dir.file("chain.xml", kChain), tight_dir, 2, true, {}, "out", total / 3);
+  INFO(tight.log);
+  REQUIRE(tight.res.ok);
+  CHECK(tight.log.find("during the run: evicted") != std::string::npos);
+  CHECK(bytes_in(tight_dir / "cache/objects") <= total / 3);
+  CHECK(sums(tight.manifest) == sums(roomy.manifest));
+  // Reusing: with b's factor changed, src, a, c and sum_c come from the full cache (leased
+  // for the run) while b and sum_b are stored anew past a limit the reused entries alone
+  // exceed. Eviction during the run must skip the leased entries, and the results are
+  // those of a run without the cache.
+  Overrides ov;
+  ov.params.emplace_back("b.factor", "5");
+  auto reuse = run(f, roomy_dir, 2, true, ov, "reuse", total / 4);
+  INFO(reuse.log);
+  REQUIRE(reuse.res.ok);
+  CHECK(contains(reuse.res.reused, "a"));
+  CHECK(reuse.log.find("during the run: evicted") != std::string::npos);
+  auto fresh = run(f, roomy_dir, 2, false, ov, "fresh");
+  REQUIRE(fresh.res.ok);
+  CHECK(sums(reuse.manifest) == sums(fresh.manifest));
+  CHECK(sums(reuse.manifest).first == Approx(100));  // 5 * 2 * (1 + 2 + 3 + 4)
+}
+
 // Issue #17: a shared cache folder. A run holds a lease (a shared flock) on every entry it
 // restored until it ends; eviction, by this process or another, skips leased entries.
 TEST_CASE("a cache that cannot be written leaves results unstored, with a warning, and the run succeeds", "[run][cache]") {

@@ -214,7 +214,9 @@ uint64_t CacheStore::dir_bytes(const std::string& dir) {
   return n;
 }
 
-std::size_t CacheStore::evict() const {
+std::size_t CacheStore::evict(uint64_t target, uint64_t* remaining) const {
+  if (target == 0) target = max_bytes_;
+  if (remaining) *remaining = 0;
   std::error_code ec;
   auto objects = fs::path(dir_) / "objects";
   if (!fs::exists(objects, ec)) return 0;
@@ -231,11 +233,12 @@ std::size_t CacheStore::evict() const {
       total += en.bytes;
       entries.push_back(en);
     }
-  if (total <= max_bytes_) return 0;
+  if (remaining) *remaining = total;
+  if (total <= target) return 0;
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
   std::size_t removed = 0;
   for (auto& en : entries) {
-    if (total <= max_bytes_) break;
+    if (total <= target) break;
     // An entry a run holds (a Lease) is in use: skip it. The exclusive lock is held while
     // the entry goes, so no reader can take it half-removed.
     int fd = ::open((en.dir / "meta.json").c_str(), O_RDONLY | O_CLOEXEC);
@@ -248,6 +251,7 @@ std::size_t CacheStore::evict() const {
     total -= en.bytes;
     ++removed;
   }
+  if (remaining) *remaining = total;
   return removed;
 }
 

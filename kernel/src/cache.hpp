@@ -77,9 +77,10 @@ class CTX3D_API CacheStore {
   // entry holds every value whole, and replaces a valid one that holds some in chunks.
   Published publish(const std::string& key, const std::function<nlohmann::json(const std::string& tmp)>& fill,
                     uint64_t& bytes, bool whole = false) const;
-  // Removes least recently used entries until the cache fits its limit, never one that is
-  // leased (by any process); how many.
-  std::size_t evict() const;
+  // Removes least recently used entries until the cache holds at most `target` bytes (0:
+  // its limit), never one that is leased (by any process); how many. `remaining`: the
+  // bytes left in the entries.
+  std::size_t evict(uint64_t target = 0, uint64_t* remaining = nullptr) const;
 
   // Part I of N of the output keyed `whole` is the entry `part` (shards of one node).
   void note_part(const std::string& whole, int i, int n, const std::string& part) const;

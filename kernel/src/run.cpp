@@ -184,6 +184,11 @@ struct Runner {
   std::set<std::string> claimed_files;
   std::mutex files_m;
   std::mutex values_m;  // per-item drops against copies of a node's outputs (input_batches)
+  // The cache's limit during the run (note_stored): bytes in its entries as last counted
+  // plus what this run stored since, and the count at which to evict next.
+  std::mutex cache_m;
+  bool cache_counted = false;
+  uint64_t cache_bytes = 0, cache_evict_at = 0;
   Runner(const Plan& p, const RunOptions& o, Logger& l) : plan(p), opt(o), log(l) {}
 
   const PlanNode& pn(std::size_t k) const { return plan.nodes[k]; }
@@ -897,6 +902,7 @@ struct Runner {
                ": not cached (" + e.what() + ")");
       return json();
     }
+    if (published == CacheStore::Published::Stored) note_stored(bytes);
     if (published == CacheStore::Published::TooBig)
       log.line("ctx3d: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") + ": not cached (" +
                std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
@@ -1084,6 +1090,38 @@ struct Runner {
       }
     }
     res.out_ch.at(port)->push(v);
+  }
+
+  // The limit holds during a run, not only after it: a 60-room evaluation stores 35 GB, and
+  // evicting only at its end let runs fill the disk. Once the entries pass the limit, the
+  // least recently used go down to 90% of it. Safe mid-run: this run keeps what it computed
+  // in memory (or its spill folder), and what it reuses from the cache is leased, so
+  // eviction skips it; its own new entries are the most recently used, so they go last.
+  // The count is taken once (a walk of the cache) and then kept up by what is stored, so a
+  // walk happens only at each eviction; when leases keep the cache above the limit, the
+  // next walk waits for another tenth of it.
+  void note_stored(uint64_t bytes) {
+    std::lock_guard<std::mutex> lk(cache_m);
+    if (!cache_counted) {  // the walk counts the entry just stored
+      cache_bytes = CacheStore::dir_bytes(cache.dir() + "/objects");
+      cache_evict_at = cache.max_bytes();
+      cache_counted = true;
+    } else {
+      cache_bytes += bytes;
+    }
+    if (cache_bytes <= cache_evict_at) return;
+    uint64_t left = 0;
+    std::size_t removed = 0;
+    try {
+      removed = cache.evict(cache.max_bytes() / 10 * 9, &left);
+    } catch (const std::exception& e) {
+      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
+      left = cache_bytes;
+    }
+    log.line("ctx3d: cache: past its " + std::to_string(cache.max_bytes() >> 20) + " MiB limit during the run: evicted " +
+             std::to_string(removed) + " least recently used entries, " + std::to_string(left >> 20) + " MiB left");
+    cache_bytes = left;
+    cache_evict_at = std::max(cache.max_bytes(), left + cache.max_bytes() / 10);
   }
 
   void evict() {
