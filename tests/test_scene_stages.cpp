@@ -481,13 +481,16 @@ namespace {
 const float kTurn = 0.5236f;  // 30 degrees
 
 // synthetic_room(seed) turned kTurn about z, its floor cut away in the given rectangles
-// (x0, x1, y0, y1 in the room's own frame), as unseen floor is.
-std::shared_ptr<Scene> turned_room(unsigned seed, const std::vector<std::array<float, 4>>& holes) {
+// (x0, x1, y0, y1 in the room's own frame), as unseen floor is, and its walls in
+// `wall_cuts` (at every height, as behind a refrigerator taller than the scan reaches).
+std::shared_ptr<Scene> turned_room(unsigned seed, const std::vector<std::array<float, 4>>& holes,
+                                   const std::vector<std::array<float, 4>>& wall_cuts = {}) {
   auto s = synthetic_room(seed);
   Cloud seen;
   for (auto& p : *s->cloud) {
     bool cut = false;
     for (auto& h : holes) cut |= p.label == 1 && p.x > h[0] && p.x < h[1] && p.y > h[2] && p.y < h[3];
+    for (auto& h : wall_cuts) cut |= p.label == 2 && p.x > h[0] && p.x < h[1] && p.y > h[2] && p.y < h[3];
     if (!cut) seen.push_back(p);
   }
   *s->cloud = seen;
@@ -539,14 +542,24 @@ TEST_CASE("candidates: footprint drops the cells outside a room off the axes, an
   CHECK(outside_kept == 0);
 }
 
-TEST_CASE("candidates: enclosed drops every cell outside the walls, and keeps an unseen hole walled in by the scan", "[stages]") {
-  // The turned room again, with a second hole in the floor: 1 x 1 m with nothing above
-  // it (an occlusion shadow), wider than footprint's 3 x 3 columns. enclosed=true keeps a
-  // cell exactly when its column holds a point or is walled in by such columns: every cell
-  // over the room (both holes too) and none farther out than a column's half-diagonal,
-  // where footprint keeps a band one column wide and loses the middle of the shadow.
-  auto s = turned_room(7, {{1.0f, 2.2f, 1.0f, 1.8f}, {2.4f, 3.4f, 0.5f, 1.5f}});
+TEST_CASE("candidates: enclosed drops the cells outside the walls, and keeps unseen holes walled in by the scan", "[stages]") {
+  // The turned room again, with two more holes in the floor, each wider than footprint's
+  // 3 x 3 columns: a 1 x 1 m shadow in the middle, and a 0.8 x 1.1 m one against the wall
+  // x = -0.3, whose points are cut away over 0.7 m of its length at every height (the wall
+  // behind a tall refrigerator, unseen). enclosed=true keeps a cell exactly when its column
+  // holds a point or is walled in by such columns, a gap of the wall up to wall_gap wide
+  // counting as wall: every cell over the room (all three holes) and none farther out than
+  // a column's half-diagonal, where footprint keeps a band one column wide and loses the
+  // middle of the shadows. With wall_gap=0 the outside floods in through the gap and takes
+  // the shadow behind it.
+  auto s = turned_room(7, {{1.0f, 2.2f, 1.0f, 1.8f}, {2.4f, 3.4f, 0.5f, 1.5f}, {-0.5f, 0.5f, 1.0f, 2.1f}},
+                       {{-0.4f, -0.2f, 1.2f, 1.9f}});
   const float c = std::cos(kTurn), sn = std::sin(kTurn);
+  auto index = [](const Candidates& k) {
+    std::set<std::array<float, 3>> out;
+    for (auto& q : k.points) out.insert({q[0], q[1], q[2]});
+    return out;
+  };
   std::map<std::string, std::string> params = {{"object_class", "bin"}};
   auto all = run_candidates(s, 2, params);
   params["enclosed"] = "true";
@@ -557,20 +570,21 @@ TEST_CASE("candidates: enclosed drops every cell outside the walls, and keeps an
   auto foot = run_candidates(s, 2, params);
   params["enclosed"] = "true";
   auto both = run_candidates(s, 2, params);
+  params.erase("footprint");
+  params["wall_gap"] = "0";
+  auto leak = index(*run_candidates(s, 2, params).c);
   CHECK(enc.metrics.at("outside_columns") > 0);
   CHECK(enc.metrics.at("positives") == all.metrics.at("positives"));
   const double step = 0.15, half_diagonal = step * 0.7072 + 0.02;  // + the points' noise
-  auto index = [](const Candidates& k) {
-    std::set<std::array<float, 3>> out;
-    for (auto& q : k.points) out.insert({q[0], q[1], q[2]});
-    return out;
-  };
   auto e = index(*enc.c), f = index(*foot.c), b = index(*both.c);
   std::size_t in_dropped = 0, out_kept = 0, band_foot = 0, shadow = 0, shadow_foot = 0, both_wrong = 0;
+  std::size_t pocket = 0, pocket_leak = 0;
   for (auto& q : all.c->points) {
     std::array<float, 3> key{q[0], q[1], q[2]};
     double u = c * q[0] + sn * q[1], v = -sn * q[0] + c * q[1];
-    bool in_room = u > -0.3 + 1e-3 && u < 3.7 - 1e-3 && v > 0.2 + 1e-3 && v < 3.2 - 1e-3;
+    // (In the gap of the wall the grown outside may reach half a column into the room.)
+    const double margin = v > 1.2 - half_diagonal && v < 1.9 + half_diagonal ? half_diagonal : 1e-3;
+    bool in_room = u > -0.3 + margin && u < 3.7 - 1e-3 && v > 0.2 + 1e-3 && v < 3.2 - 1e-3;
     bool out = u < -0.3 - half_diagonal || u > 3.7 + half_diagonal || v < 0.2 - half_diagonal || v > 3.2 + half_diagonal;
     bool in_shadow = u > 2.76 && u < 3.04 && v > 0.86 && v < 1.14 && q[2] < 0.5;  // 0.36 m or more inside the second hole
     in_dropped += in_room && q[2] > 0.05 && !e.count(key);
@@ -579,6 +593,9 @@ TEST_CASE("candidates: enclosed drops every cell outside the walls, and keeps an
     shadow += in_shadow && e.count(key);
     shadow_foot += in_shadow && f.count(key);
     both_wrong += b.count(key) != (e.count(key) && f.count(key));
+    bool in_pocket = u > -0.2 && u < 0.4 && v > 1.3 && v < 1.8 && q[2] < 0.5;  // the shadow behind the gap
+    pocket += in_pocket && e.count(key);
+    pocket_leak += in_pocket && leak.count(key);
   }
   CHECK(in_dropped == 0);
   CHECK(out_kept == 0);
@@ -586,6 +603,8 @@ TEST_CASE("candidates: enclosed drops every cell outside the walls, and keeps an
   CHECK(shadow > 0);       // the walled-in shadow stays
   CHECK(shadow_foot == 0); // footprint loses its middle
   CHECK(both_wrong == 0);  // both on: the cells both keep
+  CHECK(pocket > 0);       // the gap in the wall does not let the outside in
+  CHECK(pocket_leak == 0); // unless no gap counts as wall
   CHECK(enc.c->points.size() < all.c->points.size());
   // The labels of the kept cells are those of the full lattice (a subset, in order).
   std::size_t j = 0;

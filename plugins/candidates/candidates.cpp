@@ -31,6 +31,7 @@ class Candidates_ : public Stage {
   static constexpr Par<double> kMaxSurface{"max_surface_distance"};
   static constexpr Par<bool> kFootprint{"footprint"};
   static constexpr Par<bool> kEnclosed{"enclosed"};
+  static constexpr Par<double> kWallGap{"wall_gap"};
   static constexpr Par<std::string> kObjectClass{"object_class"};
   static constexpr Par<double> kPositiveRadius{"positive_radius"};
   static constexpr Par<int> kMaxCandidates{"max_candidates"};
@@ -53,8 +54,12 @@ class Candidates_ : public Stage {
                              "the room's axes, or an L-shaped room, holds"))
         .param(Param::Bool(kEnclosed, false)
                    .describe("keep only cells inside the scan's outline: columns with a scanned point, and unscanned "
-                             "columns walled in by them (not reachable from the lattice's edge through unscanned "
-                             "columns); drops every cell outside the walls, also the band that footprint keeps"))
+                             "columns walled in by them (an outside flood from the lattice's edge cannot pass a gap in the "
+                             "scanned walls narrower than wall_gap); drops the cells outside the walls but those within "
+                             "about half a column of them"))
+        .param(Param::Float(kWallGap, 1.0).with_unit("m").range(0, 100)
+                   .describe("with enclosed: unscanned stretches of wall up to this wide (behind a refrigerator, a "
+                             "doorway) do not let the outside in"))
         .param(Param::String(kObjectClass, "").describe("class whose points make a candidate positive ('' : unlabelled)"))
         .param(sizes::derived_length(kPositiveRadius.name, sizes::kOPointRadius, "OPoint radius r for the label"))
         .param(Param::Int(kMaxCandidates, 20000000).range(1, 2000000000).describe("refuse lattices larger than this"));
@@ -103,8 +108,7 @@ class Candidates_ : public Stage {
     //  footprint: a hit in the 3 x 3 neighbourhood. Cheap, forgiving of holes, but it keeps a
     //    band about one column wide outside each wall (the wall's own points are next door).
     //  enclosed: a hit, or walled in by hits - a flood from the lattice's edge through
-    //    unscanned columns (4-connected, so it cannot slip between the diagonal steps of a
-    //    wall off the axes) marks the outside; what it cannot reach is inside: the shadow
+    //    unscanned columns marks the outside; what it cannot reach is inside: the shadow
     //    behind a sofa, the floor under a removed object. A scan open to the edge (a single
     //    view's occlusion shadows) loses the unscanned columns the flood reaches.
     std::vector<char> keep;
@@ -128,27 +132,57 @@ class Candidates_ : public Stage {
         for (std::size_t c = 0; c < keep.size(); ++c) keep[c] &= near[c];
       }
       if (use_enclosed) {
-        std::vector<char> outside(nx * ny, 0);
+        // A morphological closing of the scanned columns, then a flood: the walls (every
+        // scanned column grown by g columns) seal gaps up to 2g columns wide - a wall the
+        // scan never saw behind a tall refrigerator, a doorway - so the flood from the edge
+        // stays out of the room; the flooded region grown back by g is the outside, less
+        // the scanned columns. A flood through the bare scan leaked through such gaps and
+        // took the shadows inside the room (an island's, a table's) with it.
+        // The grid is padded by g + 1 columns of outside all round, so that the flood also
+        // reaches around a room's corners where they touch the lattice's edge (there the
+        // grown walls fill the box's corner triangles up to its edge).
+        const std::size_t g = static_cast<std::size_t>(std::ceil(ctx.get(kWallGap) / (2 * step)));
+        const std::size_t pad = g + 1, px = nx + 2 * pad, py = ny + 2 * pad;
+        std::vector<char> scanned(px * py, 0);
+        for (std::size_t i = 0; i < nx; ++i)
+          for (std::size_t j = 0; j < ny; ++j) scanned[(i + pad) * py + j + pad] = hit[i * ny + j];
+        auto grow = [&](const std::vector<char>& in) {  // the square dilation by g: rows, then columns
+          std::vector<char> rows(px * py, 0), out(px * py, 0);
+          for (std::size_t i = 0; i < px; ++i)
+            for (std::size_t j = 0; j < py; ++j)
+              if (in[i * py + j])
+                for (std::size_t b = j > g ? j - g : 0; b <= std::min(py - 1, j + g); ++b) rows[i * py + b] = 1;
+          for (std::size_t i = 0; i < px; ++i)
+            for (std::size_t j = 0; j < py; ++j)
+              if (rows[i * py + j])
+                for (std::size_t a = i > g ? i - g : 0; a <= std::min(px - 1, i + g); ++a) out[a * py + j] = 1;
+          return out;
+        };
+        const std::vector<char> wall = grow(scanned);
+        std::vector<char> flooded(px * py, 0);
         std::vector<std::size_t> stack;
         auto seed = [&](std::size_t c) {
-          if (!hit[c] && !outside[c]) { outside[c] = 1; stack.push_back(c); }
+          if (!wall[c] && !flooded[c]) { flooded[c] = 1; stack.push_back(c); }
         };
-        for (std::size_t i = 0; i < nx; ++i) { seed(i * ny); seed(i * ny + ny - 1); }
-        for (std::size_t j = 0; j < ny; ++j) { seed(j); seed((nx - 1) * ny + j); }
-        while (!stack.empty()) {
+        for (std::size_t i = 0; i < px; ++i) { seed(i * py); seed(i * py + py - 1); }
+        for (std::size_t j = 0; j < py; ++j) { seed(j); seed((px - 1) * py + j); }
+        while (!stack.empty()) {  // 4-connected: it cannot slip between the diagonal steps of a wall off the axes
           std::size_t c = stack.back();
           stack.pop_back();
-          std::size_t i = c / ny, j = c % ny;
-          if (i > 0) seed(c - ny);
-          if (i + 1 < nx) seed(c + ny);
+          std::size_t i = c / py, j = c % py;
+          if (i > 0) seed(c - py);
+          if (i + 1 < px) seed(c + py);
           if (j > 0) seed(c - 1);
-          if (j + 1 < ny) seed(c + 1);
+          if (j + 1 < py) seed(c + 1);
         }
+        const std::vector<char> outside = grow(flooded);
         std::size_t dropped = 0;
-        for (std::size_t c = 0; c < keep.size(); ++c) {
-          dropped += outside[c];
-          keep[c] &= !outside[c];
-        }
+        for (std::size_t i = 0; i < nx; ++i)
+          for (std::size_t j = 0; j < ny; ++j)
+            if (outside[(i + pad) * py + j + pad] && !hit[i * ny + j]) {
+              keep[i * ny + j] = 0;
+              ++dropped;
+            }
         ctx.metric("outside_columns", static_cast<double>(dropped));
       }
     }
