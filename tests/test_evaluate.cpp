@@ -173,13 +173,29 @@ TEST_CASE("evaluate: a bin beside a wall — height_wall wins and the paired dif
   CHECK(head.find("paired 95% CI") != std::string::npos);
 }
 
+TEST_CASE("evaluate: a mug on a desk top — height_support wins over height and height_wall", "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "support");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // Positives stand on a horizontal surface (within 0.1 m of it) at 0.6-0.9 m: height alone
+  // ranks every cell of that band alike, most of them in the air; height x distance to a
+  // horizontal surface finds the positives, and is the strongest competitor.
+  CHECK(metric(r, "height_support.E(5%)") > 0.9);
+  CHECK(metric(r, "height_support.E(5%)") > metric(r, "height.E(5%)") + 0.3);
+  CHECK(metric(r, "height_support.E(5%)") > metric(r, "height_wall.E(5%)") + 0.3);
+  CHECK(metric(r, "paired.height_support.E(5%).ci_high") < 0);
+  auto j = read_json(t / "support.xml.out/metrics.json");
+  CHECK(j["strongest_competitor"] == "height_support");
+}
+
 TEST_CASE("evaluate: a world where only context can find the object — the model must win", "[evaluate][competitors]") {
   TempDir t;
   auto r = known_world(t, "context");
   INFO(r.res.error);
   REQUIRE(r.res.ok);
   // The descriptors are independent of the labels: every competitor is near random.
-  for (std::string c : {"proximity", "height", "height_wall", "geometry"}) {
+  for (std::string c : {"proximity", "height", "height_wall", "height_support", "geometry"}) {
     INFO(c);
     CHECK(metric(r, c + ".AUROC") == Approx(0.5).margin(0.1));
     CHECK(metric(r, "paired." + c + ".E(5%).ci_low") > 0.5);

@@ -6,6 +6,8 @@
 //  - height:      p(positive | height bin), counted on the training candidates.
 //  - height_wall: p(positive | height bin, distance-to-vertical-surface bin), shrunk to
 //                 the height estimate where a cell has few training candidates.
+//  - height_support: the same table over the distance to a horizontal surface: "on a
+//                 surface, at the heights where the training objects stood".
 //  - geometry:    a logistic regression on height, distances to the nearest vertical and
 //                 horizontal surfaces, free-space radius and local point count, with their
 //                 squares and the height x wall-distance product (so a height band or a

@@ -28,7 +28,7 @@ class KnownWorld : public Stage {
         .output("probabilities", "probabilities", "the model's scores")
         .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
         .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
         .param(Param::Int("seed", 1).range(0, 1000000).describe("generator seed"))
         .param(Param::String("scene", "s").describe("scene id"))
@@ -75,6 +75,9 @@ class KnownWorld : public Stage {
       bool pos = false;
       if (rule == "wall") {
         pos = h < 0.3 && wall < 0.3;
+      } else if (rule == "support") {  // on a surface at desk height: most cells at that height float in the air
+        horiz = 1.5 * u(rng);
+        pos = h > 0.6 && h < 0.9 && horiz < 0.1;
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
