@@ -124,11 +124,7 @@ class Candidates_ : public Stage {
         if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) hit[bin(p.x, 0) * ny + bin(p.y, 1)] = 1;
       keep.assign(nx * ny, 1);
       if (use_footprint) {
-        std::vector<char> near(nx * ny, 0);
-        for (std::size_t i = 0; i < nx; ++i)
-          for (std::size_t j = 0; j < ny; ++j)
-            for (std::size_t a = i ? i - 1 : 0; a <= std::min(nx - 1, i + 1); ++a)
-              for (std::size_t b = j ? j - 1 : 0; b <= std::min(ny - 1, j + 1); ++b) near[i * ny + j] |= hit[a * ny + b];
+        const std::vector<char> near = dilate(hit, nx, ny, 1);
         for (std::size_t c = 0; c < keep.size(); ++c) keep[c] &= near[c];
       }
       if (use_enclosed) {
@@ -146,18 +142,7 @@ class Candidates_ : public Stage {
         std::vector<char> scanned(px * py, 0);
         for (std::size_t i = 0; i < nx; ++i)
           for (std::size_t j = 0; j < ny; ++j) scanned[(i + pad) * py + j + pad] = hit[i * ny + j];
-        auto grow = [&](const std::vector<char>& in) {  // the square dilation by g: rows, then columns
-          std::vector<char> rows(px * py, 0), out(px * py, 0);
-          for (std::size_t i = 0; i < px; ++i)
-            for (std::size_t j = 0; j < py; ++j)
-              if (in[i * py + j])
-                for (std::size_t b = j > g ? j - g : 0; b <= std::min(py - 1, j + g); ++b) rows[i * py + b] = 1;
-          for (std::size_t i = 0; i < px; ++i)
-            for (std::size_t j = 0; j < py; ++j)
-              if (rows[i * py + j])
-                for (std::size_t a = i > g ? i - g : 0; a <= std::min(px - 1, i + g); ++a) out[a * py + j] = 1;
-          return out;
-        };
+        auto grow = [&](const std::vector<char>& in) { return dilate(in, px, py, g); };
         const std::vector<char> wall = grow(scanned);
         std::vector<char> flooded(px * py, 0);
         std::vector<std::size_t> stack;
@@ -216,6 +201,21 @@ class Candidates_ : public Stage {
     if (!cls.empty()) label(ctx, *scene, cls, sizes::length(ctx, kPositiveRadius.name, sizes::kOPointRadius), *out);
     ctx.metric("candidates", static_cast<double>(out->points.size()));
     ctx.out(kCandidates, out);
+  }
+
+  // A column mask (nx x ny, x-major) grown by g columns every way (a square dilation):
+  // rows, then columns.
+  static std::vector<char> dilate(const std::vector<char>& in, std::size_t nx, std::size_t ny, std::size_t g) {
+    std::vector<char> rows(nx * ny, 0), out(nx * ny, 0);
+    for (std::size_t i = 0; i < nx; ++i)
+      for (std::size_t j = 0; j < ny; ++j)
+        if (in[i * ny + j])
+          for (std::size_t b = j > g ? j - g : 0; b <= std::min(ny - 1, j + g); ++b) rows[i * ny + b] = 1;
+    for (std::size_t i = 0; i < nx; ++i)
+      for (std::size_t j = 0; j < ny; ++j)
+        if (rows[i * ny + j])
+          for (std::size_t a = i > g ? i - g : 0; a <= std::min(nx - 1, i + g); ++a) out[a * ny + j] = 1;
+    return out;
   }
 
   static constexpr std::size_t kBlock = 1 << 14;
