@@ -189,13 +189,32 @@ TEST_CASE("evaluate: a mug on a desk top — height_support wins over height and
   CHECK(j["strongest_competitor"] == "height_support");
 }
 
+TEST_CASE("evaluate: objects on surfaces at heights that were rare in training — support_band keeps up, the fitted tables do not",
+          "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "band", 4, 6, "<param name=\"shifted\" value=\"true\"/>");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // Training objects stand at 0.6-0.9 m, most of them below 0.8 m; test objects stand only
+  // at 0.8-0.9 m, and every test cell at 0.6-0.8 m is an empty surface. height_support
+  // learned "0.6-0.8 m, on a surface" and ranks the empty surfaces first; the band rule
+  // ranks all surfaces of 0.6-0.9 m alike and finds about half of the positives.
+  CHECK(metric(r, "support_band.band_low") == Approx(0.6).margin(0.02));
+  CHECK(metric(r, "support_band.band_high") == Approx(0.9).margin(0.03));
+  CHECK(metric(r, "support_band.E(5%)") > 0.4);
+  CHECK(metric(r, "height_support.E(5%)") < 0.15);
+  CHECK(metric(r, "paired.support_band.E(5%).ci_high") < 0);
+  auto j = read_json(t / "band.xml.out/metrics.json");
+  CHECK(j["strongest_competitor"] == "support_band");
+}
+
 TEST_CASE("evaluate: a world where only context can find the object — the model must win", "[evaluate][competitors]") {
   TempDir t;
   auto r = known_world(t, "context");
   INFO(r.res.error);
   REQUIRE(r.res.ok);
   // The descriptors are independent of the labels: every competitor is near random.
-  for (std::string c : {"proximity", "height", "height_wall", "height_support", "geometry"}) {
+  for (std::string c : {"proximity", "height", "height_wall", "height_support", "geometry", "support_band"}) {
     INFO(c);
     CHECK(metric(r, c + ".AUROC") == Approx(0.5).margin(0.1));
     CHECK(metric(r, "paired." + c + ".E(5%).ci_low") > 0.5);

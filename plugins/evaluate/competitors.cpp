@@ -53,6 +53,30 @@ double HeightWallModel::operator()(float h, float wall) const {
   return (it->second.first + kShrink * prior) / (it->second.second + kShrink);
 }
 
+void SupportBandModel::fit(const std::vector<float>& h, const std::vector<uint8_t>& pos, double q) {
+  std::vector<float> ph;
+  for (std::size_t k = 0; k < h.size() && k < pos.size(); ++k)
+    if (pos[k]) ph.push_back(h[k]);
+  fitted_ = !ph.empty();
+  if (!fitted_) return;
+  std::sort(ph.begin(), ph.end());
+  // Nearest-rank quantiles: with q = 0 the band is the positives' whole range.
+  auto at = [&](double f) {
+    auto i = static_cast<std::size_t>(std::floor(f * static_cast<double>(ph.size() - 1) + 0.5));
+    return static_cast<double>(ph[std::min(i, ph.size() - 1)]);
+  };
+  lo_ = at(q);
+  hi_ = at(1 - q);
+}
+
+double SupportBandModel::operator()(float h, float horizontal) const {
+  if (h >= lo_ && h <= hi_) return -static_cast<double>(horizontal);
+  // Outside the band every cell ranks below every cell inside it (distances are capped at
+  // a few metres by features.geometry), ordered by how far it is from the band.
+  constexpr double kOutside = 1e3;
+  return -kOutside - (h < lo_ ? lo_ - h : h - hi_);
+}
+
 std::vector<double> GeometryModel::expand(const std::vector<float>& row) const {
   std::vector<double> z(5);
   for (int k = 0; k < 5; ++k) z[k] = (row[k] - mean_[k]) / sd_[k];

@@ -8,6 +8,12 @@
 //                 the height estimate where a cell has few training candidates.
 //  - height_support: the same table over the distance to a horizontal surface: "on a
 //                 surface, at the heights where the training objects stood".
+//  - support_band: a hand rule with one fitted quantity: inside the band of heights the
+//                 training positives span (their quantiles q and 1 - q), nearer a horizontal
+//                 surface ranks higher; outside it, nearer the band ranks higher, below every
+//                 cell inside. Unlike height_support it does not prefer the heights that
+//                 were common in training, so a test style that puts objects on surfaces at
+//                 other heights of the band does not mislead it.
 //  - geometry:    a logistic regression on height, distances to the nearest vertical and
 //                 horizontal surfaces, free-space radius and local point count, with their
 //                 squares and the height x wall-distance product (so a height band or a
@@ -60,6 +66,21 @@ class HeightWallModel {
   HeightModel height_;
   std::map<std::pair<long, long>, std::pair<double, double>> cells_;
   double hbin_ = 0.05, wbin_ = 0.1;
+};
+
+class SupportBandModel {
+ public:
+  // h: heights of the training candidates; pos: their labels; q: the share of the positives'
+  // heights left out at each end of the band.
+  void fit(const std::vector<float>& h, const std::vector<uint8_t>& pos, double q);
+  double operator()(float h, float horizontal) const;
+  bool fitted() const { return fitted_; }
+  double low() const { return lo_; }
+  double high() const { return hi_; }
+
+ private:
+  double lo_ = 0, hi_ = 0;
+  bool fitted_ = false;
 };
 
 class GeometryModel {

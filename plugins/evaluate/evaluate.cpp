@@ -2,7 +2,7 @@
 // probability; E(f) = |top f ∩ Lp| / |Lp|. A context claim is checkable only beside the
 // competitors that need no context, so every metric is computed in the same run for the
 // model and for each competitor (competitors.hpp: proximity, height, height_wall,
-// height_support, geometry), with bootstrap intervals over scenes and PAIRED differences model − competitor
+// height_support, geometry, support_band), with bootstrap intervals over scenes and PAIRED differences model − competitor
 // (the same resampled scenes for both, so the interval is of the difference itself).
 //
 // Only candidates some sample reached are ranked (a cell no QPoint's search radius covers
@@ -53,7 +53,7 @@ std::string fmt(double v, int digits = 3) {
 }
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "height_support", "geometry"};
+const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "height_support", "geometry", "support_band"};
 const std::vector<int> kSuccessAt = {1, 3, 5, 10};
 // Bootstrapped per ranking, and as paired differences model − competitor.
 const std::vector<std::string> kBoot = {"E(5%)", "E(10%)", "AUROC", "AP", "scene_mean.E(5%)", "success@5", "object_hit_rate"};
@@ -87,6 +87,7 @@ class Evaluate : public Stage {
   static constexpr Par<double> kHeightBin{"height_bin"};
   static constexpr Par<double> kWallBin{"wall_bin"};
   static constexpr Par<double> kSupportBin{"support_bin"};
+  static constexpr Par<double> kBandQuantile{"band_quantile"};
   static constexpr Par<double> kL2{"l2"};
   static constexpr Par<std::string> kPrefix{"prefix"};
   static constexpr Par<double> kHitFraction{"hit_fraction"};
@@ -97,7 +98,7 @@ class Evaluate : public Stage {
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
-                       "(proximity, height, height_wall, height_support, geometry), pooled and per scene, with bootstrap intervals and "
+                       "(proximity, height, height_wall, height_support, geometry, support_band), pooled and per scene, with bootstrap intervals and "
                        "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.").uses_seed()
                  .gather_input(kProbabilities, "the held-out scenes' candidate probabilities (with labels)")
                  .gather_input(kCandidates, "the same scenes' candidates")
@@ -114,6 +115,8 @@ class Evaluate : public Stage {
                  .param(Param::Float(kWallBin, 0.1).with_unit("m").range(0.001, 10).describe("wall-distance bin of height_wall"))
                  .param(Param::Float(kSupportBin, 0.05).with_unit("m").range(0.001, 10)
                             .describe("horizontal-surface-distance bin of height_support"))
+                 .param(Param::Float(kBandQuantile, 0.025).range(0, 0.49)
+                            .describe("support_band: share of the training positives' heights left out at each end of its band"))
                  .param(Param::Float(kL2, 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
                  .param(Param::String(kPrefix, "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
                  .param(Param::Float(kHitFraction, 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
@@ -144,6 +147,7 @@ class Evaluate : public Stage {
     HeightWallModel height_wall;
     HeightWallModel height_support;  // the same table, over the distance to a horizontal surface
     GeometryModel geometry;
+    SupportBandModel support_band;
     double hbin = ctx.get(kHeightBin);
     {
       std::vector<float> h, wall, support;
@@ -176,12 +180,14 @@ class Evaluate : public Stage {
         height_support.fit(h, support, pos, hbin, ctx.get(kSupportBin));
         geometry.fit(rows, pos, ctx.get(kL2));
         ctx.metric("geometry_fit_iterations", geometry.iterations());
+        support_band.fit(h, pos, ctx.get(kBandQuantile));
       }
       if (train_geo.empty() && ctx.connected(kTrainCandidates) && have_geo)
-        ctx.warn("train_geometry is not connected: height_wall, height_support and geometry are not fitted");
+        ctx.warn("train_geometry is not connected: height_wall, height_support, geometry and support_band are not fitted");
     }
     std::vector<bool> present = {true, have_geo, height.fitted(), height_wall.fitted() && have_geo,
-                                 height_support.fitted() && have_geo, geometry.fitted() && have_geo};
+                                 height_support.fitted() && have_geo, geometry.fitted() && have_geo,
+                                 support_band.fitted() && have_geo};
     const std::size_t R = kRankings.size();
 
     // ---- per scene: reached candidates, labels, every ranking's scores -----------------
@@ -230,6 +236,7 @@ class Evaluate : public Stage {
           if (present[3]) d.score[3].push_back(static_cast<float>(height_wall(x[col.height], x[col.vertical])));
           if (present[4]) d.score[4].push_back(static_cast<float>(height_support(x[col.height], x[col.horizontal])));
           if (present[5]) d.score[5].push_back(static_cast<float>(geometry({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]})));
+          if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[col.horizontal])));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
@@ -612,9 +619,14 @@ class Evaluate : public Stage {
       j["instances"] = total_instances;
       j["instances_unreached"] = iu;
     }
-    if (!present[1] || !present[3] || !present[4] || !present[5])
+    if (present[6]) {  // the band the rule used, so a reader can see what "the training heights" were
+      metrics->set("support_band.band_low", support_band.low());
+      metrics->set("support_band.band_high", support_band.high());
+      j["support_band_heights"] = {num(support_band.low()), num(support_band.high())};
+    }
+    if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
-                                 "height_wall, height_support and geometry";
+                                 "height_wall, height_support, geometry and support_band";
 
     // ---- tables and files ------------------------------------------------------------------------
     auto curves = std::make_shared<Table>();

@@ -7,6 +7,10 @@
 //               the model's score is that variable plus noise, so only the model finds them;
 //  - proximity: positives have an object surface within 3 cm (the object is present);
 //               the model is uninformative, so proximity must find them all.
+//  - band:      positives stand on a surface (within 0.1 m of it) at 0.6-0.9 m, in training
+//               mostly at 0.6-0.8 m; with `shifted` (the test style) only at 0.8-0.9 m, and
+//               every cell at 0.6-0.8 m is an empty surface: the fitted tables rank those
+//               decoys first, a rule over the whole band of training heights does not.
 // With `objects`, the scene carries one small cluster of class points per listed centre,
 // and positives are the candidates within `radius` of a centre (for instances and
 // success@k); candidates then sit on a regular grid.
@@ -28,7 +32,8 @@ class KnownWorld : public Stage {
         .output("probabilities", "probabilities", "the model's scores")
         .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "support", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Bool("shifted", false).describe("rule band: the test style (objects at 0.8-0.9 m only)"))
         .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
         .param(Param::Int("seed", 1).range(0, 1000000).describe("generator seed"))
         .param(Param::String("scene", "s").describe("scene id"))
@@ -41,6 +46,7 @@ class KnownWorld : public Stage {
     std::mt19937_64 rng(static_cast<uint64_t>(ctx.get<int>("seed")));
     std::uniform_real_distribution<double> u(0, 1);
     auto rule = ctx.get<std::string>("rule");
+    bool shifted = ctx.get<bool>("shifted");
     auto id = ctx.get<std::string>("scene");
     auto cand = std::make_shared<Candidates>();
     auto prob = std::make_shared<Probabilities>();
@@ -78,6 +84,11 @@ class KnownWorld : public Stage {
       } else if (rule == "support") {  // on a surface at desk height: most cells at that height float in the air
         horiz = 1.5 * u(rng);
         pos = h > 0.6 && h < 0.9 && horiz < 0.1;
+      } else if (rule == "band") {
+        bool desk = h > 0.6 && h < 0.8, shelf = h >= 0.8 && h < 0.9;
+        horiz = shifted && desk ? 0.1 * u(rng) : 1.5 * u(rng);
+        double keep = u(rng);
+        pos = horiz < 0.1 && (shifted ? shelf : desk || (shelf && keep < 0.3));
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
