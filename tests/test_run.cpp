@@ -22,7 +22,7 @@ struct Ran {
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
         const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
-        bool stream = true, std::size_t chunk_rows = 0, int window = -1, bool spill = true) {
+        bool stream = true, std::size_t chunk_rows = 0, int window = -1, bool spill = true, uint64_t cache_min_free = 0) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -32,6 +32,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.cache_dir = t / "cache";
   opt.use_cache = cache;
   opt.cache_max_bytes = cache_max_bytes;
+  opt.cache_min_free_bytes = cache_min_free;
   opt.shard_index = shard_index;
   opt.shard_count = shard_count;
   opt.stream = stream;
@@ -940,6 +941,47 @@ TEST_CASE("the cache keeps to its limit during a run, skipping what the run reus
   REQUIRE(fresh.res.ok);
   CHECK(sums(reuse.manifest) == sums(fresh.manifest));
   CHECK(sums(reuse.manifest).first == Approx(100));  // 5 * 2 * (1 + 2 + 3 + 4)
+}
+
+TEST_CASE("the cache leaves room on its disk: short of it, it evicts what no run holds and stores nothing, with the same results",
+          "[run][cache]") {
+  auto entries = [](const fs::path& objects) {
+    std::size_t n = 0;
+    for (auto& shard : fs::directory_iterator(objects))
+      for (auto& e : fs::directory_iterator(shard.path())) n += e.is_directory();
+    return n;
+  };
+  auto count = [](const std::string& s, const std::string& x) {
+    std::size_t n = 0;
+    for (auto at = s.find(x); at != std::string::npos; at = s.find(x, at + 1)) ++n;
+    return n;
+  };
+  TempDir t;
+  auto f = t.file("chain.xml", kChain);
+  auto full = run(f, t);
+  REQUIRE(full.res.ok);
+  const std::size_t stored = entries(t / "cache/objects");
+  REQUIRE(stored >= 6);
+  // A reserve no disk has. With b's factor changed, src, a, c and sum_c are reused (leased
+  // for the run); storing the new b finds the disk short, evicts the old b and sum_b (no
+  // one holds them), is still short, and from then on stores nothing, saying so once.
+  Overrides ov;
+  ov.params.emplace_back("b.factor", "5");
+  auto shortr = run(f, t, 2, true, ov, "short", 0, 0, 0, true, 0, -1, true, 1ull << 62);
+  INFO(shortr.log);
+  REQUIRE(shortr.res.ok);
+  CHECK(contains(shortr.res.reused, "a"));
+  CHECK(contains(shortr.res.reused, "sum_c"));
+  CHECK(count(shortr.log, "results are not stored until there is room") == 1);
+  // After the run its leases are gone, and the disk is still short: every entry goes.
+  CHECK(shortr.log.find("other runs hold") != std::string::npos);
+  CHECK(entries(t / "cache/objects") == 0);
+  auto fresh = run(f, t, 2, false, ov, "fresh");
+  REQUIRE(fresh.res.ok);
+  for (std::string n : {"sum_b", "sum_c"})
+    CHECK(node_of(shortr.manifest, n)["metrics"]["_"]["sum"].get<double>() ==
+          node_of(fresh.manifest, n)["metrics"]["_"]["sum"].get<double>());
+  CHECK(node_of(shortr.manifest, "sum_b")["metrics"]["_"]["sum"].get<double>() == Approx(100));
 }
 
 // Issue #17: a shared cache folder. A run holds a lease (a shared flock) on every entry it

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -204,6 +205,14 @@ CacheStore::Published CacheStore::publish(const std::string& key, const std::fun
     return Published::Exists;
   }
   return Published::Stored;
+}
+
+uint64_t CacheStore::disk_available() const {
+  std::error_code ec;
+  fs::path at = dir_.empty() ? fs::path(".") : fs::path(dir_);
+  while (!at.empty() && !fs::exists(at, ec)) at = at.parent_path();
+  auto sp = fs::space(at.empty() ? fs::path(".") : at, ec);
+  return ec ? UINT64_MAX : static_cast<uint64_t>(sp.available);
 }
 
 uint64_t CacheStore::dir_bytes(const std::string& dir) {

@@ -52,9 +52,15 @@ class CTX3D_API CacheStore {
   };
 
   CacheStore() = default;
-  CacheStore(std::string dir, uint64_t max_bytes) : dir_(std::move(dir)), max_bytes_(max_bytes) {}
+  CacheStore(std::string dir, uint64_t max_bytes, uint64_t min_free = 0)
+      : dir_(std::move(dir)), max_bytes_(max_bytes), min_free_(min_free) {}
   const std::string& dir() const { return dir_; }
   uint64_t max_bytes() const { return max_bytes_; }
+  // What the cache leaves free on its disk for everything else (runs, other caches, builds).
+  uint64_t min_free() const { return min_free_; }
+  // Bytes free for this user on the cache folder's file system (of its nearest existing
+  // parent before the folder is made); UINT64_MAX when the file system cannot be asked.
+  uint64_t disk_available() const;
 
   std::string entry_dir(const std::string& key) const;
   std::string index_file(const std::string& graph_file, const std::string& node) const;
@@ -92,6 +98,7 @@ class CTX3D_API CacheStore {
  private:
   std::string dir_;
   uint64_t max_bytes_ = 20ull << 30;
+  uint64_t min_free_ = 0;
 };
 
 }  // namespace ctx3d

@@ -88,6 +88,17 @@ uint64_t default_cache_max_bytes() {
   return 20ull << 30;
 }
 
+uint64_t default_cache_min_free_bytes() {
+  if (const char* g = std::getenv("CTX3D_CACHE_MIN_FREE_GB")) {
+    try {
+      double v = std::stod(g);
+      if (v >= 0) return static_cast<uint64_t>(v * (1ull << 30));
+    } catch (...) {
+    }
+  }
+  return 5ull << 30;
+}
+
 int default_jobs() {
   unsigned n = std::thread::hardware_concurrency();
   return n ? static_cast<int>(n) : 1;
@@ -188,6 +199,7 @@ struct Runner {
   // plus what this run stored since, and the count at which to evict next.
   std::mutex cache_m;
   bool cache_counted = false;
+  bool disk_short = false;  // the disk stayed below the cache's reserve after evicting
   uint64_t cache_bytes = 0, cache_evict_at = 0;
   Runner(const Plan& p, const RunOptions& o, Logger& l) : plan(p), opt(o), log(l) {}
 
@@ -893,6 +905,8 @@ struct Runner {
       return meta;
     };
     CacheStore::Published published;
+    // A shard's results reach the gather run only through the cache: it stores them anyway.
+    if (!room_on_disk_locked() && opt.shard_count == 0) return json();  // said once, in room_on_disk
     try {
       published = cache.publish(key, fill, bytes, !staged);
     } catch (const std::exception& e) {
@@ -1102,13 +1116,10 @@ struct Runner {
   // next walk waits for another tenth of it.
   void note_stored(uint64_t bytes) {
     std::lock_guard<std::mutex> lk(cache_m);
-    if (!cache_counted) {  // the walk counts the entry just stored
-      cache_bytes = CacheStore::dir_bytes(cache.dir() + "/objects");
-      cache_evict_at = cache.max_bytes();
-      cache_counted = true;
-    } else {
+    if (!cache_counted)  // the walk counts the entry just stored
+      count_cache();
+    else
       cache_bytes += bytes;
-    }
     if (cache_bytes <= cache_evict_at) return;
     uint64_t left = 0;
     std::size_t removed = 0;
@@ -1124,10 +1135,53 @@ struct Runner {
     cache_evict_at = std::max(cache.max_bytes(), left + cache.max_bytes() / 10);
   }
 
+  void count_cache() {  // cache_m held
+    cache_bytes = CacheStore::dir_bytes(cache.dir() + "/objects");
+    cache_evict_at = cache.max_bytes();
+    cache_counted = true;
+  }
+
+  // The cache also leaves room on its disk for everything else (a run's outputs and spill,
+  // other caches, builds): several caches, each within its own limit, once filled a disk
+  // and failed a run and a build. Below the reserve it evicts least recently used,
+  // unleased entries as far as needed; true when the disk then has the reserve free. Once
+  // eviction could not free enough, later calls only look at the disk (no walk each time).
+  bool room_on_disk(bool at_end = false) {  // cache_m held
+    uint64_t avail = cache.disk_available();
+    if (avail >= cache.min_free()) return disk_short = false, true;
+    if (disk_short) return false;
+    if (!cache_counted) count_cache();
+    uint64_t short_by = cache.min_free() - avail, left = cache_bytes;
+    std::size_t removed = 0;
+    try {
+      removed = cache.evict(std::max<uint64_t>(1, cache_bytes > short_by ? cache_bytes - short_by : 0), &left);
+    } catch (const std::exception& e) {
+      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
+    }
+    cache_bytes = left;
+    uint64_t now = cache.disk_available();
+    std::string state = std::to_string(avail >> 20) + " MiB free on its disk, under the " + std::to_string(cache.min_free() >> 20) +
+                        " MiB it leaves free ($CTX3D_CACHE_MIN_FREE_GB)";
+    if (removed) log.line("ctx3d: cache: " + state + ": evicted " + std::to_string(removed) + " least recently used entries");
+    if (now >= cache.min_free()) return true;
+    disk_short = true;
+    log.line("ctx3d: cache: " + std::to_string(now >> 20) + " MiB free on its disk, under the " + std::to_string(cache.min_free() >> 20) +
+             " MiB it leaves free" + (at_end ? "" : ": results are not stored until there is room") + " (" +
+             std::to_string(left >> 20) + " MiB left in entries " + (at_end ? "other runs hold" : "this or another run holds") + ")");
+    return false;
+  }
+  bool room_on_disk_locked() {
+    std::lock_guard<std::mutex> lk(cache_m);
+    return room_on_disk();
+  }
+
   void evict() {
     if (auto removed = cache.evict())
       log.line("ctx3d: cache: evicted " + std::to_string(removed) + " least recently used entries to stay under " +
                std::to_string(cache.max_bytes() >> 20) + " MiB");
+    std::lock_guard<std::mutex> lk(cache_m);
+    disk_short = false;  // this run's leases are gone: look again
+    room_on_disk(true);
   }
 
   void write_index(std::size_t k) {
@@ -2540,7 +2594,8 @@ RunResult run_plan(const Plan& plan, const RunOptions& opt) {
   r.jobs = opt.jobs > 0 ? opt.jobs : default_jobs();
   r.use_cache = opt.use_cache;
   r.cache = CacheStore(opt.cache_dir.empty() ? default_cache_dir() : opt.cache_dir,
-                       opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes());
+                       opt.cache_max_bytes > 0 ? opt.cache_max_bytes : default_cache_max_bytes(),
+                       opt.cache_min_free_bytes > 0 ? opt.cache_min_free_bytes : default_cache_min_free_bytes());
   r.find_select();
   r.find_variants();
   if (opt.shard_count > 0) {
