@@ -22,7 +22,7 @@ struct Ran {
 
 Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = true, const Overrides& ov = {},
         const std::string& out = "out", uint64_t cache_max_bytes = 0, int shard_index = 0, int shard_count = 0,
-        bool stream = true, std::size_t chunk_rows = 0, int window = -1, bool spill = true, uint64_t cache_min_free = 0) {
+        bool stream = true, std::size_t chunk_rows = 0, int window = -1, bool spill = true, uint64_t cache_min_free = 1) {
   auto p = plan_file(graph, ov);
   INFO(p.all());
   REQUIRE(p.ok);
@@ -32,7 +32,7 @@ Ran run(const std::string& graph, const TempDir& t, int jobs = 2, bool cache = t
   opt.cache_dir = t / "cache";
   opt.use_cache = cache;
   opt.cache_max_bytes = cache_max_bytes;
-  opt.cache_min_free_bytes = cache_min_free;
+  opt.cache_min_free_bytes = cache_min_free;  // 1 byte: these tests do not depend on the disk's free space
   opt.shard_index = shard_index;
   opt.shard_count = shard_count;
   opt.stream = stream;
@@ -962,9 +962,9 @@ TEST_CASE("the cache leaves room on its disk: short of it, it evicts what no run
   REQUIRE(full.res.ok);
   const std::size_t stored = entries(t / "cache/objects");
   REQUIRE(stored >= 6);
-  // A reserve no disk has. With b's factor changed, src, a, c and sum_c are reused (leased
-  // for the run); storing the new b finds the disk short, evicts the old b and sum_b (no
-  // one holds them), is still short, and from then on stores nothing, saying so once.
+  // A reserve no disk has. With b's factor changed, src, a, c and sum_c are reused; the new
+  // b and sum_b find the disk short and are not stored, which the log says once. Nothing
+  // is evicted while the run goes (a later node might reuse it).
   Overrides ov;
   ov.params.emplace_back("b.factor", "5");
   auto shortr = run(f, t, 2, true, ov, "short", 0, 0, 0, true, 0, -1, true, 1ull << 62);
@@ -973,8 +973,10 @@ TEST_CASE("the cache leaves room on its disk: short of it, it evicts what no run
   CHECK(contains(shortr.res.reused, "a"));
   CHECK(contains(shortr.res.reused, "sum_c"));
   CHECK(count(shortr.log, "results are not stored until there is room") == 1);
+  CHECK(shortr.log.find("evicted") > shortr.log.find("results are not stored"));
   // After the run its leases are gone, and the disk is still short: every entry goes.
-  CHECK(shortr.log.find("other runs hold") != std::string::npos);
+  CHECK(shortr.log.find("MiB it leaves free: evicted " + std::to_string(stored) + " least recently used entries, 0 MiB left") !=
+        std::string::npos);
   CHECK(entries(t / "cache/objects") == 0);
   auto fresh = run(f, t, 2, false, ov, "fresh");
   REQUIRE(fresh.res.ok);

@@ -92,7 +92,7 @@ uint64_t default_cache_min_free_bytes() {
   if (const char* g = std::getenv("CTX3D_CACHE_MIN_FREE_GB")) {
     try {
       double v = std::stod(g);
-      if (v >= 0) return static_cast<uint64_t>(v * (1ull << 30));
+      if (v >= 0) return static_cast<uint64_t>(std::min(v, 1e9) * (1ull << 30));  // 1e9 GiB: no disk has it
     } catch (...) {
     }
   }
@@ -199,7 +199,7 @@ struct Runner {
   // plus what this run stored since, and the count at which to evict next.
   std::mutex cache_m;
   bool cache_counted = false;
-  bool disk_short = false;  // the disk stayed below the cache's reserve after evicting
+  bool disk_short = false;  // the disk is below the cache's reserve: not storing (said once)
   uint64_t cache_bytes = 0, cache_evict_at = 0;
   Runner(const Plan& p, const RunOptions& o, Logger& l) : plan(p), opt(o), log(l) {}
 
@@ -1143,32 +1143,21 @@ struct Runner {
 
   // The cache also leaves room on its disk for everything else (a run's outputs and spill,
   // other caches, builds): several caches, each within its own limit, once filled a disk
-  // and failed a run and a build. Below the reserve it evicts least recently used,
-  // unleased entries as far as needed; true when the disk then has the reserve free. Once
-  // eviction could not free enough, later calls only look at the disk (no walk each time).
-  bool room_on_disk(bool at_end = false) {  // cache_m held
+  // and failed a run and a build. During a run, short of the reserve, it only stops storing
+  // (said once; a statfs per store, no walk): evicting then could take entries a later node
+  // of this run, or the gather of a sharded run, is about to reuse. A shard stores anyway,
+  // since its results reach the gather only through the cache. After a run that is not a
+  // shard, with its leases released, eviction goes on past the size limit until the
+  // reserve is free again, plus a tenth of it so the next run does not start short.
+  bool room_on_disk() {  // cache_m held
+    if (opt.shard_count > 0) return true;
     uint64_t avail = cache.disk_available();
-    if (avail >= cache.min_free()) return disk_short = false, true;
-    if (disk_short) return false;
-    if (!cache_counted) count_cache();
-    uint64_t short_by = cache.min_free() - avail, left = cache_bytes;
-    std::size_t removed = 0;
-    try {
-      removed = cache.evict(std::max<uint64_t>(1, cache_bytes > short_by ? cache_bytes - short_by : 0), &left);
-    } catch (const std::exception& e) {
-      log.line(std::string("ctx3d: warning: cache eviction failed: ") + e.what());
-    }
-    cache_bytes = left;
-    uint64_t now = cache.disk_available();
-    std::string state = std::to_string(avail >> 20) + " MiB free on its disk, under the " + std::to_string(cache.min_free() >> 20) +
-                        " MiB it leaves free ($CTX3D_CACHE_MIN_FREE_GB)";
-    if (removed) log.line("ctx3d: cache: " + state + ": evicted " + std::to_string(removed) + " least recently used entries");
-    if (now >= cache.min_free()) return true;
-    disk_short = true;
-    log.line("ctx3d: cache: " + std::to_string(now >> 20) + " MiB free on its disk, under the " + std::to_string(cache.min_free() >> 20) +
-             " MiB it leaves free" + (at_end ? "" : ": results are not stored until there is room") + " (" +
-             std::to_string(left >> 20) + " MiB left in entries " + (at_end ? "other runs hold" : "this or another run holds") + ")");
-    return false;
+    bool room = avail >= cache.min_free();
+    if (!room && !disk_short)
+      log.line("ctx3d: cache: " + std::to_string(avail >> 20) + " MiB free on its disk, under the " + std::to_string(cache.min_free() >> 20) +
+               " MiB it leaves free ($CTX3D_CACHE_MIN_FREE_GB): results are not stored until there is room");
+    disk_short = !room;
+    return room;
   }
   bool room_on_disk_locked() {
     std::lock_guard<std::mutex> lk(cache_m);
@@ -1179,9 +1168,14 @@ struct Runner {
     if (auto removed = cache.evict())
       log.line("ctx3d: cache: evicted " + std::to_string(removed) + " least recently used entries to stay under " +
                std::to_string(cache.max_bytes() >> 20) + " MiB");
-    std::lock_guard<std::mutex> lk(cache_m);
-    disk_short = false;  // this run's leases are gone: look again
-    room_on_disk(true);
+    if (opt.shard_count > 0) return;  // other shards' results wait there for the gather
+    uint64_t avail = cache.disk_available(), reserve = cache.min_free();
+    if (avail >= reserve) return;
+    uint64_t free_more = reserve - avail + reserve / 10, held = CacheStore::dir_bytes(cache.dir() + "/objects"), left = held;
+    std::size_t removed = cache.evict(std::max<uint64_t>(1, held > free_more ? held - free_more : 0), &left);
+    log.line("ctx3d: cache: " + std::to_string(avail >> 20) + " MiB free on its disk, under the " + std::to_string(reserve >> 20) +
+             " MiB it leaves free: evicted " + std::to_string(removed) + " least recently used entries, " + std::to_string(left >> 20) +
+             " MiB left" + (cache.disk_available() < reserve ? " (held by other runs, or the disk is full of other files)" : ""));
   }
 
   void write_index(std::size_t k) {
@@ -1516,7 +1510,7 @@ struct Runner {
           for (auto& x : kv.second) x.second = Later::made(x.second);
         }
         open_chunks(k, i, res);
-        if (use_cache && pn(k).stage->spec.cacheable)
+        if (use_cache && pn(k).stage->spec.cacheable && room_on_disk_locked())  // no staging that would not be stored
           for (auto& [port, ch] : res.out_ch) {
             auto st = std::make_shared<ChunkStage>();
             st->dir = cache.dir() + "/tmp/chunks." + host_name() + "." + std::to_string(::getpid()) + "." + std::to_string(chunk_seq++);
