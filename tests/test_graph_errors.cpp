@@ -70,6 +70,7 @@ TEST_CASE("every error of a graph is reported at once, each with its line", "[gr
   <node id="i" stage="test.scale" colour="red">
     <input port="x" from="a.out"/>
     <param name="verbose" value="maybe"/>
+    <param name="colours" value="red, grene"/>
   </node>
 </graph>)");
   auto p = plan_file(f);
@@ -89,7 +90,8 @@ TEST_CASE("every error of a graph is reported at once, each with its line", "[gr
   CHECK(p.has("unknown element <nod> (did you mean 'node'?)", 22));
   CHECK(p.has("unknown attribute 'colour' on <node>", 23));
   CHECK(p.has("parameter 'verbose' (bool) expects a bool (true/false), got 'maybe'", 25));
-  CHECK(p.errors() == 14);
+  CHECK(p.has("list element 'grene' is not one of {red, green, blue} (did you mean 'green'?)", 26));
+  CHECK(p.errors() == 15);
 }
 
 TEST_CASE("a type mismatch names both ends and both types", "[graph]") {

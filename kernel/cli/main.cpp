@@ -288,7 +288,7 @@ std::string param_line(const ParamSpec& p) {
   std::ostringstream ss;
   ss << "  " << p.name << " : " << to_string(p.type);
   if (p.type == ParamType::List) ss << " of " << to_string(p.element);
-  if (p.type == ParamType::Enum) ss << " {" << join(p.choices, ", ") << "}";
+  if (p.type == ParamType::Enum || (p.type == ParamType::List && !p.choices.empty())) ss << " {" << join(p.choices, ", ") << "}";
   ss << "  default " << (p.def ? (p.def->empty() ? "\"\"" : *p.def) : "(required)");
   if (!p.unit.empty()) ss << "  unit " << p.unit;
   if (p.min || p.max)

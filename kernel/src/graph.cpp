@@ -674,6 +674,9 @@ ParamValue parse_param_value(const ParamSpec& spec, const std::string& raw, std:
           if (spec.element == ParamType::Int) v = static_cast<double>(iv);
           if (!ok) { error = "list element '" + it + "' is not a " + to_string(spec.element); return {}; }
           if (!in_range(spec, v)) { error = "list element " + it + " is outside " + range_text(spec); return {}; }
+        } else if (!spec.choices.empty() && std::find(spec.choices.begin(), spec.choices.end(), it) == spec.choices.end()) {
+          error = "list element '" + it + "' is not one of {" + join(spec.choices, ", ") + "}" + did_you_mean(it, spec.choices);
+          return {};
         }
       }
       return {join(items, ","), items};

@@ -69,6 +69,8 @@ static std::vector<std::string> spec_problems(const StageSpec& sp) {
     if (ps.name.empty()) out.push_back("a parameter has no name");
     if (!params.insert(ps.name).second) out.push_back("parameter '" + ps.name + "' is declared twice");
     if (ps.type == ParamType::Enum && ps.choices.empty()) out.push_back("parameter '" + ps.name + "': an enum with no choices");
+    if (!ps.choices.empty() && ps.type != ParamType::Enum && !(ps.type == ParamType::List && ps.element == ParamType::String))
+      out.push_back("parameter '" + ps.name + "': choices are for an enum or a list of strings");
     if (ps.def) {
       std::string err;
       parse_param_value(ps, *ps.def, err);

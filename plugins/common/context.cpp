@@ -51,6 +51,7 @@ void declare(StageSpec& spec) {
       .param(Param::Float(kNegativeShare, 1).range(0, 1).describe(
           "keep each labelled-negative pair with this probability (training sets: balancing keeps few anyway); positives and unlabelled pairs are all kept"))
       .param(Param::List(kBlocks, "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
+                 .elements_from({"height", "orientation", "vfh_shape", "vfh_viewpoint", "offset", "fpfh"})
                  .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid), "
                            "fpfh (33: the blob's mean FPFH)"))
       .param(sizes::derived_length(kFpfhRadius, sizes::kFpfhRadius, "block fpfh: each blob point's FPFH neighbours lie within this radius"));

@@ -84,6 +84,7 @@ class PlaceKb : public Stage {
                  .optional_gather_input(kScenes, "annotated training rooms (source=rooms)")
                  .output(kKb, "object, place, weight, source, likelihood rows")
                  .param(Param::List(kSource, "rooms")
+                            .elements_from({"rooms", "sunrgbd", "nyu40"})
                             .describe("rooms, sunrgbd, nyu40, or several ('nyu40,sunrgbd,rooms'): per object the "
                                       "weights of the sources that know it, averaged per place over the sources "
                                       "that have the place, renormalised"))

@@ -237,7 +237,7 @@ class RenderHeatmap : public Stage {
         .input(kProbabilities, "per-candidate probability")
         .optional_input(kProposals, "optional: search.proposals' table, drawn as numbered markers")
         .param(Param::String(kFile, "pictures/{scene}_{view}.png").describe("path in the run folder; {scene} and {view} are replaced"))
-        .param(Param::List(kViews, "top,perspective").describe("views to render: top, perspective"))
+        .param(Param::List(kViews, "top,perspective").elements_from({"top", "perspective"}).describe("views to render: top, perspective"))
         .param(Param::Int(kWidth, 900).range(64, 8192).with_unit("px").describe("picture width"))
         .param(Param::Int(kHeight, 700).range(64, 8192).with_unit("px").describe("picture height"))
         .param(Param::Float(kMinProbability, 0.02).range(0, 1).describe("candidates below this are not drawn"))

@@ -82,6 +82,7 @@ class Scale : public Stage {
   static constexpr Par<std::string> kMode{"mode"};
   static constexpr Par<bool> kVerbose{"verbose"};
   static constexpr Par<std::vector<std::string>> kTags{"tags"};
+  static constexpr Par<std::vector<std::string>> kColours{"colours"};
   static StageSpec spec() {
     return StageSpec("test.scale", "y = factor * x (+ b when connected).")
         .input(kX, "input")
@@ -90,7 +91,8 @@ class Scale : public Stage {
         .param(Param::Float(kFactor, 2).range(-100, 100).describe("multiplier"))
         .param(Param::Enum(kMode, "plain", {"plain", "negate"}).describe("negate flips the sign"))
         .param(Param::Bool(kVerbose, false).describe("log the value"))
-        .param(Param::List(kTags, "", ParamType::String).describe("free tags"));
+        .param(Param::List(kTags, "", ParamType::String).describe("free tags"))
+        .param(Param::List(kColours, "red").elements_from({"red", "green", "blue"}).describe("colours from a fixed set (unused)"));
   }
   void run(Context& ctx) override {
     double y = ctx.get(kFactor) * ctx.in(kX)->value;

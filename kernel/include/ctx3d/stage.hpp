@@ -55,7 +55,7 @@ struct ParamSpec {
   std::optional<std::string> def;  // no default: the graph must set it
   std::string unit;                // "m", "deg", "1", ... ("" when not a quantity)
   std::optional<double> min, max;  // inclusive range for Int/Float (and List elements)
-  std::vector<std::string> choices;  // Enum values
+  std::vector<std::string> choices;  // Enum values; for a List of strings, the allowed elements (empty: any)
   ParamType element = ParamType::String;  // List element type (Int, Float or String)
   std::string doc;
 
@@ -65,6 +65,9 @@ struct ParamSpec {
   ParamSpec& at_least(double lo) { min = lo; return *this; }
   ParamSpec& describe(std::string d) { doc = std::move(d); return *this; }
   ParamSpec& required() { def.reset(); return *this; }
+  // A list whose elements come from a fixed vocabulary: a typo is a graph error, with the
+  // nearest name, before anything runs.
+  ParamSpec& elements_from(std::vector<std::string> c) { choices = std::move(c); return *this; }
 };
 
 namespace Param {
