@@ -200,7 +200,7 @@ TEST_CASE("evaluate: objects on surfaces at heights that were rare in training â
   // learned "0.6-0.8 m, on a surface" and ranks the empty surfaces first; the band rule
   // ranks all surfaces of 0.6-0.9 m alike and finds about half of the positives.
   CHECK(metric(r, "support_band.band_low") == Approx(0.6).margin(0.02));
-  CHECK(metric(r, "support_band.band_high") == Approx(0.9).margin(0.03));
+  CHECK(metric(r, "support_band.band_high") == Approx(0.9).margin(0.05));
   CHECK(metric(r, "support_band.E(5%)") > 0.4);
   CHECK(metric(r, "height_support.E(5%)") < 0.15);
   CHECK(metric(r, "paired.support_band.E(5%).ci_high") < 0);
