@@ -904,9 +904,21 @@ struct Runner {
       written = meta["outputs"];
       return meta;
     };
+    // What this run made, by content, where the entry is not this run's: an unmapped node is
+    // indexed by it, so the cached nodes after it keep their keys (content: whole batches).
+    auto made_here = [&] {
+      json w = json::object();
+      for (auto& [port, batch] : outputs)
+        for (auto& it : batch) {
+          std::ostringstream bytes_of;
+          it.data->save(bytes_of);
+          w[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"sha1", sha1_hex(bytes_of.str())}});
+        }
+      return w;
+    };
     CacheStore::Published published;
     // A shard's results reach the gather run only through the cache: it stores them anyway.
-    if (!room_on_disk_locked() && opt.shard_count == 0) return json();  // said once, in room_on_disk
+    if (!room_on_disk_locked() && opt.shard_count == 0) return content ? made_here() : json();  // said once, in room_on_disk
     try {
       published = cache.publish(key, fill, bytes, !staged);
     } catch (const std::exception& e) {
@@ -921,16 +933,7 @@ struct Runner {
       log.line("ctx3d: " + label(k) + (keys.size() == 1 && !keys[0].empty() ? " [" + keys[0] + "]" : "") + ": not cached (" +
                std::to_string(bytes >> 20) + " MiB, more than a quarter of the " + std::to_string(cache.max_bytes() >> 20) +
                " MiB cache limit)");
-    if (published == CacheStore::Published::Exists && content) {
-      // Another run stored this key first: describe what this run made, not that entry.
-      written = json::object();
-      for (auto& [port, batch] : outputs)
-        for (auto& it : batch) {
-          std::ostringstream bytes_of;
-          it.data->save(bytes_of);
-          written[port].push_back({{"key", it.key}, {"type", it.data->type_name()}, {"sha1", sha1_hex(bytes_of.str())}});
-        }
-    }
+    if (published == CacheStore::Published::Exists && content) written = made_here();  // another run stored this key first
     return written;
   }
 
