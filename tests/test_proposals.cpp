@@ -162,6 +162,41 @@ TEST_CASE("nms: unreached and non-finite candidates are never proposed", "[nms]"
   CHECK(proposals::nms(pts, score, 0.3, 10).size() == 3);
 }
 
+TEST_CASE("smooth: the mean within the radius, so a broad high region outranks a lone spike", "[nms]") {
+  // A line 5 cm apart: a lone spike of 1.0 at x = 0.5 among zeros, and a plateau of 0.8
+  // over x = 1.4-1.6; unreached (NaN) cells keep NaN and never count in a mean.
+  std::vector<P3> pts;
+  std::vector<float> score;
+  for (int k = 0; k <= 40; ++k) {
+    float x = k * 0.05f;
+    pts.push_back({x, 0, 0});
+    score.push_back(k == 10 ? 1.0f : (k >= 28 && k <= 32 ? 0.8f : 0.0f));
+  }
+  score[20] = NAN;
+  auto s = proposals::smooth(pts, score, 0.12);  // two neighbours each side, off the float boundary
+  REQUIRE(s.size() == score.size());
+  CHECK(std::isnan(s[20]));
+  // Brute force: the mean of the finite scores within 0.12 m.
+  for (std::size_t c = 0; c < pts.size(); ++c) {
+    if (c == 20) continue;
+    double sum = 0;
+    int n = 0;
+    for (std::size_t j = 0; j < pts.size(); ++j)
+      if (std::isfinite(score[j]) && std::abs(pts[j][0] - pts[c][0]) <= 0.12) sum += score[j], ++n;
+    INFO(c);
+    CHECK(s[c] == Approx(sum / n).margin(1e-6));
+  }
+  CHECK(s[10] == Approx(0.2));  // the spike alone among four zeros
+  CHECK(s[30] == Approx(0.8));
+  auto raw = proposals::nms(pts, score, 0.3, 1), smoothed = proposals::nms(pts, s, 0.3, 1);
+  CHECK(raw[0].candidate == 10);
+  CHECK(smoothed[0].candidate == 30);
+  auto off = proposals::smooth(pts, score, 0);  // off: the scores themselves
+  CHECK(off[10] == 1.0f);
+  CHECK(off[29] == 0.8f);
+  CHECK(std::isnan(off[20]));
+}
+
 TEST_CASE("search.proposals: K proposals best first, the table height below, unreached skipped", "[stage]") {
   TempDir t;
   FakeContext ctx(stage("search.proposals"), t / "run");
@@ -204,6 +239,23 @@ TEST_CASE("search.proposals: K proposals best first, the table height below, unr
   auto jn = read_json(t / "near/proposals/room.json");
   REQUIRE(jn["proposals"].size() == 4);
   CHECK(jn["proposals"][1]["probability"].get<double>() == Approx(0.85));
+
+  // smooth: a lone 0.9 beside a 0.1 (mean 0.5) comes after a plateau of three 0.8 cells;
+  // an unreached 0.99 beside the lone cell is neither proposed nor counted in its mean.
+  FakeContext sm(stage("search.proposals"), t / "smooth");
+  sm.set("smooth", "0.12");
+  sm.in["scene"] = room(0.72);
+  sm.in["candidates"] =
+      candidates({{0, 0, 0.85f}, {0, 0.05f, 0.85f}, {0.05f, 0, 0.85f}, {1, 0, 0.85f}, {1.05f, 0, 0.85f}, {1.1f, 0, 0.85f}});
+  sm.in["probabilities"] = probabilities({0.9f, 0.1f, 0.99f, 0.8f, 0.8f, 0.8f}, {1, 1, 0, 1, 1, 1});
+  sm.run();
+  auto js = read_json(t / "smooth/proposals/room.json");
+  INFO(js.dump(2));
+  REQUIRE(js["proposals"].size() == 2);
+  CHECK(js["proposals"][0]["position"][0].get<double>() >= 1.0);  // the plateau first
+  CHECK(js["proposals"][0]["probability"].get<double>() == Approx(0.8));  // its own probability, not the mean
+  CHECK(js["proposals"][1]["position"][0].get<double>() == Approx(0));
+  CHECK(sm.metrics.at("top_probability") == Approx(0.8));
 }
 
 TEST_CASE("search.proposals: refuses a scene outside the world frame and mismatched inputs", "[stage]") {

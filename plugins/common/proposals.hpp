@@ -46,6 +46,47 @@ inline std::vector<std::size_t> order(const std::vector<float>& score, uint64_t 
   return idx;
 }
 
+// Each finite score replaced by the mean of the finite scores within `radius` of its
+// candidate (itself included): a place where many neighbouring cells score high outranks a
+// lone high cell. Saturated probabilities (many cells near 1 over a room) leave greedy NMS
+// choosing among equals; the mean prefers the broadest high region. radius <= 0: a copy.
+inline std::vector<float> smooth(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score, double radius) {
+  if (radius <= 0) return score;
+  struct KeyHash {
+    std::size_t operator()(const std::array<long long, 3>& q) const {
+      return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
+    }
+  };
+  auto key = [&](const std::array<float, 3>& p) {
+    return std::array<long long, 3>{static_cast<long long>(std::floor(p[0] / radius)),
+                                    static_cast<long long>(std::floor(p[1] / radius)),
+                                    static_cast<long long>(std::floor(p[2] / radius))};
+  };
+  std::unordered_map<std::array<long long, 3>, std::vector<std::size_t>, KeyHash> at;
+  for (std::size_t c = 0; c < pts.size() && c < score.size(); ++c)
+    if (std::isfinite(score[c])) at[key(pts[c])].push_back(c);
+  std::vector<float> out(score.size(), std::numeric_limits<float>::quiet_NaN());
+  double r2 = radius * radius;
+  for (std::size_t c = 0; c < pts.size() && c < score.size(); ++c) {
+    if (!std::isfinite(score[c])) continue;
+    auto kc = key(pts[c]);
+    double sum = 0;
+    std::size_t n = 0;
+    for (long long dx = -1; dx <= 1; ++dx)
+      for (long long dy = -1; dy <= 1; ++dy)
+        for (long long dz = -1; dz <= 1; ++dz) {
+          auto it = at.find({kc[0] + dx, kc[1] + dy, kc[2] + dz});
+          if (it == at.end()) continue;
+          for (std::size_t j : it->second) {
+            double ex = pts[j][0] - pts[c][0], ey = pts[j][1] - pts[c][1], ez = pts[j][2] - pts[c][2];
+            if (ex * ex + ey * ey + ez * ez <= r2) sum += score[j], ++n;
+          }
+        }
+    out[c] = static_cast<float>(sum / static_cast<double>(n));
+  }
+  return out;
+}
+
 // At most k proposals; candidates with reached[c] == 0 (no sample saw them) are skipped
 // when `reached` is given and non-empty.
 inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score,

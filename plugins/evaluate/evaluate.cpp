@@ -94,6 +94,7 @@ class Evaluate : public Stage {
   static constexpr Par<int> kMaxProposals{"max_proposals"};
   static constexpr Par<double> kInstanceTolerance{"instance_tolerance"};
   static constexpr Par<int> kCalibrationBins{"calibration_bins"};
+  static constexpr Par<double> kProposalSmooth{"proposal_smooth"};
 
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
@@ -124,6 +125,8 @@ class Evaluate : public Stage {
                  .param(Param::Int(kMaxProposals, 100).range(1, 100000).describe("proposals per scene and ranking for success@k"))
                  .param(Param::Float(kInstanceTolerance, 0.05).with_unit("m").range(0.001, 10)
                             .describe("object points closer than this are one instance"))
+                 .param(Param::Float(kProposalSmooth, 0).with_unit("m").range(0, 10)
+                            .describe("proposals (success@k) of every ranking rank by the mean score within this radius (0: the scores)"))
                  .param(Param::Int(kCalibrationBins, 10).range(2, 1000).describe("bins of the reliability diagram"));
     return s;
   }
@@ -299,6 +302,7 @@ class Evaluate : public Stage {
       io.tolerance = ctx.get(kInstanceTolerance);
       double hit_fraction = ctx.get(kHitFraction);
       auto max_prop = static_cast<std::size_t>(ctx.get(kMaxProposals));
+      double smooth_r = ctx.get(kProposalSmooth);
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
       for (std::size_t s = 0; s < S; ++s) {
         auto& d = scenes[s];
@@ -335,7 +339,7 @@ class Evaluate : public Stage {
             auto pos_at = std::lower_bound(d.cand.begin(), d.cand.end(), static_cast<uint32_t>(ranked[j])) - d.cand.begin();
             if (owner[pos_at] >= 0) d.hit[r][owner[pos_at]] = 1;
           }
-          auto props = proposals::nms(c.points, full, object_size, max_prop, ctx.seed());
+          auto props = proposals::nms(c.points, proposals::smooth(c.points, full, smooth_r), object_size, max_prop, ctx.seed());
           for (std::size_t i = 0; i < inst.size(); ++i)
             for (std::size_t j = 0; j < props.size(); ++j)
               if (instances::distance(inst[i], props[j].at) <= object_size) {

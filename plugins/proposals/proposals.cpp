@@ -49,6 +49,7 @@ class Proposals : public Stage {
   static constexpr Out<Table> kProposals{"proposals"};
   static constexpr Par<long long> kTop{"top"};
   static constexpr Par<double> kRadius{"radius"};
+  static constexpr Par<double> kSmooth{"smooth"};
   static constexpr Par<std::string> kPrefix{"prefix"};
 
   static StageSpec spec() {
@@ -63,6 +64,8 @@ class Proposals : public Stage {
         .param(Param::Int(kTop, 10).range(1, 100000).describe("K: how many proposals at most"))
         .param(sizes::object_size_param())
         .param(sizes::derived_length(kRadius, 1.0, "NMS radius: no two proposals closer than this"))
+        .param(Param::Float(kSmooth, 0).with_unit("m").range(0, 10)
+                   .describe("rank by the mean probability of the reached candidates within this radius (0: by the probability)"))
         .param(Param::String(kPrefix, "").describe("prefix of the written file (<prefix>proposals/<scene>.json)"));
   }
 
@@ -85,7 +88,14 @@ class Proposals : public Stage {
     const double object_size = ctx.get(sizes::kObjectSize);
     const double radius = sizes::length(ctx, kRadius, 1.0);
     const auto k = static_cast<std::size_t>(ctx.get(kTop));
-    auto found = proposals::nms(cand->points, prob->p, radius, k, ctx.seed(), &prob->reached);
+    // Smoothed, unreached candidates count in no mean; the table keeps each proposal's own probability.
+    const double smooth = ctx.get(kSmooth);
+    std::vector<float> rank_by = prob->p;
+    if (smooth > 0 && !prob->reached.empty())
+      for (std::size_t c = 0; c < rank_by.size(); ++c)
+        if (!prob->reached[c]) rank_by[c] = std::numeric_limits<float>::quiet_NaN();
+    auto found = proposals::nms(cand->points, proposals::smooth(cand->points, rank_by, smooth), radius, k, ctx.seed(), &prob->reached);
+    for (auto& f : found) f.score = prob->p[f.candidate];
 
     auto table = std::make_shared<Table>();
     table->columns = {"rank", "x", "y", "z", "probability", "support_z", "candidate"};
