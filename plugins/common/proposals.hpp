@@ -46,42 +46,62 @@ inline std::vector<std::size_t> order(const std::vector<float>& score, uint64_t 
   return idx;
 }
 
+// Values kept in cubic cells of edge `cell`: near(p, f) calls f on every value in p's cell
+// and the 26 around it (all within `cell` of p among them) until f returns true.
+template <class T>
+class Grid {
+ public:
+  explicit Grid(double cell) : cell_(cell) {}
+  void add(const std::array<float, 3>& p, T v) { cells_[key(p)].push_back(v); }
+  template <class F>
+  bool near(const std::array<float, 3>& p, F&& f) const {
+    auto kc = key(p);
+    for (long long dx = -1; dx <= 1; ++dx)
+      for (long long dy = -1; dy <= 1; ++dy)
+        for (long long dz = -1; dz <= 1; ++dz) {
+          auto it = cells_.find({kc[0] + dx, kc[1] + dy, kc[2] + dz});
+          if (it == cells_.end()) continue;
+          for (const T& v : it->second)
+            if (f(v)) return true;
+        }
+    return false;
+  }
+
+ private:
+  using Key = std::array<long long, 3>;
+  struct KeyHash {
+    std::size_t operator()(const Key& q) const {
+      return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
+    }
+  };
+  Key key(const std::array<float, 3>& p) const {
+    return {static_cast<long long>(std::floor(p[0] / cell_)), static_cast<long long>(std::floor(p[1] / cell_)),
+            static_cast<long long>(std::floor(p[2] / cell_))};
+  }
+  double cell_;
+  std::unordered_map<Key, std::vector<T>, KeyHash> cells_;
+};
+
 // Each finite score replaced by the mean of the finite scores within `radius` of its
 // candidate (itself included): a place where many neighbouring cells score high outranks a
 // lone high cell. Saturated probabilities (many cells near 1 over a room) leave greedy NMS
 // choosing among equals; the mean prefers the broadest high region. radius <= 0: a copy.
 inline std::vector<float> smooth(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score, double radius) {
   if (radius <= 0) return score;
-  struct KeyHash {
-    std::size_t operator()(const std::array<long long, 3>& q) const {
-      return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
-    }
-  };
-  auto key = [&](const std::array<float, 3>& p) {
-    return std::array<long long, 3>{static_cast<long long>(std::floor(p[0] / radius)),
-                                    static_cast<long long>(std::floor(p[1] / radius)),
-                                    static_cast<long long>(std::floor(p[2] / radius))};
-  };
-  std::unordered_map<std::array<long long, 3>, std::vector<std::size_t>, KeyHash> at;
+  Grid<std::size_t> at(radius);
   for (std::size_t c = 0; c < pts.size() && c < score.size(); ++c)
-    if (std::isfinite(score[c])) at[key(pts[c])].push_back(c);
+    if (std::isfinite(score[c])) at.add(pts[c], c);
   std::vector<float> out(score.size(), std::numeric_limits<float>::quiet_NaN());
   double r2 = radius * radius;
   for (std::size_t c = 0; c < pts.size() && c < score.size(); ++c) {
     if (!std::isfinite(score[c])) continue;
-    auto kc = key(pts[c]);
     double sum = 0;
     std::size_t n = 0;
-    for (long long dx = -1; dx <= 1; ++dx)
-      for (long long dy = -1; dy <= 1; ++dy)
-        for (long long dz = -1; dz <= 1; ++dz) {
-          auto it = at.find({kc[0] + dx, kc[1] + dy, kc[2] + dz});
-          if (it == at.end()) continue;
-          for (std::size_t j : it->second) {
-            double ex = pts[j][0] - pts[c][0], ey = pts[j][1] - pts[c][1], ez = pts[j][2] - pts[c][2];
-            if (ex * ex + ey * ey + ez * ez <= r2) sum += score[j], ++n;
-          }
-        }
+    at.near(pts[c], [&](std::size_t j) {
+      double ex = pts[j][0] - pts[c][0], ey = pts[j][1] - pts[c][1], ez = pts[j][2] - pts[c][2];
+      if (ex * ex + ey * ey + ez * ez <= r2) sum += score[j], ++n;
+      return false;
+    });
     out[c] = static_cast<float>(sum / static_cast<double>(n));
   }
   return out;
@@ -93,39 +113,20 @@ inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, c
                                  double radius, std::size_t k, uint64_t seed = 0,
                                  const std::vector<uint8_t>* reached = nullptr) {
   auto ranked = order(score, seed);
-  struct KeyHash {
-    std::size_t operator()(const std::array<long long, 3>& q) const {
-      return static_cast<std::size_t>(q[0] * 73856093ll ^ q[1] * 19349663ll ^ q[2] * 83492791ll);
-    }
-  };
-  double cell = std::max(radius, 1e-6);
-  auto key = [&](const std::array<float, 3>& p) {
-    return std::array<long long, 3>{static_cast<long long>(std::floor(p[0] / cell)),
-                                    static_cast<long long>(std::floor(p[1] / cell)),
-                                    static_cast<long long>(std::floor(p[2] / cell))};
-  };
-  std::unordered_map<std::array<long long, 3>, std::vector<std::size_t>, KeyHash> kept_at;
+  Grid<std::size_t> kept_at(std::max(radius, 1e-6));  // indices into out
   std::vector<Proposal> out;
   double r2 = radius * radius;
   for (std::size_t c : ranked) {
     if (out.size() >= k) break;
     if (reached && !reached->empty() && !(*reached)[c]) continue;
     if (!std::isfinite(score[c])) continue;
-    auto kc = key(pts[c]);
-    bool suppressed = false;
-    for (long long dx = -1; dx <= 1 && !suppressed; ++dx)
-      for (long long dy = -1; dy <= 1 && !suppressed; ++dy)
-        for (long long dz = -1; dz <= 1 && !suppressed; ++dz) {
-          auto it = kept_at.find({kc[0] + dx, kc[1] + dy, kc[2] + dz});
-          if (it == kept_at.end()) continue;
-          for (std::size_t j : it->second) {
-            const auto& q = out[j].at;
-            double ex = q[0] - pts[c][0], ey = q[1] - pts[c][1], ez = q[2] - pts[c][2];
-            if (ex * ex + ey * ey + ez * ez < r2) { suppressed = true; break; }
-          }
-        }
+    bool suppressed = kept_at.near(pts[c], [&](std::size_t j) {
+      const auto& q = out[j].at;
+      double ex = q[0] - pts[c][0], ey = q[1] - pts[c][1], ez = q[2] - pts[c][2];
+      return ex * ex + ey * ey + ez * ez < r2;
+    });
     if (suppressed) continue;
-    kept_at[kc].push_back(out.size());
+    kept_at.add(pts[c], out.size());
     out.push_back({c, score[c], pts[c]});
   }
   return out;
