@@ -25,7 +25,8 @@ struct RunOptions {
   bool keep_outputs = false;    // return every node's outputs in RunResult (tests, embedding)
   std::vector<Variant> variants;  // from expand_sweep: written as sweep.csv with the best marked
   uint64_t cache_max_bytes = 0;   // 0: default ($CTX3D_CACHE_MAX_GB, else 20 GiB); LRU eviction above it
-  // What the cache leaves free on its disk: below it, it evicts, then stores nothing more.
+  // What the cache leaves free on its disk: short of it a run stores nothing more, and
+  // evicts after it ends (docs/architecture.md).
   uint64_t cache_min_free_bytes = 0;  // 0: default ($CTX3D_CACHE_MIN_FREE_GB, else 5 GiB)
   // --shard I/N: compute only the scenes of mapped nodes whose key hashes to shard I (of N)
   // into the cache; nodes that need other shards' scenes are left ("deferred") to a later
