@@ -570,7 +570,8 @@ TEST_CASE("place.kb: p(place | object) from the NYU40 presence tables, by Bayes"
   CHECK_THAT(e2.res.error, Catch::Contains("needs the parameter 'nyu40'"));
   auto e3 = kb_run(t, prm("source", "nyu41"));
   CHECK_FALSE(e3.res.ok);
-  CHECK_THAT(e3.res.error, Catch::Contains("none of rooms, sunrgbd, nyu40"));
+  // Refused when the graph is checked, before anything runs, with the nearest name.
+  CHECK_THAT(e3.res.error, Catch::Contains("list element 'nyu41' is not one of {rooms, sunrgbd, nyu40} (did you mean 'nyu40'?)"));
 }
 
 TEST_CASE("place.kb: pairs (eq. 4.2) from NYU40 frames and from rooms, pairs=auto by mutual information", "[place]") {
