@@ -225,6 +225,14 @@ uint64_t CacheStore::dir_bytes(const std::string& dir) {
 
 std::size_t CacheStore::evict(uint64_t target, uint64_t* remaining) const {
   if (target == 0) target = max_bytes_;
+  return evict_to([&](uint64_t) { return target; }, remaining);
+}
+
+std::size_t CacheStore::free_up(uint64_t bytes, uint64_t* remaining) const {
+  return evict_to([&](uint64_t total) { return total > bytes ? total - bytes : 0; }, remaining);
+}
+
+std::size_t CacheStore::evict_to(const std::function<uint64_t(uint64_t)>& target_of, uint64_t* remaining) const {
   if (remaining) *remaining = 0;
   std::error_code ec;
   auto objects = fs::path(dir_) / "objects";
@@ -243,6 +251,7 @@ std::size_t CacheStore::evict(uint64_t target, uint64_t* remaining) const {
       entries.push_back(en);
     }
   if (remaining) *remaining = total;
+  const uint64_t target = target_of(total);
   if (total <= target) return 0;
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.used < b.used; });
   std::size_t removed = 0;

@@ -87,6 +87,8 @@ class CTX3D_API CacheStore {
   // its limit), never one that is leased (by any process); how many. `remaining`: the
   // bytes left in the entries.
   std::size_t evict(uint64_t target = 0, uint64_t* remaining = nullptr) const;
+  // The same, to free `bytes` from what the entries hold now (one walk of the cache).
+  std::size_t free_up(uint64_t bytes, uint64_t* remaining = nullptr) const;
 
   // Part I of N of the output keyed `whole` is the entry `part` (shards of one node).
   void note_part(const std::string& whole, int i, int n, const std::string& part) const;
@@ -96,6 +98,8 @@ class CTX3D_API CacheStore {
   static uint64_t dir_bytes(const std::string& dir);
 
  private:
+  // Eviction down to target_of(the bytes the entries hold).
+  std::size_t evict_to(const std::function<uint64_t(uint64_t)>& target_of, uint64_t* remaining) const;
   std::string dir_;
   uint64_t max_bytes_ = 20ull << 30;
   uint64_t min_free_ = 0;

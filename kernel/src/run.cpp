@@ -1119,10 +1119,13 @@ struct Runner {
   // next walk waits for another tenth of it.
   void note_stored(uint64_t bytes) {
     std::lock_guard<std::mutex> lk(cache_m);
-    if (!cache_counted)  // the walk counts the entry just stored
-      count_cache();
-    else
+    if (!cache_counted) {  // the walk counts the entry just stored
+      cache_bytes = CacheStore::dir_bytes(cache.dir() + "/objects");
+      cache_evict_at = cache.max_bytes();
+      cache_counted = true;
+    } else {
       cache_bytes += bytes;
+    }
     if (cache_bytes <= cache_evict_at) return;
     uint64_t left = 0;
     std::size_t removed = 0;
@@ -1136,12 +1139,6 @@ struct Runner {
              std::to_string(removed) + " least recently used entries, " + std::to_string(left >> 20) + " MiB left");
     cache_bytes = left;
     cache_evict_at = std::max(cache.max_bytes(), left + cache.max_bytes() / 10);
-  }
-
-  void count_cache() {  // cache_m held
-    cache_bytes = CacheStore::dir_bytes(cache.dir() + "/objects");
-    cache_evict_at = cache.max_bytes();
-    cache_counted = true;
   }
 
   // The cache also leaves room on its disk for everything else (a run's outputs and spill,
@@ -1174,8 +1171,8 @@ struct Runner {
     if (opt.shard_count > 0) return;  // other shards' results wait there for the gather
     uint64_t avail = cache.disk_available(), reserve = cache.min_free();
     if (avail >= reserve) return;
-    uint64_t free_more = reserve - avail + reserve / 10, held = CacheStore::dir_bytes(cache.dir() + "/objects"), left = held;
-    std::size_t removed = cache.evict(std::max<uint64_t>(1, held > free_more ? held - free_more : 0), &left);
+    uint64_t left = 0;
+    std::size_t removed = cache.free_up(reserve - avail + reserve / 10, &left);
     log.line("ctx3d: cache: " + std::to_string(avail >> 20) + " MiB free on its disk, under the " + std::to_string(reserve >> 20) +
              " MiB it leaves free: evicted " + std::to_string(removed) + " least recently used entries, " + std::to_string(left >> 20) +
              " MiB left" + (cache.disk_available() < reserve ? " (held by other runs, or the disk is full of other files)" : ""));

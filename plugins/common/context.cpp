@@ -10,6 +10,11 @@
 
 namespace ctx3d::context {
 
+namespace {
+// The feature blocks a layout may name, in their order (the parameter's vocabulary too).
+const std::vector<std::string> kBlockNames = {"height", "orientation", "vfh_shape", "vfh_viewpoint", "offset", "fpfh"};
+}  // namespace
+
 Layout make_layout(const std::vector<std::string>& names) {
   Layout l;
   l.height = l.orientation = l.shape = l.viewpoint = l.offset = false;
@@ -20,7 +25,11 @@ Layout make_layout(const std::vector<std::string>& names) {
     else if (n == "vfh_viewpoint") l.viewpoint = true;
     else if (n == "offset") l.offset = true;
     else if (n == "fpfh") l.fpfh = true;
-    else throw Error("unknown feature block '" + n + "' (height, orientation, vfh_shape, vfh_viewpoint, offset, fpfh)");
+    else {
+      std::string known;
+      for (auto& k : kBlockNames) known += (known.empty() ? "" : ", ") + k;
+      throw Error("unknown feature block '" + n + "' (" + known + ")");
+    }
   }
   auto add = [&](bool on, const char* name, uint32_t w, int& off) {
     if (!on) return;
@@ -51,7 +60,7 @@ void declare(StageSpec& spec) {
       .param(Param::Float(kNegativeShare, 1).range(0, 1).describe(
           "keep each labelled-negative pair with this probability (training sets: balancing keeps few anyway); positives and unlabelled pairs are all kept"))
       .param(Param::List(kBlocks, "height,orientation,vfh_shape,vfh_viewpoint", ParamType::String)
-                 .elements_from({"height", "orientation", "vfh_shape", "vfh_viewpoint", "offset", "fpfh"})
+                 .elements_from(kBlockNames)
                  .describe("feature blocks, in this order: height, orientation, vfh_shape (180), vfh_viewpoint (128), offset (3: OPoint - blob centroid), "
                            "fpfh (33: the blob's mean FPFH)"))
       .param(sizes::derived_length(kFpfhRadius, sizes::kFpfhRadius, "block fpfh: each blob point's FPFH neighbours lie within this radius"));

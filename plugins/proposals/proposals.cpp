@@ -91,7 +91,7 @@ class Proposals : public Stage {
     // Smoothed, unreached candidates count in no mean; the table keeps each proposal's own probability.
     const double smooth = ctx.get(kSmooth);
     std::vector<float> rank_by = prob->p;
-    if (smooth > 0 && !prob->reached.empty())
+    if (!prob->reached.empty())
       for (std::size_t c = 0; c < rank_by.size(); ++c)
         if (!prob->reached[c]) rank_by[c] = std::numeric_limits<float>::quiet_NaN();
     auto found = proposals::nms(cand->points, proposals::smooth(cand->points, rank_by, smooth), radius, k, ctx.seed(), &prob->reached);
