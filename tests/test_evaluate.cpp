@@ -121,7 +121,7 @@ ctx3d::Registry& evaluation_registry() {
 // Train scenes (seeds 1..n_train) and test scenes (seeds 100..) of one rule; evaluate with
 // every competitor fitted on the training scenes.
 GraphRun known_world(const TempDir& t, const std::string& rule, int n_train = 4, int n_test = 6,
-                     const std::string& extra = "", int jobs = 2) {
+                     const std::string& extra = "", int jobs = 2, const std::string& eval_params = "") {
   std::string g = "<graph seed=\"3\">\n";
   std::string tr, probs, cands, geo;
   for (int k = 0; k < n_train; ++k) {
@@ -138,7 +138,7 @@ GraphRun known_world(const TempDir& t, const std::string& rule, int n_train = 4,
     cands += id + ".candidates ";
     geo += id + ".geometry ";
   }
-  g += "  <node id=\"eval\" stage=\"evaluate.context\"><param name=\"bootstrap\" value=\"300\"/>"
+  g += "  <node id=\"eval\" stage=\"evaluate.context\"><param name=\"bootstrap\" value=\"300\"/>" + eval_params +
        "<input port=\"probabilities\" from=\"" + probs + "\"/><input port=\"candidates\" from=\"" + cands +
        "\"/><input port=\"geometry\" from=\"" + geo + "\"/><input port=\"train_geometry\" from=\"" + tr + "\"/></node>\n</graph>\n";
   return run_graph_on(evaluation_registry(), t, g, rule + ".xml", {}, jobs);
@@ -206,6 +206,40 @@ TEST_CASE("evaluate: objects on surfaces at heights that were rare in training â
   CHECK(metric(r, "paired.support_band.E(5%).ci_high") < 0);
   auto j = read_json(t / "band.xml.out/metrics.json");
   CHECK(j["strongest_competitor"] == "support_band");
+}
+
+TEST_CASE("evaluate: support_band over the gap below tells a surface beneath from one above", "[evaluate][competitors]") {
+  // Every cell of the band has a horizontal surface within 0.1 m; only a quarter stand on it.
+  TempDir t, u;
+  auto any = known_world(t, "beneath");
+  auto below = known_world(u, "beneath", 4, 6, "", 2, "<param name=\"band_surface\" value=\"below\"/>");
+  INFO(any.res.error << below.res.error);
+  REQUIRE(any.res.ok);
+  REQUIRE(below.res.ok);
+  // The positives (3% of the cells) are the ones whose gap below is under 0.1 m (all but
+  // those beyond the band's quantiles, about 5%); nearest horizontal point first, the top 5%
+  // holds under half of them.
+  CHECK(metric(below, "support_band.E(5%)") > 0.85);
+  CHECK(metric(any, "support_band.E(5%)") < 0.6);
+  CHECK(metric(any, "support_band.band_low") == metric(below, "support_band.band_low"));
+  CHECK(read_json(u / "beneath.xml.out/metrics.json")["support_band_surface"] == "below");
+  CHECK(read_json(t / "beneath.xml.out/metrics.json")["support_band_surface"] == "horizontal");
+  // The other rankings do not read the column.
+  for (std::string c : {"height", "height_wall", "height_support", "geometry"})
+    CHECK(metric(any, c + ".E(5%)") == metric(below, c + ".E(5%)"));
+}
+
+TEST_CASE("evaluate: band_surface=below needs the column", "[evaluate][competitors][bad-input]") {
+  // Geometry as features.geometry wrote it before version 3 (no 'below'): the error names
+  // the scene and the column; the default band_surface runs on it.
+  TempDir t, u;
+  const std::string old = "<param name=\"below_column\" value=\"false\"/>";
+  auto r = known_world(t, "band", 2, 1, old, 2, "<param name=\"band_surface\" value=\"below\"/>");
+  REQUIRE_FALSE(r.res.ok);
+  CHECK(r.res.error.find("scene 'test0': band_surface=below needs the geometry column 'below'") != std::string::npos);
+  auto fine = known_world(u, "band", 2, 1, old);
+  INFO(fine.res.error);
+  CHECK(fine.res.ok);
 }
 
 TEST_CASE("evaluate: a world where only context can find the object â€” the model must win", "[evaluate][competitors]") {

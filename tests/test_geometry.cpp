@@ -81,11 +81,11 @@ double box_distance(const std::array<float, 3>& q, double zmin = 0) {
 }
 
 struct Brute {
-  double off = 1e9, vert = 1e9, horz = 1e9, any = 1e9;
+  double off = 1e9, vert = 1e9, horz = 1e9, any = 1e9, below = 1e9;
   std::size_t count = 0;
 };
 
-Brute brute(const Scene& s, const Normals& n, const std::array<float, 3>& q, double radius) {
+Brute brute(const Scene& s, const Normals& n, const std::array<float, 3>& q, double radius, double below_radius = 0.1025) {
   Brute b;
   for (std::size_t i = 0; i < s.cloud->size(); ++i) {
     const auto& p = (*s.cloud)[i];
@@ -95,7 +95,10 @@ Brute brute(const Scene& s, const Normals& n, const std::array<float, 3>& q, dou
     if (p.z > 0.02) b.off = std::min(b.off, d);
     double nz = std::fabs((*n.normals)[i].normal_z);
     if (std::isfinite(nz) && nz < 0.3) b.vert = std::min(b.vert, d);
-    if (std::isfinite(nz) && nz > 0.9) b.horz = std::min(b.horz, d);
+    if (std::isfinite(nz) && nz > 0.9) {
+      b.horz = std::min(b.horz, d);
+      if (p.z < q[2] && dx * dx + dy * dy <= below_radius * below_radius) b.below = std::min(b.below, -dz);
+    }
     if (d2 < radius * radius) ++b.count;
   }
   return b;
@@ -121,7 +124,8 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
   auto path = save_room(t, "room.pcd", room());
   // A count radius no grid distance equals (r^2 between multiples of 1e-4), so ties cannot flip the count.
   const double radius = 0.1025;
-  auto g = run_graph(t, graph(path, "<param name=\"count_radius\" value=\"0.1025\"/>"));
+  // The same for the radius of 'below' (horizontal distances between multiples of 1 cm).
+  auto g = run_graph(t, graph(path, "<param name=\"count_radius\" value=\"0.1025\"/><param name=\"below_radius\" value=\"0.1025\"/>"));
   INFO(g.res.error << g.log);
   REQUIRE(g.res.ok);
   auto s = g.get<Scene>("world", "scene");
@@ -131,11 +135,11 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
   REQUIRE(x);
   REQUIRE(s->world_frame);
   REQUIRE(c->points.size() > 1000);
-  REQUIRE(x->dim == 6);
+  REQUIRE(x->dim == 7);
   REQUIRE(x->rows() == c->points.size());
-  const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count"};
-  REQUIRE(x->blocks.size() == 6);
-  for (uint32_t k = 0; k < 6; ++k) {
+  const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
+  REQUIRE(x->blocks.size() == 7);
+  for (uint32_t k = 0; k < 7; ++k) {
     CHECK(x->blocks[k].name == names[k]);
     CHECK(x->blocks[k].offset == k);
     CHECK(x->blocks[k].width == 1);
@@ -150,7 +154,7 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
 
   // Brute force over the scene points, with the normals the stage saw: every 5th candidate.
   const double cap = 2.0;  // 10 x object_size
-  std::size_t checked = 0;
+  std::size_t checked = 0, below_found = 0;
   for (std::size_t r = 0; r < x->rows(); r += 5, ++checked) {
     auto b = brute(*s, *n, c->points[r], radius);
     const float* v = x->row(r);
@@ -161,7 +165,10 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
     CHECK(v[3] == Approx(std::min(b.horz, cap)).margin(1e-5));
     CHECK(v[4] == Approx(std::min(b.any, cap)).margin(1e-5));
     CHECK(v[5] == Approx(std::log1p(static_cast<double>(b.count))).margin(1e-6));
+    CHECK(v[6] == Approx(std::min(b.below, cap)).margin(1e-5));
+    below_found += b.below < cap;
   }
+  CHECK(below_found > 100);
   CHECK(checked > 200);
 
   // Analytic surfaces, within the 1 cm grid (nearest grid point at most 0.71 cm off).
@@ -207,6 +214,14 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
     CHECK(v[3] == Approx(k.horizontal).margin(tol));
     CHECK(v[4] == Approx(k.free).margin(tol));
   }
+  // 'below': the floor under open cells, the box top under the cell above it.
+  for (auto& k : std::vector<std::array<float, 4>>{{0.5f, 0.5f, 0.3f, 0.3f}, {0.9f, 1.0f, 0.1f, 0.1f},
+                                                    {1.2f, 1.0f, 0.4f, 0.2f}, {1.8f, 1.0f, 0.1f, 0.1f}}) {
+    INFO("candidate at " << k[0] << " " << k[1] << " " << k[2]);
+    long r = find_candidate(*c, k[0], k[1], k[2]);
+    REQUIRE(r >= 0);
+    CHECK(x->row(static_cast<std::size_t>(r))[6] == Approx(k[3]).margin(1e-5));
+  }
   // Above the box the nearest vertical points are its sides' upper rows (the edge normals
   // tilt): at least the analytic distance to the side planes, at most a few cm more.
   {
@@ -241,7 +256,10 @@ TEST_CASE("distances are capped at max_distance and with no wall every vertical 
     for (std::size_t i = cloud.size() - 25; i < cloud.size(); ++i)
       patch = std::min(patch, std::sqrt(std::pow(cloud[i].x - q[0], 2) + std::pow(cloud[i].y - q[1], 2) +
                                         std::pow(cloud[i].z - q[2], 2)));
-    double z = q[2], nearest = std::min(z, patch);
+    double z = q[2], nearest = std::min(z, patch), beneath = z;  // the floor, or the patch when it lies under q
+    for (std::size_t i = cloud.size() - 25; i < cloud.size(); ++i)
+      if (cloud[i].z < q[2] && std::pow(cloud[i].x - q[0], 2) + std::pow(cloud[i].y - q[1], 2) <= 0.1 * 0.1 + 1e-9)
+        beneath = std::min(beneath, z - cloud[i].z);
     INFO("candidate " << r << " at " << q[0] << " " << q[1] << " " << z);
     CHECK(v[0] == Approx(z));
     CHECK(v[1] == Approx(std::min(patch, 0.25)).margin(1e-5));
@@ -249,6 +267,7 @@ TEST_CASE("distances are capped at max_distance and with no wall every vertical 
     CHECK(v[3] == Approx(std::min(nearest, 0.25)).margin(1e-5));
     CHECK(v[4] == Approx(std::min(nearest, 0.25)).margin(1e-5));
     for (int k = 1; k < 5; ++k) CHECK(v[k] <= 0.25f);
+    CHECK(v[6] == Approx(std::min(beneath, 0.25)).margin(1e-5));
     capped += v[4] == 0.25f;
   }
   CHECK(capped > 100);  // the cap is reached, not only approached
@@ -333,13 +352,13 @@ TEST_CASE("mOSD test3 positives lie nearer the raised surfaces than negatives", 
   REQUIRE(g.res.ok);
   auto c = g.get<Candidates>("candidates", "candidates");
   auto x = g.get<Samples>("geo", "geometry");
-  REQUIRE(x->dim == 6);
+  REQUIRE(x->dim == 7);
   REQUIRE(x->rows() == c->points.size());
   CHECK(x->scene_ids == std::vector<std::string>{"test3"});
   double pos = 0, neg = 0;
   std::size_t np = 0, nn = 0, bad = 0;
   for (std::size_t r = 0; r < x->rows(); ++r) {
-    for (int k = 0; k < 6; ++k) bad += !std::isfinite(x->row(r)[k]);
+    for (int k = 0; k < 7; ++k) bad += !std::isfinite(x->row(r)[k]);
     CHECK(x->y[r] == c->label[r]);
     if (x->y[r] > 0) { pos += x->row(r)[1]; ++np; }
     else { neg += x->row(r)[1]; ++nn; }

@@ -31,7 +31,7 @@ namespace ctx3d::eval {
 
 // Columns of features.geometry's samples (their block names).
 struct GeometryColumns {
-  int height = -1, proximity = -1, vertical = -1, horizontal = -1, free = -1, count = -1;
+  int height = -1, proximity = -1, vertical = -1, horizontal = -1, free = -1, count = -1, below = -1;
 };
 
 // Training material: one row of descriptors per training candidate, and its label.

@@ -95,6 +95,7 @@ class Evaluate : public Stage {
   static constexpr Par<double> kInstanceTolerance{"instance_tolerance"};
   static constexpr Par<int> kCalibrationBins{"calibration_bins"};
   static constexpr Par<double> kProposalSmooth{"proposal_smooth"};
+  static constexpr Par<std::string> kBandSurface{"band_surface"};
 
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
@@ -118,6 +119,9 @@ class Evaluate : public Stage {
                             .describe("horizontal-surface-distance bin of height_support"))
                  .param(Param::Float(kBandQuantile, 0.025).range(0, 0.49)
                             .describe("support_band: share of the training positives' heights left out at each end of its band"))
+                 .param(Param::Enum(kBandSurface, "horizontal", {"horizontal", "below"})
+                            .describe("support_band's 'near a surface' inside its band: horizontal (the nearest horizontal-surface "
+                                      "point, any direction) or below (the gap down to the one beneath)"))
                  .param(Param::Float(kL2, 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
                  .param(Param::String(kPrefix, "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
                  .param(Param::Float(kHitFraction, 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
@@ -144,6 +148,7 @@ class Evaluate : public Stage {
       if (!geo_by_id.emplace(id, kv.second).second) throw Error("two geometry inputs for scene '" + id + "'");
     }
     bool have_geo = !geo_by_id.empty();
+    const bool band_below = ctx.get(kBandSurface) == "below";
 
     // ---- fit the competitors on the training candidates only -------------------------
     HeightModel height;
@@ -215,6 +220,8 @@ class Evaluate : public Stage {
         if (it == geo_by_id.end()) throw Error("scene '" + d.id + "' has no geometry (features.geometry) among the inputs");
         g = it->second.get();
         col = columns(*g, d.id);
+        if (band_below && col.below < 0)
+          throw Error("scene '" + d.id + "': band_surface=below needs the geometry column 'below' (features.geometry, version 3)");
         if (g->rows() != c.points.size())
           throw Error("scene '" + d.id + "': geometry has " + std::to_string(g->rows()) + " rows for " + std::to_string(c.points.size()) +
                       " candidates");
@@ -239,7 +246,7 @@ class Evaluate : public Stage {
           if (present[3]) d.score[3].push_back(static_cast<float>(height_wall(x[col.height], x[col.vertical])));
           if (present[4]) d.score[4].push_back(static_cast<float>(height_support(x[col.height], x[col.horizontal])));
           if (present[5]) d.score[5].push_back(static_cast<float>(geometry({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]})));
-          if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[col.horizontal])));
+          if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
@@ -627,6 +634,7 @@ class Evaluate : public Stage {
       metrics->set("support_band.band_low", support_band.low());
       metrics->set("support_band.band_high", support_band.high());
       j["support_band_heights"] = {num(support_band.low()), num(support_band.high())};
+      j["support_band_surface"] = band_below ? "below" : "horizontal";
     }
     if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
@@ -695,6 +703,7 @@ class Evaluate : public Stage {
       else if (b.name == "horizontal") c.horizontal = o;
       else if (b.name == "free") c.free = o;
       else if (b.name == "count") c.count = o;
+      else if (b.name == "below") c.below = o;  // optional: only band_surface=below reads it
     }
     for (int v : {c.height, c.proximity, c.vertical, c.horizontal, c.free, c.count})
       if (v < 0) throw Error("scene '" + id + "': the geometry samples lack a column (height, proximity, vertical, horizontal, free, count): "

@@ -1,10 +1,13 @@
 // features.geometry — cheap geometric descriptors of every candidate (height, distances to
-// the nearest raised / vertical / horizontal / any surface point, local point count). The
+// the nearest raised / vertical / horizontal / any surface point, local point count, the gap
+// down to the horizontal surface beneath it). The
 // evaluator fits geometric competitors of the context model on them, so a context claim
 // can be checked against "it is just low and near a wall".
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <unordered_map>
 #include <utility>
@@ -22,10 +25,11 @@ namespace {
 
 constexpr double kCountRadiusRatio = 1.0;   // count radius = d
 constexpr double kMaxDistanceRatio = 10.0;  // distance cap = 10 d
+constexpr double kBelowRadiusRatio = 0.5;   // "beneath" = within d / 2 horizontally (the object's footprint)
 
 // Column order is part of the output's contract (the evaluator selects blocks by name).
-const char* const kColumns[] = {"height", "proximity", "vertical", "horizontal", "free", "count"};
-constexpr uint32_t kDim = 6;
+const char* const kColumns[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
+constexpr uint32_t kDim = 7;
 
 using XYZ = pcl::PointCloud<pcl::PointXYZ>;
 
@@ -160,6 +164,64 @@ class Subset {
   std::vector<float> lo_[3], hi_[3];
 };
 
+// Horizontal-surface points in vertical columns: a 2-D grid of cell edge `radius`, each
+// cell's points sorted by height. below() is the gap from a query down to the highest such
+// point strictly beneath it within `radius` horizontally: what an object there would stand on
+// ("the table top under a mug"), which the nearest horizontal point in any direction (the
+// "horizontal" column) confuses with a surface above or beside it.
+class Beneath {
+ public:
+  explicit Beneath(double radius) : r_(static_cast<float>(radius)), r2_(static_cast<float>(radius * radius)) {}
+  void add(const pcl::PointXYZ& p) { cells_[key(cell(p.x), cell(p.y))].push_back({p.z, p.x, p.y}); }
+  std::size_t size() const { return n_; }
+  // Sorts every cell (after the last add). Ties in z keep no order: below() takes a maximum.
+  void finish() {
+    n_ = 0;
+    for (auto& kv : cells_) {
+      std::sort(kv.second.begin(), kv.second.end(), [](const P& a, const P& b) { return a.z < b.z; });
+      n_ += kv.second.size();
+    }
+  }
+  // Gap down to the highest point beneath q, or `cap` when none lies within `cap` of it.
+  float below(const pcl::PointXYZ& q, float cap) const {
+    const long long cx = cell(q.x), cy = cell(q.y);
+    float top = -std::numeric_limits<float>::infinity();
+    for (long long i = cx - 1; i <= cx + 1; ++i)
+      for (long long j = cy - 1; j <= cy + 1; ++j) {
+        auto it = cells_.find(key(i, j));
+        if (it == cells_.end()) continue;
+        const auto& v = it->second;
+        // Walk down from the first point at or above q: the first one inside the disc is
+        // this cell's highest beneath q; one no higher than the best so far ends the walk.
+        auto k = std::lower_bound(v.begin(), v.end(), q.z, [](const P& a, float z) { return a.z < z; });
+        while (k != v.begin()) {
+          --k;
+          if (k->z <= top) break;
+          const float dx = k->x - q.x, dy = k->y - q.y;
+          if (dx * dx + dy * dy <= r2_) {
+            top = k->z;
+            break;
+          }
+        }
+      }
+    const float gap = q.z - top;
+    return gap < cap ? gap : cap;
+  }
+
+ private:
+  struct P {
+    float z, x, y;
+  };
+  long long cell(float v) const { return static_cast<long long>(std::floor(v / r_)); }
+  // Unique while |i|, |j| < 2^31 cells (over 5,000 km at a 2.5 mm radius).
+  static uint64_t key(long long i, long long j) {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
+  }
+  float r_, r2_;
+  std::size_t n_ = 0;
+  std::unordered_map<uint64_t, std::vector<P>> cells_;
+};
+
 class Geometry : public Stage {
  public:
   static constexpr In<Scene> kScene{"scene"};
@@ -172,17 +234,19 @@ class Geometry : public Stage {
   static constexpr Par<double> kCountRadius{"count_radius"};
   static constexpr Par<double> kMaxDistance{"max_distance"};
   static constexpr Par<double> kChunk{"chunk"};
+  static constexpr Par<double> kBelowRadius{"below_radius"};
 
   static StageSpec spec() {
     return StageSpec("features.geometry",
                      "Geometric descriptors of every candidate: height, distances to the nearest scene point above "
-                     "the reference surface, on a vertical surface, on a horizontal surface and of any kind, and "
-                     "log(1 + points within count_radius). One row per candidate, for geometric baselines.")
+                     "the reference surface, on a vertical surface, on a horizontal surface and of any kind, "
+                     "log(1 + points within count_radius), and the gap down to the highest horizontal-surface point "
+                     "beneath it. One row per candidate, for geometric baselines.")
         .input(kScene, "the scene (world frame: z up, reference surface at z = 0)")
         .input(kNormals, "normals index-aligned with the scene cloud (NaN normals are skipped)")
         .input(kCandidates, "candidate positions, labelled or not")
         .output(kGeometry,
-                "one row per candidate in candidate order: height, proximity, vertical, horizontal, free, count")
+                "one row per candidate in candidate order: height, proximity, vertical, horizontal, free, count, below")
         .param(sizes::object_size_param())
         .param(Param::Float(kOffSurface, 0.02).with_unit("m").range(0, 100)
                    .describe("proximity counts only points more than this above z = 0"))
@@ -192,9 +256,11 @@ class Geometry : public Stage {
                    .describe("a point is on a horizontal surface when |n_z| > this"))
         .param(sizes::derived_length(kCountRadius, kCountRadiusRatio, "radius of the exact point count"))
         .param(sizes::derived_length(kMaxDistance, kMaxDistanceRatio, "cap of every distance, and its value when no point qualifies"))
+        .param(sizes::derived_length(kBelowRadius, kBelowRadiusRatio,
+                                     "'below' looks for horizontal-surface points within this horizontal distance"))
         .param(Param::Float(kChunk, 0.5).with_unit("m").range(0.01, 1000)
                    .describe("edge of the cubes the search trees are split into (speed only: results do not depend on it)"))
-        .with_version("2");  // 2: samples carry their provenance
+        .with_version("3");  // 2: samples carry their provenance; 3: the 'below' column
   }
 
   void run(Context& ctx) override {
@@ -224,6 +290,8 @@ class Geometry : public Stage {
     const double radius = sizes::length(ctx, kCountRadius, kCountRadiusRatio);
     const double cap = sizes::length(ctx, kMaxDistance, kMaxDistanceRatio);
     const float cap2 = static_cast<float>(cap * cap);
+    const double below_radius = sizes::length(ctx, kBelowRadius, kBelowRadiusRatio);
+    Beneath beneath(below_radius);
 
     // Raised (off) and low points partition the scene: the free radius is the smaller of
     // their two distances and the count their sum, so no tree over all points is needed
@@ -243,8 +311,12 @@ class Geometry : public Stage {
       }
       double nz = std::fabs(n.normal_z);
       if (nz < vmax) sub[kVert].add(q);
-      if (nz > hmin) sub[kHorz].add(q);
+      if (nz > hmin) {
+        sub[kHorz].add(q);
+        beneath.add(q);
+      }
     }
+    beneath.finish();
     const double edge = ctx.get(kChunk);
 #pragma omp parallel for schedule(dynamic) num_threads(std::min(ctx.threads(), static_cast<int>(kSubsets)))
     for (int s = 0; s < kSubsets; ++s) sub[s].partition(edge);
@@ -268,12 +340,13 @@ class Geometry : public Stage {
     out->provenance["horizontal_min_nz"] = provenance::num(hmin);
     out->provenance["count_radius"] = provenance::num(radius);
     out->provenance["max_distance"] = provenance::num(cap);
+    out->provenance["below_radius"] = provenance::num(below_radius);
     out->x.resize(rows * kDim);  // every element is written below
     out->y.resize(rows);
     out->scene.assign(rows, 0);
     out->qpoint.assign(rows, 0);
     out->candidate.resize(rows);
-    std::vector<uint8_t> none(rows * 3);  // per candidate: no raised / vertical / horizontal point within the cap
+    std::vector<uint8_t> none(rows * 4);  // per candidate: no raised / vertical / horizontal point within the cap, none beneath
     std::vector<std::size_t> counts(rows);
 
     // Capped distance from a squared distance (cap2 when nothing was nearer than the cap).
@@ -297,7 +370,7 @@ class Geometry : public Stage {
           const auto& c = cand->points[i];
           pcl::PointXYZ q(c[0], c[1], c[2]);
           float* x = out->x.data() + i * kDim;
-          uint8_t* nn = none.data() + i * 3;
+          uint8_t* nn = none.data() + i * 4;
           const float off2 = sub[kOff].nearest2(q, cap2, s);
           uint8_t unused = 0;
           x[0] = c[2];
@@ -308,6 +381,8 @@ class Geometry : public Stage {
           // Exact count; its cost grows with the points inside the radius.
           counts[i] = sub[kOff].count(q, radius, s) + sub[kLow].count(q, radius, s);
           x[5] = static_cast<float>(std::log1p(static_cast<double>(counts[i])));
+          x[6] = beneath.below(q, static_cast<float>(cap));
+          nn[3] = !(x[6] < static_cast<float>(cap));
           out->y[i] = cand->label.empty() ? 0 : cand->label[i];
           out->candidate[i] = static_cast<uint32_t>(r);
         }
@@ -315,10 +390,10 @@ class Geometry : public Stage {
       ctx.progress(static_cast<double>(c1), static_cast<double>(rows));
     }
 
-    std::size_t no[3] = {0, 0, 0};
+    std::size_t no[4] = {0, 0, 0, 0};
     double sum_count = 0;
     for (std::size_t r = 0; r < rows; ++r) {
-      for (int k = 0; k < 3; ++k) no[k] += none[r * 3 + k];
+      for (int k = 0; k < 4; ++k) no[k] += none[r * 4 + k];
       sum_count += static_cast<double>(counts[r]);
     }
     const double share = rows ? 1.0 / static_cast<double>(rows) : 0.0;
@@ -334,6 +409,7 @@ class Geometry : public Stage {
     ctx.metric("share_no_off_surface", static_cast<double>(no[0]) * share);
     ctx.metric("share_no_vertical", static_cast<double>(no[1]) * share);
     ctx.metric("share_no_horizontal", static_cast<double>(no[2]) * share);
+    ctx.metric("share_nothing_below", static_cast<double>(no[3]) * share);
     ctx.metric("mean_count", sum_count * share);
     if (sub[kVert].size() == 0) ctx.warn(name + " has no point on a vertical surface: every 'vertical' is max_distance");
     if (rows == 0) ctx.warn(name + " has no candidates");

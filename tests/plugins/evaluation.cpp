@@ -11,6 +11,9 @@
 //               mostly at 0.6-0.8 m; with `shifted` (the test style) only at 0.8-0.9 m, and
 //               every cell at 0.6-0.8 m is an empty surface: the fitted tables rank those
 //               decoys first, a rule over the whole band of training heights does not.
+//  - beneath:   every cell at 0.6-0.9 m has a horizontal surface within 0.1 m, beneath a
+//               quarter of them (positives: on it) and above the rest (under a table top):
+//               the nearest horizontal point cannot tell them apart, the gap below can.
 // With `objects`, the scene carries one small cluster of class points per listed centre,
 // and positives are the candidates within `radius` of a centre (for instances and
 // success@k); candidates then sit on a regular grid.
@@ -30,10 +33,11 @@ class KnownWorld : public Stage {
     return StageSpec("test.known_world", "Candidates, probabilities and geometry descriptors of a world whose answer is known.")
         .output("candidates", "candidates", "labelled candidates")
         .output("probabilities", "probabilities", "the model's scores")
-        .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count per candidate")
+        .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count, below per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
         .param(Param::Bool("shifted", false).describe("rule band: the test style (objects at 0.8-0.9 m only)"))
+        .param(Param::Bool("below_column", true).describe("write the 'below' column (false: as features.geometry before version 3)"))
         .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
         .param(Param::Int("seed", 1).range(0, 1000000).describe("generator seed"))
         .param(Param::String("scene", "s").describe("scene id"))
@@ -56,10 +60,12 @@ class KnownWorld : public Stage {
     scene->world_frame = true;
     scene->classes[1] = "bin";
     prob->object_class = "bin";
-    geo->dim = 6;
+    constexpr int kDim = 7;
+    const int dim = ctx.get<bool>("below_column") ? kDim : kDim - 1;
+    geo->dim = static_cast<uint32_t>(dim);
     geo->scene_ids = {id};
-    const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count"};
-    for (uint32_t k = 0; k < 6; ++k) geo->blocks.push_back({names[k], k, 1});
+    const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
+    for (int k = 0; k < dim; ++k) geo->blocks.push_back({names[k], static_cast<uint32_t>(k), 1});
     auto centres = ctx.get<std::vector<double>>("objects");
     auto scores = ctx.get<std::vector<double>>("scores");
     std::size_t n = rule == "objects" ? 400 : static_cast<std::size_t>(ctx.get<int>("candidates"));
@@ -76,7 +82,7 @@ class KnownWorld : public Stage {
           }
     for (std::size_t k = 0; k < n; ++k) {
       double h = 2.5 * u(rng), prox = 0.05 + 1.5 * u(rng), wall = 3 * u(rng), horiz = h, free = 0.05 + 0.5 * u(rng),
-             count = 5 * u(rng), model = u(rng);
+             count = 5 * u(rng), model = u(rng), below = -1;
       std::array<float, 3> at{{static_cast<float>(4 * u(rng)), static_cast<float>(4 * u(rng)), static_cast<float>(h)}};
       bool pos = false;
       if (rule == "wall") {
@@ -89,6 +95,13 @@ class KnownWorld : public Stage {
         horiz = shifted && desk ? 0.1 * u(rng) : 1.5 * u(rng);
         double keep = u(rng);
         pos = horiz < 0.1 && (shifted ? shelf : desk || (shelf && keep < 0.3));
+      } else if (rule == "beneath") {
+        horiz = 1.5 * u(rng);
+        bool band = h > 0.6 && h < 0.9;
+        if (band) horiz = 0.1 * u(rng);
+        bool on = band && u(rng) < 0.25;
+        below = on ? horiz : horiz + 0.3 + 1.5 * u(rng);
+        pos = on;
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
@@ -109,11 +122,12 @@ class KnownWorld : public Stage {
       cand->label.push_back(pos ? 1 : -1);
       prob->p.push_back(static_cast<float>(model));
       prob->label.push_back(pos ? 1 : -1);
-      float row[6] = {static_cast<float>(h), static_cast<float>(prox), static_cast<float>(wall), static_cast<float>(horiz),
-                      static_cast<float>(free), static_cast<float>(count)};
+      if (below < 0) below = horiz;  // other rules: the nearest horizontal point is the one beneath
+      float row[kDim] = {static_cast<float>(h),    static_cast<float>(prox),  static_cast<float>(wall), static_cast<float>(horiz),
+                         static_cast<float>(free), static_cast<float>(count), static_cast<float>(below)};
       std::size_t at_row = geo->x.size();
-      geo->x.resize(at_row + 6);
-      for (int j = 0; j < 6; ++j) geo->x[at_row + j] = row[j];
+      geo->x.resize(at_row + static_cast<std::size_t>(dim));
+      for (int j = 0; j < dim; ++j) geo->x[at_row + j] = row[j];
       geo->y.push_back(pos ? 1 : -1);
       geo->scene.push_back(0);
       geo->qpoint.push_back(0);
