@@ -208,7 +208,7 @@ TEST_CASE("evaluate: objects on surfaces at heights that were rare in training â
   CHECK(j["strongest_competitor"] == "support_band");
 }
 
-TEST_CASE("evaluate: support_band over the gap below tells a surface beneath from one above", "[evaluate][competitors]") {
+TEST_CASE("evaluate: the gap below tells a surface beneath from one above (support_band, geometry)", "[evaluate][competitors]") {
   // Every cell of the band has a horizontal surface within 0.1 m; only a quarter stand on it.
   TempDir t, u;
   auto any = known_world(t, "beneath");
@@ -227,6 +227,15 @@ TEST_CASE("evaluate: support_band over the gap below tells a surface beneath fro
   // The other rankings do not read the column.
   for (std::string c : {"height", "height_wall", "height_support", "geometry"})
     CHECK(metric(any, c + ".E(5%)") == metric(below, c + ".E(5%)"));
+  // The geometry competitor with it (and its square) learns "a small gap below" too.
+  TempDir w;
+  auto geo = known_world(w, "beneath", 4, 6, "", 2, "<param name=\"geometry_below\" value=\"true\"/>");
+  INFO(geo.res.error);
+  REQUIRE(geo.res.ok);
+  CHECK(metric(geo, "geometry.E(5%)") > metric(any, "geometry.E(5%)") + 0.3);
+  CHECK(metric(geo, "support_band.E(5%)") == metric(any, "support_band.E(5%)"));
+  CHECK(read_json(w / "beneath.xml.out/metrics.json")["geometry_columns"] == "height,vertical,horizontal,free,count,below");
+  CHECK(read_json(t / "beneath.xml.out/metrics.json")["geometry_columns"] == "height,vertical,horizontal,free,count");
 }
 
 TEST_CASE("evaluate: band_surface=below needs the column", "[evaluate][competitors][bad-input]") {
@@ -236,7 +245,12 @@ TEST_CASE("evaluate: band_surface=below needs the column", "[evaluate][competito
   const std::string old = "<param name=\"below_column\" value=\"false\"/>";
   auto r = known_world(t, "band", 2, 1, old, 2, "<param name=\"band_surface\" value=\"below\"/>");
   REQUIRE_FALSE(r.res.ok);
-  CHECK(r.res.error.find("scene 'test0': band_surface=below needs the geometry column 'below'") != std::string::npos);
+  CHECK(r.res.error.find("band_surface=below needs the geometry column 'below'") != std::string::npos);
+  CHECK(r.res.error.find("scene '") != std::string::npos);
+  TempDir v;
+  auto g = known_world(v, "band", 2, 1, old, 2, "<param name=\"geometry_below\" value=\"true\"/>");
+  REQUIRE_FALSE(g.res.ok);
+  CHECK(g.res.error.find("geometry_below needs the geometry column 'below'") != std::string::npos);
   auto fine = known_world(u, "band", 2, 1, old);
   INFO(fine.res.error);
   CHECK(fine.res.ok);

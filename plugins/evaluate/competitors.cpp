@@ -1,6 +1,7 @@
 #include "competitors.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 
 #include <Eigen/Dense>
 
@@ -78,11 +79,12 @@ double SupportBandModel::operator()(float h, float horizontal) const {
 }
 
 std::vector<double> GeometryModel::expand(const std::vector<float>& row) const {
-  std::vector<double> z(5);
-  for (int k = 0; k < 5; ++k) z[k] = (row[k] - mean_[k]) / sd_[k];
+  const std::size_t m = mean_.size();
+  std::vector<double> z(m);
+  for (std::size_t k = 0; k < m; ++k) z[k] = (row[k] - mean_[k]) / sd_[k];
   std::vector<double> x = {1.0};
-  for (int k = 0; k < 5; ++k) x.push_back(z[k]);
-  for (int k = 0; k < 5; ++k) x.push_back(z[k] * z[k]);
+  for (std::size_t k = 0; k < m; ++k) x.push_back(z[k]);
+  for (std::size_t k = 0; k < m; ++k) x.push_back(z[k] * z[k]);
   x.push_back(z[0] * z[1]);  // height x distance to a wall
   return x;
 }
@@ -101,19 +103,22 @@ void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::
   std::size_t neg_seen = 0;
   for (std::size_t k = 0; k < n; ++k)
     if (pos[k] || (neg_seen++ % stride) == 0) use.push_back(k);
-  mean_.assign(5, 0);
-  sd_.assign(5, 0);
+  const std::size_t m = rows[0].size();
+  for (auto& r : rows)
+    if (r.size() != m || m < 2) throw std::invalid_argument("geometry competitor: rows of unequal width (or under 2 columns)");
+  mean_.assign(m, 0);
+  sd_.assign(m, 0);
   for (auto k : use)
-    for (int j = 0; j < 5; ++j) mean_[j] += rows[k][j];
-  for (auto& m : mean_) m /= static_cast<double>(use.size());
+    for (std::size_t j = 0; j < m; ++j) mean_[j] += rows[k][j];
+  for (auto& v : mean_) v /= static_cast<double>(use.size());
   for (auto k : use)
-    for (int j = 0; j < 5; ++j) sd_[j] += (rows[k][j] - mean_[j]) * (rows[k][j] - mean_[j]);
+    for (std::size_t j = 0; j < m; ++j) sd_[j] += (rows[k][j] - mean_[j]) * (rows[k][j] - mean_[j]);
   for (auto& s : sd_) s = std::max(1e-6, std::sqrt(s / static_cast<double>(use.size())));
   double up = 0;
   for (auto k : use) up += pos[k];
   double un = static_cast<double>(use.size()) - up;
   double wp = 0.5 / up, wn = 0.5 / un;  // balanced: each class weighs one half
-  const int d = 12;
+  const int d = static_cast<int>(2 * m + 2);
   Eigen::MatrixXd X(use.size(), d);
   Eigen::VectorXd y(use.size()), w(use.size());
   for (std::size_t i = 0; i < use.size(); ++i) {

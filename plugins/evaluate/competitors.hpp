@@ -85,7 +85,8 @@ class SupportBandModel {
 
 class GeometryModel {
  public:
-  // rows: height, vertical, horizontal, free, count (5 values each).
+  // rows: height, vertical, horizontal, free, count (5 values each), and optionally more
+  // columns after them (the same number in every row): each enters with its square.
   void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2);
   double operator()(const std::vector<float>& row) const;
   bool fitted() const { return !beta_.empty(); }

@@ -96,6 +96,7 @@ class Evaluate : public Stage {
   static constexpr Par<int> kCalibrationBins{"calibration_bins"};
   static constexpr Par<double> kProposalSmooth{"proposal_smooth"};
   static constexpr Par<std::string> kBandSurface{"band_surface"};
+  static constexpr Par<bool> kGeometryBelow{"geometry_below"};
 
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
@@ -122,6 +123,8 @@ class Evaluate : public Stage {
                  .param(Param::Enum(kBandSurface, "horizontal", {"horizontal", "below"})
                             .describe("support_band's 'near a surface' inside its band: horizontal (the nearest horizontal-surface "
                                       "point, any direction) or below (the gap down to the one beneath)"))
+                 .param(Param::Bool(kGeometryBelow, false)
+                            .describe("the geometry competitor also fits on the 'below' column and its square (features.geometry, version 3)"))
                  .param(Param::Float(kL2, 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
                  .param(Param::String(kPrefix, "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
                  .param(Param::Float(kHitFraction, 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
@@ -149,6 +152,18 @@ class Evaluate : public Stage {
     }
     bool have_geo = !geo_by_id.empty();
     const bool band_below = ctx.get(kBandSurface) == "below";
+    const bool geometry_below = ctx.get(kGeometryBelow);
+    // The geometry competitor's descriptors of one candidate.
+    auto geometry_row = [&](const float* x, const GeometryColumns& col) {
+      std::vector<float> r = {x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]};
+      if (geometry_below) r.push_back(x[col.below]);
+      return r;
+    };
+    auto need_below = [&](const GeometryColumns& col, const std::string& id) {
+      if (col.below >= 0) return;
+      if (band_below) throw Error("scene '" + id + "': band_surface=below needs the geometry column 'below' (features.geometry, version 3)");
+      if (geometry_below) throw Error("scene '" + id + "': geometry_below needs the geometry column 'below' (features.geometry, version 3)");
+    };
 
     // ---- fit the competitors on the training candidates only -------------------------
     HeightModel height;
@@ -164,6 +179,7 @@ class Evaluate : public Stage {
       auto train_geo = ctx.all(kTrainGeometry);
       for (auto& kv : train_geo) {
         auto col = columns(*kv.second, kv.first);
+        need_below(col, kv.first);
         for (std::size_t r = 0; r < kv.second->rows(); ++r) {
           int8_t y = kv.second->y[r];
           if (y == 0) continue;
@@ -171,7 +187,7 @@ class Evaluate : public Stage {
           h.push_back(x[col.height]);
           wall.push_back(x[col.vertical]);
           support.push_back(x[col.horizontal]);
-          rows.push_back({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]});
+          rows.push_back(geometry_row(x, col));
           pos.push_back(y > 0);
         }
       }
@@ -220,8 +236,7 @@ class Evaluate : public Stage {
         if (it == geo_by_id.end()) throw Error("scene '" + d.id + "' has no geometry (features.geometry) among the inputs");
         g = it->second.get();
         col = columns(*g, d.id);
-        if (band_below && col.below < 0)
-          throw Error("scene '" + d.id + "': band_surface=below needs the geometry column 'below' (features.geometry, version 3)");
+        need_below(col, d.id);
         if (g->rows() != c.points.size())
           throw Error("scene '" + d.id + "': geometry has " + std::to_string(g->rows()) + " rows for " + std::to_string(c.points.size()) +
                       " candidates");
@@ -245,7 +260,7 @@ class Evaluate : public Stage {
           d.score[2].push_back(static_cast<float>(height(x[col.height])));
           if (present[3]) d.score[3].push_back(static_cast<float>(height_wall(x[col.height], x[col.vertical])));
           if (present[4]) d.score[4].push_back(static_cast<float>(height_support(x[col.height], x[col.horizontal])));
-          if (present[5]) d.score[5].push_back(static_cast<float>(geometry({x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]})));
+          if (present[5]) d.score[5].push_back(static_cast<float>(geometry(geometry_row(x, col))));
           if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
@@ -635,6 +650,9 @@ class Evaluate : public Stage {
       metrics->set("support_band.band_high", support_band.high());
       j["support_band_heights"] = {num(support_band.low()), num(support_band.high())};
       j["support_band_surface"] = band_below ? "below" : "horizontal";
+    }
+    if (present[5]) {
+      j["geometry_columns"] = geometry_below ? "height,vertical,horizontal,free,count,below" : "height,vertical,horizontal,free,count";
     }
     if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
