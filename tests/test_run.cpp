@@ -808,6 +808,66 @@ TEST_CASE("after a parameter edit only that node and its dependents re-run", "[r
   for (const char* id : {"src", "a", "b", "c", "sum_b", "sum_c"}) CHECK(node_of(again.manifest, id)["cache_loaded"] == false);
 }
 
+// StageSpec::not_stored: a stage whose outputs are as big as its inputs and quicker to remake
+// than to read back (features.join_geometry) is never stored; it runs again from its cached
+// inputs, and the nodes after it are reused as if it had been stored.
+TEST_CASE("a stage that is not stored is remade from its cached inputs, and the nodes after it are reused", "[run][cache]") {
+  TempDir t;
+  auto f = t.file("remade.xml", R"(<graph name="remade" seed="3">
+  <node id="src" stage="test.source"><param name="count" value="4"/><param name="base" value="1"/></node>
+  <node id="a" stage="test.scale"><param name="factor" value="2"/><input port="x" from="src.out"/></node>
+  <node id="r" stage="test.remade"><input port="x" from="a.y"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="10"/><input port="x" from="r.y"/></node>
+  <node id="sum" stage="test.sum"><input port="x" from="b.y"/></node>
+</graph>)");
+  auto first = run(f, t);
+  REQUIRE(first.res.ok);
+  CHECK(first.res.ran.size() == 5);
+  const double want = 60.0 * (1 + 2 + 3 + 4);  // 10 * 3 * 2 * (base + k)
+  CHECK(node_of(first.manifest, "sum")["metrics"]["_"]["sum"] == Approx(want));
+  std::size_t entries = 0;
+  for (auto& e : fs::recursive_directory_iterator(t / "cache/objects"))
+    entries += e.path().filename() == "meta.json";
+  CHECK(entries == 1 + 4 + 4 + 1);  // src, a's and b's scenes, sum: none of r's
+
+  // --explain: r is remade, b (after it) is reused, as the run then finds.
+  auto p = plan_file(f, {});
+  RunOptions opt;
+  opt.cache_dir = t / "cache";
+  auto lines = explain_plan(p.plan, opt);
+  std::string all = join(lines, "\n");
+  INFO(all);
+  CHECK(all.find("r (test.remade): remake: from its inputs, which are reused (stage test.remade is not stored)") != std::string::npos);
+  CHECK(all.find("b (test.scale): reuse: the cache entries of its 4 scenes") != std::string::npos);
+  CHECK(all.find("sum (test.sum): reuse") != std::string::npos);
+
+  auto again = run(f, t);
+  REQUIRE(again.res.ok);
+  INFO(again.log);
+  // b streams from r, so it is listed as run, each of its scenes restored from the cache.
+  std::sort(again.res.ran.begin(), again.res.ran.end());
+  CHECK(again.res.ran == std::vector<std::string>{"b", "r"});
+  CHECK(again.log.find("b: 4 of 4 scenes from the cache") != std::string::npos);
+  for (const char* id : {"src", "a", "sum"}) CHECK(contains(again.res.reused, id));
+  CHECK(node_of(again.manifest, "sum")["metrics"]["_"]["sum"] == Approx(want));
+  CHECK(node_of(again.manifest, "a")["cache_loaded"] == true);  // r read it
+  CHECK(node_of(again.manifest, "src")["cache_loaded"] == false);
+
+  // An edit before it: r runs on the new values, and so does everything after it.
+  Overrides ov;
+  ov.params.emplace_back("a.factor", "1");
+  auto p2 = plan_file(f, ov);
+  auto lines2 = join(explain_plan(p2.plan, opt), "\n");
+  INFO(lines2);
+  CHECK(lines2.find("r (test.remade): run: stage test.remade is remade from its inputs (its outputs are not stored)") != std::string::npos);
+  CHECK(lines2.find("b (test.scale): run: upstream r will run") != std::string::npos);
+  auto edited = run(f, t, 2, true, ov);
+  REQUIRE(edited.res.ok);
+  std::sort(edited.res.ran.begin(), edited.res.ran.end());
+  CHECK(edited.res.ran == std::vector<std::string>{"a", "b", "r", "sum"});
+  CHECK(node_of(edited.manifest, "sum")["metrics"]["_"]["sum"] == Approx(want / 2));
+}
+
 // Issue #17: keys by content. A stage that draws no random numbers is keyed by its stage,
 // plugin, parameters and inputs only, so renaming a node, re-prefixing an included part or
 // another graph seed reuses its entry; a seeded stage (test.random) is keyed by both.

@@ -184,6 +184,8 @@ struct Runner {
   bool use_cache;
   int jobs;
   std::vector<std::unique_ptr<NodeRun>> runs;
+  // Whether node k's outputs go into (and come from) the cache.
+  bool stores(std::size_t k) const { return use_cache && pn(k).stage->spec.cacheable && pn(k).stage->spec.stored; }
   std::unique_ptr<CpuTracker> cpu;
   double cpu_total = 0;  // the process's CPU time while the nodes ran
   std::atomic<bool> cancel{false};
@@ -1299,7 +1301,7 @@ struct Runner {
       return node_done(k);
     }
     try {
-      bool cacheable = use_cache && pn(k).stage->spec.cacheable;
+      bool cacheable = stores(k);
       // (A source left to the gather run has no items to plan from.)
       bool left = any_shard() && defer(k, false);
       if (!left) plan_items(k);
@@ -1510,7 +1512,7 @@ struct Runner {
           for (auto& x : kv.second) x.second = Later::made(x.second);
         }
         open_chunks(k, i, res);
-        if (use_cache && pn(k).stage->spec.cacheable && room_on_disk_locked())  // no staging that would not be stored
+        if (stores(k) && room_on_disk_locked())  // no staging that would not be stored
           for (auto& [port, ch] : res.out_ch) {
             auto st = std::make_shared<ChunkStage>();
             st->dir = cache.dir() + "/tmp/chunks." + host_name() + "." + std::to_string(::getpid()) + "." + std::to_string(chunk_seq++);
@@ -1591,7 +1593,7 @@ struct Runner {
             auto st = res.out_stage.find(port);
             parts_saved = parts_saved && st != res.out_stage.end() && st->second->ok;
           }
-          if (use_cache && pn(k).stage->spec.cacheable && parts_saved) {
+          if (stores(k) && parts_saved) {
             std::vector<std::string> files;
             for (auto& f : res.files) files.push_back(f.first);
             store_item(k, i, files);
@@ -1743,7 +1745,7 @@ struct Runner {
     auto& run = *runs[k];
     if (!cancel) try {
         run.tasks[i].key = item_key(k, run.keys[i]);
-        if (use_cache && pn(k).stage->spec.cacheable) try_restore_item(k, i, false);
+        if (stores(k)) try_restore_item(k, i, false);
       } catch (const std::exception& e) {
         fail(k, run.keys[i], e);
       }
@@ -1823,7 +1825,7 @@ struct Runner {
         // and a run that reads them again computes the same digest (its read files).
         bool later = false;
         for (auto& t : run.tasks) later = later || t.later;
-        if (use_cache && pn(k).stage->spec.cacheable && !later) {
+        if (stores(k) && !later) {
           store(k);
           write_index(k);
         }
@@ -2801,6 +2803,25 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
       why = "run: the cache is off (--no-cache)";
     } else if (!n.stage->spec.cacheable) {
       why = "run: stage " + n.stage->spec.name + " is not cacheable";
+    } else if (!n.stage->spec.stored) {
+      // Remade from its inputs every run. It reads no files, so its scenes' digests are
+      // their keys, and the nodes after it are probed as the run will find them.
+      why = "run: stage " + n.stage->spec.name + " is remade from its inputs (its outputs are not stored)";
+      if (running_up.empty()) try {
+          r.plan_items(k);
+          if (r.runs[k]->mapped) {
+            r.key_mapped(k);
+            auto& run = *r.runs[k];
+            for (auto& t : run.tasks) t.digest = r.digest_of(t.key, {});
+            for (auto& o : n.stage->spec.outputs)
+              for (std::size_t i = 0; i < run.keys.size(); ++i)
+                run.index[o.name].emplace_back(run.keys[i], r.port_digest(run.tasks[i].digest, o.name, run.keys[i]));
+            r.seal_mapped(k);
+            why = "remake: from its inputs, which are reused (stage " + n.stage->spec.name + " is not stored)";
+          }
+        } catch (const std::exception& e) {
+          why = std::string("run (and fail): ") + e.what();
+        }
     } else if (!running_up.empty()) {
       std::sort(running_up.begin(), running_up.end());
       running_up.erase(std::unique(running_up.begin(), running_up.end()), running_up.end());

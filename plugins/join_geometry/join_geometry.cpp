@@ -47,7 +47,11 @@ class JoinGeometry : public Stage {
         .output(kSamplesOut, "the samples with the chosen geometry columns appended (or alone)")
         .param(Param::String(kColumns, "height,proximity,vertical,horizontal,free,count")
                    .describe("geometry columns to append, comma-separated, in this order"))
-        .param(Param::Bool(kKeepContext, true).describe("keep the context columns (false: the geometry columns alone)"));
+        .param(Param::Bool(kKeepContext, true).describe("keep the context columns (false: the geometry columns alone)"))
+        // Its output is a copy of the context samples plus a few columns: stored, it took
+        // half of what a 50-room evaluation put in the cache (14.5 of 30 GB), and remaking
+        // it from the cached inputs costs a copy.
+        .not_stored();
   }
 
   void run(Context& ctx) override {

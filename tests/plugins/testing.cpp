@@ -104,6 +104,20 @@ class Scale : public Stage {
   }
 };
 
+// Like a join of two sample sets: cheap to remake, so the cache never holds its outputs.
+class Remade : public Stage {
+ public:
+  static constexpr In<Scalar> kX{"x"};
+  static constexpr Out<Scalar> kY{"y"};
+  static StageSpec spec() {
+    return StageSpec("test.remade", "y = 3 x; its outputs are never stored in the cache (remade each run).")
+        .input(kX, "input")
+        .output(kY, "output")
+        .not_stored();
+  }
+  void run(Context& ctx) override { ctx.out(kY, std::make_shared<Scalar>(3 * ctx.in(kX)->value)); }
+};
+
 class Sum : public Stage {
  public:
   static constexpr Gather<Scalar> kX{"x"};
@@ -520,5 +534,5 @@ class RowCount : public Stage {
 
 }  // namespace
 
-CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Sum, SumEach, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
+CTX3D_PLUGIN("testing", "0.1", Source, LaterSource, Constant, Scale, Remade, Sum, SumEach, Slow, Spin, Fail, Random, UndeclaredSeed, WrongType, ReadNumber, Write, Metric, SyntheticSamples,
              GivenProbabilities, LabelProbabilities, Closeness, Rows, RowSum, RowCount)

@@ -183,6 +183,12 @@ struct StageSpec {
   std::vector<PortSpec> inputs, outputs;
   std::vector<ParamSpec> params;
   bool cacheable = true;  // false for stages with side effects beyond their outputs
+  // false: the cache never holds this stage's outputs; a later run remakes them from its
+  // (cached) inputs, and the nodes after it are reused as before. For a stage whose outputs
+  // are about as large as its inputs and quicker to remake than to read back (a join of two
+  // sample sets), which would otherwise take half a cache. It must read no files: its
+  // digest is then known before it runs, which --explain relies on.
+  bool stored = true;
   // true for stages that draw random numbers from ctx.seed(): only their cache key holds
   // the graph seed and the node id; every other stage's key is its content (stage,
   // plugin, parameters, inputs), so a renamed or re-prefixed node reuses its entry.
@@ -253,6 +259,7 @@ struct StageSpec {
   }
   StageSpec& with_version(std::string v) { version = std::move(v); return *this; }
   StageSpec& not_cacheable() { cacheable = false; return *this; }
+  StageSpec& not_stored() { stored = false; return *this; }
   StageSpec& uses_seed() { seeded = true; return *this; }
 
  private:
