@@ -345,6 +345,7 @@ int cmd_inspect(const Args& a, const Registry& reg) {
   std::cout << sp.name << " (version " << sp.version << ", plugin " << s->plugin->name << " " << s->plugin->version
             << ")\n  " << sp.doc << "\n  library: " << s->plugin->file << "\n";
   if (!sp.cacheable) std::cout << "  not cacheable\n";
+  if (sp.cacheable && !sp.stored) std::cout << "  not stored in the cache: remade from its inputs each run, the nodes after it reused\n";
   std::cout << "\ninputs:\n";
   if (sp.inputs.empty()) std::cout << "  (none: a source)\n";
   for (auto& p : sp.inputs)
