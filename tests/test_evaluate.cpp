@@ -341,6 +341,49 @@ TEST_CASE("evaluate: objects are instances, hit rate and success@k count every i
   CHECK(j["scenes"]["b"]["instances"] == 1);
 }
 
+TEST_CASE("evaluate: proposal_smooth averages scores or their ranks; E curves do not change", "[evaluate][instances]") {
+  // One bin at (3.0, 3.0); a decoy cross of 0.9 at (1.0, 1.0) with one arm at -0.1, and a
+  // cross of 0.3 around the bin, among zeros. Smoothed within 0.25 m (a cell and its four
+  // neighbours): by scores the decoy's centre averages 0.70 against the bin's 0.30, by ranks
+  // the -0.1 costs it only one low rank and the bin's cross of ranks just below the decoy's
+  // wins. (The -0.1 stands for a scale such as support_band's offset outside its band.)
+  std::string scores;
+  for (int k = 0; k < 400; ++k) {
+    double v = 0;
+    for (int c : {105, 104, 106, 85}) v = k == c ? 0.9 : v;
+    if (k == 125) v = -0.1;
+    for (int c : {315, 314, 316, 295, 335}) v = k == c ? 0.3 : v;
+    scores += (k ? "," : "") + std::to_string(v);
+  }
+  auto run_with = [&](const TempDir& t, const std::string& params) {
+    std::string g = "<graph seed=\"1\">\n"
+                    "  <node id=\"a\" stage=\"test.known_world\"><param name=\"rule\" value=\"objects\"/><param name=\"scene\" value=\"a\"/>"
+                    "<param name=\"objects\" value=\"3.0,3.0,0.1\"/><param name=\"scores\" value=\"" + scores + "\"/></node>\n"
+                    "  <node id=\"eval\" stage=\"evaluate.context\"><param name=\"bootstrap\" value=\"0\"/><param name=\"object_size\" value=\"0.3\"/>" +
+                    params +
+                    "<input port=\"probabilities\" from=\"a.probabilities\"/><input port=\"candidates\" from=\"a.candidates\"/>"
+                    "<input port=\"scenes\" from=\"a.scene\"/></node>\n</graph>\n";
+    auto r = run_graph_on(evaluation_registry(), t, g, "smooth.xml", {}, 2);
+    INFO(r.res.error);
+    REQUIRE(r.res.ok);
+    return r;
+  };
+  TempDir t0, t1, t2, t3;
+  auto raw = run_with(t0, "");
+  auto by_score = run_with(t1, "<param name=\"proposal_smooth\" value=\"0.25\"/>");
+  auto by_rank = run_with(t2, "<param name=\"proposal_smooth\" value=\"0.25\"/><param name=\"proposal_smooth_by\" value=\"rank\"/>");
+  auto rank_off = run_with(t3, "<param name=\"proposal_smooth_by\" value=\"rank\"/>");  // no radius: nothing to average
+  CHECK(metric(raw, "model.success@1") == 0);
+  CHECK(metric(by_score, "model.success@1") == 0);
+  CHECK(metric(by_score, "model.success@3") == 1);
+  CHECK(metric(by_rank, "model.success@1") == 1);
+  CHECK(metric(rank_off, "model.success@1") == 0);
+  for (auto* r : {&by_score, &by_rank, &rank_off}) {
+    CHECK(metric(*r, "model.E(5%)") == metric(raw, "model.E(5%)"));
+    CHECK(metric(*r, "model.AUROC") == metric(raw, "model.AUROC"));
+  }
+}
+
 TEST_CASE("evaluate: Brier score and reliability table of the model's probabilities", "[evaluate][calibration]") {
   TempDir t;
   // Probabilities 0.9 on the two positives, 0.1 on 8 negatives: Brier = (2*0.01 + 8*0.01)/10.

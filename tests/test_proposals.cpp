@@ -197,6 +197,42 @@ TEST_CASE("smooth: the mean within the radius, so a broad high region outranks a
   CHECK(std::isnan(off[20]));
 }
 
+TEST_CASE("ranks: shares in (0, 1], ties at their mean rank, the same for any increasing transform", "[nms]") {
+  std::vector<float> score = {0.f, 1.f, 1.f, NAN, 5.f, -2.f};
+  auto r = proposals::ranks(score);
+  REQUIRE(r.size() == score.size());
+  CHECK(r[5] == Approx(1.0 / 5));
+  CHECK(r[0] == Approx(2.0 / 5));
+  CHECK(r[1] == Approx(3.5 / 5));
+  CHECK(r[2] == r[1]);
+  CHECK(std::isnan(r[3]));
+  CHECK(r[4] == Approx(1.0));
+  // A rule's scale (an offset of -1000 below a threshold, an exponential) changes the means
+  // of scores, not those of ranks.
+  // Two groups of five cells 5 cm apart, 1 m between them: mostly 0.9 with one -0.1 in the
+  // middle, and 0.3 throughout; the second set of scores is the first with -1000 added to
+  // every negative one.
+  std::vector<P3> pts;
+  std::vector<float> a;
+  for (int k = 0; k < 5; ++k) {
+    pts.push_back({k * 0.05f, 0, 0});
+    a.push_back(k == 2 ? -0.1f : 0.9f);
+  }
+  for (int k = 0; k < 5; ++k) {
+    pts.push_back({1.0f + k * 0.05f, 0, 0});
+    a.push_back(0.3f);
+  }
+  std::vector<float> b = a;
+  for (auto& v : b)
+    if (v < 0) v -= 1000.f;
+  auto sa = proposals::smooth(pts, proposals::ranks(a), 0.12), sb = proposals::smooth(pts, proposals::ranks(b), 0.12);
+  for (std::size_t c = 0; c < pts.size(); ++c) CHECK(sa[c] == sb[c]);
+  CHECK(sa[2] > sa[7]);  // by ranks the 0.9 group is the higher region either way
+  auto ra = proposals::smooth(pts, a, 0.12), rb = proposals::smooth(pts, b, 0.12);
+  CHECK(ra[2] > ra[7]);
+  CHECK(rb[2] < rb[7]);  // by raw scores the offset turns it round
+}
+
 TEST_CASE("search.proposals: K proposals best first, the table height below, unreached skipped", "[stage]") {
   TempDir t;
   FakeContext ctx(stage("search.proposals"), t / "run");

@@ -107,6 +107,27 @@ inline std::vector<float> smooth(const std::vector<std::array<float, 3>>& pts, c
   return out;
 }
 
+// Each finite score replaced by its rank among the finite scores, as a share in (0, 1]
+// (ties share their mean rank; non-finite stay NaN). Any increasing transform of the scores
+// gives the same ranks, so smoothing ranks does not depend on a ranking's scale (a
+// probability, a distance, a rule's offset of -1000 outside its band).
+inline std::vector<float> ranks(const std::vector<float>& score) {
+  std::vector<std::size_t> idx;
+  for (std::size_t c = 0; c < score.size(); ++c)
+    if (std::isfinite(score[c])) idx.push_back(c);
+  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return score[a] < score[b]; });
+  std::vector<float> out(score.size(), std::numeric_limits<float>::quiet_NaN());
+  const double n = static_cast<double>(idx.size());
+  for (std::size_t i = 0; i < idx.size();) {
+    std::size_t j = i;
+    while (j < idx.size() && score[idx[j]] == score[idx[i]]) ++j;
+    const float share = static_cast<float>((static_cast<double>(i + j + 1) / 2.0) / n);  // mean of ranks i+1 .. j
+    for (std::size_t k = i; k < j; ++k) out[idx[k]] = share;
+    i = j;
+  }
+  return out;
+}
+
 // At most k proposals; candidates with reached[c] == 0 (no sample saw them) are skipped
 // when `reached` is given and non-empty.
 inline std::vector<Proposal> nms(const std::vector<std::array<float, 3>>& pts, const std::vector<float>& score,

@@ -95,6 +95,7 @@ class Evaluate : public Stage {
   static constexpr Par<double> kInstanceTolerance{"instance_tolerance"};
   static constexpr Par<int> kCalibrationBins{"calibration_bins"};
   static constexpr Par<double> kProposalSmooth{"proposal_smooth"};
+  static constexpr Par<std::string> kProposalSmoothBy{"proposal_smooth_by"};
   static constexpr Par<std::string> kBandSurface{"band_surface"};
   static constexpr Par<bool> kGeometryBelow{"geometry_below"};
 
@@ -134,6 +135,9 @@ class Evaluate : public Stage {
                             .describe("object points closer than this are one instance"))
                  .param(Param::Float(kProposalSmooth, 0).with_unit("m").range(0, 10)
                             .describe("proposals (success@k) of every ranking rank by the mean score within this radius (0: the scores)"))
+                 .param(Param::Enum(kProposalSmoothBy, "score", {"score", "rank"})
+                            .describe("what proposal_smooth averages: each ranking's scores, or their ranks within the scene "
+                                      "(the same for any scale of a ranking's scores)"))
                  .param(Param::Int(kCalibrationBins, 10).range(2, 1000).describe("bins of the reliability diagram"));
     return s;
   }
@@ -325,6 +329,7 @@ class Evaluate : public Stage {
       double hit_fraction = ctx.get(kHitFraction);
       auto max_prop = static_cast<std::size_t>(ctx.get(kMaxProposals));
       double smooth_r = ctx.get(kProposalSmooth);
+      const bool smooth_ranks = smooth_r > 0 && ctx.get(kProposalSmoothBy) == "rank";
 #pragma omp parallel for schedule(dynamic) num_threads(ctx.threads())
       for (std::size_t s = 0; s < S; ++s) {
         auto& d = scenes[s];
@@ -361,7 +366,8 @@ class Evaluate : public Stage {
             auto pos_at = std::lower_bound(d.cand.begin(), d.cand.end(), static_cast<uint32_t>(ranked[j])) - d.cand.begin();
             if (owner[pos_at] >= 0) d.hit[r][owner[pos_at]] = 1;
           }
-          auto props = proposals::nms(c.points, proposals::smooth(c.points, full, smooth_r), object_size, max_prop, ctx.seed());
+          auto props = proposals::nms(c.points, proposals::smooth(c.points, smooth_ranks ? proposals::ranks(full) : full, smooth_r),
+                                      object_size, max_prop, ctx.seed());
           for (std::size_t i = 0; i < inst.size(); ++i)
             for (std::size_t j = 0; j < props.size(); ++j)
               if (instances::distance(inst[i], props[j].at) <= object_size) {
