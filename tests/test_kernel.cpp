@@ -106,6 +106,8 @@ TEST_CASE("a plugin whose stage spec is wrong is refused at load, every problem 
   CHECK(m.find("output 'y': a port of that name is declared twice") != std::string::npos);
   CHECK(m.find("parameter 'radius': its default '5' is invalid") != std::string::npos);
   CHECK(m.find("parameter 'mode': its default 'fast' is invalid") != std::string::npos);
+  CHECK(m.find("stage 'bad.unstored': output 'scenes': a stage that is not stored cannot emit many scenes") != std::string::npos);
+  CHECK(m.find("output 'rows': a stage that is not stored cannot pass chunks") != std::string::npos);
   CHECK_FALSE(reg.find("bad.spec"));
 }
 

@@ -866,6 +866,25 @@ TEST_CASE("a stage that is not stored is remade from its cached inputs, and the 
   std::sort(edited.res.ran.begin(), edited.res.ran.end());
   CHECK(edited.res.ran == std::vector<std::string>{"a", "b", "r", "sum"});
   CHECK(node_of(edited.manifest, "sum")["metrics"]["_"]["sum"] == Approx(want / 2));
+
+  // Unmapped (one value, not scenes): remade, and the node after it reused; --explain agrees.
+  auto g = t.file("remade_one.xml", R"(<graph name="remade_one">
+  <node id="c" stage="test.constant"><param name="value" value="2"/></node>
+  <node id="r" stage="test.remade"><input port="x" from="c.out"/></node>
+  <node id="b" stage="test.scale"><param name="factor" value="10"/><input port="x" from="r.y"/></node>
+</graph>)");
+  auto one = run(g, t);
+  REQUIRE(one.res.ok);
+  auto p3 = plan_file(g, {});
+  auto lines3 = join(explain_plan(p3.plan, opt), "\n");
+  INFO(lines3);
+  CHECK(lines3.find("r (test.remade): remake: from its inputs, which are reused") != std::string::npos);
+  CHECK(lines3.find("b (test.scale): reuse: cache entry") != std::string::npos);
+  auto one_again = run(g, t);
+  REQUIRE(one_again.res.ok);
+  CHECK(one_again.res.ran == std::vector<std::string>{"r"});
+  CHECK(contains(one_again.res.reused, "b"));
+  CHECK(node_of(one_again.manifest, "b")["metrics"]["_"]["y"] == Approx(60));
 }
 
 // Issue #17: keys by content. A stage that draws no random numbers is keyed by its stage,

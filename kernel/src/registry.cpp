@@ -61,6 +61,10 @@ static std::vector<std::string> spec_problems(const StageSpec& sp) {
         out.push_back(what + ": unknown port type '" + p.type + "'" + did_you_mean(p.type, types) + " (known: " +
                       join(types, ", ") + (input ? "; inputs may also take 'any'" : "") + ")");
       if (input && p.many) out.push_back(what + ": 'many' is for outputs");
+      // A stage that is not stored is remade per scene or per value: an emitter's scenes, and
+      // chunks, are indexed and restored through the cache, which would never hold them.
+      if (!input && !sp.stored && p.many) out.push_back(what + ": a stage that is not stored cannot emit many scenes");
+      if (!input && !sp.stored && p.chunks) out.push_back(what + ": a stage that is not stored cannot pass chunks");
       if (!input && p.gather) out.push_back(what + ": 'gather' is for inputs");
     }
   }

@@ -1816,7 +1816,7 @@ struct Runner {
                      " scenes from the cache");
         }
         seal_mapped(k);  // its scenes are stored one by one, as they finish (store_item)
-        if (use_cache && pn(k).stage->spec.cacheable) write_index(k);
+        if (stores(k)) write_index(k);
       } else {
         for (auto& p : read_paths) run.reads.push_back(hash_read(p));
         run.digest = digest_of(run.key, run.reads);
@@ -2430,7 +2430,15 @@ std::string RunContext::output_file(const std::string& relative) {
   res_.files.emplace_back(rel.lexically_normal().string(), tmp);
   return tmp;
 }
-void RunContext::read_file(const std::string& path) { res_.reads.push_back(fs::absolute(path).lexically_normal().string()); }
+void RunContext::read_file(const std::string& path) {
+  // A stage that is not stored is remade from its inputs alone; --explain and the nodes after
+  // it take its digest from its key, which a file it read would change.
+  const auto& spec = r_.pn(node_).stage->spec;
+  if (!spec.stored)
+    throw ContractError("stage " + spec.name + " reads the file " + path + " but its spec says .not_stored(), which is for "
+                        "stages remade from their inputs alone");
+  res_.reads.push_back(fs::absolute(path).lexically_normal().string());
+}
 void RunContext::progress(double done, double total) {
   if (r_.cancel) throw Cancelled();
   double frac = total > 0 ? std::min(1.0, std::max(0.0, done / total)) : 0.0;
@@ -2817,8 +2825,14 @@ std::vector<std::string> explain_plan(const Plan& plan, const RunOptions& opt) {
               for (std::size_t i = 0; i < run.keys.size(); ++i)
                 run.index[o.name].emplace_back(run.keys[i], r.port_digest(run.tasks[i].digest, o.name, run.keys[i]));
             r.seal_mapped(k);
-            why = "remake: from its inputs, which are reused (stage " + n.stage->spec.name + " is not stored)";
+          } else {  // one value per port, indexed as the run indexes it (index_unmapped)
+            auto& run = *r.runs[k];
+            run.key = r.compute_key(k);
+            run.digest = r.digest_of(run.key, {});
+            run.index.clear();
+            for (auto& o : n.stage->spec.outputs) run.index[o.name].emplace_back("", r.port_digest(run.digest, o.name, ""));
           }
+          why = "remake: from its inputs, which are reused (stage " + n.stage->spec.name + " is not stored)";
         } catch (const std::exception& e) {
           why = std::string("run (and fail): ") + e.what();
         }

@@ -80,6 +80,7 @@ double SupportBandModel::operator()(float h, float horizontal) const {
 
 std::vector<double> GeometryModel::expand(const std::vector<float>& row) const {
   const std::size_t m = mean_.size();
+  if (row.size() != m) throw std::invalid_argument("geometry competitor: a row of " + std::to_string(row.size()) + " columns, fitted on " + std::to_string(m));
   std::vector<double> z(m);
   for (std::size_t k = 0; k < m; ++k) z[k] = (row[k] - mean_[k]) / sd_[k];
   std::vector<double> x = {1.0};

@@ -171,7 +171,8 @@ class Subset {
 // "horizontal" column) confuses with a surface above or beside it.
 class Beneath {
  public:
-  explicit Beneath(double radius) : r_(static_cast<float>(radius)), r2_(static_cast<float>(radius * radius)) {}
+  // The disc's radius is the cell edge as a float, so no point inside it lies beyond the 3 x 3 cells.
+  explicit Beneath(double radius) : r_(static_cast<float>(radius)), r2_(r_ * r_) {}
   void add(const pcl::PointXYZ& p) { cells_[key(cell(p.x), cell(p.y))].push_back({p.z, p.x, p.y}); }
   std::size_t size() const { return n_; }
   // Sorts every cell (after the last add). Ties in z keep no order: below() takes a maximum.

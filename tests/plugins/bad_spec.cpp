@@ -1,5 +1,6 @@
 // Stage specs the kernel must refuse when the library loads: a misspelt port type, a port
-// declared twice, a default outside its range and an enum default that is not a choice.
+// declared twice, a default outside its range and an enum default that is not a choice;
+// and a stage that is not stored but emits many scenes and passes chunks.
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
 namespace {
@@ -16,5 +17,17 @@ class BadSpec : public ctx3d::Stage {
   }
   void run(ctx3d::Context&) override {}
 };
+class BadUnstored : public ctx3d::Stage {
+ public:
+  static ctx3d::StageSpec spec() {
+    using namespace ctx3d;
+    return StageSpec("bad.unstored", "a stage that is not stored, with outputs the cache must hold")
+        .many_output("scenes", "scalar", "many scenes")
+        .output("rows", "samples", "in chunks")
+        .chunkable_output("rows")
+        .not_stored();
+  }
+  void run(ctx3d::Context&) override {}
+};
 }  // namespace
-CTX3D_PLUGIN("bad_spec", "0", BadSpec)
+CTX3D_PLUGIN("bad_spec", "0", BadSpec, BadUnstored)

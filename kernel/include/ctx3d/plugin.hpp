@@ -17,7 +17,7 @@
 #include "ctx3d/stage.hpp"
 
 // Bump when anything in kernel/include/ctx3d changes layout or virtual interface.
-#define CTX3D_ABI_VERSION 7u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks; 5: emit_later; 6: no built-in port types (libctx3d_types); 7: gathers read one by one (Context::each_gathered)
+#define CTX3D_ABI_VERSION 8u  // 2: StageSpec::seeded, port types defined by plugins; 3: Context::wanted; 4: chunks; 5: emit_later; 6: no built-in port types (libctx3d_types); 7: gathers read one by one (Context::each_gathered); 8: StageSpec::stored
 
 #define CTX3D_STR2(x) #x
 #define CTX3D_STR(x) CTX3D_STR2(x)
