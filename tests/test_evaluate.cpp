@@ -341,7 +341,7 @@ TEST_CASE("evaluate: objects are instances, hit rate and success@k count every i
   CHECK(j["scenes"]["b"]["instances"] == 1);
 }
 
-TEST_CASE("evaluate: proposal_smooth averages scores or their ranks; E curves do not change", "[evaluate][instances]") {
+TEST_CASE("evaluate: proposal_smooth averages scores or their ranks, and E curves do not change", "[evaluate][instances]") {
   // One bin at (3.0, 3.0); a decoy cross of 0.9 at (1.0, 1.0) with one arm at -0.1, and a
   // cross of 0.3 around the bin, among zeros. Smoothed within 0.25 m (a cell and its four
   // neighbours): by scores the decoy's centre averages 0.70 against the bin's 0.30, by ranks

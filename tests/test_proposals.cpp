@@ -197,7 +197,7 @@ TEST_CASE("smooth: the mean within the radius, so a broad high region outranks a
   CHECK(std::isnan(off[20]));
 }
 
-TEST_CASE("ranks: shares in (0, 1], ties at their mean rank, the same for any increasing transform", "[nms]") {
+TEST_CASE("ranks: shares of the scene's scores, ties at their mean rank, the same for any increasing transform", "[nms]") {
   std::vector<float> score = {0.f, 1.f, 1.f, NAN, 5.f, -2.f};
   auto r = proposals::ranks(score);
   REQUIRE(r.size() == score.size());
