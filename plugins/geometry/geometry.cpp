@@ -174,14 +174,9 @@ class Beneath {
   // The disc's radius is the cell edge as a float, so no point inside it lies beyond the 3 x 3 cells.
   explicit Beneath(double radius) : r_(static_cast<float>(radius)), r2_(r_ * r_) {}
   void add(const pcl::PointXYZ& p) { cells_[key(cell(p.x), cell(p.y))].push_back({p.z, p.x, p.y}); }
-  std::size_t size() const { return n_; }
   // Sorts every cell (after the last add). Ties in z keep no order: below() takes a maximum.
   void finish() {
-    n_ = 0;
-    for (auto& kv : cells_) {
-      std::sort(kv.second.begin(), kv.second.end(), [](const P& a, const P& b) { return a.z < b.z; });
-      n_ += kv.second.size();
-    }
+    for (auto& kv : cells_) std::sort(kv.second.begin(), kv.second.end(), [](const P& a, const P& b) { return a.z < b.z; });
   }
   // Gap down to the highest point beneath q, or `cap` when none lies within `cap` of it.
   float below(const pcl::PointXYZ& q, float cap) const {
@@ -219,7 +214,6 @@ class Beneath {
     return (static_cast<uint64_t>(static_cast<uint32_t>(i)) << 32) | static_cast<uint32_t>(j);
   }
   float r_, r2_;
-  std::size_t n_ = 0;
   std::unordered_map<uint64_t, std::vector<P>> cells_;
 };
 
