@@ -4,6 +4,7 @@
 // at a given density; the synonym map; and the errors a broken dataset folder gives.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -316,7 +317,7 @@ TEST_CASE("transfer_rooms graph: a model trained on synthetic rooms evaluates on
   REQUIRE(s.res.ok);
   Overrides ov;
   ov.vars = {{"test", s.res.out_dir + "/export"}, {"object_class", "trash bin"}, {"object_size", "0.3"},
-             {"train_rooms", "5"}, {"max_train_samples", "1500"}};
+             {"train_rooms", "5"}, {"surroundings_rooms", "5"}, {"max_train_samples", "1500"}};
   Planned pl = plan_file(std::string(CTX3D_SOURCE_DIR) + "/graphs/transfer_rooms.xml", ov, stage_registry());
   INFO(pl.all());
   REQUIRE(pl.ok);
@@ -362,4 +363,23 @@ TEST_CASE("transfer_rooms graph: a model trained on synthetic rooms evaluates on
   REQUIRE(r);
   CHECK(r->at("instances") >= 2);
   CHECK(std::isfinite(r->at("paired.strongest.E(5%)")));
+  // The removed rooms are answered by the second model: trained on rooms scanned without
+  // the bins, on VFH with the geometric descriptors, and written beside the first.
+  CHECK(fs::exists(opt.out_dir + "/model.ctx3d"));
+  CHECK(fs::exists(opt.out_dir + "/surroundings_model.ctx3d"));
+  std::size_t bin_points = 0, removed_points = 0;
+  for (std::size_t i = 0; i < res.outputs.at("synth_surr").at("scenes").size(); ++i) {
+    auto sc = data_cast<Scene>(get("synth_surr", "scenes", i));
+    REQUIRE(sc);
+    auto bins = sc->labels_of("trash bin");
+    for (auto& q : *sc->cloud) bin_points += std::count(bins.begin(), bins.end(), q.label);
+    removed_points += sc->removed->size();
+  }
+  CHECK(bin_points == 0);     // no sample sees a bin
+  CHECK(removed_points > 0);  // but where they stood is known
+  auto surr_features = data_cast<Samples>(get("surr_train_features", "samples"));
+  auto features = data_cast<Samples>(get("train_features", "samples"));
+  REQUIRE(surr_features);
+  REQUIRE(features);
+  CHECK(surr_features->dim > features->dim);
 }

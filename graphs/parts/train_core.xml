@@ -4,6 +4,7 @@
      written to model.ctx3d. Included by train_context.xml, evaluate_core.xml. -->
 <graph name="train_core">
   <input name="train_source" type="scene" doc="training scenes: an output of the including graph"/>
+  <var name="model_file" value="model.ctx3d" doc="where model.write puts the model in the run folder (a second included training needs another name)"/>
   <var name="weight_positive" value="1" doc="the positive class's weight (LIBSVM -w1, XGBoost scale_pos_weight)"/>
   <var name="max_train_samples" value="6000" doc="cap on the balanced training set (thesis-sized: about 7,500)"/>
   <var name="train_negative_share" value="0.25" doc="negatives kept at extraction; balancing keeps k per positive of them"/>
@@ -30,6 +31,7 @@
     <input name="samples" from="balance.samples"/>
   </include>
   <node id="save_model" stage="model.write">
+    <param name="file" value="${model_file}"/>
     <input port="model" from="train.model"/>
   </node>
   <output name="model" from="train.model" doc="the trained model"/>
