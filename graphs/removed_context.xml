@@ -7,6 +7,8 @@
                              are the candidates within r of the removed points;
        filled_metrics.json   the same, with the support surface under each removed object
                              filled at the scan's local density (no hole gives it away).
+     removed_training=surroundings answers each removed set with a model trained on the
+     training scans with their objects taken out the same way (cut; cut and filled).
      Defaults: the mOSD tabletop scans (objects on a table). Any labelled scans work:
        ctx3d run graphs/removed_context.xml --set train=DIR --set test=DIR \
          --set object_class="trash bin" --set object_size=0.3 --set reference=floor -->
@@ -23,6 +25,8 @@
   <var name="normal_radius" value="0.015"/>
   <var name="max_train_samples" value="4000"/>
   <var name="train_negative_share" value="1"/>
+  <var name="removed_training" value="present" doc="what answers the removed sets: present (the model above) or surroundings (a model per set, trained on the training scans with their objects cut, or cut and filled; see parts/removed_sets_surroundings.xml for what it learns on real scans)"/>
+  <var name="removed_feature_set" value="context_geometry" doc="with removed_training=surroundings: those models' samples (preprocess.xml feature_set)"/>
   <node id="train_read" stage="scene.read">
     <param name="path" value="${train}"/>
     <param name="glob" value="${train_glob}"/>
@@ -41,23 +45,10 @@
     <input name="train_source" from="train_read.scenes"/>
     <input name="test_source" from="test_read.scenes"/>
   </include>
-  <include file="parts/heldout.xml" prefix="removed_" pass="reference object_class object_size normal_radius">
+  <!-- The two removed sets: parts/removed_sets_${removed_training}.xml. -->
+  <include file="parts/removed_sets_${removed_training}.xml" pass="reference object_class object_size normal_radius max_train_samples train_negative_share removed_feature_set">
+    <input name="train_source" from="train_read.scenes"/>
     <input name="test_source" from="test_read.scenes"/>
-    <var name="remove_class" value="${object_class}"/>
-    <var name="files_prefix" value="removed_"/>
-    <var name="pictures_prefix" value="removed_"/>
-    <var name="title" value="objects removed"/>
-    <input name="model_source" from="train.model"/>
-    <input name="train_candidates" from="train_candidates.candidates"/>
-    <input name="train_geometry" from="train_geometry.geometry"/>
-  </include>
-  <include file="parts/heldout.xml" prefix="filled_" pass="reference object_class object_size normal_radius">
-    <input name="test_source" from="test_read.scenes"/>
-    <var name="remove_class" value="${object_class}"/>
-    <var name="fill_holes" value="true"/>
-    <var name="files_prefix" value="filled_"/>
-    <var name="pictures_prefix" value="filled_"/>
-    <var name="title" value="objects removed, support filled"/>
     <input name="model_source" from="train.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>

@@ -11,8 +11,10 @@
      metrics.json; the second (surr_*) learns the surroundings - rooms scanned without
      object_class, positives where one stood, no sample sees one (the clean protocol of
      synthetic_removed.xml) - with the geometric descriptors beside VFH, and answers
-     removed_metrics.json. surroundings_scan_without="" and removed_feature_set=context give
-     the second model the first one's training (what this graph did before 2026-12-24).
+     removed_metrics.json. Before 2026-12-24 the first model, trained on 10 walls-style
+     rooms, answered both; --set train_styles=walls --set surroundings_rooms=10
+     --set surroundings_scan_without= --set removed_feature_set=context trains the second
+     model that way, from other node seeds (another balanced draw).
        ctx3d run graphs/transfer_rooms.xml --set test=/data/scannet/scans --set select='scene00*'
          --set object_class='trash bin' --set object_size=0.3 -->
 <graph name="transfer_rooms" seed="1">

@@ -148,6 +148,46 @@ TEST_CASE("removed_context graph: present, removed and filled objects on real la
   }
 }
 
+TEST_CASE("removed_context graph with removed_training=surroundings: each removed set has a model trained on scans cut the same way",
+          "[graphs][slow]") {
+  TempDir lists;
+  auto mosd = shared_data("mosd/");
+  auto train = lists.file("train.txt", mosd + "learn10.pcd\n" + mosd + "learn11.pcd\n");
+  auto test = lists.file("test.txt", mosd + "test10.pcd\n");
+  Overrides ov;
+  ov.vars = {{"train", train}, {"test", test}, {"max_train_samples", "1500"}, {"removed_training", "surroundings"}};
+  auto run = run_fixed("removed_context.xml", "surr", ov);
+  auto& res = run->res;
+  INFO(res.error << run->log);
+  REQUIRE(res.ok);
+  // Two more trainings on the same scans: cut, and cut and filled. Neither sees an object.
+  for (std::string chain : {"surr_train_remove", "surr_filled_train_remove"}) {
+    INFO(chain);
+    REQUIRE(res.outputs[chain]["scene"].size() == 2);
+    auto sc = data_cast<Scene>(res.outputs[chain]["scene"][0].second);
+    REQUIRE(sc);
+    std::size_t objects_left = 0;
+    for (auto id : sc->labels_of("object"))
+      for (auto& q : *sc->cloud) objects_left += q.label == id;
+    CHECK(objects_left == 0);
+    CHECK(sc->removed->size() > 0);
+  }
+  auto cut = data_cast<Scene>(res.outputs["surr_train_remove"]["scene"][0].second);
+  auto filled = data_cast<Scene>(res.outputs["surr_filled_train_remove"]["scene"][0].second);
+  CHECK(filled->cloud->size() > cut->cloud->size());  // the support under the objects filled
+  // Each model has the geometric descriptors beside VFH, and is written under its own name.
+  auto as_is = data_cast<Samples>(res.outputs["train_features"]["samples"][0].second);
+  auto surr = data_cast<Samples>(res.outputs["surr_train_features"]["samples"][0].second);
+  REQUIRE(as_is);
+  REQUIRE(surr);
+  CHECK(surr->dim > as_is->dim);
+  for (std::string f : {"model.ctx3d", "surroundings_model.ctx3d", "surroundings_filled_model.ctx3d", "removed_metrics.json",
+                        "filled_metrics.json"}) {
+    INFO(f);
+    CHECK(fs::exists(run->t / ("surr/" + f)));
+  }
+}
+
 TEST_CASE("train_objects=mixed: each training scan once as it is and once with the objects cut, in one balanced set", "[graphs][slow]") {
   TempDir lists;
   auto mosd = shared_data("mosd/");
