@@ -140,6 +140,35 @@ TEST_CASE("a missing include is reported at the include's line", "[graph]") {
   CHECK(p.has("nothere.xml' does not exist"));
 }
 
+TEST_CASE("a missing include built from a variable lists the values its folder has, and the nearest", "[graph]") {
+  TempDir t;
+  t.file("parts/train_present.xml", "<graph>\n  <node id=\"k\" stage=\"test.constant\"/>\n</graph>\n");
+  t.file("parts/train_removed.xml", "<graph>\n  <node id=\"k\" stage=\"test.constant\"/>\n</graph>\n");
+  auto f = t.file("g.xml", R"(<graph>
+  <var name="mode" value="present"/>
+  <include file="parts/train_${mode}.xml"/>
+</graph>)");
+  auto ok = plan_file(f);
+  INFO(ok.all());
+  CHECK(ok.ok);
+  Overrides ov;
+  ov.vars["mode"] = "removd";  // a typo on the command line
+  auto p = plan_file(f, ov);
+  INFO(p.all());
+  CHECK_FALSE(p.ok);
+  CHECK(p.has("g.xml:3: error: included graph '", 3));
+  CHECK(p.has("train_removd.xml' does not exist: variable 'mode' is 'removd', and its folder has present, removed (did you mean 'removed'?)"));
+  // A fixed name: the nearest file; a folder that is not there says so.
+  auto h = t.file("h.xml", R"(<graph>
+  <include file="parts/train_presnt.xml"/>
+  <include file="nofolder/x.xml" prefix="c_"/>
+</graph>)");
+  auto q = plan_file(h);
+  INFO(q.all());
+  CHECK(q.has("train_presnt.xml' does not exist (did you mean 'train_present.xml'?)", 2));
+  CHECK(q.has("x.xml' does not exist (folder '", 3));
+}
+
 TEST_CASE("a recursive include is reported with its chain", "[graph]") {
   TempDir t;
   t.file("a.xml", "<graph>\n  <include file=\"b.xml\"/>\n</graph>\n");

@@ -371,6 +371,36 @@ struct Parser {
     return true;
   }
 
+  // What to say when an include's file is missing. A file name built from one variable
+  // (file="parts/train_objects_${train_objects}.xml") lists the values its folder allows and
+  // the nearest of them; any other name gets the nearest file name in its folder.
+  static std::string include_hint(const std::string& raw, const fs::path& p, const Scope& scope) {
+    std::error_code ec;
+    auto dir = p.parent_path();
+    if (!fs::is_directory(dir, ec)) return " (folder '" + dir.string() + "' does not exist either)";
+    std::vector<std::string> files;
+    for (auto& de : fs::directory_iterator(dir, ec)) files.push_back(de.path().filename().string());
+    std::sort(files.begin(), files.end());
+    std::string name = fs::path(raw).filename().string();
+    auto open = name.find("${"), close = name.find('}', open == std::string::npos ? 0 : open);
+    if (open != std::string::npos && close != std::string::npos && name.find("${", close) == std::string::npos) {
+      std::string var = name.substr(open + 2, close - open - 2), head = name.substr(0, open), tail = name.substr(close + 1);
+      std::vector<std::string> values;
+      for (auto& fn : files)
+        if (fn.size() > head.size() + tail.size() && fn.compare(0, head.size(), head) == 0 &&
+            fn.compare(fn.size() - tail.size(), tail.size(), tail) == 0)
+          values.push_back(fn.substr(head.size(), fn.size() - head.size() - tail.size()));
+      auto it = scope.find(var);
+      if (!values.empty() && it != scope.end()) {
+        std::string list;
+        for (auto& v : values) list += (list.empty() ? "" : ", ") + v;
+        return ": variable '" + var + "' is '" + it->second.text + "', and its folder has " + list +
+               did_you_mean(it->second.text, values);
+      }
+    }
+    return did_you_mean(p.filename().string(), files);
+  }
+
   void parse_include(const tinyxml2::XMLElement* e, const Scope& scope, Frame& f, const fs::path& base_dir,
                      const SrcLoc& loc) {
     check_attrs(e, {"file", "prefix", "pass"}, loc);
@@ -425,6 +455,11 @@ struct Parser {
                      "' may hold only letters, digits, '_', '-' and single '.' not at the start (e.g. \"train.\" or \"removed_\")");
     fs::path p = file;
     if (p.is_relative()) p = base_dir / p;
+    std::error_code ec;
+    if (!fs::exists(p, ec)) {
+      error(loc, "included graph '" + p.string() + "' does not exist" + include_hint(attr(e, "file"), p, scope));
+      return;
+    }
     std::vector<std::string> exports;
     std::set<std::string> declared;
     parse_file(p.string(), sub, f.prefix + pre, loc, false, exports, declared);
