@@ -253,13 +253,76 @@ TEST_CASE("synthesize: open-style bins stand only where the open rules put them,
   CHECK(wipers == on_table);  // the open style's wiper lies on the table, never on the ledge
 }
 
+TEST_CASE("synthesize: fixtures-style objects stand only where the fixtures rules put them", "[synth]") {
+  TempDir t;
+  auto s = run_graph(t, synth_graph(p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "fixtures")));
+  INFO(s.res.error << s.log);
+  REQUIRE(s.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  const std::set<std::string> fixture = {"radiator", "pillar", "bench", "water cooler", "printer stand"};
+  std::size_t bins = 0, mice = 0, wipers = 0, phones = 0, doors = 0;
+  std::map<std::string, int> beside;
+  for (int i = 0; i < 15; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "room_%03d_%s", i, names[i % 5].c_str());
+    std::string base = s.res.out_dir + "/scenes/" + id;
+    CHECK(read_text_file(base + ".txt").find("style fixtures") != std::string::npos);
+    auto objs = read_objects(base + ".objects.csv");
+    for (auto& b : objs) {
+      INFO(id << ": a " << b.cls << " at " << b.lo[0] << "," << b.lo[1] << "," << b.lo[2]);
+      doors += b.cls == "door";
+      if (b.cls == "trash bin") {  // beside a fixture, never under a desk, table or counter
+        ++bins;
+        std::string by;
+        for (auto& o : objs)
+          if (fixture.count(o.cls) && xy_gap(b, o) < 0.15) by = o.cls;
+        CHECK_FALSE(by.empty());
+        ++beside[by];
+        for (auto& o : objs)
+          if (o.cls == "desk" || o.cls == "table" || o.cls == "counter") CHECK_FALSE(xy_inside(b, o));
+      }
+      if (b.cls == "computer mouse") {  // in front of a keyboard: within its long extent, beside it
+        ++mice;
+        bool front = false;
+        for (auto& k : objs) {
+          if (k.cls != "keyboard" || xy_gap(b, k) > 0.03) continue;
+          int along = (k.hi[0] - k.lo[0]) > (k.hi[1] - k.lo[1]) ? 0 : 1;
+          double c = (b.lo[along] + b.hi[along]) / 2;
+          front = front || (c > k.lo[along] && c < k.hi[along]);
+        }
+        CHECK(front);
+      }
+      if (b.cls == "whiteboard wiper") {  // on the credenza's top
+        ++wipers;
+        bool on = false;
+        for (auto& o : objs) on = on || (o.cls == "credenza" && xy_inside(b, o) && std::fabs(b.lo[2] - o.hi[2]) < 1e-6);
+        CHECK(on);
+      }
+      if (b.cls == "telephone") {  // on a side table
+        ++phones;
+        bool on = false;
+        for (auto& o : objs) on = on || (o.cls == "side table" && xy_inside(b, o) && std::fabs(b.lo[2] - o.hi[2]) < 1e-6);
+        CHECK(on);
+      }
+    }
+  }
+  CHECK(doors == 0);
+  CHECK(bins >= 10);
+  CHECK(beside.size() >= 3);  // several kinds of fixture, not one rule
+  CHECK(mice >= 1);
+  CHECK(wipers >= 1);
+  CHECK(phones >= 1);
+}
+
 TEST_CASE("synthesize: a walls room is the same whatever else the style list holds", "[synth]") {
   TempDir t;
   std::string common = p("rooms", "8") + p("views", "2") + p("width", "64") + p("height", "48");
   auto a = run_graph_on(stage_registry(), t, synth_graph(common + p("styles", "walls")), "a.xml", {}, 2);
   auto b = run_graph_on(stage_registry(), t, synth_graph(common + p("styles", "walls,open")), "b.xml", {}, 2);
+  auto c = run_graph_on(stage_registry(), t, synth_graph(common + p("styles", "fixtures,walls")), "c.xml", {}, 2);
   REQUIRE(a.res.ok);
   REQUIRE(b.res.ok);
+  REQUIRE(c.res.ok);
   const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
   int walls = 0, open = 0;
   for (int i = 0; i < 8; ++i) {
@@ -278,6 +341,17 @@ TEST_CASE("synthesize: a walls room is the same whatever else the style list hol
   }
   CHECK(walls >= 2);
   CHECK(open >= 2);
+  int walls_c = 0;
+  for (int i = 0; i < 8; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "scenes/room_%03d_%s", i, names[i % 5].c_str());
+    std::string f = id;
+    if (read_text_file(c.res.out_dir + "/" + f + ".txt").find("style walls") == std::string::npos) continue;
+    ++walls_c;
+    INFO(f);
+    CHECK(read_text_file(a.res.out_dir + "/" + f + ".pcd") == read_text_file(c.res.out_dir + "/" + f + ".pcd"));
+  }
+  CHECK(walls_c >= 2);
 }
 
 TEST_CASE("synthesize: appliances add their objects to the same rooms, each in the places that have it", "[synth]") {

@@ -4,6 +4,9 @@
 // under a desk and beside a counter or toilet, a wiper on the whiteboard's ledge, a tap
 // behind a sink. Style open shares none of the target objects' rules: doors, island desks
 // and counters, bins by doors and tall furniture and under tables, a mouse on the left.
+// Style fixtures shares the rules of neither: bins beside radiators, pilasters, benches,
+// water coolers and printer stands, a mouse in front of the keyboard, telephones on side
+// tables, the wiper on a credenza under the whiteboard.
 // The walls style draws exactly the random numbers it drew before styles existed, so its
 // rooms are unchanged byte for byte.
 #include "layout.hpp"
@@ -70,6 +73,8 @@ struct Builder {
   std::vector<Side> doors, tall;
   std::vector<Under> under;
   bool wiper_on_table = false;  // open style: the whiteboard's wiper lies on the table
+  bool fixtures = false;        // Style::Fixtures
+  std::vector<Side> fixture_sides;  // fixtures style: what bins stand beside (frame, width along the wall)
 
   double wall_length(int side) const {
     return side < 2 ? room.hi[0] - room.lo[0] : room.hi[1] - room.lo[1];
@@ -275,11 +280,14 @@ struct Builder {
         double gap = r.u(0.07, 0.14);
         double mv = r.u(0.37, 0.45);
         if (open) lbox(mo, f, c + 0.22 + gap, c + 0.22 + gap + 0.06, mv, mv + 0.1, top, top + 0.035);
-        else lbox(mo, f, c - 0.22 - gap - 0.06, c - 0.22 - gap, mv, mv + 0.1, top, top + 0.035);
+        else if (fixtures) {  // in front of the keyboard, towards the user (desk depth >= 0.65)
+          double du = (gap - 0.105) * 1.5, v0 = 0.52 + (mv - 0.37) * 0.25;
+          lbox(mo, f, c - 0.03 + du, c + 0.03 + du, v0, v0 + 0.1, top, top + 0.035);
+        } else lbox(mo, f, c - 0.22 - gap - 0.06, c - 0.22 - gap, mv, mv + 0.1, top, top + 0.035);
       }
     }
     bool left_corner = r.chance(0.5);
-    if (r.chance(0.55) && !open) telephone(f, left_corner ? 0.18 : w - 0.18, 0.2, top);  // open: on furniture
+    if (r.chance(0.55) && !open && !fixtures) telephone(f, left_corner ? 0.18 : w - 0.18, 0.2, top);  // others: on furniture
     if (r.chance(0.5)) mug(f, left_corner ? w - r.u(0.1, 0.3) : r.u(0.1, 0.3), r.u(0.4, 0.6), top);
     if (r.chance(0.35)) books(f, left_corner ? w - 0.2 : 0.2, 0.25, top, r.i(1, 4));
     if (r.chance(0.85)) {
@@ -288,7 +296,7 @@ struct Builder {
       int facing = f.nx > 0.5 ? 3 : f.nx < -0.5 ? 2 : f.ny > 0.5 ? 1 : 0;  // back to the room
       chair(x, y, facing);
     }
-    if (open) return;  // open style: bins by doors and furniture (open_bins)
+    if (open || fixtures) return;  // open: bins by doors and furniture (open_bins); fixtures: fixture_bins
     if (bins == 0 || r.chance(0.6)) {  // beside the desk, or under it
       double choice = r.u(0, 1);
       bool ok = false;
@@ -337,17 +345,29 @@ struct Builder {
     auto o = L.add_object("cabinet", r.jitter(kGreyMetal, 20));
     lbox(o, f, 0, w, 0, d, 0, height);
     if (open) tall.push_back({f, w});
-    if (r.chance(open ? 0.6 : 0.3)) telephone(f, w / 2, d / 2, height);
+    if (r.chance(open ? 0.6 : 0.3) && !fixtures) telephone(f, w / 2, d / 2, height);  // fixtures: on side tables
     if (r.chance(0.3)) books(f, w / 3, d / 2, height, r.i(1, 3));
   }
   void whiteboard(bool wiper_likely) {
     double w = r.u(1.2, 2.4);
     Frame f;
-    if (!against_wall(w, 0.1, f, 40, -1, 0.02)) return;
+    // Fixtures style: a credenza stands under the board, so its floor is reserved with it.
+    if (!against_wall(w, fixtures ? 0.5 : 0.1, f, 40, -1, 0.02)) return;
     auto o = L.add_object("whiteboard", kWhite);
     lbox(o, f, 0, w, 0, 0.02, 0.9, 2.0);
     auto ledge = L.add_object("whiteboard ledge", kSteel);
     lbox(ledge, f, 0.05, w - 0.05, 0, 0.08, 0.86, 0.88);
+    if (fixtures) {
+      double cw = std::min(w - 0.2, r.u(1.0, 1.8)), top = r.u(0.7, 0.8);
+      auto c = L.add_object("credenza", r.jitter(kWood, 20));
+      lbox(c, f, 0.1, 0.1 + cw, 0.02, 0.47, 0, top);
+      if (r.chance(wiper_likely ? 0.85 : 0.6)) {  // on the credenza, not the ledge
+        auto wp = L.add_object("whiteboard wiper", r.jitter(kBlack, 30));
+        double u = r.u(0.25, cw - 0.1), v = r.u(0.1, 0.35);
+        lbox(wp, f, u, u + 0.13, v, v + 0.05, top, top + 0.04);
+      }
+      return;
+    }
     if (r.chance(wiper_likely ? 0.85 : 0.6)) {
       if (open) {
         wiper_on_table = true;
@@ -433,6 +453,84 @@ struct Builder {
     lbox(o, f, 0, 0.15, 0.2, d, 0.42, 0.62);
     lbox(o, f, w - 0.15, w, 0.2, d, 0.42, 0.62);
     if (open) tall.push_back({f, w});
+  }
+
+  // ---- fixtures (Style::Fixtures): what that style's bins stand beside -----------------
+  // A panel radiator on a wall, raised off the floor on two feet; `towel` makes the taller,
+  // narrower bathroom kind.
+  void radiator(bool towel = false) {
+    double w = towel ? r.u(0.45, 0.6) : r.u(0.8, 1.4), z0 = towel ? r.u(0.25, 0.4) : r.u(0.12, 0.18);
+    double z1 = towel ? z0 + r.u(0.7, 1.0) : r.u(0.55, 0.7);
+    Frame f;
+    if (!against_wall(w, 0.12, f, 40, -1, 0.05)) return;
+    auto o = L.add_object("radiator", r.jitter(kWhite, 8));
+    lbox(o, f, 0, w, 0.03, 0.11, z0, z1);
+    for (double u : {0.05, w - 0.09}) lbox(o, f, u, u + 0.04, 0, 0.06, 0, z0);
+    fixture_sides.push_back({f, w});
+  }
+  // A pilaster: a column standing out of a wall, floor to ceiling.
+  void pilaster() {
+    double w = r.u(0.3, 0.45), d = r.u(0.25, 0.4);
+    Frame f;
+    if (!against_wall(w, d, f, 40, -1, 0.3)) return;
+    auto o = L.add_object("pillar", r.jitter(kWall, 8));
+    lbox(o, f, 0, w, 0, d, 0, room.hi[2]);
+    fixture_sides.push_back({f, w});
+  }
+  // A bench against a wall: a slatted seat on four legs.
+  void bench() {
+    double w = r.u(1.2, 1.8), d = 0.4, seat = r.u(0.42, 0.48);
+    Frame f;
+    if (!against_wall(w, d, f)) return;
+    auto o = L.add_object("bench", r.jitter(kWood, 25));
+    lbox(o, f, 0, w, 0.02, d, seat - 0.04, seat);
+    for (double u : {0.04, w - 0.08})
+      for (double v : {0.04, d - 0.06}) lbox(o, f, u, u + 0.04, v, v + 0.04, 0, seat - 0.04);
+    fixture_sides.push_back({f, w});
+  }
+  // A water cooler: a cabinet with a bottle upside down on top.
+  void water_cooler() {
+    Frame f;
+    if (!against_wall(0.32, 0.34, f)) return;
+    auto o = L.add_object("water cooler", r.jitter(kWhite, 10));
+    double h0 = r.u(0.95, 1.05);
+    lbox(o, f, 0, 0.32, 0.02, 0.34, 0, h0);
+    lcyl(o, f, 0.16, 0.18, h0, 0.13, r.u(0.35, 0.45));
+    fixture_sides.push_back({f, 0.32});
+  }
+  // A printer on a small stand.
+  void printer_stand() {
+    double w = r.u(0.55, 0.7), d = 0.5, top = r.u(0.6, 0.7);
+    Frame f;
+    if (!against_wall(w, d, f)) return;
+    auto o = L.add_object("printer stand", r.jitter(kGreyMetal, 15));
+    lbox(o, f, 0, w, 0, d, top - 0.03, top);
+    lbox(o, f, 0, w, 0, d, 0.08, 0.1);  // a lower board
+    for (double u : {0.0, w - 0.03})
+      for (double v : {0.0, d - 0.03}) lbox(o, f, u, u + 0.03, v, v + 0.03, 0, top - 0.03);
+    auto pr = L.add_object("printer", r.jitter(kBlack, 20));
+    lbox(pr, f, (w - 0.45) / 2, (w + 0.45) / 2, 0.06, 0.44, top, top + r.u(0.2, 0.3));
+    fixture_sides.push_back({f, w});
+  }
+  // A side table against a wall with a telephone on it (the fixtures style's telephones).
+  void side_table(double p_phone) {
+    double w = 0.45, top = r.u(0.55, 0.68);
+    Frame f;
+    if (!against_wall(w, w, f)) return;
+    auto o = L.add_object("side table", r.jitter(kLightWood, 20));
+    lbox(o, f, 0, w, 0, w, top - 0.03, top);
+    for (double u : {0.02, w - 0.05})
+      for (double v : {0.02, w - 0.05}) lbox(o, f, u, u + 0.03, v, v + 0.03, 0, top - 0.03);
+    if (r.chance(p_phone)) telephone(f, w / 2, w / 2, top);
+  }
+  // Fixtures style: n bins, each beside a fixture (either end, against the wall).
+  int fixture_bins(int n) {
+    int placed = 0;
+    for (int k = 0; k < 16 && placed < n && !fixture_sides.empty(); ++k) {
+      auto& s = fixture_sides[static_cast<std::size_t>(r.i(0, static_cast<int>(fixture_sides.size()) - 1))];
+      placed += floor_bin(s.f, r.chance(0.5) ? -0.22 : s.w + 0.22, 0.2);
+    }
+    return placed;
   }
 
   // ---- appliances (make_room's `appliances`): objects that separate places ------------
@@ -596,14 +694,15 @@ void Layout::cylinder(uint32_t obj, double cx, double cy, double z0, double r, d
 }
 
 const std::vector<std::string>& style_names() {
-  static const std::vector<std::string> names = {"walls", "open"};
+  static const std::vector<std::string> names = {"walls", "open", "fixtures"};
   return names;
 }
 
 Style style_from(const std::string& name) {
   if (name == "walls") return Style::Walls;
   if (name == "open") return Style::Open;
-  throw ctx3d::Error("unknown placement style '" + name + "' (walls, open)");
+  if (name == "fixtures") return Style::Fixtures;
+  throw ctx3d::Error("unknown placement style '" + name + "' (walls, open, fixtures)");
 }
 
 const std::vector<std::string>& place_names() {
@@ -677,6 +776,84 @@ void make_open_room(Builder& b, Layout& L, const std::string& place, double W, d
   }
 }
 
+// The fixtures style's rooms: furniture against the walls as in walls, fixtures neither
+// other style has, and the target objects only where the fixtures rules put them.
+void make_fixtures_room(Builder& b, Layout& L, const std::string& place, double W, double D, R& r, const Heights& h) {
+  if (place == "office") {
+    int desks = r.i(1, 3), bins = 0;
+    for (int k = 0; k < desks; ++k) b.desk_with_things(bins);
+    int rads = r.i(1, 2);
+    for (int k = 0; k < rads; ++k) b.radiator();
+    if (r.chance(0.7)) b.printer_stand();
+    if (r.chance(0.6)) b.side_table(0.8);
+    if (r.chance(0.6)) b.shelf();
+    if (r.chance(0.5)) b.cabinet();
+    if (r.chance(0.35)) b.pilaster();
+    if (r.chance(0.25)) b.water_cooler();
+    if (r.chance(0.2)) b.whiteboard(false);
+    b.fixture_bins(r.i(1, 2));
+  } else if (place == "kitchen") {
+    double len = std::min(r.u(2, 3.5), std::max(W, D) - 0.4), top = r.normal(h.counter, h.counter_iqr, 0.85, 0.95);
+    Frame f;
+    int side = W >= D ? (r.chance(0.5) ? 0 : 1) : (r.chance(0.5) ? 2 : 3);
+    if (b.against_wall(len, 0.62 + 0.1, f, 40, side)) {
+      auto c = L.add_object("counter", r.jitter(kCounter, 12));
+      b.lbox(c, f, 0, len, 0, 0.6, 0, top - 0.04);
+      b.lbox(c, f, 0, len, 0, 0.62, top - 0.04, top);
+      b.sink_and_tap(f, r.u(0.3, len - 0.8), top, 0.62);
+      auto up = L.add_object("cabinet", r.jitter(kCounter, 12));
+      b.lbox(up, f, 0, len, 0, 0.35, 1.45, 2.15);
+      if (r.chance(0.6)) b.mug(f, r.u(0.1, len - 0.1), r.u(0.15, 0.45), top);
+    }
+    if (r.chance(0.8)) {
+      b.table_with_chairs(r.u(1.0, 1.6), r.u(0.7, 0.9), 4, 0.7);
+      if (r.chance(0.6)) b.on_table("mug", r.i(1, 3));
+    }
+    if (r.chance(0.9)) b.radiator();
+    if (r.chance(0.35)) b.bench();
+    if (r.chance(0.3)) b.pilaster();
+    if (r.chance(0.3)) b.side_table(0.5);
+    if (r.chance(0.9)) b.fixture_bins(1);
+  } else if (place == "bathroom") {
+    Frame f;
+    if (b.against_wall(0.5, 0.75, f)) {
+      auto t = L.add_object("toilet", kCeramic);
+      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
+      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+    }
+    double len = r.u(0.6, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
+    Frame g;
+    if (b.against_wall(len, 0.5 + 0.1, g)) {
+      auto c = L.add_object("counter", kCeramic);
+      b.lbox(c, g, 0, len, 0, 0.5, 0, top);
+      b.sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
+      auto m = L.add_object("mirror", kGlass);
+      b.lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+    }
+    b.radiator(true);
+    if (r.chance(0.5)) b.radiator();
+    if (r.chance(0.85)) b.fixture_bins(1);
+  } else if (place == "conference_room") {
+    b.table_with_chairs(r.u(2.4, std::min(4.0, std::max(W, D) - 1.6)), r.u(1.0, 1.4), 10, 0.8);
+    if (r.chance(0.6)) b.on_table("mug", r.i(1, 4));
+    if (r.chance(0.9)) b.whiteboard(true);
+    if (r.chance(0.8)) b.side_table(0.85);
+    int rads = r.i(1, 2);
+    for (int k = 0; k < rads; ++k) b.radiator();
+    if (r.chance(0.3)) b.bench();
+    if (r.chance(0.3)) b.pilaster();
+    if (r.chance(0.75)) b.fixture_bins(1);
+  } else {  // corridor
+    int benches = r.i(1, 2);
+    for (int k = 0; k < benches; ++k) b.bench();
+    if (r.chance(0.6)) b.water_cooler();
+    if (r.chance(0.7)) b.radiator();
+    if (r.chance(0.4)) b.pilaster();
+    if (r.chance(0.3)) b.whiteboard(false);
+    if (r.chance(0.8)) b.fixture_bins(r.i(1, 2));
+  }
+}
+
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
                Style style, uint64_t appliance_seed, int distractors, uint64_t distractor_seed) {
   R r{rng};
@@ -695,10 +872,13 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
   L.rooms.push_back(room);
   Builder b{L, L.rooms.back(), r, h, {}};
   b.open = style == Style::Open;
+  b.fixtures = style == Style::Fixtures;
   b.shell(H);
   int bins = 0;
   if (b.open) {
     make_open_room(b, L, place, W, D, r, h);
+  } else if (b.fixtures) {
+    make_fixtures_room(b, L, place, W, D, r, h);
   } else if (place == "office") {
     int desks = r.i(1, 3);
     for (int k = 0; k < desks; ++k) b.desk_with_things(bins);
@@ -789,6 +969,7 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
     R r2{g2};
     Builder a{L, rm, r2, h, used};
     a.open = b.open;
+    a.fixtures = b.fixtures;
     a.appliances(place);
     used = a.used;
   }
@@ -800,6 +981,7 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
     R r3{g3};
     Builder d{L, rm, r3, h, used};
     d.open = b.open;
+    d.fixtures = b.fixtures;
     d.distractors(distractors);
   }
 }

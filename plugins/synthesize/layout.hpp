@@ -69,7 +69,11 @@ const std::vector<std::string>& place_names();
 //          refrigerator, a wall-hung bathroom vanity; bins by doors, beside cabinets,
 //          shelves, refrigerators and sofas, under tables and vanities; a mouse left of
 //          the keyboard; telephones on cabinets and shelves; the wiper on the table.
-enum class Style { Walls, Open };
+//   fixtures: furniture against the walls as in walls, and fixtures neither other style has
+//          (radiators, pilasters, benches, water coolers, printer stands, side tables, a
+//          credenza under the whiteboard); bins only beside those fixtures; a mouse in front
+//          of the keyboard; telephones on side tables; the wiper on the credenza.
+enum class Style { Walls, Open, Fixtures };
 const std::vector<std::string>& style_names();
 Style style_from(const std::string& name);  // throws on an unknown name
 

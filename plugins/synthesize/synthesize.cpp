@@ -336,7 +336,7 @@ class Synthesize : public Stage {
                    .describe("place categories, cycled over the scenes"))
         .param(Param::List(kStyles, "walls")
                    .elements_from(synth::style_names())
-                   .describe("placement styles (walls, open: rule families that share no rule for the target objects), one drawn per room"))
+                   .describe("placement styles (walls, open, fixtures: rule families that share no rule for the target objects), one drawn per room"))
         .param(Param::Int(kRoomsPerScene, 1).range(1, 400).describe("rooms side by side in one scene (a multi-room floor)"))
         .param(Param::Int(kSeed, 1).range(0, 1e15).describe("the same seed gives the same scenes, byte for byte"))
         .param(Param::Int(kFirst, 0).range(0, 1e9).describe("index of the first scene (so sets made apart never repeat)"))
