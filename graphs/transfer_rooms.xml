@@ -30,7 +30,7 @@
   <var name="places" value="office,kitchen,bathroom,conference_room,corridor"/>
   <var name="max_train_samples" value="4000"/>
   <var name="train_styles" value="walls,open" doc="placement styles of the synthetic training rooms (scene.synthesize styles): both, so neither style's rules are all the models know"/>
-  <var name="surroundings_rooms" value="30" doc="synthetic rooms the second model (removed_metrics.json) learns from"/>
+  <var name="surroundings_rooms" value="30" doc="synthetic rooms the second model (removed_metrics.json) learns from (the same seed: the first train_rooms of them have the first model's layouts, scanned without the object)"/>
   <var name="surroundings_scan_without" value="${object_class}" doc="classes those rooms are scanned without (their points apart, as the positives): the model learns where an object stands, not what it looks like"/>
   <var name="removed_feature_set" value="context_geometry" doc="the second model's samples (preprocess.xml feature_set): VFH context with the candidate's geometric descriptors"/>
   <var name="enclosed" value="false" doc="test candidates only inside the scan's outline (scene.candidates enclosed): no cells outside the walls of a room off the axes or of an L-shaped one"/>

@@ -167,6 +167,17 @@ TEST_CASE("a missing include built from a variable lists the values its folder h
   INFO(q.all());
   CHECK(q.has("train_presnt.xml' does not exist (did you mean 'train_present.xml'?)", 2));
   CHECK(q.has("x.xml' does not exist (folder '", 3));
+  // A part included twice with the same missing include says it once.
+  t.file("parts/twice.xml", "<graph>\n  <include file=\"gone.xml\"/>\n</graph>\n");
+  auto two = t.file("two.xml", R"(<graph>
+  <include file="parts/twice.xml" prefix="a_"/>
+  <include file="parts/twice.xml" prefix="b_"/>
+</graph>)");
+  auto d = plan_file(two);
+  INFO(d.all());
+  std::size_t said = 0;
+  for (auto& m : d.diags) said += m.message.find("gone.xml' does not exist") != std::string::npos;
+  CHECK(said == 1);
 }
 
 TEST_CASE("a recursive include is reported with its chain", "[graph]") {

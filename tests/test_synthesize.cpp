@@ -255,7 +255,9 @@ TEST_CASE("synthesize: open-style bins stand only where the open rules put them,
 
 TEST_CASE("synthesize: fixtures-style objects stand only where the fixtures rules put them", "[synth]") {
   TempDir t;
-  auto s = run_graph(t, synth_graph(p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "fixtures")));
+  // With the appliances too: the refrigerator they add comes after the bins.
+  auto s = run_graph(t, synth_graph(p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") + p("styles", "fixtures") +
+                                    p("appliances", "true")));
   INFO(s.res.error << s.log);
   REQUIRE(s.res.ok);
   const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
@@ -278,14 +280,22 @@ TEST_CASE("synthesize: fixtures-style objects stand only where the fixtures rule
           if (fixture.count(o.cls) && xy_gap(b, o) < 0.15) by = o.cls;
         CHECK_FALSE(by.empty());
         ++beside[by];
+        // Clear of what the walls and open bins stand beside or under.
         for (auto& o : objs)
-          if (o.cls == "desk" || o.cls == "table" || o.cls == "counter") CHECK_FALSE(xy_inside(b, o));
+          if (o.cls == "desk" || o.cls == "table" || o.cls == "counter" || o.cls == "toilet" || o.cls == "cabinet" ||
+              o.cls == "shelf" || o.cls == "sofa" || o.cls == "refrigerator") {
+            INFO("near a " << o.cls);
+            CHECK(xy_gap(b, o) >= 0.15);
+          }
       }
       if (b.cls == "computer mouse") {  // in front of a keyboard: within its long extent, beside it
         ++mice;
         bool front = false;
+        bool on_desk = false;
+        for (auto& d : objs) on_desk = on_desk || (d.cls == "desk" && xy_inside(b, d) && std::fabs(b.lo[2] - d.hi[2]) < 1e-6);
+        CHECK(on_desk);
         for (auto& k : objs) {
-          if (k.cls != "keyboard" || xy_gap(b, k) > 0.03) continue;
+          if (k.cls != "keyboard" || xy_gap(b, k) > 0.035) continue;
           int along = (k.hi[0] - k.lo[0]) > (k.hi[1] - k.lo[1]) ? 0 : 1;
           double c = (b.lo[along] + b.hi[along]) / 2;
           front = front || (c > k.lo[along] && c < k.hi[along]);

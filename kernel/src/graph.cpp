@@ -61,6 +61,24 @@ namespace {
 
 // A variable's value. A part's declared <input> is a wire: its text is a list of absolute
 // "node.port"s (already qualified in the includer's namespace), usable only in from="...".
+// The files in a path's folder ("." for a bare name), sorted; false if the folder is not there.
+bool folder_names(const fs::path& path, std::vector<std::string>& names) {
+  std::error_code ec;
+  auto dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec)) return false;
+  for (auto& e : fs::directory_iterator(dir, ec)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return true;
+}
+// What to add to "'path' does not exist": the nearest name in its folder, for a typo in the
+// last part, or that the folder is missing too.
+std::string missing_file_hint(const fs::path& path) {
+  std::vector<std::string> names;
+  if (!folder_names(path, names))
+    return " (folder '" + (path.has_parent_path() ? path.parent_path() : fs::path(".")).string() + "' does not exist either)";
+  return did_you_mean(path.filename().string(), names);
+}
+
 struct Val {
   std::string text;
   bool wire = false;
@@ -90,7 +108,12 @@ struct Parser {
   std::vector<std::string> stack;       // include chain, for recursion detection
   std::vector<Frame> frames;            // every file read, for check_literals
 
-  void error(const SrcLoc& loc, const std::string& msg) { diags.push_back({loc, msg, false}); }
+  // A part included twice reports its errors once per include; say each one once.
+  void error(const SrcLoc& loc, const std::string& msg) {
+    for (auto& d : diags)
+      if (d.loc.file == loc.file && d.loc.line == loc.line && d.message == msg) return;
+    diags.push_back({loc, msg, false});
+  }
   static std::string loc_text(const SrcLoc& l) { return fs::path(l.file).filename().string() + ":" + std::to_string(l.line); }
 
   static std::vector<std::string> names_of(const Scope& scope) {
@@ -375,12 +398,8 @@ struct Parser {
   // (file="parts/train_objects_${train_objects}.xml") lists the values its folder allows and
   // the nearest of them; any other name gets the nearest file name in its folder.
   static std::string include_hint(const std::string& raw, const fs::path& p, const Scope& scope) {
-    std::error_code ec;
-    auto dir = p.parent_path();
-    if (!fs::is_directory(dir, ec)) return " (folder '" + dir.string() + "' does not exist either)";
     std::vector<std::string> files;
-    for (auto& de : fs::directory_iterator(dir, ec)) files.push_back(de.path().filename().string());
-    std::sort(files.begin(), files.end());
+    if (!folder_names(p, files)) return missing_file_hint(p);
     std::string name = fs::path(raw).filename().string();
     auto open = name.find("${"), close = name.find('}', open == std::string::npos ? 0 : open);
     if (open != std::string::npos && close != std::string::npos && name.find("${", close) == std::string::npos) {
@@ -398,7 +417,7 @@ struct Parser {
                did_you_mean(it->second.text, values);
       }
     }
-    return did_you_mean(p.filename().string(), files);
+    return missing_file_hint(p);
   }
 
   void parse_include(const tinyxml2::XMLElement* e, const Scope& scope, Frame& f, const fs::path& base_dir,
@@ -1238,14 +1257,8 @@ std::vector<Diagnostic> check_input_paths(const Plan& plan) {
       SrcLoc loc = n.decl.loc;
       for (auto& set : n.decl.params)
         if (set.name == ps.name) loc = set.loc;
-      // The nearest name in the folder that does exist, for a typo in the last part.
-      std::vector<std::string> names;
-      auto dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-      for (auto& e : fs::directory_iterator(dir, ec)) names.push_back(e.path().filename().string());
-      std::string hint = did_you_mean(path.filename().string(), names);
-      if (!fs::is_directory(dir, ec)) hint = " (folder '" + dir.string() + "' does not exist either)";
       out.push_back({loc, "node '" + n.decl.id + "' (stage " + n.decl.stage + "): parameter '" + ps.name + "': '" +
-                              path.string() + "' does not exist" + hint, false});
+                              path.string() + "' does not exist" + missing_file_hint(path), false});
     }
   }
   return out;

@@ -48,7 +48,7 @@ std::string scannet_scene_type(const std::string& place) {
 }
 std::string s3dis_class(const std::string& cls) {
   static const std::map<std::string, std::string> m = {
-      {"desk", "table"}, {"shelf", "bookcase"}, {"whiteboard", "board"}};
+      {"desk", "table"}, {"shelf", "bookcase"}, {"whiteboard", "board"}, {"pillar", "column"}};
   std::string out = lookup(m, cls, cls);
   for (auto& c : out)
     if (c == ' ') c = '_';

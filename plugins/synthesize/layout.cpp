@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 namespace synth {
@@ -186,7 +187,9 @@ struct Builder {
   void refrigerator() {
     double w = r.u(0.6, 0.8), d = 0.68, height = r.u(1.7, 2.0);
     Frame f;
-    if (!against_wall(w, d + 0.1, f)) return;
+    // Fixtures style (an appliance, placed after the bins): not beside a bin, which is the
+    // open style's rule.
+    if (!against_wall(w, d + 0.1, f, 40, -1, fixtures ? 0.35 : 0.05)) return;
     auto o = L.add_object("refrigerator", r.jitter(kWhite, 12));
     lbox(o, f, 0, w, 0, d, 0, height);
     tall.push_back({f, w});
@@ -523,12 +526,29 @@ struct Builder {
       for (double v : {0.02, w - 0.05}) lbox(o, f, u, u + 0.03, v, v + 0.03, 0, top - 0.03);
     if (r.chance(p_phone)) telephone(f, w / 2, w / 2, top);
   }
-  // Fixtures style: n bins, each beside a fixture (either end, against the wall).
+  // Fixtures style: n bins, each beside a fixture (either end, against the wall), and never
+  // within 0.3 m of what the other styles' bins stand beside or under, so a fixture that
+  // happens to stand next to a desk or a toilet does not repeat their rules.
+  bool near_other_rules(const Frame& f, double u, double v) const {
+    static const std::set<std::string> anchors = {"desk",  "counter", "toilet", "cabinet", "shelf", "sofa",
+                                                  "table", "refrigerator", "door", "door frame"};
+    double x, y;
+    f.world(u, v, x, y);
+    for (auto& o : L.objects) {
+      if (!anchors.count(o.cls)) continue;
+      double gx = std::max({o.lo[0] - (x + 0.16), (x - 0.16) - o.hi[0], 0.0});
+      double gy = std::max({o.lo[1] - (y + 0.16), (y - 0.16) - o.hi[1], 0.0});
+      if (std::hypot(gx, gy) < 0.3) return true;
+    }
+    return false;
+  }
   int fixture_bins(int n) {
     int placed = 0;
     for (int k = 0; k < 16 && placed < n && !fixture_sides.empty(); ++k) {
       auto& s = fixture_sides[static_cast<std::size_t>(r.i(0, static_cast<int>(fixture_sides.size()) - 1))];
-      placed += floor_bin(s.f, r.chance(0.5) ? -0.22 : s.w + 0.22, 0.2);
+      double u = r.chance(0.5) ? -0.22 : s.w + 0.22;
+      if (near_other_rules(s.f, u, 0.2)) continue;
+      placed += floor_bin(s.f, u, 0.2);
     }
     return placed;
   }
