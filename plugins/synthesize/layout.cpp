@@ -381,6 +381,26 @@ struct Builder {
       lbox(wp, f, u, u + 0.13, 0.025, 0.075, 0.88, 0.92);
     }
   }
+  // A floor-standing toilet at a wall frame (no random draws: the styles share it).
+  void toilet_at(const Frame& f) {
+    auto t = L.add_object("toilet", kCeramic);
+    lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
+    lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+  }
+  // A floor-standing wash counter with its sink and mirror (no random draws).
+  void wash_counter_at(const Frame& g, double len, double top) {
+    auto c = L.add_object("counter", kCeramic);
+    lbox(c, g, 0, len, 0, 0.5, 0, top);
+    sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
+    auto m = L.add_object("mirror", kGlass);
+    lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+  }
+  // A kitchen counter along a wall: body and top (one draw, its colour).
+  void kitchen_counter_at(const Frame& f, double len, double top) {
+    auto c = L.add_object("counter", r.jitter(kCounter, 12));
+    lbox(c, f, 0, len, 0, 0.6, 0, top - 0.04);
+    lbox(c, f, 0, len, 0, 0.62, top - 0.04, top);
+  }
   void sink_and_tap(const Frame& f, double s, double top, double depth) {
     auto sink = L.add_object("sink", kSteel);
     lbox(sink, f, s, s + 0.45, 0.12, depth - 0.08, top, top + 0.012);
@@ -761,9 +781,7 @@ void make_open_room(Builder& b, Layout& L, const std::string& place, double W, d
     b.door();
     Frame f;
     if (b.against_wall(0.5, 0.75, f)) {
-      auto t = L.add_object("toilet", kCeramic);
-      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
-      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+      b.toilet_at(f);
     }
     double len = r.u(0.7, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
     Frame g;
@@ -817,9 +835,7 @@ void make_fixtures_room(Builder& b, Layout& L, const std::string& place, double 
     Frame f;
     int side = W >= D ? (r.chance(0.5) ? 0 : 1) : (r.chance(0.5) ? 2 : 3);
     if (b.against_wall(len, 0.62 + 0.1, f, 40, side)) {
-      auto c = L.add_object("counter", r.jitter(kCounter, 12));
-      b.lbox(c, f, 0, len, 0, 0.6, 0, top - 0.04);
-      b.lbox(c, f, 0, len, 0, 0.62, top - 0.04, top);
+      b.kitchen_counter_at(f, len, top);
       b.sink_and_tap(f, r.u(0.3, len - 0.8), top, 0.62);
       auto up = L.add_object("cabinet", r.jitter(kCounter, 12));
       b.lbox(up, f, 0, len, 0, 0.35, 1.45, 2.15);
@@ -837,18 +853,12 @@ void make_fixtures_room(Builder& b, Layout& L, const std::string& place, double 
   } else if (place == "bathroom") {
     Frame f;
     if (b.against_wall(0.5, 0.75, f)) {
-      auto t = L.add_object("toilet", kCeramic);
-      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
-      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+      b.toilet_at(f);
     }
     double len = r.u(0.6, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
     Frame g;
     if (b.against_wall(len, 0.5 + 0.1, g)) {
-      auto c = L.add_object("counter", kCeramic);
-      b.lbox(c, g, 0, len, 0, 0.5, 0, top);
-      b.sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
-      auto m = L.add_object("mirror", kGlass);
-      b.lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+      b.wash_counter_at(g, len, top);
     }
     b.radiator(true);
     if (r.chance(0.5)) b.radiator();
@@ -910,9 +920,7 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
     Frame f;
     int side = W >= D ? (r.chance(0.5) ? 0 : 1) : (r.chance(0.5) ? 2 : 3);
     if (b.against_wall(len, 0.62 + 0.1, f, 40, side)) {
-      auto c = L.add_object("counter", r.jitter(kCounter, 12));
-      b.lbox(c, f, 0, len, 0, 0.6, 0, top - 0.04);
-      b.lbox(c, f, 0, len, 0, 0.62, top - 0.04, top);
+      b.kitchen_counter_at(f, len, top);
       double s = r.u(0.3, len - 0.8);
       b.sink_and_tap(f, s, top, 0.62);
       auto up = L.add_object("cabinet", r.jitter(kCounter, 12));
@@ -939,19 +947,13 @@ void make_room(Layout& L, const std::string& place, double x0, double y0, std::m
   } else if (place == "bathroom") {
     Frame f;
     if (b.against_wall(0.5, 0.75, f)) {
-      auto t = L.add_object("toilet", kCeramic);
-      b.lbox(t, f, 0.05, 0.45, 0, 0.18, 0.38, 0.8);
-      b.lcyl(t, f, 0.25, 0.45, 0, 0.19, 0.4);
+      b.toilet_at(f);
       if (r.chance(0.85)) bins += b.floor_bin(f, r.chance(0.5) ? -0.22 : 0.72, 0.25);
     }
     double len = r.u(0.6, 1.2), top = r.normal(h.counter, h.counter_iqr, 0.8, 0.92) - 0.05;
     Frame g;
     if (b.against_wall(len, 0.5 + 0.1, g)) {
-      auto c = L.add_object("counter", kCeramic);
-      b.lbox(c, g, 0, len, 0, 0.5, 0, top);
-      b.sink_and_tap(g, (len - 0.45) / 2, top, 0.5);
-      auto m = L.add_object("mirror", kGlass);
-      b.lbox(m, g, 0.05, len - 0.05, 0, 0.015, 1.15, 1.8);
+      b.wash_counter_at(g, len, top);
       if (bins == 0 && r.chance(0.7)) bins += b.floor_bin(g, r.chance(0.5) ? -0.22 : len + 0.22, 0.25);
     }
     if (r.chance(0.9)) b.towel_on_wall();
