@@ -3,8 +3,9 @@
      surroundings with the training scans' objects taken out the same way: surr_ (cut) for
      the cut set, surr_filled_ (cut and filled) for the filled one, so no sample sees an
      object. removed_training=surroundings. On real scans an object can only be cut, and
-     both sides then carry the hole and the sensor shadow it leaves: the model can learn
-     those instead of context (docs/results.md, "Trained on the cut"). -->
+     the model can learn what marks the positives on both sides instead of context: the
+     hole and shadow of the cut, or how the scans are cropped (on mOSD it learns the crop:
+     docs/results.md, "Trained on the cut"). -->
 <graph name="removed_sets_surroundings">
   <input name="train_source" type="scene" doc="the training scans"/>
   <input name="test_source" type="scene" doc="the test scans"/>
