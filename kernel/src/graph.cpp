@@ -59,8 +59,6 @@ std::size_t Plan::index_of(const std::string& id) const {
 // ---- parsing -----------------------------------------------------------------------------
 namespace {
 
-// A variable's value. A part's declared <input> is a wire: its text is a list of absolute
-// "node.port"s (already qualified in the includer's namespace), usable only in from="...".
 // The files in a path's folder ("." for a bare name), sorted; false if the folder is not there.
 bool folder_names(const fs::path& path, std::vector<std::string>& names) {
   std::error_code ec;
@@ -79,6 +77,8 @@ std::string missing_file_hint(const fs::path& path) {
   return did_you_mean(path.filename().string(), names);
 }
 
+// A variable's value. A part's declared <input> is a wire: its text is a list of absolute
+// "node.port"s (already qualified in the includer's namespace), usable only in from="...".
 struct Val {
   std::string text;
   bool wire = false;
