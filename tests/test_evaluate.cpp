@@ -238,6 +238,30 @@ TEST_CASE("evaluate: the gap below tells a surface beneath from one above (suppo
   CHECK(read_json(t / "beneath.xml.out/metrics.json")["geometry_columns"] == "height,vertical,horizontal,free,count");
 }
 
+TEST_CASE("evaluate: two height bands on a surface near a wall — geometry_bins finds them, geometry and the tables do not",
+          "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "bands", 8, 6);
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // 0.4% of the cells are positive; the cells on a surface in either band are 2% and
+  // height_support ranks them alike (a fifth positive); the logistic regression's parabola
+  // in height covers one band and the air between them.
+  CHECK(metric(r, "geometry_bins.AP") > 0.6);
+  CHECK(metric(r, "geometry_bins.AP") > metric(r, "height_support.AP") + 0.3);
+  CHECK(metric(r, "geometry_bins.AP") > metric(r, "geometry.AP") + 0.3);
+  CHECK(metric(r, "geometry_bins.E(1%)") > metric(r, "geometry.E(1%)"));
+  CHECK(metric(r, "paired.geometry_bins.AP.ci_high") < 0);
+  auto j = read_json(t / "bands.xml.out/metrics.json");
+  CHECK(j["geometry_bins_columns"] == "height,vertical,horizontal,free,count,below");
+  // Without the 'below' column in the test scenes' geometry, it fits on the other five.
+  TempDir u;
+  auto old = known_world(u, "bands", 8, 6, "<param name=\"below_column\" value=\"false\"/>");
+  INFO(old.res.error);
+  REQUIRE(old.res.ok);
+  CHECK(read_json(u / "bands.xml.out/metrics.json")["geometry_bins_columns"] == "height,vertical,horizontal,free,count");
+}
+
 TEST_CASE("evaluate: band_surface=below needs the column", "[evaluate][competitors][bad-input]") {
   // Geometry as features.geometry wrote it before version 3 (no 'below'): the error names
   // the scene and the column; the default band_surface runs on it.
@@ -262,7 +286,7 @@ TEST_CASE("evaluate: a world where only context can find the object — the mode
   INFO(r.res.error);
   REQUIRE(r.res.ok);
   // The descriptors are independent of the labels: every competitor is near random.
-  for (std::string c : {"proximity", "height", "height_wall", "height_support", "geometry", "support_band"}) {
+  for (std::string c : {"proximity", "height", "height_wall", "height_support", "geometry", "support_band", "geometry_bins"}) {
     INFO(c);
     CHECK(metric(r, c + ".AUROC") == Approx(0.5).margin(0.1));
     CHECK(metric(r, "paired." + c + ".E(5%).ci_low") > 0.5);

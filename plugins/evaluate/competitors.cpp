@@ -1,6 +1,7 @@
 #include "competitors.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/Dense>
@@ -90,23 +91,39 @@ std::vector<double> GeometryModel::expand(const std::vector<float>& row) const {
   return x;
 }
 
-void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2) {
-  beta_.clear();
-  std::size_t n = rows.size();
+namespace {
+// Every positive and an even share of the negatives (at most ~300k rows): with balanced
+// class weights a fit is the same in expectation and stays a few seconds. Empty when the
+// rows hold one class only.
+std::vector<std::size_t> balanced_rows(const std::vector<uint8_t>& pos) {
+  std::size_t n = pos.size();
   double P = 0;
   for (auto y : pos) P += y;
-  if (n == 0 || P == 0 || P == static_cast<double>(n)) return;
-  // Every positive and an even share of the negatives (at most ~300k rows): with balanced
-  // class weights the fit is the same in expectation and stays a few seconds.
+  if (n == 0 || P == 0 || P == static_cast<double>(n)) return {};
   const std::size_t kMaxRows = 300000;
   std::size_t stride = std::max<std::size_t>(1, (n - static_cast<std::size_t>(P)) / kMaxRows + 1);
   std::vector<std::size_t> use;
   std::size_t neg_seen = 0;
   for (std::size_t k = 0; k < n; ++k)
     if (pos[k] || (neg_seen++ % stride) == 0) use.push_back(k);
+  return use;
+}
+
+void check_width(const std::vector<std::vector<float>>& rows, std::size_t min_width, const char* who) {
   const std::size_t m = rows[0].size();
   for (auto& r : rows)
-    if (r.size() != m || m < 2) throw std::invalid_argument("geometry competitor: rows of unequal width (or under 2 columns)");
+    if (r.size() != m || m < min_width)
+      throw std::invalid_argument(std::string(who) + ": rows of unequal width (or under " + std::to_string(min_width) + " columns)");
+}
+}  // namespace
+
+void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2) {
+  beta_.clear();
+  if (rows.size() != pos.size()) throw std::invalid_argument("geometry competitor: rows and labels differ in number");
+  auto use = balanced_rows(pos);
+  if (use.empty()) return;
+  const std::size_t m = rows[0].size();
+  check_width(rows, 2, "geometry competitor");
   mean_.assign(m, 0);
   sd_.assign(m, 0);
   for (auto k : use)
@@ -153,5 +170,129 @@ double GeometryModel::operator()(const std::vector<float>& row) const {
   for (std::size_t j = 0; j < x.size(); ++j) e += beta_[j] * x[j];
   return 1.0 / (1.0 + std::exp(-e));
 }
+
+std::size_t BinnedModel::bin_of(std::size_t column, float v) const {
+  const auto& e = edges_[column];
+  return static_cast<std::size_t>(std::lower_bound(e.begin(), e.end(), v) - e.begin());
+}
+
+void BinnedModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth) {
+  beta_.clear();
+  if (rows.size() != pos.size()) throw std::invalid_argument("geometry_bins competitor: rows and labels differ in number");
+  if (bins < 2) throw std::invalid_argument("geometry_bins competitor: under 2 bins per column");
+  auto use = balanced_rows(pos);
+  if (use.empty()) return;
+  check_width(rows, 1, "geometry_bins competitor");
+  const std::size_t m = rows[0].size();
+  // Edges: interior quantiles of every used row and of the positives, merged, and the
+  // positives' own extremes, so a band's first and last bins hold no cell beyond it.
+  edges_.assign(m, {});
+  offset_.assign(m, 0);
+  std::size_t d = 1;
+  for (std::size_t j = 0; j < m; ++j) {
+    std::vector<float> all, p;
+    for (auto k : use) {
+      all.push_back(rows[k][j]);
+      if (pos[k]) p.push_back(rows[k][j]);
+    }
+    auto& e = edges_[j];
+    for (auto* v : {&all, &p}) {
+      std::sort(v->begin(), v->end());
+      for (int q = 1; q < bins; ++q) e.push_back((*v)[static_cast<std::size_t>(q) * (v->size() - 1) / static_cast<std::size_t>(bins)]);
+    }
+    e.push_back(std::nextafter(p.front(), -std::numeric_limits<float>::infinity()));
+    e.push_back(p.back());
+    std::sort(e.begin(), e.end());
+    e.erase(std::unique(e.begin(), e.end()), e.end());
+    offset_[j] = d;
+    d += e.size() + 1;
+  }
+  // One-hot rows: the intercept and one bin per column.
+  const std::size_t n = use.size(), w1 = m + 1;
+  std::vector<uint32_t> idx(n * w1);
+  std::vector<double> y(n), w(n);
+  double up = 0;
+  for (auto k : use) up += pos[k];
+  const double wp = 0.5 / up, wn = 0.5 / (static_cast<double>(n) - up);  // balanced: each class weighs one half
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& r = rows[use[i]];
+    idx[i * w1] = 0;
+    for (std::size_t j = 0; j < m; ++j) idx[i * w1 + 1 + j] = static_cast<uint32_t>(offset_[j] + bin_of(j, r[j]));
+    y[i] = pos[use[i]];
+    w[i] = pos[use[i]] ? wp : wn;
+  }
+  // Penalty: adjacent bins of a column tied by `smooth`; a small ridge on every bin fixes
+  // the level each column's profile shares with the intercept.
+  Eigen::MatrixXd pen = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
+  for (std::size_t j = 0; j < m; ++j) {
+    auto a = static_cast<Eigen::Index>(offset_[j]);
+    auto nb = static_cast<Eigen::Index>(edges_[j].size() + 1);
+    for (Eigen::Index b = 0; b < nb; ++b) pen(a + b, a + b) += 1e-3 * smooth + 1e-9;
+    for (Eigen::Index b = 0; b + 1 < nb; ++b) {
+      pen(a + b, a + b) += smooth;
+      pen(a + b + 1, a + b + 1) += smooth;
+      pen(a + b, a + b + 1) -= smooth;
+      pen(a + b + 1, a + b) -= smooth;
+    }
+  }
+  auto eta_of = [&](const Eigen::VectorXd& beta, std::size_t i) {
+    double e = 0;
+    for (std::size_t a = 0; a < w1; ++a) e += beta(idx[i * w1 + a]);
+    return e;
+  };
+  auto objective = [&](const Eigen::VectorXd& beta) {  // penalised weighted log-likelihood
+    double ll = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      double e = eta_of(beta, i);
+      ll += w[i] * (y[i] * e - (e > 0 ? e + std::log1p(std::exp(-e)) : std::log1p(std::exp(e))));
+    }
+    return ll - 0.5 * beta.dot(pen * beta);
+  };
+  Eigen::VectorXd beta = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(d));
+  double f = objective(beta);
+  iterations_ = 0;
+  for (int it = 0; it < 50; ++it) {
+    Eigen::VectorXd g = -pen * beta;
+    Eigen::MatrixXd H = pen;
+    for (std::size_t i = 0; i < n; ++i) {
+      double mu = 1.0 / (1.0 + std::exp(-eta_of(beta, i)));
+      double r = w[i] * (y[i] - mu), s = std::max(1e-12, w[i] * mu * (1 - mu));
+      const uint32_t* ix = &idx[i * w1];
+      for (std::size_t a = 0; a < w1; ++a) {
+        g(ix[a]) += r;
+        for (std::size_t b = 0; b < w1; ++b) H(ix[a], ix[b]) += s;
+      }
+    }
+    Eigen::VectorXd step = H.ldlt().solve(g);
+    // Newton with step halving: a bin that holds one class only cannot run away.
+    double t = 1, fn = f;
+    bool improved = false;
+    Eigen::VectorXd next = beta;
+    for (int h = 0; h < 30 && !improved; ++h) {
+      next = beta + t * step;
+      fn = objective(next);
+      improved = fn >= f - 1e-15;
+      if (!improved) t *= 0.5;
+    }
+    iterations_ = it + 1;
+    if (!improved) break;  // no step helps: keep the best point
+    beta = next;
+    bool done = (t * step).cwiseAbs().maxCoeff() < 1e-8 || fn - f < 1e-12;
+    f = fn;
+    if (done) break;
+  }
+  beta_.assign(beta.data(), beta.data() + d);
+}
+
+double BinnedModel::logit(const std::vector<float>& row) const {
+  if (row.size() != edges_.size())
+    throw std::invalid_argument("geometry_bins competitor: a row of " + std::to_string(row.size()) + " columns, fitted on " +
+                                std::to_string(edges_.size()));
+  double e = beta_[0];
+  for (std::size_t j = 0; j < row.size(); ++j) e += beta_[offset_[j] + bin_of(j, row[j])];
+  return e;
+}
+
+double BinnedModel::operator()(const std::vector<float>& row) const { return 1.0 / (1.0 + std::exp(-logit(row))); }
 
 }  // namespace ctx3d::eval

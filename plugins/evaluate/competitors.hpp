@@ -18,6 +18,14 @@
 //                 horizontal surfaces, free-space radius and local point count, with their
 //                 squares and the height x wall-distance product (so a height band or a
 //                 distance band can be learned), balanced classes, a small L2 penalty.
+//  - geometry_bins: an additive logistic model over bins of each column (height, vertical,
+//                 horizontal, free, count, and below when features.geometry wrote it): each
+//                 column gets a free-form profile, not a parabola, so "0.5-1.4 m AND just
+//                 above a surface AND a hand from a wall" is a sum of three log-odds and
+//                 ranks highest, as a hand rule of bands would. Bin edges are quantiles of
+//                 all training candidates and of the positives alone (resolution where the
+//                 positives are) and the positives' extremes; adjacent bins are tied by a
+//                 difference penalty. It ranks by its log-odds.
 #pragma once
 
 #include <cmath>
@@ -96,6 +104,30 @@ class GeometryModel {
  private:
   std::vector<double> expand(const std::vector<float>& row) const;
   std::vector<double> mean_, sd_, beta_;
+  int iterations_ = 0;
+};
+
+class BinnedModel {
+ public:
+  // rows: any number of columns (the same in every row); bins: quantiles per column taken
+  // over all rows and again over the positives; smooth: the penalty on the difference of
+  // adjacent bins' log-odds (classes weigh one half each, so it is relative to 1).
+  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth);
+  double operator()(const std::vector<float>& row) const;
+  // The log-odds: the same ranking, without a float's saturation near probability 1.
+  double logit(const std::vector<float>& row) const;
+  bool fitted() const { return !beta_.empty(); }
+  // Per column, the upper edges of its bins but the last (a value v falls in the first bin
+  // whose edge is >= v), and each bin's coefficient.
+  const std::vector<std::vector<float>>& edges() const { return edges_; }
+  double coefficient(std::size_t column, std::size_t bin) const { return beta_[offset_[column] + bin]; }
+  int iterations() const { return iterations_; }
+
+ private:
+  std::size_t bin_of(std::size_t column, float v) const;
+  std::vector<std::vector<float>> edges_;
+  std::vector<std::size_t> offset_;  // index of each column's first bin (0 is the intercept)
+  std::vector<double> beta_;
   int iterations_ = 0;
 };
 

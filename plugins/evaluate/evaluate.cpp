@@ -2,7 +2,7 @@
 // probability; E(f) = |top f ∩ Lp| / |Lp|. A context claim is checkable only beside the
 // competitors that need no context, so every metric is computed in the same run for the
 // model and for each competitor (competitors.hpp: proximity, height, height_wall,
-// height_support, geometry, support_band), with bootstrap intervals over scenes and PAIRED differences model − competitor
+// height_support, geometry, support_band, geometry_bins), with bootstrap intervals over scenes and PAIRED differences model − competitor
 // (the same resampled scenes for both, so the interval is of the difference itself).
 //
 // Only candidates some sample reached are ranked (a cell no QPoint's search radius covers
@@ -53,7 +53,7 @@ std::string fmt(double v, int digits = 3) {
 }
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "height_support", "geometry", "support_band"};
+const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "height_support", "geometry", "support_band", "geometry_bins"};
 const std::vector<int> kSuccessAt = {1, 3, 5, 10};
 // Bootstrapped per ranking, and as paired differences model − competitor.
 const std::vector<std::string> kBoot = {"E(5%)", "E(10%)", "AUROC", "AP", "scene_mean.E(5%)", "success@5", "object_hit_rate"};
@@ -98,11 +98,13 @@ class Evaluate : public Stage {
   static constexpr Par<std::string> kProposalSmoothBy{"proposal_smooth_by"};
   static constexpr Par<std::string> kBandSurface{"band_surface"};
   static constexpr Par<bool> kGeometryBelow{"geometry_below"};
+  static constexpr Par<int> kBins{"bins"};
+  static constexpr Par<double> kBinsSmooth{"bins_smooth"};
 
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
-                       "(proximity, height, height_wall, height_support, geometry, support_band), pooled and per scene, with bootstrap intervals and "
+                       "(proximity, height, height_wall, height_support, geometry, support_band, geometry_bins), pooled and per scene, with bootstrap intervals and "
                        "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.").uses_seed()
                  .gather_input(kProbabilities, "the held-out scenes' candidate probabilities (with labels)")
                  .gather_input(kCandidates, "the same scenes' candidates")
@@ -127,6 +129,10 @@ class Evaluate : public Stage {
                  .param(Param::Bool(kGeometryBelow, false)
                             .describe("the geometry competitor also fits on the 'below' column and its square (features.geometry, version 3)"))
                  .param(Param::Float(kL2, 1e-3).range(0, 1e3).describe("L2 penalty of the geometry competitor's logistic regression"))
+                 .param(Param::Int(kBins, 10).range(2, 100)
+                            .describe("geometry_bins: quantile bins per column, over all training candidates and again over the positives"))
+                 .param(Param::Float(kBinsSmooth, 1e-3).range(0, 1e3)
+                            .describe("geometry_bins: penalty on the difference of adjacent bins' log-odds"))
                  .param(Param::String(kPrefix, "").describe("prefix of the written files (metrics.json, e_curve.csv, ...)"))
                  .param(Param::Float(kHitFraction, 0.05).range(0.0001, 1).describe("top fraction of a scene's candidates for the object hit rate"))
                  .param(sizes::object_size_param())
@@ -169,17 +175,33 @@ class Evaluate : public Stage {
       if (geometry_below) throw Error("scene '" + id + "': geometry_below needs the geometry column 'below' (features.geometry, version 3)");
     };
 
+    // geometry_bins reads 'below' too when every geometry input has it (features.geometry
+    // since version 3): the strongest geometric competitor should see what geometry can.
+    bool bins_below = true;
+    for (auto* in : {&kGeometry, &kTrainGeometry})
+      for (auto& kv : ctx.all(*in)) {
+        bool has = false;
+        for (auto& b : kv.second->blocks) has = has || b.name == "below";
+        bins_below = bins_below && has;
+      }
+    auto bins_row = [&](const float* x, const GeometryColumns& col) {
+      std::vector<float> r = {x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]};
+      if (bins_below) r.push_back(x[col.below]);
+      return r;
+    };
+
     // ---- fit the competitors on the training candidates only -------------------------
     HeightModel height;
     HeightWallModel height_wall;
     HeightWallModel height_support;  // the same table, over the distance to a horizontal surface
     GeometryModel geometry;
     SupportBandModel support_band;
+    BinnedModel geometry_bins;
     double hbin = ctx.get(kHeightBin);
     {
       std::vector<float> h, wall, support;
       std::vector<uint8_t> pos;
-      std::vector<std::vector<float>> rows;
+      std::vector<std::vector<float>> rows, brows;
       auto train_geo = ctx.all(kTrainGeometry);
       for (auto& kv : train_geo) {
         auto col = columns(*kv.second, kv.first);
@@ -192,6 +214,7 @@ class Evaluate : public Stage {
           wall.push_back(x[col.vertical]);
           support.push_back(x[col.horizontal]);
           rows.push_back(geometry_row(x, col));
+          brows.push_back(bins_row(x, col));
           pos.push_back(y > 0);
         }
       }
@@ -209,13 +232,15 @@ class Evaluate : public Stage {
         geometry.fit(rows, pos, ctx.get(kL2));
         ctx.metric("geometry_fit_iterations", geometry.iterations());
         support_band.fit(h, pos, ctx.get(kBandQuantile));
+        geometry_bins.fit(brows, pos, ctx.get(kBins), ctx.get(kBinsSmooth));
+        ctx.metric("geometry_bins_fit_iterations", geometry_bins.iterations());
       }
       if (train_geo.empty() && ctx.connected(kTrainCandidates) && have_geo)
-        ctx.warn("train_geometry is not connected: height_wall, height_support, geometry and support_band are not fitted");
+        ctx.warn("train_geometry is not connected: height_wall, height_support, geometry, support_band and geometry_bins are not fitted");
     }
     std::vector<bool> present = {true, have_geo, height.fitted(), height_wall.fitted() && have_geo,
                                  height_support.fitted() && have_geo, geometry.fitted() && have_geo,
-                                 support_band.fitted() && have_geo};
+                                 support_band.fitted() && have_geo, geometry_bins.fitted() && have_geo};
     const std::size_t R = kRankings.size();
 
     // ---- per scene: reached candidates, labels, every ranking's scores -----------------
@@ -266,6 +291,7 @@ class Evaluate : public Stage {
           if (present[4]) d.score[4].push_back(static_cast<float>(height_support(x[col.height], x[col.horizontal])));
           if (present[5]) d.score[5].push_back(static_cast<float>(geometry(geometry_row(x, col))));
           if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
+          if (present[7]) d.score[7].push_back(static_cast<float>(geometry_bins.logit(bins_row(x, col))));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
@@ -660,9 +686,10 @@ class Evaluate : public Stage {
     if (present[5]) {
       j["geometry_columns"] = geometry_below ? "height,vertical,horizontal,free,count,below" : "height,vertical,horizontal,free,count";
     }
-    if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6])
+    if (present[7]) j["geometry_bins_columns"] = bins_below ? "height,vertical,horizontal,free,count,below" : "height,vertical,horizontal,free,count";
+    if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6] || !present[7])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
-                                 "height_wall, height_support, geometry and support_band";
+                                 "height_wall, height_support, geometry, support_band and geometry_bins";
 
     // ---- tables and files ------------------------------------------------------------------------
     auto curves = std::make_shared<Table>();
@@ -727,7 +754,7 @@ class Evaluate : public Stage {
       else if (b.name == "horizontal") c.horizontal = o;
       else if (b.name == "free") c.free = o;
       else if (b.name == "count") c.count = o;
-      else if (b.name == "below") c.below = o;  // optional: only band_surface=below reads it
+      else if (b.name == "below") c.below = o;  // optional: band_surface=below, geometry_below and geometry_bins read it
     }
     for (int v : {c.height, c.proximity, c.vertical, c.horizontal, c.free, c.count})
       if (v < 0) throw Error("scene '" + id + "': the geometry samples lack a column (height, proximity, vertical, horizontal, free, count): "

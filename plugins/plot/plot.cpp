@@ -21,9 +21,10 @@ struct Series {
   std::vector<double> x, y;
 };
 
-// model, random, then the competitors (proximity, height, height_wall, height_support, geometry, support_band, ...).
+// model, random, then the competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins).
 const double kColours[][3] = {{0.85, 0.20, 0.15}, {0.45, 0.45, 0.45}, {0.15, 0.40, 0.80}, {0.20, 0.65, 0.25},
-                              {0.60, 0.30, 0.70}, {0.95, 0.60, 0.10}, {0.10, 0.70, 0.75}, {0.55, 0.35, 0.15}};
+                              {0.60, 0.30, 0.70}, {0.95, 0.60, 0.10}, {0.10, 0.70, 0.75}, {0.55, 0.35, 0.15},
+                              {0.90, 0.45, 0.70}, {0.40, 0.50, 0.10}};
 constexpr std::size_t kNColours = sizeof(kColours) / sizeof(kColours[0]);
 
 double value_at(const Series& s, double x) {  // linear interpolation, for the legend
@@ -79,7 +80,7 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   cairo_stroke(cr);
   // Series.
   for (std::size_t s = 0; s < series.size(); ++s) {
-    auto& c = kColours[s % kNColours];
+    auto& c = kColours[s == 0 ? 0 : 1 + (s - 1) % (kNColours - 1)];  // the model's red is its alone
     cairo_set_source_rgb(cr, c[0], c[1], c[2]);
     cairo_set_line_width(cr, s == 0 ? 2.5 : 1.8);
     if (s == 1) {
@@ -102,7 +103,7 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
   // Legend, bottom right.
   cairo_set_font_size(cr, 13);
   for (std::size_t s = 0; s < series.size(); ++s) {
-    auto& c = kColours[s % kNColours];
+    auto& c = kColours[s == 0 ? 0 : 1 + (s - 1) % (kNColours - 1)];  // the model's red is its alone
     double ly = T + ph - 18.0 * (series.size() - s) - 4;
     cairo_set_source_rgb(cr, c[0], c[1], c[2]);
     cairo_set_line_width(cr, 2.5);

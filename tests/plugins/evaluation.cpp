@@ -14,6 +14,9 @@
 //  - beneath:   every cell at 0.6-0.9 m has a horizontal surface within 0.1 m, beneath a
 //               quarter of them (positives: on it) and above the rest (under a table top):
 //               the nearest horizontal point cannot tell them apart, the gap below can.
+//  - bands:     positives stand on a surface, within 0.6 m of a wall, in one of two height
+//               bands (0.1-0.3 m, 0.7-0.9 m): no parabola fits two bands, no two-column table
+//               sees three columns; an additive model over bins of each column does.
 // With `objects`, the scene carries one small cluster of class points per listed centre,
 // and positives are the candidates within `radius` of a centre (for instances and
 // success@k); candidates then sit on a regular grid.
@@ -35,7 +38,7 @@ class KnownWorld : public Stage {
         .output("probabilities", "probabilities", "the model's scores")
         .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count, below per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "bands", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
         .param(Param::Bool("shifted", false).describe("rule band: the test style (objects at 0.8-0.9 m only)"))
         .param(Param::Bool("below_column", true).describe("write the 'below' column (false: as features.geometry before version 3)"))
         .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
@@ -102,6 +105,9 @@ class KnownWorld : public Stage {
         bool on = band && u(rng) < 0.25;
         below = on ? horiz : horiz + 0.3 + 1.5 * u(rng);
         pos = on;
+      } else if (rule == "bands") {  // on a surface, near a wall, in one of two height bands: three columns at once
+        horiz = 0.8 * u(rng);
+        pos = horiz < 0.1 && wall < 0.6 && ((h > 0.1 && h < 0.3) || (h > 0.7 && h < 0.9));
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
