@@ -95,6 +95,12 @@ struct Builder {
     f.world(u1, v1, xb, yb);
     L.box(obj, {std::min(xa, xb), std::min(ya, yb), z0}, {std::max(xa, xb), std::max(ya, yb), z1});
   }
+  // Four square legs of edge `side` from the floor to `top`, their near corners at u0/u1
+  // and v0/v1 of the frame (laid u-major: the order the scan draws them in).
+  void legs(uint32_t obj, const Frame& f, double u0, double u1, double v0, double v1, double side, double top) {
+    for (double u : {u0, u1})
+      for (double v : {v0, v1}) lbox(obj, f, u, u + side, v, v + side, 0, top);
+  }
   void lcyl(uint32_t obj, const Frame& f, double u, double v, double z0, double rad, double height) {
     double x, y;
     f.world(u, v, x, y);
@@ -507,8 +513,7 @@ struct Builder {
     if (!against_wall(w, d, f)) return;
     auto o = L.add_object("bench", r.jitter(kWood, 25));
     lbox(o, f, 0, w, 0.02, d, seat - 0.04, seat);
-    for (double u : {0.04, w - 0.08})
-      for (double v : {0.04, d - 0.06}) lbox(o, f, u, u + 0.04, v, v + 0.04, 0, seat - 0.04);
+    legs(o, f, 0.04, w - 0.08, 0.04, d - 0.06, 0.04, seat - 0.04);
     fixture_sides.push_back({f, w});
   }
   // A water cooler: a cabinet with a bottle upside down on top.
@@ -529,8 +534,7 @@ struct Builder {
     auto o = L.add_object("printer stand", r.jitter(kGreyMetal, 15));
     lbox(o, f, 0, w, 0, d, top - 0.03, top);
     lbox(o, f, 0, w, 0, d, 0.08, 0.1);  // a lower board
-    for (double u : {0.0, w - 0.03})
-      for (double v : {0.0, d - 0.03}) lbox(o, f, u, u + 0.03, v, v + 0.03, 0, top - 0.03);
+    legs(o, f, 0.0, w - 0.03, 0.0, d - 0.03, 0.03, top - 0.03);
     auto pr = L.add_object("printer", r.jitter(kBlack, 20));
     lbox(pr, f, (w - 0.45) / 2, (w + 0.45) / 2, 0.06, 0.44, top, top + r.u(0.2, 0.3));
     fixture_sides.push_back({f, w});
@@ -542,8 +546,7 @@ struct Builder {
     if (!against_wall(w, w, f)) return;
     auto o = L.add_object("side table", r.jitter(kLightWood, 20));
     lbox(o, f, 0, w, 0, w, top - 0.03, top);
-    for (double u : {0.02, w - 0.05})
-      for (double v : {0.02, w - 0.05}) lbox(o, f, u, u + 0.03, v, v + 0.03, 0, top - 0.03);
+    legs(o, f, 0.02, w - 0.05, 0.02, w - 0.05, 0.03, top - 0.03);
     if (r.chance(p_phone)) telephone(f, w / 2, w / 2, top);
   }
   // Fixtures style: n bins, each beside a fixture (either end, against the wall), and never
