@@ -79,9 +79,8 @@ double SupportBandModel::operator()(float h, float horizontal) const {
   return -kOutside - (h < lo_ ? lo_ - h : h - hi_);
 }
 
-std::vector<double> GeometryModel::expand(const std::vector<float>& row) const {
+std::vector<double> GeometryModel::expand(const float* row) const {
   const std::size_t m = mean_.size();
-  if (row.size() != m) throw std::invalid_argument("geometry competitor: a row of " + std::to_string(row.size()) + " columns, fitted on " + std::to_string(m));
   std::vector<double> z(m);
   for (std::size_t k = 0; k < m; ++k) z[k] = (row[k] - mean_[k]) / sd_[k];
   std::vector<double> x = {1.0};
@@ -117,13 +116,13 @@ void check_width(const std::vector<std::vector<float>>& rows, std::size_t min_wi
 }
 }  // namespace
 
-void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2) {
+void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2, std::size_t width) {
   beta_.clear();
   if (rows.size() != pos.size()) throw std::invalid_argument("geometry competitor: rows and labels differ in number");
   auto use = balanced_rows(pos);
   if (use.empty()) return;
-  const std::size_t m = rows[0].size();
-  check_width(rows, 2, "geometry competitor");
+  check_width(rows, std::max<std::size_t>(2, width), "geometry competitor");
+  const std::size_t m = width ? width : rows[0].size();
   mean_.assign(m, 0);
   sd_.assign(m, 0);
   for (auto k : use)
@@ -140,7 +139,7 @@ void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::
   Eigen::MatrixXd X(use.size(), d);
   Eigen::VectorXd y(use.size()), w(use.size());
   for (std::size_t i = 0; i < use.size(); ++i) {
-    auto x = expand(rows[use[i]]);
+    auto x = expand(rows[use[i]].data());
     for (int j = 0; j < d; ++j) X(static_cast<Eigen::Index>(i), j) = x[j];
     y(static_cast<Eigen::Index>(i)) = pos[use[i]];
     w(static_cast<Eigen::Index>(i)) = pos[use[i]] ? wp : wn;
@@ -165,7 +164,9 @@ void GeometryModel::fit(const std::vector<std::vector<float>>& rows, const std::
 }
 
 double GeometryModel::operator()(const std::vector<float>& row) const {
-  auto x = expand(row);
+  if (row.size() != mean_.size())
+    throw std::invalid_argument("geometry competitor: a row of " + std::to_string(row.size()) + " columns, fitted on " + std::to_string(mean_.size()));
+  auto x = expand(row.data());
   double e = 0;
   for (std::size_t j = 0; j < x.size(); ++j) e += beta_[j] * x[j];
   return 1.0 / (1.0 + std::exp(-e));

@@ -94,15 +94,16 @@ class SupportBandModel {
 class GeometryModel {
  public:
   // rows: height, vertical, horizontal, free, count (5 values each), and optionally more
-  // columns after them (the same number in every row): each enters with its square.
-  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2);
+  // columns after them (the same number in every row): each enters with its square. width:
+  // fit on the first `width` columns only (0: all), so rows made for another model serve.
+  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, double l2, std::size_t width = 0);
   double operator()(const std::vector<float>& row) const;
   bool fitted() const { return !beta_.empty(); }
   const std::vector<double>& coefficients() const { return beta_; }
   int iterations() const { return iterations_; }
 
  private:
-  std::vector<double> expand(const std::vector<float>& row) const;
+  std::vector<double> expand(const float* row) const;
   std::vector<double> mean_, sd_, beta_;
   int iterations_ = 0;
 };

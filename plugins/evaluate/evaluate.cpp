@@ -163,10 +163,10 @@ class Evaluate : public Stage {
     bool have_geo = !geo_by_id.empty();
     const bool band_below = ctx.get(kBandSurface) == "below";
     const bool geometry_below = ctx.get(kGeometryBelow);
-    // The geometry competitor's descriptors of one candidate.
-    auto geometry_row = [&](const float* x, const GeometryColumns& col) {
+    // The descriptors of one candidate that geometry and geometry_bins read, 'below' last.
+    auto descriptor_row = [](const float* x, const GeometryColumns& col, bool with_below) {
       std::vector<float> r = {x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]};
-      if (geometry_below) r.push_back(x[col.below]);
+      if (with_below) r.push_back(x[col.below]);
       return r;
     };
     auto need_below = [&](const GeometryColumns& col, const std::string& id) {
@@ -177,18 +177,15 @@ class Evaluate : public Stage {
 
     // geometry_bins reads 'below' too when every geometry input has it (features.geometry
     // since version 3): the strongest geometric competitor should see what geometry can.
+    // Every input is checked here, before any fit, for the columns the options need.
     bool bins_below = true;
     for (auto* in : {&kGeometry, &kTrainGeometry})
       for (auto& kv : ctx.all(*in)) {
-        bool has = false;
-        for (auto& b : kv.second->blocks) has = has || b.name == "below";
-        bins_below = bins_below && has;
+        const std::string id = kv.second->scene_ids.size() == 1 ? kv.second->scene_ids[0] : kv.first;
+        const auto col = columns(*kv.second, id);
+        need_below(col, id);
+        bins_below = bins_below && col.below >= 0;
       }
-    auto bins_row = [&](const float* x, const GeometryColumns& col) {
-      std::vector<float> r = {x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]};
-      if (bins_below) r.push_back(x[col.below]);
-      return r;
-    };
 
     // ---- fit the competitors on the training candidates only -------------------------
     HeightModel height;
@@ -201,7 +198,9 @@ class Evaluate : public Stage {
     {
       std::vector<float> h, wall, support;
       std::vector<uint8_t> pos;
-      std::vector<std::vector<float>> rows, brows;
+      // One copy of the training rows serves both: geometry_below needs 'below' in every
+      // input (need_below), so geometry's columns are always the first of geometry_bins'.
+      std::vector<std::vector<float>> rows;
       auto train_geo = ctx.all(kTrainGeometry);
       for (auto& kv : train_geo) {
         auto col = columns(*kv.second, kv.first);
@@ -213,8 +212,7 @@ class Evaluate : public Stage {
           h.push_back(x[col.height]);
           wall.push_back(x[col.vertical]);
           support.push_back(x[col.horizontal]);
-          rows.push_back(geometry_row(x, col));
-          brows.push_back(bins_row(x, col));
+          rows.push_back(descriptor_row(x, col, bins_below));
           pos.push_back(y > 0);
         }
       }
@@ -229,10 +227,10 @@ class Evaluate : public Stage {
       if (!rows.empty() && height.fitted()) {
         height_wall.fit(h, wall, pos, hbin, ctx.get(kWallBin));
         height_support.fit(h, support, pos, hbin, ctx.get(kSupportBin));
-        geometry.fit(rows, pos, ctx.get(kL2));
+        geometry.fit(rows, pos, ctx.get(kL2), geometry_below ? 6 : 5);
         ctx.metric("geometry_fit_iterations", geometry.iterations());
         support_band.fit(h, pos, ctx.get(kBandQuantile));
-        geometry_bins.fit(brows, pos, ctx.get(kBins), ctx.get(kBinsSmooth));
+        geometry_bins.fit(rows, pos, ctx.get(kBins), ctx.get(kBinsSmooth));
         ctx.metric("geometry_bins_fit_iterations", geometry_bins.iterations());
       }
       if (train_geo.empty() && ctx.connected(kTrainCandidates) && have_geo)
@@ -289,9 +287,9 @@ class Evaluate : public Stage {
           d.score[2].push_back(static_cast<float>(height(x[col.height])));
           if (present[3]) d.score[3].push_back(static_cast<float>(height_wall(x[col.height], x[col.vertical])));
           if (present[4]) d.score[4].push_back(static_cast<float>(height_support(x[col.height], x[col.horizontal])));
-          if (present[5]) d.score[5].push_back(static_cast<float>(geometry(geometry_row(x, col))));
+          if (present[5]) d.score[5].push_back(static_cast<float>(geometry(descriptor_row(x, col, geometry_below))));
           if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
-          if (present[7]) d.score[7].push_back(static_cast<float>(geometry_bins.logit(bins_row(x, col))));
+          if (present[7]) d.score[7].push_back(static_cast<float>(geometry_bins.logit(descriptor_row(x, col, bins_below))));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
