@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- The README's main job: synthesise scanned rooms of five place categories, train a
      trash-bin context model on some, evaluate it on rooms it has never seen beside its
-     geometric competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins; paired differences)
+     geometric competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins, geometry_bins_extent; paired differences)
      - and on unseen rooms from which every trash bin was removed (the context is there,
      the object is not: the thesis's central case) - and write the heat maps, the E-curve
      and reliability plots and the metrics into the run folder (scripts/demo.sh adds

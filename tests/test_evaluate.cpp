@@ -119,15 +119,17 @@ ctx3d::Registry& evaluation_registry() {
 }
 
 // Train scenes (seeds 1..n_train) and test scenes (seeds 100..) of one rule; evaluate with
-// every competitor fitted on the training scenes.
+// every competitor fitted on the training scenes. `extra` and `train_extra`: parameters of
+// the test and of the training worlds.
 GraphRun known_world(const TempDir& t, const std::string& rule, int n_train = 4, int n_test = 6,
-                     const std::string& extra = "", int jobs = 2, const std::string& eval_params = "") {
+                     const std::string& extra = "", int jobs = 2, const std::string& eval_params = "",
+                     const std::string& train_extra = "") {
   std::string g = "<graph seed=\"3\">\n";
   std::string tr, probs, cands, geo;
   for (int k = 0; k < n_train; ++k) {
     std::string id = "train" + std::to_string(k);
     g += "  <node id=\"" + id + "\" stage=\"test.known_world\"><param name=\"rule\" value=\"" + rule + "\"/><param name=\"seed\" value=\"" +
-         std::to_string(k + 1) + "\"/><param name=\"scene\" value=\"" + id + "\"/></node>\n";
+         std::to_string(k + 1) + "\"/><param name=\"scene\" value=\"" + id + "\"/>" + train_extra + "</node>\n";
     tr += id + ".geometry ";
   }
   for (int k = 0; k < n_test; ++k) {
@@ -260,6 +262,41 @@ TEST_CASE("evaluate: two height bands on a surface near a wall — geometry_bins
   INFO(old.res.error);
   REQUIRE(old.res.ok);
   CHECK(read_json(u / "bands.xml.out/metrics.json")["geometry_bins_columns"] == "height,vertical,horizontal,free,count");
+  // The same when only the training scenes lack it.
+  TempDir v;
+  auto train_old = known_world(v, "bands", 8, 6, "", 2, "", "<param name=\"below_column\" value=\"false\"/>");
+  INFO(train_old.res.error);
+  REQUIRE(train_old.res.ok);
+  CHECK(read_json(v / "bands.xml.out/metrics.json")["geometry_bins_columns"] == "height,vertical,horizontal,free,count");
+  CHECK(metric(train_old, "geometry_bins.AP") > metric(train_old, "geometry.AP"));
+}
+
+TEST_CASE("evaluate: small tops among desks at the same heights — geometry_bins_extent reads the surface's extent",
+          "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "tops", 8, 6);
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  auto j = read_json(t / "tops.xml.out/metrics.json");
+  CHECK(j["geometry_bins_columns"] == "height,vertical,horizontal,free,count,below");
+  CHECK(j["geometry_bins_extent_columns"] == "height,vertical,horizontal,free,count,below,extent");
+  // Without the column every top in the band ranks alike: about one in eight is small.
+  CHECK(metric(r, "geometry_bins_extent.AP") > 0.8);
+  CHECK(metric(r, "geometry_bins_extent.AP") > metric(r, "geometry_bins.AP") + 0.5);
+  CHECK(metric(r, "geometry_bins_extent.E(1%)") > metric(r, "geometry_bins.E(1%)"));
+  // 'extent' in the training scenes only: no geometry_bins_extent (not every input has
+  // it); with geometry_below, geometry keeps its six columns.
+  TempDir v;
+  auto part = known_world(v, "bands", 8, 6, "", 2, "<param name=\"geometry_below\" value=\"true\"/>",
+                          "<param name=\"extent_column\" value=\"true\"/>");
+  INFO(part.res.error);
+  REQUIRE(part.res.ok);
+  auto pj = read_json(v / "bands.xml.out/metrics.json");
+  CHECK(pj["geometry_columns"] == "height,vertical,horizontal,free,count,below");
+  CHECK(pj["geometry_bins_columns"] == "height,vertical,horizontal,free,count,below");
+  CHECK_FALSE(pj.contains("geometry_bins_extent_columns"));
+  CHECK_THROWS(metric(part, "geometry_bins_extent.AP"));
+  CHECK(metric(part, "geometry_bins.AP") > 0);
 }
 
 TEST_CASE("evaluate: band_surface=below needs the column", "[evaluate][competitors][bad-input]") {

@@ -135,11 +135,11 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
   REQUIRE(x);
   REQUIRE(s->world_frame);
   REQUIRE(c->points.size() > 1000);
-  REQUIRE(x->dim == 7);
+  REQUIRE(x->dim == 8);
   REQUIRE(x->rows() == c->points.size());
-  const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
-  REQUIRE(x->blocks.size() == 7);
-  for (uint32_t k = 0; k < 7; ++k) {
+  const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below", "extent"};
+  REQUIRE(x->blocks.size() == 8);
+  for (uint32_t k = 0; k < 8; ++k) {
     CHECK(x->blocks[k].name == names[k]);
     CHECK(x->blocks[k].offset == k);
     CHECK(x->blocks[k].width == 1);
@@ -166,6 +166,7 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
     CHECK(v[4] == Approx(std::min(b.any, cap)).margin(1e-5));
     CHECK(v[5] == Approx(std::log1p(static_cast<double>(b.count))).margin(1e-6));
     CHECK(v[6] == Approx(std::min(b.below, cap)).margin(1e-5));
+    CHECK((v[7] == 0.f) == !(b.below < cap));  // 'extent' is 0 exactly when nothing lies beneath
     below_found += b.below < cap;
   }
   CHECK(below_found > 100);
@@ -221,6 +222,20 @@ TEST_CASE("every column matches brute force and the analytic room", "[stages][ge
     long r = find_candidate(*c, k[0], k[1], k[2]);
     REQUIRE(r >= 0);
     CHECK(x->row(static_cast<std::size_t>(r))[6] == Approx(k[3]).margin(1e-5));
+  }
+  // 'extent': log(1 + area) of the surface beneath, counted in cells of d / 4 = 5 cm. The
+  // box top (0.2 m square; its edge rows' normals tilt, so they are not horizontal) covers
+  // 3-6 cells a side, the floor (2 m square less the box) 39-41.
+  for (auto& k : std::vector<std::array<float, 3>>{{0.5f, 0.5f, 0.3f}, {0.9f, 1.0f, 0.1f}, {1.8f, 1.0f, 0.1f}, {1.8f, 1.8f, 0.9f}}) {
+    INFO("over the floor at " << k[0] << " " << k[1] << " " << k[2]);
+    const float e = x->row(static_cast<std::size_t>(find_candidate(*c, k[0], k[1], k[2])))[7];
+    CHECK(e >= std::log1p(39.0 * 39 * 0.0025) - 1e-6);
+    CHECK(e <= std::log1p(41.0 * 41 * 0.0025) + 1e-6);
+  }
+  {
+    const float e = x->row(static_cast<std::size_t>(find_candidate(*c, 1.2f, 1.0f, 0.4f)))[7];
+    CHECK(e >= std::log1p(3.0 * 3 * 0.0025) - 1e-6);
+    CHECK(e <= std::log1p(6.0 * 6 * 0.0025) + 1e-6);
   }
   // Above the box the nearest vertical points are its sides' upper rows (the edge normals
   // tilt): at least the analytic distance to the side planes, at most a few cm more.
@@ -278,6 +293,49 @@ TEST_CASE("distances are capped at max_distance and with no wall every vertical 
   CHECK(geo["metrics"]["floor"]["share_no_vertical"].get<double>() == 1.0);
   CHECK(geo["metrics"]["floor"]["vertical_points"].get<double>() == 0.0);
   CHECK(geo["metrics"]["floor"]["candidates"].get<double>() == static_cast<double>(x->rows()));
+}
+
+TEST_CASE("extent: a top whose points straddle a height step is one surface, apart from the floor", "[stages][geometry]") {
+  // Floor z = 0 over [0, 2] x [0, 2]; a floating top 1.0 x 0.5 m at 0.6 m whose rows
+  // alternate between 0.5995 and 0.6005 m, on both sides of the 0.03 m step boundary at 0.6;
+  // three surfaces with the corner patch.
+  pcl::PointCloud<pcl::PointXYZ> c;
+  auto g = [](int i) { return static_cast<float>(i * 0.01); };
+  for (int i = 0; i <= 200; ++i)
+    for (int j = 0; j <= 200; ++j) c.push_back({g(i), g(j), 0.f});
+  for (int i = 50; i <= 150; ++i)
+    for (int j = 80; j <= 130; ++j) c.push_back({g(i), g(j), (i + j) % 2 ? 0.5995f : 0.6005f});
+  for (int i = 196; i <= 200; ++i)  // a small patch 1 m up, so the candidate lattice reaches above the top
+    for (int j = 196; j <= 200; ++j) c.push_back({g(i), g(j), 1.f});
+  c.width = static_cast<uint32_t>(c.size());
+  c.height = 1;
+  c.is_dense = true;
+  TempDir t;
+  auto run = run_graph(t, graph(save_room(t, "top.pcd", c)));
+  INFO(run.res.error << run.log);
+  REQUIRE(run.res.ok);
+  auto cand = run.get<Candidates>("candidates", "candidates");
+  auto x = run.get<Samples>("geo", "geometry");
+  // Cells of 5 cm: the top's horizontal points cover 18-21 x 8-11 of them (its edge rows'
+  // normals may tilt), so 0.36-0.58 m^2 counted once; counted per height step it would be twice.
+  std::size_t on_top = 0, on_floor = 0;
+  for (std::size_t r = 0; r < x->rows(); ++r) {
+    const auto& q = cand->points[r];
+    const float e = x->row(r)[7];
+    if (q[0] > 0.6f && q[0] < 1.4f && q[1] > 0.9f && q[1] < 1.2f && q[2] > 0.61f && q[2] < 0.9f) {
+      INFO("above the top at " << q[0] << " " << q[1] << " " << q[2]);
+      CHECK(e >= std::log1p(18.0 * 8 * 0.0025) - 1e-6);
+      CHECK(e <= std::log1p(21.0 * 11 * 0.0025) + 1e-6);
+      ++on_top;
+    } else if ((q[0] < 0.4f || q[0] > 1.6f) && q[2] > 0.05f && q[2] < 0.5f) {
+      INFO("over the open floor at " << q[0] << " " << q[1] << " " << q[2]);
+      CHECK(e >= std::log1p(3.5));
+      ++on_floor;
+    }
+  }
+  CHECK(on_top >= 4);
+  CHECK(on_floor >= 10);
+  CHECK(node_of(read_json(run.res.out_dir + "/manifest.json"), "geo")["metrics"]["top"]["horizontal_patches"].get<double>() == 3.0);
 }
 
 TEST_CASE("the same bits on 1 and 2 threads and for any chunk size", "[stages][geometry]") {
@@ -352,13 +410,13 @@ TEST_CASE("mOSD test3 positives lie nearer the raised surfaces than negatives", 
   REQUIRE(g.res.ok);
   auto c = g.get<Candidates>("candidates", "candidates");
   auto x = g.get<Samples>("geo", "geometry");
-  REQUIRE(x->dim == 7);
+  REQUIRE(x->dim == 8);
   REQUIRE(x->rows() == c->points.size());
   CHECK(x->scene_ids == std::vector<std::string>{"test3"});
   double pos = 0, neg = 0;
   std::size_t np = 0, nn = 0, bad = 0;
   for (std::size_t r = 0; r < x->rows(); ++r) {
-    for (int k = 0; k < 7; ++k) bad += !std::isfinite(x->row(r)[k]);
+    for (int k = 0; k < 8; ++k) bad += !std::isfinite(x->row(r)[k]);
     CHECK(x->y[r] == c->label[r]);
     if (x->y[r] > 0) { pos += x->row(r)[1]; ++np; }
     else { neg += x->row(r)[1]; ++nn; }

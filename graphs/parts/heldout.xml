@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Held-out scenes, given a model: predict (predict_core.xml), then evaluate beside the
-     geometric competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins: fitted on the training
+     geometric competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins, geometry_bins_extent: fitted on the training
      candidates of train_core.xml), with paired differences, instances, success@k and
      calibration; plot the E curves and the reliability diagram. Include it again with a
      prefix, another files_prefix and remove_class to evaluate a second test set with the

@@ -177,14 +177,15 @@ std::size_t BinnedModel::bin_of(std::size_t column, float v) const {
   return static_cast<std::size_t>(std::lower_bound(e.begin(), e.end(), v) - e.begin());
 }
 
-void BinnedModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth) {
+void BinnedModel::fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth,
+                      std::size_t width) {
   beta_.clear();
   if (rows.size() != pos.size()) throw std::invalid_argument("geometry_bins competitor: rows and labels differ in number");
   if (bins < 2) throw std::invalid_argument("geometry_bins competitor: under 2 bins per column");
   auto use = balanced_rows(pos);
   if (use.empty()) return;
-  check_width(rows, 1, "geometry_bins competitor");
-  const std::size_t m = rows[0].size();
+  check_width(rows, std::max<std::size_t>(1, width), "geometry_bins competitor");
+  const std::size_t m = width ? width : rows[0].size();
   // Edges: interior quantiles of every used row and of the positives, merged, and the
   // positives' own extremes, so a band's first and last bins hold no cell beyond it.
   edges_.assign(m, {});

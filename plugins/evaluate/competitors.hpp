@@ -39,7 +39,7 @@ namespace ctx3d::eval {
 
 // Columns of features.geometry's samples (their block names).
 struct GeometryColumns {
-  int height = -1, proximity = -1, vertical = -1, horizontal = -1, free = -1, count = -1, below = -1;
+  int height = -1, proximity = -1, vertical = -1, horizontal = -1, free = -1, count = -1, below = -1, extent = -1;
 };
 
 // Training material: one row of descriptors per training candidate, and its label.
@@ -112,8 +112,10 @@ class BinnedModel {
  public:
   // rows: any number of columns (the same in every row); bins: quantiles per column taken
   // over all rows and again over the positives; smooth: the penalty on the difference of
-  // adjacent bins' log-odds (classes weigh one half each, so it is relative to 1).
-  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth);
+  // adjacent bins' log-odds (classes weigh one half each, so it is relative to 1); width:
+  // the first `width` columns only (0: all).
+  void fit(const std::vector<std::vector<float>>& rows, const std::vector<uint8_t>& pos, int bins, double smooth,
+           std::size_t width = 0);
   double operator()(const std::vector<float>& row) const;
   // The log-odds: the same ranking, without a float's saturation near probability 1.
   double logit(const std::vector<float>& row) const;

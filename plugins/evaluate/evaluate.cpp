@@ -53,7 +53,9 @@ std::string fmt(double v, int digits = 3) {
 }
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-const std::vector<std::string> kRankings = {"model", "proximity", "height", "height_wall", "height_support", "geometry", "support_band", "geometry_bins"};
+const std::vector<std::string> kRankings = {"model",        "proximity",     "height",
+                                            "height_wall",  "height_support", "geometry",
+                                            "support_band", "geometry_bins",  "geometry_bins_extent"};
 const std::vector<int> kSuccessAt = {1, 3, 5, 10};
 // Bootstrapped per ranking, and as paired differences model − competitor.
 const std::vector<std::string> kBoot = {"E(5%)", "E(10%)", "AUROC", "AP", "scene_mean.E(5%)", "success@5", "object_hit_rate"};
@@ -104,8 +106,10 @@ class Evaluate : public Stage {
   static StageSpec spec() {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
-                       "(proximity, height, height_wall, height_support, geometry, support_band, geometry_bins), pooled and per scene, with bootstrap intervals and "
-                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.").uses_seed()
+                       "(proximity, height, height_wall, height_support, geometry, support_band, geometry_bins, geometry_bins_extent), pooled and per scene, with bootstrap intervals and "
+                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.")
+                 .uses_seed()
+                 .with_version("2")  // 2: the geometry_bins_extent ranking
                  .gather_input(kProbabilities, "the held-out scenes' candidate probabilities (with labels)")
                  .gather_input(kCandidates, "the same scenes' candidates")
                  .optional_gather_input(kTrainCandidates, "optional: labelled training candidates (height competitor)")
@@ -163,10 +167,12 @@ class Evaluate : public Stage {
     bool have_geo = !geo_by_id.empty();
     const bool band_below = ctx.get(kBandSurface) == "below";
     const bool geometry_below = ctx.get(kGeometryBelow);
-    // The descriptors of one candidate that geometry and geometry_bins read, 'below' last.
-    auto descriptor_row = [](const float* x, const GeometryColumns& col, bool with_below) {
+    // The descriptors of one candidate that geometry and geometry_bins read, then 'below'
+    // and 'extent' when asked.
+    auto descriptor_row = [](const float* x, const GeometryColumns& col, bool with_below, bool with_extent = false) {
       std::vector<float> r = {x[col.height], x[col.vertical], x[col.horizontal], x[col.free], x[col.count]};
       if (with_below) r.push_back(x[col.below]);
+      if (with_extent) r.push_back(x[col.extent]);
       return r;
     };
     auto need_below = [&](const GeometryColumns& col, const std::string& id) {
@@ -177,15 +183,21 @@ class Evaluate : public Stage {
 
     // geometry_bins reads 'below' too when every geometry input has it (features.geometry
     // since version 3): the strongest geometric competitor should see what geometry can.
-    // Every input is checked here, before any fit, for the columns the options need.
-    bool bins_below = true;
+    // geometry_bins_extent is the same with 'extent' (version 4) when every input has it: a
+    // separate ranking, because the column helps on small tops and hurts on the floor, where
+    // it is the room's floor area, so a claim must beat both. Every input is checked here,
+    // before any fit, for the columns the options need.
+    bool bins_below = true, bins_extent = true;
     for (auto* in : {&kGeometry, &kTrainGeometry})
       for (auto& kv : ctx.all(*in)) {
         const std::string id = kv.second->scene_ids.size() == 1 ? kv.second->scene_ids[0] : kv.first;
         const auto col = columns(*kv.second, id);
         need_below(col, id);
         bins_below = bins_below && col.below >= 0;
+        bins_extent = bins_extent && col.extent >= 0;
       }
+    const std::string bins_columns = std::string("height,vertical,horizontal,free,count") + (bins_below ? ",below" : "");
+    const std::size_t bins_width = bins_below ? 6 : 5;
 
     // ---- fit the competitors on the training candidates only -------------------------
     HeightModel height;
@@ -193,13 +205,14 @@ class Evaluate : public Stage {
     HeightWallModel height_support;  // the same table, over the distance to a horizontal surface
     GeometryModel geometry;
     SupportBandModel support_band;
-    BinnedModel geometry_bins;
+    BinnedModel geometry_bins, geometry_bins_extent;
     double hbin = ctx.get(kHeightBin);
     {
       std::vector<float> h, wall, support;
       std::vector<uint8_t> pos;
-      // One copy of the training rows serves both: geometry_below needs 'below' in every
-      // input (need_below), so geometry's columns are always the first of geometry_bins'.
+      // One copy of the training rows serves all three: geometry_below needs 'below' in every
+      // input (need_below), so geometry's columns are always the first of geometry_bins',
+      // and those the first of geometry_bins_extent's.
       std::vector<std::vector<float>> rows;
       auto train_geo = ctx.all(kTrainGeometry);
       for (auto& kv : train_geo) {
@@ -212,7 +225,7 @@ class Evaluate : public Stage {
           h.push_back(x[col.height]);
           wall.push_back(x[col.vertical]);
           support.push_back(x[col.horizontal]);
-          rows.push_back(descriptor_row(x, col, bins_below));
+          rows.push_back(descriptor_row(x, col, bins_below, bins_extent));
           pos.push_back(y > 0);
         }
       }
@@ -230,15 +243,20 @@ class Evaluate : public Stage {
         geometry.fit(rows, pos, ctx.get(kL2), geometry_below ? 6 : 5);
         ctx.metric("geometry_fit_iterations", geometry.iterations());
         support_band.fit(h, pos, ctx.get(kBandQuantile));
-        geometry_bins.fit(rows, pos, ctx.get(kBins), ctx.get(kBinsSmooth));
+        geometry_bins.fit(rows, pos, ctx.get(kBins), ctx.get(kBinsSmooth), bins_width);
         ctx.metric("geometry_bins_fit_iterations", geometry_bins.iterations());
+        if (bins_extent) {
+          geometry_bins_extent.fit(rows, pos, ctx.get(kBins), ctx.get(kBinsSmooth));
+          ctx.metric("geometry_bins_extent_fit_iterations", geometry_bins_extent.iterations());
+        }
       }
       if (train_geo.empty() && ctx.connected(kTrainCandidates) && have_geo)
         ctx.warn("train_geometry is not connected: height_wall, height_support, geometry, support_band and geometry_bins are not fitted");
     }
     std::vector<bool> present = {true, have_geo, height.fitted(), height_wall.fitted() && have_geo,
                                  height_support.fitted() && have_geo, geometry.fitted() && have_geo,
-                                 support_band.fitted() && have_geo, geometry_bins.fitted() && have_geo};
+                                 support_band.fitted() && have_geo, geometry_bins.fitted() && have_geo,
+                                 geometry_bins_extent.fitted() && have_geo};
     const std::size_t R = kRankings.size();
 
     // ---- per scene: reached candidates, labels, every ranking's scores -----------------
@@ -290,6 +308,7 @@ class Evaluate : public Stage {
           if (present[5]) d.score[5].push_back(static_cast<float>(geometry(descriptor_row(x, col, geometry_below))));
           if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
           if (present[7]) d.score[7].push_back(static_cast<float>(geometry_bins.logit(descriptor_row(x, col, bins_below))));
+          if (present[8]) d.score[8].push_back(static_cast<float>(geometry_bins_extent.logit(descriptor_row(x, col, bins_below, true))));
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
@@ -684,7 +703,8 @@ class Evaluate : public Stage {
     if (present[5]) {
       j["geometry_columns"] = geometry_below ? "height,vertical,horizontal,free,count,below" : "height,vertical,horizontal,free,count";
     }
-    if (present[7]) j["geometry_bins_columns"] = bins_below ? "height,vertical,horizontal,free,count,below" : "height,vertical,horizontal,free,count";
+    if (present[7]) j["geometry_bins_columns"] = bins_columns;
+    if (present[8]) j["geometry_bins_extent_columns"] = bins_columns + ",extent";
     if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6] || !present[7])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
                                  "height_wall, height_support, geometry, support_band and geometry_bins";
@@ -753,6 +773,7 @@ class Evaluate : public Stage {
       else if (b.name == "free") c.free = o;
       else if (b.name == "count") c.count = o;
       else if (b.name == "below") c.below = o;  // optional: band_surface=below, geometry_below and geometry_bins read it
+      else if (b.name == "extent") c.extent = o;  // optional: geometry_bins_extent reads it
     }
     for (int v : {c.height, c.proximity, c.vertical, c.horizontal, c.free, c.count})
       if (v < 0) throw Error("scene '" + id + "': the geometry samples lack a column (height, proximity, vertical, horizontal, free, count): "

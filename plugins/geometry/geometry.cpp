@@ -1,12 +1,13 @@
 // features.geometry — cheap geometric descriptors of every candidate (height, distances to
 // the nearest raised / vertical / horizontal / any surface point, local point count, the gap
-// down to the horizontal surface beneath it). The
+// down to the horizontal surface beneath it and that surface's area). The
 // evaluator fits geometric competitors of the context model on them, so a context claim
 // can be checked against "it is just low and near a wall".
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <unordered_map>
@@ -26,10 +27,11 @@ namespace {
 constexpr double kCountRadiusRatio = 1.0;   // count radius = d
 constexpr double kMaxDistanceRatio = 10.0;  // distance cap = 10 d
 constexpr double kBelowRadiusRatio = 0.5;   // "beneath" = within d / 2 horizontally (the object's footprint)
+constexpr double kExtentCellRatio = 0.25;   // surfaces are traced on a grid of d / 4
 
 // Column order is part of the output's contract (the evaluator selects blocks by name).
-const char* const kColumns[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
-constexpr uint32_t kDim = 7;
+const char* const kColumns[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below", "extent"};
+constexpr uint32_t kDim = 8;
 
 using XYZ = pcl::PointCloud<pcl::PointXYZ>;
 
@@ -164,6 +166,74 @@ class Subset {
   std::vector<float> lo_[3], hi_[3];
 };
 
+// Horizontal surfaces as connected patches: horizontal-surface points are binned into cells
+// of a grid (edge `cell`) and height steps of `step`; cells that touch (8-neighbours in the
+// plane, at most one step apart) are one surface. A patch's area is its number of distinct
+// plane cells times cell^2: a cabinet top is a fraction of a desk, the floor the room.
+class Patches {
+ public:
+  Patches(double cell, double step) : cell_(cell), step_(step) {}
+  // The id of the point's key (call for every horizontal point, then finish()).
+  uint32_t add(const pcl::PointXYZ& p) {
+    Key k{{fl(p.x, cell_), fl(p.y, cell_), fl(p.z, step_)}};
+    auto it = id_.emplace(k, static_cast<uint32_t>(keys_.size())).first;
+    if (it->second == keys_.size()) keys_.push_back(k);
+    return it->second;
+  }
+  // Joins touching keys and measures every patch.
+  void finish() {
+    std::vector<uint32_t> parent(keys_.size());
+    for (uint32_t i = 0; i < parent.size(); ++i) parent[i] = i;
+    auto find = [&](uint32_t i) {
+      while (parent[i] != i) i = parent[i] = parent[parent[i]];
+      return i;
+    };
+    for (uint32_t i = 0; i < keys_.size(); ++i)
+      for (long long dx = -1; dx <= 1; ++dx)
+        for (long long dy = -1; dy <= 1; ++dy)
+          for (long long dz = -1; dz <= 1; ++dz) {
+            if (dx < 0 || (dx == 0 && (dy < 0 || (dy == 0 && dz <= 0)))) continue;  // each pair once
+            auto it = id_.find(Key{{keys_[i].v[0] + dx, keys_[i].v[1] + dy, keys_[i].v[2] + dz}});
+            if (it == id_.end()) continue;
+            uint32_t a = find(i), b = find(it->second);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b);
+          }
+    // Area: distinct plane cells per root (one surface may span two height steps in a cell).
+    std::vector<std::array<long long, 3>> cells(keys_.size());
+    for (uint32_t i = 0; i < keys_.size(); ++i) cells[i] = {static_cast<long long>(find(i)), keys_[i].v[0], keys_[i].v[1]};
+    std::sort(cells.begin(), cells.end());
+    std::vector<double> area(keys_.size(), 0.0);
+    for (std::size_t i = 0; i < cells.size(); ++i)
+      if (i == 0 || cells[i] != cells[i - 1]) area[static_cast<std::size_t>(cells[i][0])] += cell_ * cell_;
+    area_.resize(keys_.size());
+    roots_ = 0;
+    for (uint32_t i = 0; i < keys_.size(); ++i) {
+      area_[i] = area[find(i)];
+      roots_ += find(i) == i;
+    }
+  }
+  // Area (m^2) of the patch holding key `id`.
+  double area(uint32_t id) const { return area_[id]; }
+  std::size_t patches() const { return roots_; }
+
+ private:
+  struct Key {
+    long long v[3];
+    bool operator==(const Key& o) const { return v[0] == o.v[0] && v[1] == o.v[1] && v[2] == o.v[2]; }
+  };
+  struct Hash {
+    std::size_t operator()(const Key& k) const {
+      return static_cast<std::size_t>(k.v[0] * 73856093ll ^ k.v[1] * 19349663ll ^ k.v[2] * 83492791ll);
+    }
+  };
+  static long long fl(float v, double e) { return static_cast<long long>(std::floor(v / e)); }
+  double cell_, step_;
+  std::unordered_map<Key, uint32_t, Hash> id_;
+  std::vector<Key> keys_;
+  std::vector<double> area_;
+  std::size_t roots_ = 0;
+};
+
 // Horizontal-surface points in vertical columns: a 2-D grid of cell edge `radius`, each
 // cell's points sorted by height. below() is the gap from a query down to the highest such
 // point strictly beneath it within `radius` horizontally: what an object there would stand on
@@ -173,15 +243,20 @@ class Beneath {
  public:
   // The disc's radius is the cell edge as a float, so no point inside it lies beyond the 3 x 3 cells.
   explicit Beneath(double radius) : r_(static_cast<float>(radius)), r2_(r_ * r_) {}
-  void add(const pcl::PointXYZ& p) { cells_[key(cell(p.x), cell(p.y))].push_back({p.z, p.x, p.y}); }
-  // Sorts every cell (after the last add). Ties in z keep no order: below() takes a maximum.
+  void add(const pcl::PointXYZ& p, uint32_t patch) { cells_[key(cell(p.x), cell(p.y))].push_back({p.z, p.x, p.y, patch}); }
+  // Sorts every cell (after the last add); ties in z by patch, so the patch below() reports
+  // for two points of one height does not depend on the sort.
   void finish() {
-    for (auto& kv : cells_) std::sort(kv.second.begin(), kv.second.end(), [](const P& a, const P& b) { return a.z < b.z; });
+    for (auto& kv : cells_)
+      std::sort(kv.second.begin(), kv.second.end(), [](const P& a, const P& b) { return a.z < b.z || (a.z == b.z && a.patch < b.patch); });
   }
-  // Gap down to the highest point beneath q, or `cap` when none lies within `cap` of it.
-  float below(const pcl::PointXYZ& q, float cap) const {
+  // Gap down to the highest point beneath q, or `cap` when none lies within `cap` of it;
+  // `patch` is that point's patch (kNone when there is none within the cap).
+  static constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+  float below(const pcl::PointXYZ& q, float cap, uint32_t& patch) const {
     const long long cx = cell(q.x), cy = cell(q.y);
     float top = -std::numeric_limits<float>::infinity();
+    patch = kNone;
     for (long long i = cx - 1; i <= cx + 1; ++i)
       for (long long j = cy - 1; j <= cy + 1; ++j) {
         auto it = cells_.find(key(i, j));
@@ -196,17 +271,20 @@ class Beneath {
           const float dx = k->x - q.x, dy = k->y - q.y;
           if (dx * dx + dy * dy <= r2_) {
             top = k->z;
+            patch = k->patch;
             break;
           }
         }
       }
     const float gap = q.z - top;
+    if (!(gap < cap)) patch = kNone;
     return gap < cap ? gap : cap;
   }
 
  private:
   struct P {
     float z, x, y;
+    uint32_t patch;
   };
   long long cell(float v) const { return static_cast<long long>(std::floor(v / r_)); }
   // Unique while |i|, |j| < 2^31 cells (over 5,000 km at a 2.5 mm radius).
@@ -230,18 +308,21 @@ class Geometry : public Stage {
   static constexpr Par<double> kMaxDistance{"max_distance"};
   static constexpr Par<double> kChunk{"chunk"};
   static constexpr Par<double> kBelowRadius{"below_radius"};
+  static constexpr Par<double> kExtentCell{"extent_cell"};
+  static constexpr Par<double> kExtentStep{"extent_step"};
 
   static StageSpec spec() {
     return StageSpec("features.geometry",
                      "Geometric descriptors of every candidate: height, distances to the nearest scene point above "
                      "the reference surface, on a vertical surface, on a horizontal surface and of any kind, "
-                     "log(1 + points within count_radius), and the gap down to the highest horizontal-surface point "
-                     "beneath it. One row per candidate, for geometric baselines.")
+                     "log(1 + points within count_radius), the gap down to the highest horizontal-surface point "
+                     "beneath it, and log(1 + area in m^2) of the horizontal surface that point lies on. One row per "
+                     "candidate, for geometric baselines.")
         .input(kScene, "the scene (world frame: z up, reference surface at z = 0)")
         .input(kNormals, "normals index-aligned with the scene cloud (NaN normals are skipped)")
         .input(kCandidates, "candidate positions, labelled or not")
         .output(kGeometry,
-                "one row per candidate in candidate order: height, proximity, vertical, horizontal, free, count, below")
+                "one row per candidate in candidate order: height, proximity, vertical, horizontal, free, count, below, extent")
         .param(sizes::object_size_param())
         .param(Param::Float(kOffSurface, 0.02).with_unit("m").range(0, 100)
                    .describe("proximity counts only points more than this above z = 0"))
@@ -253,9 +334,13 @@ class Geometry : public Stage {
         .param(sizes::derived_length(kMaxDistance, kMaxDistanceRatio, "cap of every distance, and its value when no point qualifies"))
         .param(sizes::derived_length(kBelowRadius, kBelowRadiusRatio,
                                      "'below' looks for horizontal-surface points within this horizontal distance"))
+        .param(sizes::derived_length(kExtentCell, kExtentCellRatio,
+                                     "'extent' traces horizontal surfaces on a grid of this edge (their area counts its cells)"))
+        .param(Param::Float(kExtentStep, 0.03).with_unit("m").range(0.001, 10)
+                   .describe("'extent': touching cells in the same or adjacent height steps of this size are one surface"))
         .param(Param::Float(kChunk, 0.5).with_unit("m").range(0.01, 1000)
                    .describe("edge of the cubes the search trees are split into (speed only: results do not depend on it)"))
-        .with_version("3");  // 2: samples carry their provenance; 3: the 'below' column
+        .with_version("4");  // 2: samples carry their provenance; 3: the 'below' column; 4: 'extent'
   }
 
   void run(Context& ctx) override {
@@ -287,6 +372,17 @@ class Geometry : public Stage {
     const float cap2 = static_cast<float>(cap * cap);
     const double below_radius = sizes::length(ctx, kBelowRadius, kBelowRadiusRatio);
     Beneath beneath(below_radius);
+    const double extent_cell = sizes::length(ctx, kExtentCell, kExtentCellRatio);
+    Patches patches(extent_cell, ctx.get(kExtentStep));
+    // A cell under twice the point spacing leaves a surface's cells apart at one missing
+    // point, so one top would count as many small ones.
+    if (auto sm = scene->info.find("spacing_measured"); sm != scene->info.end()) {
+      char* end = nullptr;
+      const double spacing = std::strtod(sm->second.c_str(), &end);
+      if (end != sm->second.c_str() && spacing > 0 && extent_cell < 2 * spacing)
+        ctx.warn(name + ": extent_cell " + Param::format_number(extent_cell) + " m is under twice the measured point spacing (" +
+                 sm->second + " m): 'extent' may split one surface into many");
+    }
 
     // Raised (off) and low points partition the scene: the free radius is the smaller of
     // their two distances and the count their sum, so no tree over all points is needed
@@ -308,10 +404,11 @@ class Geometry : public Stage {
       if (nz < vmax) sub[kVert].add(q);
       if (nz > hmin) {
         sub[kHorz].add(q);
-        beneath.add(q);
+        beneath.add(q, patches.add(q));
       }
     }
     beneath.finish();
+    patches.finish();
     const double edge = ctx.get(kChunk);
 #pragma omp parallel for schedule(dynamic) num_threads(std::min(ctx.threads(), static_cast<int>(kSubsets)))
     for (int s = 0; s < kSubsets; ++s) sub[s].partition(edge);
@@ -336,6 +433,8 @@ class Geometry : public Stage {
     out->provenance["count_radius"] = provenance::num(radius);
     out->provenance["max_distance"] = provenance::num(cap);
     out->provenance["below_radius"] = provenance::num(below_radius);
+    out->provenance["extent_cell"] = provenance::num(extent_cell);
+    out->provenance["extent_step"] = provenance::num(ctx.get(kExtentStep));
     out->x.resize(rows * kDim);  // every element is written below
     out->y.resize(rows);
     out->scene.assign(rows, 0);
@@ -376,8 +475,10 @@ class Geometry : public Stage {
           // Exact count; its cost grows with the points inside the radius.
           counts[i] = sub[kOff].count(q, radius, s) + sub[kLow].count(q, radius, s);
           x[5] = static_cast<float>(std::log1p(static_cast<double>(counts[i])));
-          x[6] = beneath.below(q, static_cast<float>(cap));
+          uint32_t patch = Beneath::kNone;
+          x[6] = beneath.below(q, static_cast<float>(cap), patch);
           nn[3] = !(x[6] < static_cast<float>(cap));
+          x[7] = patch == Beneath::kNone ? 0.f : static_cast<float>(std::log1p(patches.area(patch)));
           out->y[i] = cand->label.empty() ? 0 : cand->label[i];
           out->candidate[i] = static_cast<uint32_t>(r);
         }
@@ -401,6 +502,7 @@ class Geometry : public Stage {
     ctx.metric("horizontal_points", static_cast<double>(sub[kHorz].size()));
     ctx.metric("invalid_normals_skipped", static_cast<double>(skipped_normals));
     ctx.metric("search_chunks", static_cast<double>(nchunks));
+    ctx.metric("horizontal_patches", static_cast<double>(patches.patches()));
     ctx.metric("share_no_off_surface", static_cast<double>(no[0]) * share);
     ctx.metric("share_no_vertical", static_cast<double>(no[1]) * share);
     ctx.metric("share_no_horizontal", static_cast<double>(no[2]) * share);

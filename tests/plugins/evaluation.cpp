@@ -17,6 +17,9 @@
 //  - bands:     positives stand on a surface, within 0.6 m of a wall, in one of two height
 //               bands (0.1-0.3 m, 0.7-0.9 m): no parabola fits two bands, no two-column table
 //               sees three columns; an additive model over bins of each column does.
+//  - tops:      positives stand on a small top (under 0.5 m^2) at 0.5-1.1 m; seven times as
+//               many cells stand on larger tops (desks) at the same heights: only the 'extent'
+//               column (the area of the surface beneath, which this rule always writes) tells them.
 // With `objects`, the scene carries one small cluster of class points per listed centre,
 // and positives are the candidates within `radius` of a centre (for instances and
 // success@k); candidates then sit on a regular grid.
@@ -36,11 +39,12 @@ class KnownWorld : public Stage {
     return StageSpec("test.known_world", "Candidates, probabilities and geometry descriptors of a world whose answer is known.")
         .output("candidates", "candidates", "labelled candidates")
         .output("probabilities", "probabilities", "the model's scores")
-        .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count, below per candidate")
+        .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count, below (and extent) per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "bands", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "bands", "tops", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
         .param(Param::Bool("shifted", false).describe("rule band: the test style (objects at 0.8-0.9 m only)"))
         .param(Param::Bool("below_column", true).describe("write the 'below' column (false: as features.geometry before version 3)"))
+        .param(Param::Bool("extent_column", false).describe("write the 'extent' column (features.geometry since version 4; rule tops always does)"))
         .param(Param::Int("candidates", 4000).range(1, 10000000).describe("candidates to draw"))
         .param(Param::Int("seed", 1).range(0, 1000000).describe("generator seed"))
         .param(Param::String("scene", "s").describe("scene id"))
@@ -63,12 +67,17 @@ class KnownWorld : public Stage {
     scene->world_frame = true;
     scene->classes[1] = "bin";
     prob->object_class = "bin";
-    constexpr int kDim = 7;
-    const int dim = ctx.get<bool>("below_column") ? kDim : kDim - 1;
+    constexpr int kDim = 8;
+    const bool with_below = ctx.get<bool>("below_column"), with_extent = rule == "tops" || ctx.get<bool>("extent_column");
+    // The columns written: the first six, then 'below' and 'extent' when asked.
+    std::vector<int> written = {0, 1, 2, 3, 4, 5};
+    if (with_below) written.push_back(6);
+    if (with_extent) written.push_back(7);
+    const int dim = static_cast<int>(written.size());
     geo->dim = static_cast<uint32_t>(dim);
     geo->scene_ids = {id};
-    const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below"};
-    for (int k = 0; k < dim; ++k) geo->blocks.push_back({names[k], static_cast<uint32_t>(k), 1});
+    const char* names[] = {"height", "proximity", "vertical", "horizontal", "free", "count", "below", "extent"};
+    for (int k = 0; k < dim; ++k) geo->blocks.push_back({names[written[k]], static_cast<uint32_t>(k), 1});
     auto centres = ctx.get<std::vector<double>>("objects");
     auto scores = ctx.get<std::vector<double>>("scores");
     std::size_t n = rule == "objects" ? 400 : static_cast<std::size_t>(ctx.get<int>("candidates"));
@@ -85,7 +94,7 @@ class KnownWorld : public Stage {
           }
     for (std::size_t k = 0; k < n; ++k) {
       double h = 2.5 * u(rng), prox = 0.05 + 1.5 * u(rng), wall = 3 * u(rng), horiz = h, free = 0.05 + 0.5 * u(rng),
-             count = 5 * u(rng), model = u(rng), below = -1;
+             count = 5 * u(rng), model = u(rng), below = -1, extent = 0;
       std::array<float, 3> at{{static_cast<float>(4 * u(rng)), static_cast<float>(4 * u(rng)), static_cast<float>(h)}};
       bool pos = false;
       if (rule == "wall") {
@@ -108,6 +117,11 @@ class KnownWorld : public Stage {
       } else if (rule == "bands") {  // on a surface, near a wall, in one of two height bands: three columns at once
         horiz = 0.8 * u(rng);
         pos = horiz < 0.1 && wall < 0.6 && ((h > 0.1 && h < 0.3) || (h > 0.7 && h < 0.9));
+      } else if (rule == "tops") {  // small tops and desks at the same heights
+        horiz = 0.8 * u(rng);
+        const double area = 4 * u(rng);
+        extent = std::log1p(area);
+        pos = horiz < 0.1 && h > 0.5 && h < 1.1 && area < 0.5;
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
@@ -129,11 +143,12 @@ class KnownWorld : public Stage {
       prob->p.push_back(static_cast<float>(model));
       prob->label.push_back(pos ? 1 : -1);
       if (below < 0) below = horiz;  // other rules: the nearest horizontal point is the one beneath
-      float row[kDim] = {static_cast<float>(h),    static_cast<float>(prox),  static_cast<float>(wall), static_cast<float>(horiz),
-                         static_cast<float>(free), static_cast<float>(count), static_cast<float>(below)};
+      if (with_extent && rule != "tops") extent = std::log1p(4 * u(rng));  // no information
+      float row[kDim] = {static_cast<float>(h),    static_cast<float>(prox),  static_cast<float>(wall),  static_cast<float>(horiz),
+                         static_cast<float>(free), static_cast<float>(count), static_cast<float>(below), static_cast<float>(extent)};
       std::size_t at_row = geo->x.size();
       geo->x.resize(at_row + static_cast<std::size_t>(dim));
-      for (int j = 0; j < dim; ++j) geo->x[at_row + j] = row[j];
+      for (int j = 0; j < dim; ++j) geo->x[at_row + j] = row[written[j]];
       geo->y.push_back(pos ? 1 : -1);
       geo->scene.push_back(0);
       geo->qpoint.push_back(0);
