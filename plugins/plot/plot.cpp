@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include <cairo-svg.h>
 #include <cairo.h>
@@ -100,22 +102,31 @@ void draw(cairo_t* cr, int W, int H, const std::vector<Series>& series, const st
     cairo_stroke(cr);
     cairo_set_dash(cr, nullptr, 0, 0);
   }
-  // Legend, bottom right.
+  // Legend, bottom right, as wide as its longest entry (long competitor names fit).
   cairo_set_font_size(cr, 13);
+  std::vector<std::string> labels;
+  double text_w = 0;
+  for (auto& sr : series) {
+    char buf[160];
+    if (mark > 0) std::snprintf(buf, sizeof buf, "%s (at %.0f%%: %.3f)", sr.name.c_str(), mark * 100, value_at(sr, mark));
+    else std::snprintf(buf, sizeof buf, "%s", sr.name.c_str());
+    labels.push_back(buf);
+    cairo_text_extents_t e;
+    cairo_text_extents(cr, buf, &e);
+    text_w = std::max(text_w, e.x_advance);
+  }
+  const double lx = std::max(L + 4.0, L + pw - text_w - 40);
   for (std::size_t s = 0; s < series.size(); ++s) {
     auto& c = kColours[s == 0 ? 0 : 1 + (s - 1) % (kNColours - 1)];  // the model's red is its alone
     double ly = T + ph - 18.0 * (series.size() - s) - 4;
     cairo_set_source_rgb(cr, c[0], c[1], c[2]);
     cairo_set_line_width(cr, 2.5);
-    cairo_move_to(cr, L + pw - 230, ly - 4);
-    cairo_line_to(cr, L + pw - 205, ly - 4);
+    cairo_move_to(cr, lx, ly - 4);
+    cairo_line_to(cr, lx + 25, ly - 4);
     cairo_stroke(cr);
-    char buf[160];
-    if (mark > 0) std::snprintf(buf, sizeof buf, "%s (at %.0f%%: %.3f)", series[s].name.c_str(), mark * 100, value_at(series[s], mark));
-    else std::snprintf(buf, sizeof buf, "%s", series[s].name.c_str());
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    cairo_move_to(cr, L + pw - 198, ly);
-    cairo_show_text(cr, buf);
+    cairo_move_to(cr, lx + 32, ly);
+    cairo_show_text(cr, labels[s].c_str());
   }
   cairo_set_font_size(cr, 15);
   cairo_move_to(cr, L, 25);
