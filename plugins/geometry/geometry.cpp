@@ -35,6 +35,17 @@ constexpr uint32_t kDim = 8;
 
 using XYZ = pcl::PointCloud<pcl::PointXYZ>;
 
+// An integer 3-D cell index and its hash, shared by the chunking and the surface patches.
+struct Key {
+  long long v[3];
+  bool operator==(const Key& o) const { return v[0] == o.v[0] && v[1] == o.v[1] && v[2] == o.v[2]; }
+};
+struct KeyHash {
+  std::size_t operator()(const Key& k) const {
+    return static_cast<std::size_t>(k.v[0] * 73856093ll ^ k.v[1] * 19349663ll ^ k.v[2] * 83492791ll);
+  }
+};
+
 // Per-task scratch, reused across the candidates of a block.
 struct Scratch {
   std::vector<int> idx;
@@ -56,16 +67,7 @@ class Subset {
 
   // Groups the points by cell; chunks are ordered by cell, points keep their scene order.
   void partition(double edge) {
-    struct Key {
-      long long v[3];
-      bool operator==(const Key& o) const { return v[0] == o.v[0] && v[1] == o.v[1] && v[2] == o.v[2]; }
-    };
-    struct Hash {
-      std::size_t operator()(const Key& k) const {
-        return static_cast<std::size_t>(k.v[0] * 73856093ll ^ k.v[1] * 19349663ll ^ k.v[2] * 83492791ll);
-      }
-    };
-    std::unordered_map<Key, uint32_t, Hash> cell;
+    std::unordered_map<Key, uint32_t, KeyHash> cell;
     std::vector<Key> keys;
     std::vector<uint32_t> of(pts_.size());
     for (std::size_t i = 0; i < pts_.size(); ++i) {
@@ -217,18 +219,9 @@ class Patches {
   std::size_t patches() const { return roots_; }
 
  private:
-  struct Key {
-    long long v[3];
-    bool operator==(const Key& o) const { return v[0] == o.v[0] && v[1] == o.v[1] && v[2] == o.v[2]; }
-  };
-  struct Hash {
-    std::size_t operator()(const Key& k) const {
-      return static_cast<std::size_t>(k.v[0] * 73856093ll ^ k.v[1] * 19349663ll ^ k.v[2] * 83492791ll);
-    }
-  };
   static long long fl(float v, double e) { return static_cast<long long>(std::floor(v / e)); }
   double cell_, step_;
-  std::unordered_map<Key, uint32_t, Hash> id_;
+  std::unordered_map<Key, uint32_t, KeyHash> id_;
   std::vector<Key> keys_;
   std::vector<double> area_;
   std::size_t roots_ = 0;
