@@ -332,6 +332,37 @@ TEST_CASE("evaluate: a world where only context can find the object — the mode
   CHECK(metric(r, "paired.strongest.E(5%).ci_low") > 0.5);
 }
 
+TEST_CASE("evaluate: a world that needs both geometry and context — model_plus_bins beats the strongest competitor and the model",
+          "[evaluate][competitors]") {
+  TempDir t;
+  auto r = known_world(t, "both");
+  INFO(r.res.error);
+  REQUIRE(r.res.ok);
+  // 1.5% of the cells are on a surface in the band and half of those are positive: a
+  // geometric competitor ranks the band first, unable to tell the halves apart; the model
+  // sees only the latent half, over the whole room.
+  CHECK(metric(r, "geometry_bins.AP") == Approx(0.5).margin(0.15));
+  CHECK(metric(r, "model.AP") < 0.1);
+  CHECK(metric(r, "model_plus_bins.AP") > metric(r, "geometry_bins.AP") + 0.2);
+  CHECK(metric(r, "model_plus_bins.E(1%)") > metric(r, "geometry_bins.E(1%)") + 0.2);
+  CHECK(metric(r, "model_plus_bins.minus_strongest.AP.ci_low") > 0);
+  // paired.strongest is model − strongest, so this is model_plus_bins − strongest.
+  CHECK(metric(r, "model_plus_bins.minus_strongest.AP") ==
+        Approx(metric(r, "model_plus_bins.AP") - metric(r, "model.AP") + metric(r, "paired.strongest.AP")).margin(1e-9));
+  auto j = read_json(t / "both.xml.out/metrics.json");
+  // Not a competitor: never the strongest; without the 'extent' column it adds geometry_bins.
+  CHECK(j["strongest_competitor"] != "model_plus_bins");
+  CHECK(j["model_plus_bins"]["adds"] == "geometry_bins");
+  CHECK(j["model_plus_bins"]["against"] == j["strongest_competitor"]);
+  // With the column, geometry_bins_extent is the one it adds.
+  TempDir u;
+  auto e = known_world(u, "both", 4, 6, "<param name=\"extent_column\" value=\"true\"/>", 2, "",
+                       "<param name=\"extent_column\" value=\"true\"/>");
+  INFO(e.res.error);
+  REQUIRE(e.res.ok);
+  CHECK(read_json(u / "both.xml.out/metrics.json")["model_plus_bins"]["adds"] == "geometry_bins_extent");
+}
+
 TEST_CASE("evaluate: with the object present, proximity finds it without training", "[evaluate][competitors]") {
   TempDir t;
   auto r = known_world(t, "proximity");

@@ -55,7 +55,13 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 const std::vector<std::string> kRankings = {"model",        "proximity",     "height",
                                             "height_wall",  "height_support", "geometry",
-                                            "support_band", "geometry_bins",  "geometry_bins_extent"};
+                                            "support_band", "geometry_bins",  "geometry_bins_extent",
+                                            "model_plus_bins"};
+// model_plus_bins is not a competitor: the model's log-odds plus those of the strongest binned
+// competitor (geometry_bins_extent where it is fitted, else geometry_bins). Ranked beside the
+// others it asks whether the model's scores hold anything the best geometry lacks; its
+// paired difference is taken against the strongest competitor (1 .. kCombined - 1).
+constexpr std::size_t kCombined = 9;
 const std::vector<int> kSuccessAt = {1, 3, 5, 10};
 // Bootstrapped per ranking, and as paired differences model − competitor.
 const std::vector<std::string> kBoot = {"E(5%)", "E(10%)", "AUROC", "AP", "scene_mean.E(5%)", "success@5", "object_hit_rate"};
@@ -107,9 +113,10 @@ class Evaluate : public Stage {
     auto s = StageSpec("evaluate.context",
                        "E curve, E(1/5/10/20%), lift, AUROC and AP of the model and of its geometric competitors "
                        "(proximity, height, height_wall, height_support, geometry, support_band, geometry_bins, geometry_bins_extent), pooled and per scene, with bootstrap intervals and "
-                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration.")
+                       "paired differences over scenes; per-instance hit rate and success@k of proposals; calibration; and model_plus_bins "
+                       "(the model's log-odds plus the strongest binned competitor's) against the strongest competitor.")
                  .uses_seed()
-                 .with_version("2")  // 2: the geometry_bins_extent ranking
+                 .with_version("3")  // 2: the geometry_bins_extent ranking; 3: model_plus_bins
                  .gather_input(kProbabilities, "the held-out scenes' candidate probabilities (with labels)")
                  .gather_input(kCandidates, "the same scenes' candidates")
                  .optional_gather_input(kTrainCandidates, "optional: labelled training candidates (height competitor)")
@@ -257,6 +264,8 @@ class Evaluate : public Stage {
                                  height_support.fitted() && have_geo, geometry.fitted() && have_geo,
                                  support_band.fitted() && have_geo, geometry_bins.fitted() && have_geo,
                                  geometry_bins_extent.fitted() && have_geo};
+    const std::size_t bins_of = present[8] ? 8 : 7;  // the binned competitor model_plus_bins adds
+    present.push_back(present[bins_of]);
     const std::size_t R = kRankings.size();
 
     // ---- per scene: reached candidates, labels, every ranking's scores -----------------
@@ -309,6 +318,11 @@ class Evaluate : public Stage {
           if (present[6]) d.score[6].push_back(static_cast<float>(support_band(x[col.height], x[band_below ? col.below : col.horizontal])));
           if (present[7]) d.score[7].push_back(static_cast<float>(geometry_bins.logit(descriptor_row(x, col, bins_below))));
           if (present[8]) d.score[8].push_back(static_cast<float>(geometry_bins_extent.logit(descriptor_row(x, col, bins_below, true))));
+          if (present[kCombined]) {
+            // Platt probabilities reach 0 and 1 in float: clamp so the log-odds stay finite.
+            const double q = std::min(1.0 - 1e-6, std::max(1e-6, static_cast<double>(p.p[k])));
+            d.score[kCombined].push_back(static_cast<float>(std::log(q / (1 - q)) + d.score[bins_of].back()));
+          }
         } else if (present[2]) {
           d.score[2].push_back(static_cast<float>(height(c.points[k][2])));
         }
@@ -562,7 +576,7 @@ class Evaluate : public Stage {
     j["pooled"]["random"]["note"] = "expected value of a random ranking, not a measured run";
     // Paired differences model − competitor, and the strongest competitor by E(5%).
     int strongest = -1;
-    for (std::size_t r = 1; r < R; ++r)
+    for (std::size_t r = 1; r < kCombined; ++r)
       if (present[r] && (strongest < 0 || whole[r].E[1] > whole[static_cast<std::size_t>(strongest)].E[1])) strongest = static_cast<int>(r);
     std::vector<std::map<std::string, std::pair<double, double>>> diff_ci(R);
     for (std::size_t r = 1; r < R; ++r) {
@@ -598,6 +612,27 @@ class Evaluate : public Stage {
       j["verdict"] = "E(5%) model " + fmt(whole[0].E[1]) + " vs " + kRankings[static_cast<std::size_t>(strongest)] + " " +
                      fmt(whole[static_cast<std::size_t>(strongest)].E[1]) + ": difference " + fmt(dv) + ", " + verdict;
       ctx.log(j["verdict"].get<std::string>());
+    }
+    if (strongest > 0 && present[kCombined]) {
+      const auto st = static_cast<std::size_t>(strongest);
+      json& jc = j["model_plus_bins"];
+      jc["adds"] = kRankings[bins_of];
+      jc["against"] = kRankings[st];
+      for (std::size_t m = 0; m < M; ++m) {
+        if (!point[kCombined].count(kBoot[m]) || !point[st].count(kBoot[m])) continue;
+        double dv = point[kCombined][kBoot[m]] - point[st][kBoot[m]];
+        std::vector<double> dd;
+        for (std::size_t b = 0; b < draws[kCombined][m].size(); ++b) dd.push_back(draws[kCombined][m][b] - draws[st][m][b]);
+        auto ci = percentile95(dd);
+        const std::string key = "model_plus_bins.minus_strongest." + kBoot[m];
+        metrics->set(key, dv);
+        if (std::isfinite(ci.first)) {
+          metrics->set(key + ".ci_low", ci.first);
+          metrics->set(key + ".ci_high", ci.second);
+        }
+        jc["minus_strongest"][kBoot[m]] = {{"value", dv}, {"ci95", {num(ci.first), num(ci.second)}}};
+      }
+      ctx.log("E(5%) model_plus_bins " + fmt(whole[kCombined].E[1]) + " vs " + kRankings[st] + " " + fmt(whole[st].E[1]));
     }
 
     // ---- calibration of the model's probabilities -------------------------------------------
@@ -739,7 +774,9 @@ class Evaluate : public Stage {
       };
       std::string dname = r == 0 ? "" : fmt(point[0]["E(5%)"] - point[r]["E(5%)"]);
       std::string dci = r == 0 ? "" : ci_text(diff_ci[r]["E(5%)"].first, diff_ci[r]["E(5%)"].second);
-      comp->rows.push_back({name + (static_cast<int>(r) == strongest ? " (strongest competitor)" : ""), fmt(whole[r].E[1]),
+      std::string label = name + (static_cast<int>(r) == strongest ? " (strongest competitor)" : "");
+      if (r == kCombined) label += " (the model + " + kRankings[bins_of] + ", not a competitor)";
+      comp->rows.push_back({label, fmt(whole[r].E[1]),
                             ci_text(get(name + ".E(5%).ci_low"), get(name + ".E(5%).ci_high")), dname, dci,
                             fmt(get(name + ".scene_mean.E(5%)")), fmt(whole[r].E[2]), fmt(whole[r].auroc), fmt(whole[r].ap),
                             fmt(get(name + ".success@5")), ci_text(get(name + ".success@5.ci_low"), get(name + ".success@5.ci_high")),

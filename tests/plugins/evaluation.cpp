@@ -17,6 +17,9 @@
 //  - bands:     positives stand on a surface, within 0.6 m of a wall, in one of two height
 //               bands (0.1-0.3 m, 0.7-0.9 m): no parabola fits two bands, no two-column table
 //               sees three columns; an additive model over bins of each column does.
+//  - both:      positives stand on a surface at 0.6-0.9 m AND have a latent "context" above
+//               0.5 that only the model's score sees: neither the model nor a geometric
+//               competitor ranks them alone; model_plus_bins, both together, does.
 //  - tops:      positives stand on a small top (under 0.5 m^2) at 0.5-1.1 m; seven times as
 //               many cells stand on larger tops (desks) at the same heights: only the 'extent'
 //               column (the area of the surface beneath, which this rule always writes) tells them.
@@ -41,7 +44,7 @@ class KnownWorld : public Stage {
         .output("probabilities", "probabilities", "the model's scores")
         .output("geometry", "samples", "height, proximity, vertical, horizontal, free, count, below (and extent) per candidate")
         .output("scene", "scene", "the scene with the objects' points (class 'bin')")
-        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "bands", "tops", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
+        .param(Param::Enum("rule", "wall", {"wall", "support", "band", "beneath", "bands", "tops", "both", "context", "proximity", "objects"}).describe("what makes a candidate positive"))
         .param(Param::Bool("shifted", false).describe("rule band: the test style (objects at 0.8-0.9 m only)"))
         .param(Param::Bool("below_column", true).describe("write the 'below' column (false: as features.geometry before version 3)"))
         .param(Param::Bool("extent_column", false).describe("write the 'extent' column (features.geometry since version 4; rule tops always does)"))
@@ -122,6 +125,11 @@ class KnownWorld : public Stage {
         const double area = 4 * u(rng);
         extent = std::log1p(area);
         pos = horiz < 0.1 && h > 0.5 && h < 1.1 && area < 0.5;
+      } else if (rule == "both") {  // geometry and context, each necessary
+        horiz = 0.8 * u(rng);
+        const double latent = u(rng);
+        model = 0.01 + 0.98 * latent;
+        pos = horiz < 0.1 && h > 0.6 && h < 0.9 && latent > 0.5;
       } else if (rule == "context") {
         double latent = u(rng);
         pos = latent > 0.95;
