@@ -26,7 +26,9 @@ struct Series {
 // model, random, then the competitors (proximity, height, height_wall, height_support, geometry, support_band, geometry_bins).
 const double kColours[][3] = {{0.85, 0.20, 0.15}, {0.45, 0.45, 0.45}, {0.15, 0.40, 0.80}, {0.20, 0.65, 0.25},
                               {0.60, 0.30, 0.70}, {0.95, 0.60, 0.10}, {0.10, 0.70, 0.75}, {0.55, 0.35, 0.15},
-                              {0.90, 0.45, 0.70}, {0.40, 0.50, 0.10}};
+                              {0.90, 0.45, 0.70}, {0.40, 0.50, 0.10}, {0.10, 0.15, 0.45}, {0.00, 0.45, 0.35}};
+// Eleven rankings (the model, random, eight competitors and model_plus_bins) each get a colour
+// of their own; more wrap around, skipping the model's red.
 constexpr std::size_t kNColours = sizeof(kColours) / sizeof(kColours[0]);
 
 double value_at(const Series& s, double x) {  // linear interpolation, for the legend
