@@ -24,6 +24,7 @@
   <var name="max_train_samples" value="4000"/>
   <var name="fill_holes" value="false"/>
   <var name="scan_without" value="" doc="classes the test rooms are scanned without (their points scanned apart into the removed points): the floor under a removed bin is scanned, not cut or filled. Set it to the object_class for the clean protocol"/>
+  <var name="train_first" value="0" doc="index of the first training room (another value: a second training draw, for confirming a result)"/>
   <var name="test_first" value="3000" doc="index of the first test room (another value: an independent test set, for confirming a result)"/>
   <var name="train_scan_without" value="" doc="the same for the training rooms: set it to the object_class to train on the surroundings (positives where a bin stood, no sample sees one)"/>
   <var name="train_styles" value="walls" doc="placement styles of the training rooms (scene.synthesize styles)"/>
@@ -36,6 +37,7 @@
     <param name="rooms" value="${train_rooms}"/>
     <param name="places" value="${train_places}"/>
     <param name="seed" value="1"/>
+    <param name="first" value="${train_first}"/>
     <param name="id_prefix" value="train"/>
     <param name="remove" value="${train_scan_without}"/>
     <param name="removed_points" value="true"/>
