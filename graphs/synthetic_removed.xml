@@ -73,5 +73,6 @@
     <input name="model_source" from="train.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>
+    <input name="bins_model" from="bins_fit.model"/>
   </include>
 </graph>

@@ -64,6 +64,11 @@ set_tests_properties("cli: inspect a graph part" PROPERTIES PASS_REGULAR_EXPRESS
 add_test(NAME "cli: validate --print" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/demo.xml --print --set removed_.title=x)
 set_tests_properties("cli: validate --print" PROPERTIES PASS_REGULAR_EXPRESSION
   "removed_plot : plot.curves.*title = E curve: trash bin context, x.*\n  table <- removed_evaluate.curves")
+# Stacking: the training and the test side read one bins model, fitted on the training geometry.
+add_test(NAME "cli: validate a stacked feature set" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/synthetic_removed.xml --print
+  --set feature_set=context_geometry_bins)
+set_tests_properties("cli: validate a stacked feature set" PROPERTIES PASS_REGULAR_EXPRESSION
+  "bins_fit : geometry.fit_bins.*geometry <- train_geometry.geometry.*removed_test_features : features.join_geometry.*bins <- bins_fit.model.*train_features : features.join_geometry.*bins <- bins_fit.model")
 add_test(NAME "cli: inspect a missing graph part" COMMAND ${EXPECT_EXIT} 1 "cannot read graph file '.*no_such_part.xml'"
   ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
 # find_package(ctx3d) from an installed prefix, a plugin built out of tree, run by the
@@ -118,7 +123,7 @@ add_test(NAME "cli: annotate a bad centres file" COMMAND ${CLI} annotate ${CMAKE
 set_tests_properties("cli: annotate a bad centres file" PROPERTIES
   PASS_REGULAR_EXPRESSION "bad.centres.txt:3: expected 'x y z class radius'")
 set_property(TEST "cli: validate demo graph" "cli: validate rejects a bad graph" "cli: validate reports a missing input file" "cli: bad graph errors name file and line"
-  "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: validate --print" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
+  "cli: inspect" "cli: inspect unknown stage" "cli: inspect a graph part" "cli: validate --print" "cli: validate a stacked feature set" "cli: inspect a missing graph part" "cli: plugins" "cli: dot" "cli: run example graph"
   "cli: annotate without a scene" "cli: annotate a missing scene" "cli: annotate a bad centres file" PROPERTY LABELS "fast;cli")
 
 # One executable per area added in the evidence work (removal, geometry, search) and the

@@ -499,3 +499,103 @@ TEST_CASE("evaluate: Brier score and reliability table of the model's probabilit
   CHECK(low[2] == "8");
   CHECK(std::stod(low[4]) == 0);
 }
+
+// ---- stacking: geometry.fit_bins and features.join_geometry's geo_bins ------------------
+namespace {
+// Scenes of rule `tops` (small tops among desks at the same heights: geometry_bins_extent's
+// world), the binned model fitted on the training scenes (with and without its leave-one-out
+// fits, and on all but train0), and each scene's geo_bins column from each.
+GraphRun stacked(const TempDir& t, int n_train, int n_test, const std::string& fit_params = "") {
+  std::string g = "<graph seed=\"3\">\n", tr, tr_but0;
+  std::vector<std::string> ids;
+  for (int k = 0; k < n_train + n_test; ++k) {
+    const bool train = k < n_train;
+    std::string id = train ? "train" + std::to_string(k) : "test" + std::to_string(k - n_train);
+    g += "  <node id=\"" + id + "\" stage=\"test.known_world\"><param name=\"rule\" value=\"tops\"/><param name=\"seed\" value=\"" +
+         std::to_string(train ? k + 1 : k + 100) + "\"/><param name=\"scene\" value=\"" + id + "\"/></node>\n";
+    if (train) tr += id + ".geometry ";
+    if (train && k > 0) tr_but0 += id + ".geometry ";
+    ids.push_back(id);
+  }
+  g += "  <node id=\"fit\" stage=\"geometry.fit_bins\">" + fit_params + "<input port=\"geometry\" from=\"" + tr + "\"/></node>\n";
+  g += "  <node id=\"fit_all\" stage=\"geometry.fit_bins\"><param name=\"leave_one_out\" value=\"false\"/><input port=\"geometry\" from=\"" + tr +
+       "\"/></node>\n";
+  g += "  <node id=\"fit_but0\" stage=\"geometry.fit_bins\"><param name=\"leave_one_out\" value=\"false\"/><input port=\"geometry\" from=\"" +
+       tr_but0 + "\"/></node>\n";
+  for (auto& id : ids)
+    for (std::string m : {"fit", "fit_all", "fit_but0"})
+      g += "  <node id=\"" + m + "_" + id + "\" stage=\"features.join_geometry\"><param name=\"columns\" value=\"height\"/>"
+           "<param name=\"keep_context\" value=\"false\"/><input port=\"samples\" from=\"" + id + ".geometry\"/><input port=\"geometry\" from=\"" +
+           id + ".geometry\"/><input port=\"bins\" from=\"" + m + ".model\"/></node>\n";
+  g += "</graph>\n";
+  return run_graph_on(evaluation_registry(), t, g, "stack.xml", {}, 2);
+}
+std::vector<float> bins_column(const GraphRun& r, const std::string& node) {
+  auto s = r.get<Samples>(node, "samples");
+  REQUIRE(s);
+  REQUIRE(s->dim == 2);
+  REQUIRE(s->blocks.back().name == "geo_bins");
+  std::vector<float> v;
+  for (std::size_t k = 0; k < s->rows(); ++k) v.push_back(s->row(k)[1]);
+  return v;
+}
+}  // namespace
+
+TEST_CASE("stacking: a training scene's geo_bins comes from the fit without it, a test scene's from the fit on all",
+          "[evaluate][stacking]") {
+  TempDir t;
+  auto r = stacked(t, 6, 3);
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  auto man = read_json(t / "stack.xml.out/manifest.json");
+  CHECK(node_of(man, "fit")["metrics"]["_"]["fits"] == 7);
+  CHECK(node_of(man, "fit_all")["metrics"]["_"]["fits"] == 1);
+  // Out of fold: train0's column from `fit` is the fit on the five other scenes, bit for bit,
+  // and not the fit on all six.
+  CHECK(bins_column(r, "fit_train0") == bins_column(r, "fit_but0_train0"));
+  CHECK(bins_column(r, "fit_train0") != bins_column(r, "fit_all_train0"));
+  CHECK(node_of(man, "fit_train0")["metrics"]["_"]["bins_out_of_fold"] == 1);
+  for (int k = 0; k < 3; ++k) {
+    const std::string id = "test" + std::to_string(k);
+    CHECK(bins_column(r, "fit_" + id) == bins_column(r, "fit_all_" + id));
+    CHECK(node_of(man, "fit_" + id)["metrics"]["_"]["bins_out_of_fold"] == 0);
+  }
+  // The column is the competitor's score: on the test scenes it ranks the small tops first
+  // (evaluate's geometry_bins_extent.AP > 0.8 on this world).
+  double pos = 0, neg = 0, above = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::string id = "test" + std::to_string(k);
+    auto v = bins_column(r, "fit_" + id);
+    auto geo = r.get<Samples>(id, "geometry");
+    std::vector<float> p, n;
+    for (std::size_t i = 0; i < v.size(); ++i) (geo->y[i] > 0 ? p : n).push_back(v[i]);
+    for (float a : p)
+      for (float b : n) above += a > b;
+    pos += static_cast<double>(p.size());
+    neg += static_cast<double>(n.size()) * static_cast<double>(p.size());
+  }
+  REQUIRE(pos > 0);
+  CHECK(above / neg > 0.95);  // AUROC over the test scenes' pairs within a scene
+  CHECK(r.get<Samples>("fit_test0", "samples")->provenance.at("geometry.bins_columns") ==
+        "height,vertical,horizontal,free,count,below,extent");
+}
+
+TEST_CASE("stacking: bad input — an unknown column, a column the geometry lacks", "[evaluate][stacking][bad-input]") {
+  TempDir t;
+  auto r = stacked(t, 2, 1, "<param name=\"columns\" value=\"height,hieght\"/>");
+  CHECK_FALSE(r.res.ok);
+  CHECK(r.res.error.find("scene 'train0': the geometry has no column 'hieght'") != std::string::npos);
+  CHECK(r.res.error.find("height, proximity, vertical") != std::string::npos);
+  // A model that bins 'extent' applied to geometry without it: the column and the scene named.
+  TempDir u;
+  std::string g = R"(<graph>
+  <node id="a" stage="test.known_world"><param name="rule" value="tops"/><param name="scene" value="a"/></node>
+  <node id="b" stage="test.known_world"><param name="rule" value="wall"/><param name="scene" value="b"/></node>
+  <node id="fit" stage="geometry.fit_bins"><input port="geometry" from="a.geometry"/></node>
+  <node id="j" stage="features.join_geometry"><input port="samples" from="b.geometry"/><input port="geometry" from="b.geometry"/>
+    <input port="bins" from="fit.model"/></node>
+</graph>)";
+  auto bad = run_graph_on(evaluation_registry(), u, g, "bad.xml", {}, 1);
+  CHECK_FALSE(bad.res.ok);
+  CHECK(bad.res.error.find("scene 'b': the bins model reads geometry column 'extent', which this geometry lacks") != std::string::npos);
+}

@@ -10,6 +10,7 @@
   <input name="model_source" type="model" doc="the model to evaluate (train_core.xml's train.model)"/>
   <input name="train_candidates" type="candidates" doc="the training scans' candidates: the geometric competitors are fitted on them"/>
   <input name="train_geometry" type="samples" doc="their geometric descriptors"/>
+  <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of the training candidates, for feature_set=context_geometry_bins (train_core.xml's bins_model)"/>
   <var name="files_prefix" value="" doc="prefix of metrics.json, e_curve.csv, plots/e_curve.*"/>
   <var name="title" value="held-out scenes"/>
   <!-- The preprocessing settings, passed on to preprocess.xml (see it for each one). -->
@@ -30,7 +31,7 @@
   <var name="classifier" value="svm" doc="classifier family of the model (svm or gbt)"/>
   <var name="prior" value="training" doc="see predict_core.xml"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files"/>
-  <include file="predict_core.xml" pass="test_source model_source reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
+  <include file="predict_core.xml" pass="test_source model_source bins_model reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes classifier prior pictures_prefix"/>
   <!-- The evaluation gathers every held-out scene's objects, not the whole scenes. -->
   <node id="test_objects" stage="scene.objects">
     <param name="classes" value="${object_class}"/>

@@ -5,6 +5,7 @@
 <graph name="predict_core">
   <input name="test_source" type="scene" doc="scenes to predict on: an output of the including graph"/>
   <input name="model_source" type="model" doc="the model: an output of the including graph (train.model, load_model.model)"/>
+  <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of the training candidates, for feature_set=context_geometry_bins (train_core.xml's bins_model)"/>
   <var name="prior" value="training" doc="probabilities at the balanced training set's prior (training) or at the training scans' own prior (corrected: same ranking, calibrated for rare positives)"/>
   <var name="pictures_prefix" value="" doc="prefix of the heat-map and picture files (two test sets of the same scenes must not collide)"/>
   <!-- The preprocessing settings, passed on to preprocess.xml (see it for each one). -->
@@ -22,7 +23,7 @@
   <var name="negative_share" value="1" doc="share of labelled-negative pairs kept at extraction"/>
   <var name="remove_class" value="" doc="class taken out of the test scans first ('': none)"/>
   <var name="fill_holes" value="false" doc="fill the support under the objects taken out"/>
-  <include file="preprocess.xml" prefix="test_" pass="reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes">
+  <include file="preprocess.xml" prefix="test_" pass="bins_model reference pose footprint enclosed object_class object_size spacing normal_radius features feature_set geometry_columns negative_share remove_class fill_holes">
     <input name="source" from="${test_source}"/>
   </include>
   <var name="classifier" value="svm" doc="classifier family of the model: svm (svm.predict) or gbt (gbt.predict)"/>

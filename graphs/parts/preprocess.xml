@@ -9,6 +9,7 @@
      real scans, or a scene.synthesize). -->
 <graph name="preprocess">
   <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
+  <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of the training candidates, for feature_set=context_geometry_bins (train_core.xml's bins_fit.model)"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="footprint" value="false" doc="candidates only over the scan's footprint (scene.candidates footprint): no cells outside the walls of a room off the axes"/>
   <var name="enclosed" value="false" doc="candidates only inside the scan's outline (scene.candidates enclosed): not even the band outside the walls that footprint keeps"/>
@@ -64,7 +65,7 @@
     <input port="candidates" from="candidates.candidates"/>
   </node>
   <!-- The samples (node "features"): one part per feature set in parts/features/. -->
-  <include file="features/${feature_set}.xml" pass="features object_size negative_share geometry_columns">
+  <include file="features/${feature_set}.xml" pass="features object_size negative_share geometry_columns bins_model">
     <input name="scene" from="remove.scene"/>
     <input name="normals" from="normals.normals"/>
     <input name="keypoints" from="keypoints.keypoints"/>

@@ -23,7 +23,14 @@
   <var name="feature_set" value="context"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count"/>
   <include file="train_objects_${train_objects}.xml"
-           pass="train_source max_train_samples train_negative_share train_remove_class train_fill_holes reference object_class object_size spacing normal_radius features feature_set geometry_columns"/>
+           pass="train_source max_train_samples train_negative_share train_remove_class train_fill_holes reference object_class object_size spacing normal_radius features feature_set geometry_columns">
+    <input name="bins_model" from="bins_fit.model"/>
+  </include>
+  <!-- The binned geometry model on the training candidates, once on all and once without each
+       scene; only feature_set=context_geometry_bins reads it (else it does not run). -->
+  <node id="bins_fit" stage="geometry.fit_bins" run="if-used">
+    <input port="geometry" from="train_geometry.geometry"/>
+  </node>
   <!-- The node `train` (input balance.samples, output model): parts/classifier_svm.xml
        (svm.train, the default) or parts/classifier_gbt.xml (gbt.train). -->
   <var name="classifier" value="svm" doc="classifier family: svm (svm.train, svm.predict) or gbt (gradient-boosted trees: gbt.train, gbt.predict)"/>
@@ -37,4 +44,5 @@
   <output name="model" from="train.model" doc="the trained model"/>
   <output name="candidates" from="train_candidates.candidates" doc="the training scans' candidates"/>
   <output name="geometry" from="train_geometry.geometry" doc="their geometric descriptors"/>
+  <output name="bins_model" from="bins_fit.model" doc="geometry.fit_bins of the training candidates: connect it to heldout.xml / predict_core.xml for feature_set=context_geometry_bins"/>
 </graph>

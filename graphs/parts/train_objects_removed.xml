@@ -5,6 +5,7 @@
      Defines train_* (preprocess.xml) and balance. Included by train_core.xml. -->
 <graph name="train_objects_removed">
   <input name="train_source" type="scene" doc="training scenes: an output of the including graph"/>
+  <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of these training candidates, for feature_set=context_geometry_bins (train_core.xml connects it)"/>
   <var name="max_train_samples" value="6000" doc="cap on the balanced training set"/>
   <var name="train_negative_share" value="0.25" doc="negatives kept at extraction"/>
   <var name="train_remove_class" value="" doc="a class taken out of the training scans first ('': none)"/>
@@ -18,7 +19,7 @@
   <var name="features" value="features.context_vfh"/>
   <var name="feature_set" value="context"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count"/>
-  <include file="preprocess.xml" prefix="train_" pass="reference object_class object_size spacing normal_radius features feature_set geometry_columns">
+  <include file="preprocess.xml" prefix="train_" pass="reference object_class object_size spacing normal_radius features feature_set geometry_columns bins_model">
     <input name="source" from="${train_source}"/>
     <var name="negative_share" value="${train_negative_share}"/>
     <var name="remove_class" value="${object_class}"/>

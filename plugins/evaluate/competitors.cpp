@@ -1,6 +1,10 @@
 #include "competitors.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <istream>
+#include <ostream>
+#include <sstream>
 #include <limits>
 #include <stdexcept>
 
@@ -296,5 +300,68 @@ double BinnedModel::logit(const std::vector<float>& row) const {
 }
 
 double BinnedModel::operator()(const std::vector<float>& row) const { return 1.0 / (1.0 + std::exp(-logit(row))); }
+
+namespace {
+std::string hex(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%a", v);
+  return b;
+}
+double unhex(const std::string& t) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(t, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != t.size() || t.empty()) throw std::invalid_argument("geometry_bins model: '" + t + "' is not a number");
+  return v;
+}
+}  // namespace
+
+// One line per column: "column <edges> e1 e2 ...", then "beta <d> b0 b1 ...".
+void BinnedModel::write(std::ostream& out) const {
+  out << "columns " << edges_.size() << "\n";
+  for (const auto& e : edges_) {
+    out << "column " << e.size();
+    for (float v : e) out << ' ' << hex(v);
+    out << "\n";
+  }
+  out << "beta " << beta_.size();
+  for (double v : beta_) out << ' ' << hex(v);
+  out << "\n";
+}
+
+BinnedModel BinnedModel::read(std::istream& in) {
+  auto line_of = [&](const char* word) {
+    std::string line;
+    if (!std::getline(in, line)) throw std::invalid_argument(std::string("geometry_bins model: ends before '") + word + "'");
+    std::istringstream ls(line);
+    std::string w;
+    long n = -1;
+    ls >> w >> n;
+    if (w != word || n < 0) throw std::invalid_argument(std::string("geometry_bins model: expected '") + word + " N', got '" + line + "'");
+    std::vector<double> v;
+    for (std::string t; ls >> t;) v.push_back(unhex(t));
+    if (std::string(word) != "columns" && v.size() != static_cast<std::size_t>(n))
+      throw std::invalid_argument(std::string("geometry_bins model: '") + word + "' announces " + std::to_string(n) + " values, has " +
+                                  std::to_string(v.size()));
+    return std::make_pair(n, v);
+  };
+  BinnedModel m;
+  const long columns = line_of("columns").first;
+  std::size_t d = 1;
+  for (long j = 0; j < columns; ++j) {
+    auto e = line_of("column").second;
+    m.edges_.emplace_back(e.begin(), e.end());
+    m.offset_.push_back(d);
+    d += e.size() + 1;
+  }
+  m.beta_ = line_of("beta").second;
+  if (m.beta_.size() != d)
+    throw std::invalid_argument("geometry_bins model: " + std::to_string(m.beta_.size()) + " coefficients for " + std::to_string(d) + " bins");
+  return m;
+}
 
 }  // namespace ctx3d::eval

@@ -30,6 +30,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <iosfwd>
 #include <map>
 #include <string>
 #include <utility>
@@ -125,6 +126,10 @@ class BinnedModel {
   const std::vector<std::vector<float>>& edges() const { return edges_; }
   double coefficient(std::size_t column, std::size_t bin) const { return beta_[offset_[column] + bin]; }
   int iterations() const { return iterations_; }
+  // A fitted model as text (exact: floats in hexadecimal), and back; read() throws
+  // std::invalid_argument on text that write() did not make.
+  void write(std::ostream& out) const;
+  static BinnedModel read(std::istream& in);
 
  private:
   std::size_t bin_of(std::size_t column, float v) const;

@@ -742,7 +742,8 @@ class Evaluate : public Stage {
     if (present[8]) j["geometry_bins_extent_columns"] = bins_columns + ",extent";
     if (!present[1] || !present[3] || !present[4] || !present[5] || !present[6] || !present[7])
       j["competitors_missing"] = "connect geometry (test) and train_geometry (training) from features.geometry for proximity, "
-                                 "height_wall, height_support, geometry, support_band and geometry_bins";
+                                 "height_wall, height_support, geometry, support_band, geometry_bins and (with the extent column, features.geometry "
+                                 "version 4) geometry_bins_extent";
 
     // ---- tables and files ------------------------------------------------------------------------
     auto curves = std::make_shared<Table>();

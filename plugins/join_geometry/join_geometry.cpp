@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "../evaluate/competitors.hpp"
 #include "../resample/provenance.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
@@ -29,10 +30,51 @@ std::vector<std::string> split_names(const std::string& s) {
   return out;
 }
 
+// The fit of a geometry.fit_bins model a scene's candidates are scored with: the one fitted
+// without the scene when there is one (a training scene: out of fold), else the one on every
+// training scene (a test scene). Also returns the columns it reads.
+eval::BinnedModel bins_fit_for(const Model& m, const std::string& scene, std::vector<std::string>& columns, bool& out_of_fold) {
+  if (m.format != "ctx3d-geometry-bins/1")
+    throw Error("input bins: a model of format '" + m.format + "', not ctx3d-geometry-bins/1 (connect geometry.fit_bins)");
+  std::istringstream in(m.payload);
+  std::string line;
+  std::getline(in, line);
+  std::getline(in, line);
+  if (line.rfind("columns ", 0) != 0) throw Error("input bins: no columns line in the model");
+  columns = split_names(line.substr(8));
+  std::getline(in, line);
+  long fits = 0;
+  if (line.rfind("fits ", 0) == 0) fits = std::stol(line.substr(5));
+  if (fits < 1) throw Error("input bins: the model holds no fit");
+  eval::BinnedModel all;
+  bool have_all = false;
+  try {
+    for (long f = 0; f < fits; ++f) {
+      if (!std::getline(in, line) || line.rfind("fit ", 0) != 0) throw Error("input bins: fit " + std::to_string(f) + " is missing");
+      const std::string id = line.substr(4);
+      auto fit = eval::BinnedModel::read(in);
+      if (id == scene) {
+        out_of_fold = true;
+        return fit;
+      }
+      if (id == "*") {
+        all = std::move(fit);
+        have_all = true;
+      }
+    }
+  } catch (const std::invalid_argument& e) {
+    throw Error(std::string("input bins: ") + e.what());
+  }
+  if (!have_all) throw Error("input bins: the model has no fit on every scene ('fit *')");
+  out_of_fold = false;
+  return all;
+}
+
 class JoinGeometry : public Stage {
  public:
   static constexpr In<Samples> kSamplesIn{"samples"};
   static constexpr In<Samples> kGeometry{"geometry"};
+  static constexpr In<Model> kBins{"bins"};
   static constexpr Out<Samples> kSamplesOut{"samples"};
   static constexpr Par<std::string> kColumns{"columns"};
   static constexpr Par<bool> kKeepContext{"keep_context"};
@@ -44,6 +86,8 @@ class JoinGeometry : public Stage {
                      "and their order are unchanged.")
         .input(kSamplesIn, "context samples of one scene (features.context_vfh)")
         .input(kGeometry, "features.geometry of the same scene's candidates (one row per candidate)")
+        .optional_input(kBins, "optional: geometry.fit_bins's model; appends geo_bins, the binned geometry log-odds of the "
+                               "sample's candidate (out of fold where the model was fitted without this scene)")
         .output(kSamplesOut, "the samples with the chosen geometry columns appended (or alone)")
         .param(Param::String(kColumns, "height,proximity,vertical,horizontal,free,count")
                    .describe("geometry columns to append, comma-separated, in this order"))
@@ -84,17 +128,44 @@ class JoinGeometry : public Stage {
         throw Error(name + ": sample " + std::to_string(r) + " names candidate " + std::to_string(s->candidate[r]) +
                     " but the geometry has " + std::to_string(grows) + " rows (geometry of other candidates?)");
 
+    // The binned log-odds, once per candidate (many samples share one).
+    auto bins_model = ctx.in(kBins);
+    std::vector<float> bins;
+    std::string bins_columns;
+    if (bins_model) {
+      std::vector<std::string> bnames;
+      bool oof = false;
+      auto fit = bins_fit_for(*bins_model, g->scene_ids[0], bnames, oof);
+      std::vector<uint32_t> bcols;
+      for (auto& n : bnames) {
+        auto it = std::find_if(g->blocks.begin(), g->blocks.end(), [&](const FeatureBlock& b) { return b.name == n && b.width == 1; });
+        if (it == g->blocks.end()) throw Error(name + ": the bins model reads geometry column '" + n + "', which this geometry lacks");
+        bcols.push_back(it->offset);
+        bins_columns += (bins_columns.empty() ? "" : ",") + n;
+      }
+      bins.resize(grows);
+      std::vector<float> v(bcols.size());
+      for (std::size_t c = 0; c < grows; ++c) {
+        for (std::size_t k = 0; k < bcols.size(); ++k) v[k] = g->row(c)[bcols[k]];
+        bins[c] = static_cast<float>(fit.logit(v));
+      }
+      ctx.metric("bins_out_of_fold", oof ? 1 : 0);
+    }
+
     auto out = std::make_shared<Samples>();
     const uint32_t base = keep ? s->dim : 0;
-    out->dim = base + static_cast<uint32_t>(cols.size());
+    const uint32_t extra = static_cast<uint32_t>(cols.size()) + (bins_model ? 1 : 0);
+    out->dim = base + extra;
     if (keep) out->blocks = s->blocks;
     for (std::size_t k = 0; k < cols.size(); ++k) out->blocks.push_back({"geo_" + names[k], base + static_cast<uint32_t>(k), 1});
+    if (bins_model) out->blocks.push_back({"geo_bins", base + static_cast<uint32_t>(cols.size()), 1});
     out->x.resize(rows * out->dim);
     for (std::size_t r = 0; r < rows; ++r) {
       float* o = out->x.data() + r * out->dim;
       if (keep) std::copy(s->row(r), s->row(r) + s->dim, o);
       const float* gr = g->row(s->candidate[r]);
       for (std::size_t k = 0; k < cols.size(); ++k) o[base + k] = gr[cols[k]];
+      if (bins_model) o[base + cols.size()] = bins[s->candidate[r]];
     }
     out->y = s->y;
     out->scene = s->scene;
@@ -119,6 +190,7 @@ class JoinGeometry : public Stage {
     const std::string ctx_descriptor = s->provenance.count("descriptor") ? s->provenance.at("descriptor") : "context";
     out->provenance["descriptor"] = keep ? ctx_descriptor + "+geometry" : "geometry";
     out->provenance["feature_blocks"] = provenance::blocks_text(out->blocks);
+    if (bins_model) out->provenance["geometry.bins_columns"] = bins_columns;
     ctx.metric("rows", static_cast<double>(rows));
     ctx.metric("dim", static_cast<double>(out->dim));
     ctx.out(kSamplesOut, out);

@@ -7,6 +7,7 @@
   <input name="keypoints" type="keypoints"/>
   <input name="candidates" type="candidates"/>
   <input name="geometry" type="samples" doc="the candidates' geometric descriptors (features.geometry)"/>
+  <input name="bins_model" type="model" optional="true" doc="unused here (feature_set=context_geometry_bins reads it: geometry.fit_bins of the training candidates)"/>
   <var name="features" value="features.context_vfh" doc="the context-feature stage"/>
   <var name="object_size" value="0.3"/>
   <var name="negative_share" value="1"/>
