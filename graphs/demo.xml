@@ -57,6 +57,7 @@
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
     <input name="model_source" from="train.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>
   </include>

@@ -50,6 +50,7 @@
     <input name="train_source" from="train_read.scenes"/>
     <input name="test_source" from="test_read.scenes"/>
     <input name="model_source" from="train.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>
   </include>

@@ -61,6 +61,7 @@
   <include file="parts/heldout.xml" prefix="val_" pass="reference object_class object_size normal_radius">
     <input name="test_source" from="val_read.scenes"/>
     <input name="model_source" from="train.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <var name="files_prefix" value="validation_"/>
     <var name="title" value="validation scenes"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
@@ -71,6 +72,7 @@
   <include file="parts/heldout.xml" pass="reference object_class object_size normal_radius">
     <input name="test_source" from="test_read.scenes"/>
     <input name="model_source" from="sweep.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <var name="title" value="test scenes, model selected on validation"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>

@@ -57,6 +57,7 @@
   <include file="parts/heldout.xml" prefix="val_" pass="object_class object_size">
     <input name="test_source" from="synth_val.scenes"/>
     <input name="model_source" from="train.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="validation_"/>
     <var name="pictures_prefix" value="validation_"/>
@@ -68,6 +69,7 @@
   <include file="parts/heldout.xml" prefix="removed_" pass="object_class object_size">
     <input name="test_source" from="synth_removed.scenes"/>
     <input name="model_source" from="sweep.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <var name="remove_class" value="${object_class}"/>
     <var name="files_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed, model selected on validation"/>

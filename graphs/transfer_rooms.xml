@@ -79,6 +79,7 @@
     <var name="pictures_prefix" value="removed_"/>
     <var name="title" value="rooms with the object removed"/>
     <input name="model_source" from="surr_train.model"/>
+    <input name="bins_model" from="surr_bins_fit.model"/>
     <input name="train_candidates" from="surr_train_candidates.candidates"/>
     <input name="train_geometry" from="surr_train_geometry.geometry"/>
   </include>

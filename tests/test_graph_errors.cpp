@@ -458,6 +458,23 @@ TEST_CASE("includes are lexically scoped: declared variables, inputs and outputs
     CHECK(p.has("the include of part.xml does not connect its input 'x' (scalar)", 7));
     CHECK(p.has("'x' is an <input> of part.xml (a wire): connect it with <input name=\"x\" from=\"node.port\"/>, not <var>", 8));
   }
+  SECTION("an optional input left unconnected and passed on to a part that needs it is an error, not a missing wire") {
+    t.file("middle.xml", R"(<graph>
+  <input name="x" type="scalar" optional="true"/>
+  <include file="part.xml" prefix="in_" pass="x"/>
+</graph>)");
+    auto f = t.file("top.xml", R"(<graph>
+  <node id="k" stage="test.constant"/>
+  <include file="middle.xml" prefix="a_"><input name="x" from="k.out"/></include>
+  <include file="middle.xml" prefix="b_"/>
+</graph>)");
+    auto p = plan_file(f);
+    INFO(p.all());
+    CHECK_FALSE(p.ok);
+    CHECK(p.has("middle.xml:3: error: 'x' is passed to part.xml, which needs it (scalar), but it is an optional input left unconnected"));
+    CHECK(p.has("node 'b_in_sc' (stage test.scale): input 'x' (scalar) is not connected"));  // and the node it leaves unwired
+    CHECK(p.errors() == 2);  // the connected include a_ is fine
+  }
   SECTION("an input is a wire: it cannot be used as a value") {
     t.file("misuse.xml", R"(<graph>
   <input name="x" type="scalar"/>

@@ -22,10 +22,12 @@
   <include file="train_core.xml" pass="train_source classifier max_train_samples train_negative_share reference object_class object_size spacing normal_radius features feature_set geometry_columns"/>
   <include file="heldout.xml" pass="test_source classifier prior enclosed reference object_class object_size spacing normal_radius features feature_set geometry_columns">
     <input name="model_source" from="train.model"/>
+    <input name="bins_model" from="bins_fit.model"/>
     <input name="train_candidates" from="train_candidates.candidates"/>
     <input name="train_geometry" from="train_geometry.geometry"/>
   </include>
   <output name="model" from="train.model" doc="the trained model"/>
   <output name="train_candidates" from="train_candidates.candidates" doc="the training scans' candidates"/>
   <output name="train_geometry" from="train_geometry.geometry"/>
+  <output name="bins_model" from="bins_fit.model" doc="geometry.fit_bins of the training candidates (for feature_set=context_geometry_bins)"/>
 </graph>

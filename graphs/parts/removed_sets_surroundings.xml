@@ -9,6 +9,7 @@
 <graph name="removed_sets_surroundings">
   <input name="train_source" type="scene" doc="the training scans"/>
   <input name="test_source" type="scene" doc="the test scans"/>
+  <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of the training candidates (for feature_set=context_geometry_bins): unused here, each set fits its own"/>
   <input name="model_source" type="model" optional="true" doc="unused here: each set trains its own model"/>
   <input name="train_candidates" type="candidates" optional="true" doc="unused here"/>
   <input name="train_geometry" type="samples" optional="true" doc="unused here"/>
@@ -37,6 +38,7 @@
     <var name="pictures_prefix" value="removed_"/>
     <var name="title" value="objects removed"/>
     <input name="model_source" from="surr_train.model"/>
+    <input name="bins_model" from="surr_bins_fit.model"/>
     <input name="train_candidates" from="surr_train_candidates.candidates"/>
     <input name="train_geometry" from="surr_train_geometry.geometry"/>
   </include>
@@ -48,6 +50,7 @@
     <var name="pictures_prefix" value="filled_"/>
     <var name="title" value="objects removed, support filled"/>
     <input name="model_source" from="surr_filled_train.model"/>
+    <input name="bins_model" from="surr_filled_bins_fit.model"/>
     <input name="train_candidates" from="surr_filled_train_candidates.candidates"/>
     <input name="train_geometry" from="surr_filled_train_geometry.geometry"/>
   </include>

@@ -320,6 +320,12 @@ struct Parser {
         if (p != passed.end() && !p->second.wire) {
           error(p->second.loc, "'" + name + "' is an <input> of " + fname + " (a wire): connect it with <input name=\"" +
                                    name + "\" from=\"node.port\"/>, not <var>");
+        } else if (p != passed.end() && trim(p->second.text).empty() && attr(e, "optional") != "true") {
+          // Passed on from an optional input its own includer left unconnected: this file
+          // needs the wire, so a graph that never connects it is an error here, not a node
+          // that silently runs without it.
+          error(p->second.loc, "'" + name + "' is passed to " + fname + ", which needs it (" + type +
+                                   "), but it is an optional input left unconnected where it is passed from: connect it in the graph that includes that file");
         } else if (p != passed.end()) {
           v = p->second;
           doc.interface_checks.push_back({v.text, type, name, fname, v.loc});
