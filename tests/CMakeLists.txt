@@ -139,7 +139,9 @@ foreach(area remove geometry proposals datasets fuzz resample frames place_learn
 endforeach()
 
 # Learning tests link LIBSVM and never PCL's libraries (see plugins/CMakeLists.txt).
-add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp)
+# test_evaluate.cpp checks the binned model's text format against the fit itself, so the
+# competitors' source (Eigen only) is compiled in.
+add_executable(learning_tests main.cpp test_learning.cpp test_evaluate.cpp test_place.cpp ${CMAKE_SOURCE_DIR}/plugins/evaluate/competitors.cpp)
 target_link_libraries(learning_tests PRIVATE ctx3d_types ctx3d_svm_common Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(learning_tests PRIVATE
   CTX3D_TEST_PLUGIN_DIR="${TEST_PLUGIN_DIR}" CTX3D_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data")

@@ -1,6 +1,11 @@
 // evaluate.context on hand-computed cases: perfect and reversed rankings, ties, a scene
 // with no positives, and the pooled metrics over two scenes.
+#include <random>
+#include <sstream>
+
 #include <catch2/catch.hpp>
+
+#include "../plugins/evaluate/competitors.hpp"
 
 #include "ctx3d/artifacts.hpp"
 #include "helpers.hpp"
@@ -522,11 +527,20 @@ GraphRun stacked(const TempDir& t, int n_train, int n_test, const std::string& f
        "\"/></node>\n";
   g += "  <node id=\"fit_but0\" stage=\"geometry.fit_bins\"><param name=\"leave_one_out\" value=\"false\"/><input port=\"geometry\" from=\"" +
        tr_but0 + "\"/></node>\n";
-  for (auto& id : ids)
-    for (std::string m : {"fit", "fit_all", "fit_but0"})
-      g += "  <node id=\"" + m + "_" + id + "\" stage=\"features.join_geometry\"><param name=\"columns\" value=\"height\"/>"
-           "<param name=\"keep_context\" value=\"false\"/><input port=\"samples\" from=\"" + id + ".geometry\"/><input port=\"geometry\" from=\"" +
-           id + ".geometry\"/><input port=\"bins\" from=\"" + m + ".model\"/></node>\n";
+  // fit_<id>: a training scene out of fold, a test scene from the fit on all (as the graphs
+  // set bins_fold); all_<id>: every scene with bins_fold=all, from `fit`; fit_all_ and
+  // fit_but0_: the models without leave-out fits, bins_fold=all.
+  auto join = [&](const std::string& node, const std::string& id, const std::string& model, const std::string& fold) {
+    g += "  <node id=\"" + node + "\" stage=\"features.join_geometry\"><param name=\"columns\" value=\"height\"/>"
+         "<param name=\"keep_context\" value=\"false\"/><param name=\"bins_fold\" value=\"" + fold + "\"/><input port=\"samples\" from=\"" +
+         id + ".geometry\"/><input port=\"geometry\" from=\"" + id + ".geometry\"/><input port=\"bins\" from=\"" + model + ".model\"/></node>\n";
+  };
+  for (auto& id : ids) {
+    join("fit_" + id, id, "fit", id.rfind("train", 0) == 0 ? "out_of_fold" : "all");
+    join("all_" + id, id, "fit", "all");
+    join("fit_all_" + id, id, "fit_all", "all");
+    join("fit_but0_" + id, id, "fit_but0", "all");
+  }
   g += "</graph>\n";
   return run_graph_on(evaluation_registry(), t, g, "stack.xml", {}, 2);
 }
@@ -555,6 +569,9 @@ TEST_CASE("stacking: a training scene's geo_bins comes from the fit without it, 
   CHECK(bins_column(r, "fit_train0") == bins_column(r, "fit_but0_train0"));
   CHECK(bins_column(r, "fit_train0") != bins_column(r, "fit_all_train0"));
   CHECK(node_of(man, "fit_train0")["metrics"]["_"]["bins_out_of_fold"] == 1);
+  // bins_fold=all never takes a leave-out fit, even for a scene whose id has one.
+  CHECK(bins_column(r, "all_train0") == bins_column(r, "fit_all_train0"));
+  CHECK(node_of(man, "all_train0")["metrics"]["_"]["bins_out_of_fold"] == 0);
   for (int k = 0; k < 3; ++k) {
     const std::string id = "test" + std::to_string(k);
     CHECK(bins_column(r, "fit_" + id) == bins_column(r, "fit_all_" + id));
@@ -598,4 +615,54 @@ TEST_CASE("stacking: bad input — an unknown column, a column the geometry lack
   auto bad = run_graph_on(evaluation_registry(), u, g, "bad.xml", {}, 1);
   CHECK_FALSE(bad.res.ok);
   CHECK(bad.res.error.find("scene 'b': the bins model reads geometry column 'extent', which this geometry lacks") != std::string::npos);
+  // out_of_fold where the model has no fit without the scene (one training scene): refused,
+  // never the fit that saw the scene's labels.
+  TempDir v;
+  std::string g1 = R"(<graph>
+  <node id="a" stage="test.known_world"><param name="rule" value="tops"/><param name="scene" value="a"/></node>
+  <node id="fit" stage="geometry.fit_bins"><input port="geometry" from="a.geometry"/></node>
+  <node id="j" stage="features.join_geometry"><param name="bins_fold" value="out_of_fold"/><input port="samples" from="a.geometry"/>
+    <input port="geometry" from="a.geometry"/><input port="bins" from="fit.model"/></node>
+</graph>)";
+  auto one = run_graph_on(evaluation_registry(), v, g1, "one.xml", {}, 1);
+  CHECK_FALSE(one.res.ok);
+  CHECK(one.res.error.find("scene 'a': input bins: no fit was made without this scene") != std::string::npos);
+  CHECK(one.log.find("one training scene: no leave-one-out fit") != std::string::npos);
+}
+
+TEST_CASE("stacking: a binned model written and read back scores bit for bit as fitted; malformed text is refused",
+          "[evaluate][stacking][bad-input]") {
+  using ctx3d::eval::BinnedModel;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-3.f, 3.f);
+  std::vector<std::vector<float>> rows;
+  std::vector<uint8_t> pos;
+  for (int k = 0; k < 5000; ++k) {
+    std::vector<float> r = {u(rng), u(rng) * 1e-3f, u(rng) * 1e4f};
+    pos.push_back(r[0] > 1.f && r[1] < 0.f);
+    rows.push_back(std::move(r));
+  }
+  BinnedModel m;
+  m.fit(rows, pos, 10, 1e-3);
+  REQUIRE(m.fitted());
+  std::stringstream text;
+  m.write(text);
+  auto back = BinnedModel::read(text);
+  std::size_t differ = 0;
+  for (auto& r : rows) differ += m.logit(r) != back.logit(r);
+  CHECK(differ == 0);
+  auto refused = [](const std::string& t) {
+    std::istringstream in(t);
+    try {
+      BinnedModel::read(in);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(refused("columns 1\ncolumn x 1 2\nbeta 1 0x1p+0\n").find("expected 'column N'") != std::string::npos);
+  CHECK(refused("columns 1\ncolumn 2 0x1p+1 0x1p+0\nbeta 4 0 0 0 0\n").find("not sorted") != std::string::npos);
+  CHECK(refused("columns 1\ncolumn 1 0x1p+0\nbeta 2 0 0\n").find("2 coefficients for 3 bins") != std::string::npos);
+  CHECK(refused("columns 1\ncolumn 1 nan\nbeta 3 0 0 0\n").find("not finite") != std::string::npos);
+  CHECK(refused("columns 1\ncolumn 1 0x1p+0\n").find("ends before 'beta'") != std::string::npos);
 }

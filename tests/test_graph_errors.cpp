@@ -471,7 +471,7 @@ TEST_CASE("includes are lexically scoped: declared variables, inputs and outputs
     auto p = plan_file(f);
     INFO(p.all());
     CHECK_FALSE(p.ok);
-    CHECK(p.has("middle.xml:3: error: 'x' is passed to part.xml, which needs it (scalar), but it is an optional input left unconnected"));
+    CHECK(p.has("middle.xml:3: error: 'x' is passed to part.xml, which needs it (scalar), but it is an optional input of this file that its includer left unconnected"));
     CHECK(p.has("node 'b_in_sc' (stage test.scale): input 'x' (scalar) is not connected"));  // and the node it leaves unwired
     CHECK(p.errors() == 2);  // the connected include a_ is fine
   }

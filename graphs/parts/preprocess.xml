@@ -10,6 +10,7 @@
 <graph name="preprocess">
   <input name="source" type="scene" doc="the scenes: an output of the including graph, e.g. train_read.scenes"/>
   <input name="bins_model" type="model" optional="true" doc="geometry.fit_bins of the training candidates, for feature_set=context_geometry_bins (train_core.xml's bins_fit.model)"/>
+  <var name="bins_fold" value="all" doc="with feature_set=context_geometry_bins: all (held-out scenes) or out_of_fold (training scenes; the training parts set it)"/>
   <var name="reference" value="floor" doc="floor (rooms) or support (tabletop scans)"/>
   <var name="footprint" value="false" doc="candidates only over the scan's footprint (scene.candidates footprint): no cells outside the walls of a room off the axes"/>
   <var name="enclosed" value="false" doc="candidates only inside the scan's outline (scene.candidates enclosed): not even the band outside the walls that footprint keeps"/>
@@ -65,7 +66,7 @@
     <input port="candidates" from="candidates.candidates"/>
   </node>
   <!-- The samples (node "features"): one part per feature set in parts/features/. -->
-  <include file="features/${feature_set}.xml" pass="features object_size negative_share geometry_columns bins_model">
+  <include file="features/${feature_set}.xml" pass="features object_size negative_share geometry_columns bins_model bins_fold">
     <input name="scene" from="remove.scene"/>
     <input name="normals" from="normals.normals"/>
     <input name="keypoints" from="keypoints.keypoints"/>

@@ -20,12 +20,14 @@
   <var name="feature_set" value="context"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count"/>
   <include file="preprocess.xml" prefix="train_" pass="reference object_class object_size spacing normal_radius features feature_set geometry_columns bins_model">
+    <var name="bins_fold" value="out_of_fold"/>
     <input name="source" from="${train_source}"/>
     <var name="negative_share" value="${train_negative_share}"/>
     <var name="remove_class" value="${train_remove_class}"/>
     <var name="fill_holes" value="${train_fill_holes}"/>
   </include>
   <include file="preprocess.xml" prefix="train_cut_" pass="reference object_class object_size spacing normal_radius features feature_set geometry_columns bins_model">
+    <var name="bins_fold" value="out_of_fold"/>
     <input name="source" from="${train_source}"/>
     <var name="negative_share" value="${train_negative_share}"/>
     <var name="remove_class" value="${object_class}"/>

@@ -325,7 +325,7 @@ struct Parser {
           // needs the wire, so a graph that never connects it is an error here, not a node
           // that silently runs without it.
           error(p->second.loc, "'" + name + "' is passed to " + fname + ", which needs it (" + type +
-                                   "), but it is an optional input left unconnected where it is passed from: connect it in the graph that includes that file");
+                                   "), but it is an optional input of this file that its includer left unconnected: connect it there (or higher up)");
         } else if (p != passed.end()) {
           v = p->second;
           doc.interface_checks.push_back({v.text, type, name, fname, v.loc});

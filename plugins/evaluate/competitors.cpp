@@ -334,31 +334,34 @@ void BinnedModel::write(std::ostream& out) const {
 }
 
 BinnedModel BinnedModel::read(std::istream& in) {
-  auto line_of = [&](const char* word) {
+  auto line_of = [&](const char* word, bool values) {
     std::string line;
     if (!std::getline(in, line)) throw std::invalid_argument(std::string("geometry_bins model: ends before '") + word + "'");
     std::istringstream ls(line);
     std::string w;
     long n = -1;
     ls >> w >> n;
-    if (w != word || n < 0) throw std::invalid_argument(std::string("geometry_bins model: expected '") + word + " N', got '" + line + "'");
+    if (!ls || w != word || n < 0) throw std::invalid_argument(std::string("geometry_bins model: expected '") + word + " N', got '" + line + "'");
     std::vector<double> v;
     for (std::string t; ls >> t;) v.push_back(unhex(t));
-    if (std::string(word) != "columns" && v.size() != static_cast<std::size_t>(n))
-      throw std::invalid_argument(std::string("geometry_bins model: '") + word + "' announces " + std::to_string(n) + " values, has " +
-                                  std::to_string(v.size()));
+    if (v.size() != (values ? static_cast<std::size_t>(n) : 0u))
+      throw std::invalid_argument(std::string("geometry_bins model: '") + word + " " + std::to_string(n) + "' followed by " +
+                                  std::to_string(v.size()) + " values");
+    for (double x : v)
+      if (!std::isfinite(x)) throw std::invalid_argument(std::string("geometry_bins model: a value of '") + word + "' is not finite");
     return std::make_pair(n, v);
   };
   BinnedModel m;
-  const long columns = line_of("columns").first;
+  const long columns = line_of("columns", false).first;
   std::size_t d = 1;
   for (long j = 0; j < columns; ++j) {
-    auto e = line_of("column").second;
+    auto e = line_of("column", true).second;
+    if (!std::is_sorted(e.begin(), e.end())) throw std::invalid_argument("geometry_bins model: the edges of column " + std::to_string(j) + " are not sorted");
     m.edges_.emplace_back(e.begin(), e.end());
     m.offset_.push_back(d);
     d += e.size() + 1;
   }
-  m.beta_ = line_of("beta").second;
+  m.beta_ = line_of("beta", true).second;
   if (m.beta_.size() != d)
     throw std::invalid_argument("geometry_bins model: " + std::to_string(m.beta_.size()) + " coefficients for " + std::to_string(d) + " bins");
   return m;

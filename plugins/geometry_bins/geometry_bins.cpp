@@ -6,6 +6,7 @@
 // best geometric competitor beside the context features (stacking), where
 // evaluate.context's model_plus_bins can only add the two with weight one each.
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -68,7 +69,11 @@ class FitBins : public Stage {
     for (auto& kv : ctx.all(kGeometry)) {
       const Samples& g = *kv.second;
       Part p;
-      p.id = g.scene_ids.size() == 1 ? g.scene_ids[0] : kv.first;
+      // Leave-one-out goes by the scene's own id, which features.join_geometry matches.
+      if (g.scene_ids.size() != 1)
+        throw Error("input '" + kv.first + "' holds " + std::to_string(g.scene_ids.size()) + " scenes: connect features.geometry of one scene per input");
+      p.id = g.scene_ids[0];
+      if (p.id == "*" || p.id.find('\n') != std::string::npos) throw Error("scene id '" + p.id + "' is reserved or holds a line break");
       std::vector<uint32_t> col;
       for (auto& n : names) {
         const FeatureBlock* b = nullptr;
@@ -86,7 +91,11 @@ class FitBins : public Stage {
         if (g.y[r] == 0) continue;
         const float* x = g.row(r);
         std::vector<float> row(col.size());
-        for (std::size_t k = 0; k < col.size(); ++k) row[k] = x[col[k]];
+        for (std::size_t k = 0; k < col.size(); ++k) {
+          row[k] = x[col[k]];
+          if (!std::isfinite(row[k]))
+            throw Error("scene '" + p.id + "': geometry column '" + names[k] + "' of candidate " + std::to_string(r) + " is not finite");
+        }
         p.rows.push_back(std::move(row));
         p.pos.push_back(g.y[r] > 0);
         positives += g.y[r] > 0;
@@ -102,6 +111,8 @@ class FitBins : public Stage {
 
     // Fit 0 on every scene; fit s + 1 without scene s.
     const bool leave_out = ctx.get(kLeaveOut) && parts.size() > 1;
+    if (ctx.get(kLeaveOut) && !leave_out)
+      ctx.warn("one training scene: no leave-one-out fit, so features.join_geometry with bins_fold=out_of_fold will refuse it");
     const std::size_t fits = 1 + (leave_out ? parts.size() : 0);
     std::vector<eval::BinnedModel> model(fits);
     const auto t0 = std::chrono::steady_clock::now();

@@ -5,6 +5,7 @@
 // beside "where the candidate is" (its geometry), and an ablation (context only, geometry
 // only, both) is a graph edit: graphs/parts/features/*.xml.
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -30,44 +31,42 @@ std::vector<std::string> split_names(const std::string& s) {
   return out;
 }
 
-// The fit of a geometry.fit_bins model a scene's candidates are scored with: the one fitted
-// without the scene when there is one (a training scene: out of fold), else the one on every
-// training scene (a test scene). Also returns the columns it reads.
-eval::BinnedModel bins_fit_for(const Model& m, const std::string& scene, std::vector<std::string>& columns, bool& out_of_fold) {
+// The fit of a geometry.fit_bins model a scene's candidates are scored with. `out_of_fold`
+// (a training scene): the fit made without this scene, and an error when there is none, so
+// a training sample never gets a fit that saw its own labels. Otherwise (a test scene): the
+// fit on every training scene, never a leave-out fit, even where a test scene's id is also
+// a training scene's. Also returns the columns the model reads.
+eval::BinnedModel bins_fit_for(const Model& m, const std::string& scene, bool out_of_fold, std::vector<std::string>& columns) {
+  const std::string who = "scene '" + scene + "': input bins: ";
   if (m.format != "ctx3d-geometry-bins/1")
-    throw Error("input bins: a model of format '" + m.format + "', not ctx3d-geometry-bins/1 (connect geometry.fit_bins)");
+    throw Error(who + "a model of format '" + m.format + "', not ctx3d-geometry-bins/1 (connect geometry.fit_bins)");
   std::istringstream in(m.payload);
   std::string line;
-  std::getline(in, line);
-  std::getline(in, line);
-  if (line.rfind("columns ", 0) != 0) throw Error("input bins: no columns line in the model");
-  columns = split_names(line.substr(8));
-  std::getline(in, line);
-  long fits = 0;
-  if (line.rfind("fits ", 0) == 0) fits = std::stol(line.substr(5));
-  if (fits < 1) throw Error("input bins: the model holds no fit");
-  eval::BinnedModel all;
-  bool have_all = false;
   try {
+    std::getline(in, line);
+    std::getline(in, line);
+    if (line.rfind("columns ", 0) != 0) throw std::invalid_argument("no columns line");
+    columns = split_names(line.substr(8));
+    std::getline(in, line);
+    std::size_t used = 0;
+    const long fits = line.rfind("fits ", 0) == 0 ? std::stol(line.substr(5), &used) : 0;
+    if (fits < 1 || used + 5 != line.size()) throw std::invalid_argument("no 'fits N' line (N >= 1)");
     for (long f = 0; f < fits; ++f) {
-      if (!std::getline(in, line) || line.rfind("fit ", 0) != 0) throw Error("input bins: fit " + std::to_string(f) + " is missing");
+      if (!std::getline(in, line) || line.rfind("fit ", 0) != 0) throw std::invalid_argument("fit " + std::to_string(f) + " is missing");
       const std::string id = line.substr(4);
       auto fit = eval::BinnedModel::read(in);
-      if (id == scene) {
-        out_of_fold = true;
-        return fit;
-      }
-      if (id == "*") {
-        all = std::move(fit);
-        have_all = true;
-      }
+      if (fit.edges().size() != columns.size())
+        throw std::invalid_argument("a fit of " + std::to_string(fit.edges().size()) + " columns, the model names " +
+                                    std::to_string(columns.size()));
+      if (out_of_fold ? id == scene : id == "*") return fit;
     }
-  } catch (const std::invalid_argument& e) {
-    throw Error(std::string("input bins: ") + e.what());
+  } catch (const std::exception& e) {
+    throw Error(who + "a malformed model (" + e.what() + ")");
   }
-  if (!have_all) throw Error("input bins: the model has no fit on every scene ('fit *')");
-  out_of_fold = false;
-  return all;
+  if (out_of_fold)
+    throw Error(who + "no fit was made without this scene, so its geo_bins would come from a fit that saw its labels "
+                      "(geometry.fit_bins: leave_one_out=true and at least two training scenes; a training scene must be among its inputs)");
+  throw Error(who + "the model has no fit on every training scene ('fit *')");
 }
 
 class JoinGeometry : public Stage {
@@ -75,6 +74,7 @@ class JoinGeometry : public Stage {
   static constexpr In<Samples> kSamplesIn{"samples"};
   static constexpr In<Samples> kGeometry{"geometry"};
   static constexpr In<Model> kBins{"bins"};
+  static constexpr Par<std::string> kBinsFold{"bins_fold"};
   static constexpr Out<Samples> kSamplesOut{"samples"};
   static constexpr Par<std::string> kColumns{"columns"};
   static constexpr Par<bool> kKeepContext{"keep_context"};
@@ -92,6 +92,9 @@ class JoinGeometry : public Stage {
         .param(Param::String(kColumns, "height,proximity,vertical,horizontal,free,count")
                    .describe("geometry columns to append, comma-separated, in this order"))
         .param(Param::Bool(kKeepContext, true).describe("keep the context columns (false: the geometry columns alone)"))
+        .param(Param::Enum(kBinsFold, "all", {"all", "out_of_fold"})
+                   .describe("with bins: all (test scenes: the fit on every training scene) or out_of_fold (training scenes: "
+                             "the fit made without this scene, an error if there is none)"))
         // Its output is a copy of the context samples plus a few columns: stored, it took
         // half of what a 50-room evaluation put in the cache (14.5 of 30 GB), and remaking
         // it from the cached inputs costs a copy.
@@ -134,8 +137,8 @@ class JoinGeometry : public Stage {
     std::string bins_columns;
     if (bins_model) {
       std::vector<std::string> bnames;
-      bool oof = false;
-      auto fit = bins_fit_for(*bins_model, g->scene_ids[0], bnames, oof);
+      const bool oof = ctx.get(kBinsFold) == "out_of_fold";
+      auto fit = bins_fit_for(*bins_model, g->scene_ids[0], oof, bnames);
       std::vector<uint32_t> bcols;
       for (auto& n : bnames) {
         auto it = std::find_if(g->blocks.begin(), g->blocks.end(), [&](const FeatureBlock& b) { return b.name == n && b.width == 1; });
@@ -146,7 +149,11 @@ class JoinGeometry : public Stage {
       bins.resize(grows);
       std::vector<float> v(bcols.size());
       for (std::size_t c = 0; c < grows; ++c) {
-        for (std::size_t k = 0; k < bcols.size(); ++k) v[k] = g->row(c)[bcols[k]];
+        for (std::size_t k = 0; k < bcols.size(); ++k) {
+          v[k] = g->row(c)[bcols[k]];
+          if (!std::isfinite(v[k]))
+            throw Error(name + ": geometry column '" + bnames[k] + "' of candidate " + std::to_string(c) + " is not finite");
+        }
         bins[c] = static_cast<float>(fit.logit(v));
       }
       ctx.metric("bins_out_of_fold", oof ? 1 : 0);

@@ -13,6 +13,7 @@
   <var name="negative_share" value="1"/>
   <var name="context_blocks" value="height,orientation,vfh_shape,vfh_viewpoint" doc="the context stage's feature blocks (--set context_blocks=height,orientation,vfh_shape,vfh_viewpoint,fpfh adds the blob's mean FPFH)"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the descriptors the geometry sets append (unused by context)"/>
+  <var name="bins_fold" value="all" doc="unused here (feature_set=context_geometry_bins: which bins fit a scene gets)"/>
   <node id="features" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>

@@ -18,6 +18,7 @@
   <var name="negative_share" value="1"/>
   <var name="context_blocks" value="height,orientation,vfh_shape,vfh_viewpoint" doc="the context stage's feature blocks (--set context_blocks=height,orientation,vfh_shape,vfh_viewpoint,fpfh adds the blob's mean FPFH)"/>
   <var name="geometry_columns" value="height,proximity,vertical,horizontal,free,count" doc="the descriptors the geometry sets append (unused by context)"/>
+  <var name="bins_fold" value="all" doc="all (test scenes: the bins fit on every training scene) or out_of_fold (training scenes: the fit without the scene); preprocess.xml passes it, the training parts set out_of_fold"/>
   <node id="context" stage="${features}">
     <param name="object_size" value="${object_size}"/>
     <param name="negative_share" value="${negative_share}"/>
@@ -30,6 +31,7 @@
   <node id="features" stage="features.join_geometry">
     <param name="columns" value="${geometry_columns}"/>
     <param name="keep_context" value="true"/>
+    <param name="bins_fold" value="${bins_fold}"/>
     <input port="samples" from="context.samples"/>
     <input port="geometry" from="${geometry}"/>
     <input port="bins" from="${bins_model}"/>
