@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "../common/parallel.hpp"
+#include "../common/names.hpp"
 #include "../evaluate/competitors.hpp"
 #include "ctx3d/artifacts.hpp"
 #include "ctx3d/plugin.hpp"
@@ -20,17 +21,6 @@
 using namespace ctx3d;
 
 namespace {
-
-std::vector<std::string> split_names(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string t; std::getline(ss, t, ',');) {
-    t.erase(0, t.find_first_not_of(" \t"));
-    t.erase(t.find_last_not_of(" \t") + 1);
-    if (!t.empty()) out.push_back(t);
-  }
-  return out;
-}
 
 class FitBins : public Stage {
  public:

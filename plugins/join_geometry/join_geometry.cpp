@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/names.hpp"
 #include "../evaluate/competitors.hpp"
 #include "../resample/provenance.hpp"
 #include "ctx3d/artifacts.hpp"
@@ -19,17 +20,6 @@
 using namespace ctx3d;
 
 namespace {
-
-std::vector<std::string> split_names(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string t; std::getline(ss, t, ',');) {
-    t.erase(0, t.find_first_not_of(" \t"));
-    t.erase(t.find_last_not_of(" \t") + 1);
-    if (!t.empty()) out.push_back(t);
-  }
-  return out;
-}
 
 // The fit of a geometry.fit_bins model a scene's candidates are scored with. `out_of_fold`
 // (a training scene): the fit made without this scene, and an error when there is none, so
