@@ -107,6 +107,10 @@ add_test(NAME "cli: gbt.predict reads its samples in chunks, with the same resul
     --set classifier=gbt --set train_rooms=4 --set test_rooms=4)
 set_tests_properties("cli: gbt.predict reads its samples in chunks, with the same result files"
   PROPERTIES PASS_REGULAR_EXPRESSION "PASS: streamed and node-after-node runs are equal" LABELS "cli;slow")
+add_test(NAME "cli: a stacked feature set through a whole graph: training scenes out of fold, test scenes from the fit on all"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stacking_run.sh ${CLI})
+set_tests_properties("cli: a stacked feature set through a whole graph: training scenes out of fold, test scenes from the fit on all"
+  PROPERTIES PASS_REGULAR_EXPRESSION "PASS: stacked run" LABELS "cli;slow")
 add_test(NAME "cli: plugins" COMMAND ${CLI} plugins)
 set_tests_properties("cli: plugins" PROPERTIES PASS_REGULAR_EXPRESSION "example.scale +example \\(1.0\\)")
 add_test(NAME "cli: dot" COMMAND ${CLI} dot ${CMAKE_SOURCE_DIR}/graphs/example.xml)
