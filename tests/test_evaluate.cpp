@@ -630,7 +630,7 @@ TEST_CASE("stacking: bad input — an unknown column, a column the geometry lack
   CHECK(one.log.find("one training scene: no leave-one-out fit") != std::string::npos);
 }
 
-TEST_CASE("stacking: a binned model written and read back scores bit for bit as fitted; malformed text is refused",
+TEST_CASE("stacking: a binned model written and read back scores bit for bit as fitted, and malformed text is refused",
           "[evaluate][stacking][bad-input]") {
   using ctx3d::eval::BinnedModel;
   std::mt19937 rng(7);
