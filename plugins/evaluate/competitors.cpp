@@ -367,4 +367,46 @@ BinnedModel BinnedModel::read(std::istream& in) {
   return m;
 }
 
+std::string write_bins_payload(const std::vector<std::string>& columns,
+                               const std::vector<std::pair<std::string, const BinnedModel*>>& fits) {
+  std::ostringstream out;
+  out << kBinsFormat << "\n";
+  for (std::size_t k = 0; k < columns.size(); ++k) out << (k ? "," : "columns ") << columns[k];
+  out << "\nfits " << fits.size() << "\n";
+  for (const auto& [id, fit] : fits) {
+    out << "fit " << id << "\n";
+    fit->write(out);
+  }
+  return out.str();
+}
+
+bool read_bins_payload(const std::string& payload, const std::string& id, std::vector<std::string>& columns, BinnedModel& fit) {
+  std::istringstream in(payload);
+  std::string line;
+  std::getline(in, line);
+  if (line != kBinsFormat) throw std::invalid_argument("not " + std::string(kBinsFormat));
+  std::getline(in, line);
+  if (line.rfind("columns ", 0) != 0) throw std::invalid_argument("no columns line");
+  columns.clear();
+  std::istringstream cs(line.substr(8));
+  for (std::string c; std::getline(cs, c, ',');)
+    if (!c.empty()) columns.push_back(c);
+  std::getline(in, line);
+  std::size_t used = 0;
+  const long fits = line.rfind("fits ", 0) == 0 ? std::stol(line.substr(5), &used) : 0;
+  if (fits < 1 || used + 5 != line.size()) throw std::invalid_argument("no 'fits N' line (N >= 1)");
+  for (long f = 0; f < fits; ++f) {
+    if (!std::getline(in, line) || line.rfind("fit ", 0) != 0) throw std::invalid_argument("fit " + std::to_string(f) + " is missing");
+    auto m = BinnedModel::read(in);
+    if (m.edges().size() != columns.size())
+      throw std::invalid_argument("a fit of " + std::to_string(m.edges().size()) + " columns, the model names " +
+                                  std::to_string(columns.size()));
+    if (line.substr(4) == id) {
+      fit = std::move(m);
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace ctx3d::eval

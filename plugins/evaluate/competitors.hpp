@@ -139,4 +139,14 @@ class BinnedModel {
   int iterations_ = 0;
 };
 
+// geometry.fit_bins's model payload, written by that stage and read by
+// features.join_geometry: the format line, the columns, then the fits, each named by the
+// scene it leaves out ("*": the fit on every scene).
+constexpr const char* kBinsFormat = "ctx3d-geometry-bins/1";
+std::string write_bins_payload(const std::vector<std::string>& columns,
+                               const std::vector<std::pair<std::string, const BinnedModel*>>& fits);
+// The fit named `id` (false when there is none) and the columns; throws
+// std::invalid_argument on text write_bins_payload did not make.
+bool read_bins_payload(const std::string& payload, const std::string& id, std::vector<std::string>& columns, BinnedModel& fit);
+
 }  // namespace ctx3d::eval

@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -119,17 +118,11 @@ class FitBins : public Stage {
         throw Error(f == 0 ? std::string("the fit on every scene failed (one class only?)")
                            : "without scene '" + parts[f - 1].id + "' the other scenes hold no positives: no out-of-fold fit for it");
     });
-    std::ostringstream out;
-    out << "ctx3d-geometry-bins/1\n";
-    for (std::size_t k = 0; k < names.size(); ++k) out << (k ? "," : "columns ") << names[k];
-    out << "\nfits " << fits << "\n";
-    for (std::size_t f = 0; f < fits; ++f) {
-      out << "fit " << (f == 0 ? std::string("*") : parts[f - 1].id) << "\n";
-      model[f].write(out);
-    }
+    std::vector<std::pair<std::string, const eval::BinnedModel*>> named;
+    for (std::size_t f = 0; f < fits; ++f) named.emplace_back(f == 0 ? std::string("*") : parts[f - 1].id, &model[f]);
     auto m = std::make_shared<Model>();
-    m->format = "ctx3d-geometry-bins/1";
-    m->payload = out.str();
+    m->format = eval::kBinsFormat;
+    m->payload = eval::write_bins_payload(names, named);
     m->meta["columns"] = ctx.get(kColumns);
     m->meta["bins"] = std::to_string(ctx.get(kBins));
     m->meta["scenes"] = std::to_string(parts.size());

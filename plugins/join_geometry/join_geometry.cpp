@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -28,31 +27,16 @@ namespace {
 // a training scene's. Also returns the columns the model reads.
 eval::BinnedModel bins_fit_for(const Model& m, const std::string& scene, bool out_of_fold, std::vector<std::string>& columns) {
   const std::string who = "scene '" + scene + "': input bins: ";
-  if (m.format != "ctx3d-geometry-bins/1")
-    throw Error(who + "a model of format '" + m.format + "', not ctx3d-geometry-bins/1 (connect geometry.fit_bins)");
-  std::istringstream in(m.payload);
-  std::string line;
+  if (m.format != eval::kBinsFormat)
+    throw Error(who + "a model of format '" + m.format + "', not " + eval::kBinsFormat + " (connect geometry.fit_bins)");
+  eval::BinnedModel fit;
+  bool found = false;
   try {
-    std::getline(in, line);
-    std::getline(in, line);
-    if (line.rfind("columns ", 0) != 0) throw std::invalid_argument("no columns line");
-    columns = split_names(line.substr(8));
-    std::getline(in, line);
-    std::size_t used = 0;
-    const long fits = line.rfind("fits ", 0) == 0 ? std::stol(line.substr(5), &used) : 0;
-    if (fits < 1 || used + 5 != line.size()) throw std::invalid_argument("no 'fits N' line (N >= 1)");
-    for (long f = 0; f < fits; ++f) {
-      if (!std::getline(in, line) || line.rfind("fit ", 0) != 0) throw std::invalid_argument("fit " + std::to_string(f) + " is missing");
-      const std::string id = line.substr(4);
-      auto fit = eval::BinnedModel::read(in);
-      if (fit.edges().size() != columns.size())
-        throw std::invalid_argument("a fit of " + std::to_string(fit.edges().size()) + " columns, the model names " +
-                                    std::to_string(columns.size()));
-      if (out_of_fold ? id == scene : id == "*") return fit;
-    }
+    found = eval::read_bins_payload(m.payload, out_of_fold ? scene : "*", columns, fit);
   } catch (const std::exception& e) {
     throw Error(who + "a malformed model (" + e.what() + ")");
   }
+  if (found) return fit;
   if (out_of_fold)
     throw Error(who + "no fit was made without this scene, so its geo_bins would come from a fit that saw its labels "
                       "(geometry.fit_bins: leave_one_out=true and at least two training scenes; a training scene must be among its inputs)");
