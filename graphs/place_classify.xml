@@ -49,21 +49,23 @@
   <var name="class_9" value="bathtub"/>
   <var name="class_10" value="coat rack"/>
   <var name="appliances" value="true" doc="rooms with refrigerators, stoves, bathtubs and coat racks (classes 7-10); false gives the rooms of the results before 2026-12-24, but classes 7-10 then have no positives"/>
+  <var name="room_sizes" value="place" doc="the training and validation rooms' sizes (scene.synthesize room_sizes): place, each place its own range (bathrooms small, corridors long), or shared, one range for all, so size and shape tell nothing"/>
+  <var name="test_room_sizes" value="${room_sizes}" doc="the test and cut rooms' sizes: shared with room_sizes=place is rooms whose sizes the classifiers never saw tell the place"/>
   <node id="synth_train" stage="scene.synthesize">
     <param name="rooms" value="${train_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
-    <param name="id_prefix" value="train"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/>
+    <param name="id_prefix" value="train"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/><param name="room_sizes" value="${room_sizes}"/>
   </node>
   <node id="synth_val" stage="scene.synthesize">
     <param name="rooms" value="${val_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
-    <param name="first" value="500"/><param name="id_prefix" value="val"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/>
+    <param name="first" value="500"/><param name="id_prefix" value="val"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/><param name="room_sizes" value="${room_sizes}"/>
   </node>
   <node id="synth_test" stage="scene.synthesize">
     <param name="rooms" value="${test_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
-    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/>
+    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/><param name="room_sizes" value="${test_room_sizes}"/>
   </node>
   <node id="synth_removed" stage="scene.synthesize">
     <param name="rooms" value="${removed_rooms}"/><param name="places" value="${places}"/><param name="seed" value="2"/>
-    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/>
+    <param name="first" value="1000"/><param name="id_prefix" value="test"/><param name="kb" value="${data}/kb"/><param name="write" value="false"/><param name="appliances" value="${appliances}"/><param name="room_sizes" value="${test_room_sizes}"/>
   </node>
   <node id="train_world" stage="scene.transform"><input port="scene" from="synth_train.scenes"/></node>
   <node id="train_normals" stage="scene.normals"><param name="radius" value="${normal_radius}"/><input port="scene" from="train_world.scene"/></node>

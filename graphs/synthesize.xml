@@ -14,6 +14,7 @@
   <var name="remove" value=""/>
   <var name="appliances" value="false" doc="also place refrigerators, stoves, bathtubs and coat racks (the place graphs' discriminative classes)"/>
   <var name="distractors" value="0" doc="tries per room at clutter of a trash bin's size (boxes, bags, potted plants) on the floor"/>
+  <var name="room_sizes" value="place" doc="room width and depth: place (each place its own range) or shared (one range for every place, so size tells nothing)"/>
   <var name="styles" value="walls" doc="placement styles, one drawn per room (walls, open, fixtures)"/>
   <var name="export" value="none" doc="also write each room in a dataset's layout under export/ (scannet, s3dis)"/>
   <var name="write" value="true" doc="write the scans (PCD, sidecars, scene list); false with an export writes the export alone"/>
@@ -27,6 +28,7 @@
     <param name="leaf" value="${leaf}"/>
     <param name="remove" value="${remove}"/>
     <param name="appliances" value="${appliances}"/>
+    <param name="room_sizes" value="${room_sizes}"/>
     <param name="distractors" value="${distractors}"/>
     <param name="styles" value="${styles}"/>
     <param name="export" value="${export}"/>

@@ -573,3 +573,39 @@ TEST_CASE("synthesize: removed_points scans the removed bins apart, and the floo
   CHECK(under > expected);
   CHECK(bins >= 2);
 }
+
+TEST_CASE("synthesize: room_sizes=shared draws every place's footprint from one range, with its furniture", "[synth]") {
+  // The floor part overhangs the room by 0.1 m on each side; its label is 1.
+  auto footprint = [](const std::string& base) {
+    for (auto& pr : read_parts(base + ".parts.csv"))
+      if (pr.label == 1) return std::make_pair(pr.hi[0] - pr.lo[0] - 0.2, pr.hi[1] - pr.lo[1] - 0.2);
+    return std::make_pair(0.0, 0.0);
+  };
+  TempDir t;
+  std::string common = p("rooms", "15") + p("views", "2") + p("width", "64") + p("height", "48") +
+                       p("styles", "walls,open,fixtures") + p("appliances", "true");
+  auto own = run_graph_on(stage_registry(), t, synth_graph(common), "own.xml", {}, 2);
+  auto shared = run_graph_on(stage_registry(), t, synth_graph(common + p("room_sizes", "shared")), "shared.xml", {}, 2);
+  INFO(shared.res.error << shared.log);
+  REQUIRE(own.res.ok);
+  REQUIRE(shared.res.ok);
+  const std::string names[] = {"office", "kitchen", "bathroom", "conference_room", "corridor"};
+  // What each place must still hold in any style, so a shared-size room is still its place.
+  const std::map<std::string, std::string> must = {{"bathroom", "toilet"}, {"conference_room", "table"}, {"kitchen", "sink"}};
+  int small_own = 0;
+  for (int i = 0; i < 15; ++i) {
+    char id[64];
+    std::snprintf(id, sizeof id, "/scenes/room_%03d_%s", i, names[i % 5].c_str());
+    const std::string place = names[i % 5];
+    INFO(id);
+    auto [w, d] = footprint(shared.res.out_dir + id);
+    CHECK(w >= 4.0 - 1e-6);
+    CHECK(w <= 6.5 + 1e-6);
+    CHECK(d >= 3.0 - 1e-6);
+    CHECK(d <= 5.0 + 1e-6);
+    auto [ow, od] = footprint(own.res.out_dir + id);
+    small_own += (place == "bathroom" && ow <= 3.2 + 1e-6) || (place == "corridor" && od <= 2.4 + 1e-6);
+    if (must.count(place)) CHECK(read_text_file(shared.res.out_dir + id + ".objects.csv").find("," + must.at(place) + ",") != std::string::npos);
+  }
+  CHECK(small_own == 6);  // the place's own ranges: bathrooms narrow, corridors shallow
+}

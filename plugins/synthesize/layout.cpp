@@ -888,10 +888,17 @@ void make_fixtures_room(Builder& b, Layout& L, const std::string& place, double 
 }
 
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
-               Style style, uint64_t appliance_seed, int distractors, uint64_t distractor_seed) {
+               Style style, uint64_t appliance_seed, int distractors, uint64_t distractor_seed, bool shared_sizes) {
   R r{rng};
   double W, D;
-  if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
+  // Shared sizes: one range for every place, drawn with the same two draws, so the room's
+  // size and shape say nothing about its place and the rest of its stream is unchanged.
+  // W >= 4 keeps a conference table's length range (2.4 m up to W - 1.6) non-empty.
+  if (shared_sizes) {
+    if (std::find(place_names().begin(), place_names().end(), place) == place_names().end())
+      throw ctx3d::Error("unknown place category '" + place + "'");
+    W = r.u(4.0, 6.5), D = r.u(3.0, 5.0);
+  } else if (place == "office") W = r.u(3.8, 6), D = r.u(3.2, 5);
   else if (place == "kitchen") W = r.u(3.5, 5), D = r.u(3, 4.5);
   else if (place == "bathroom") W = r.u(2.2, 3.2), D = r.u(1.9, 3);
   else if (place == "conference_room") W = r.u(5, 7.5), D = r.u(4, 5.5);

@@ -83,8 +83,10 @@ Style style_from(const std::string& name);  // throws on an unknown name
 // coat rack in a corridor or (sometimes) an office; everything else is the same room.
 // With distractors > 0 it then gets that many tries at clutter of a trash bin's size (a
 // box, a bag or a potted plant on the floor), from a stream of distractor_seed.
+// shared_sizes: the room's width and depth come from one range for every place (4-6.5 m by
+// 3-5 m) instead of its place's own, so size and shape no longer tell the place.
 void make_room(Layout& L, const std::string& place, double x0, double y0, std::mt19937_64& rng, const Heights& h,
                Style style = Style::Walls, uint64_t appliance_seed = 0, int distractors = 0,
-               uint64_t distractor_seed = 0);
+               uint64_t distractor_seed = 0, bool shared_sizes = false);
 
 }  // namespace synth

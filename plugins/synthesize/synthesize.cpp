@@ -317,6 +317,7 @@ class Synthesize : public Stage {
   static constexpr Par<std::vector<std::string>> kRemove{"remove"};
   static constexpr Par<bool> kRemovedPoints{"removed_points"};
   static constexpr Par<bool> kAppliances{"appliances"};
+  static constexpr Par<std::string> kRoomSizes{"room_sizes"};
   static constexpr Par<int> kDistractors{"distractors"};
   static constexpr Par<std::string> kKb{"kb"};
   static constexpr Par<std::string> kIdPrefix{"id_prefix"};
@@ -353,6 +354,10 @@ class Synthesize : public Stage {
         .param(Param::Bool(kAppliances, false)
                    .describe("also place the objects that separate places (refrigerator, stove, bathtub, coat rack), "
                              "from their own random stream: every other object stays where it was"))
+        .param(Param::Enum(kRoomSizes, "place", {"place", "shared"})
+                   .describe("room width and depth: place (each place its own range: bathrooms small, corridors "
+                             "long and narrow) or shared (one range, 4-6.5 m by 3-5 m, for every place: size and "
+                             "shape then say nothing about the place)"))
         .param(Param::Int(kDistractors, 0).range(0, 50).with_unit("per room")
                    .describe("tries at clutter of a trash bin's size on the floor (box, bag, potted plant), half "
                              "against a wall, from their own random stream: every other object stays where it was"))
@@ -375,7 +380,7 @@ class Synthesize : public Stage {
     int n_scenes = 0, per = 1, views = 0, first = 0;
     bool reg = true;
     double leaf = 0;
-    bool removed_points = false, appliances = false;
+    bool removed_points = false, appliances = false, shared_sizes = false;
     int distractors = 0;
     uint64_t seed = 0;
     std::string id_prefix;
@@ -423,7 +428,8 @@ class Synthesize : public Stage {
       // Appliances too draw from their own stream, so the room's other objects stay put.
       const uint64_t app = R.appliances ? room_hash(seed, 0xa991ull, index, k) | 1 : 0;
       const uint64_t dis = room_hash(seed, 0xd157ull, index, k) | 1;
-      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app, R.distractors, dis);
+      synth::make_room(L, pk, (k % 4) * 10.5, (k / 4) * 10.5, rng, heights, styles[si], app, R.distractors, dis,
+                         R.shared_sizes);
       style_text += (k ? "," : "") + style_list[si];
     }
     for (auto& o : L.objects)
@@ -505,6 +511,7 @@ class Synthesize : public Stage {
     scene->info["viewpoint"] = vps.str();
     scene->info["label_scheme"] = "synthetic";
     scene->info["style"] = style_text;
+    scene->info["room_sizes"] = R.shared_sizes ? "shared" : "place";
     scene->info["views"] = std::to_string(poses.size());
     // Removed objects: their centres in the file frame, for scene.annotate.
     std::ostringstream removed;
@@ -598,6 +605,7 @@ class Synthesize : public Stage {
     R->reg = reg, R->leaf = leaf, R->seed = seed;
     R->removed_points = ctx.get(kRemovedPoints);
     R->appliances = ctx.get(kAppliances);
+    R->shared_sizes = ctx.get(kRoomSizes) == "shared";
     R->distractors = ctx.get(kDistractors);
     R->id_prefix = ctx.get(kIdPrefix);
     if (!kb.empty()) R->files.push_back(kb + "/spatial_summary.csv");
