@@ -8,6 +8,8 @@
      kernel's selection (node "sweep") takes the model with the best validation E(5%) and
      only that model is evaluated on the test rooms (removed_metrics.json): the test
      numbers choose nothing. sweep.csv lists every variant's validation metrics.
+     The sweep's axes are the SVM's (C, gamma, weight), so --set classifier=gbt is refused
+     at validation ("stage gbt.train has no parameter 'C'"); sweep the trees on their own axes.
        ctx3d run graphs/sweep_rooms.xml --set test_styles=open --set feature_set=context_geometry -->
 <graph name="sweep_rooms" seed="1">
   <var name="data" value="${graph_dir}/../../shared/data"/>
