@@ -188,4 +188,6 @@ add_test(NAME "results: identical tables compare equal"
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/compare_results.py compare
     ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json)
 add_test(NAME "results: compare_results.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_compare_results.py)
-set_tests_properties("results: identical tables compare equal" "results: compare_results.py" PROPERTIES LABELS "fast;scripts")
+add_test(NAME "results: pool_place_runs.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_pool_place_runs.py)
+set_tests_properties("results: identical tables compare equal" "results: compare_results.py" "results: pool_place_runs.py"
+  PROPERTIES LABELS "fast;scripts")
