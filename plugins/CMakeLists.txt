@@ -32,6 +32,7 @@ ctx3d_add_plugin(context_vfh_pcl SOURCES context_vfh_pcl/context_vfh_pcl.cpp LIB
 ctx3d_add_plugin(balance SOURCES balance/balance.cpp)
 ctx3d_add_plugin(svm_train SOURCES svm_train/svm_train.cpp LIBS ctx3d_svm_common)
 ctx3d_add_plugin(svm_predict SOURCES svm_predict/svm_predict.cpp LIBS ctx3d_svm_common)
+ctx3d_add_plugin(hard_negatives SOURCES hard_negatives/hard_negatives.cpp LIBS ctx3d_svm_common)
 # Gradient-boosted trees (XGBoost's C API; Debian libxgboost-dev, scripts/setup.sh). Like the
 # SVM stages, kernel and classifier library only: never PCL's component libraries.
 find_path(XGBOOST_INCLUDE_DIR xgboost/c_api.h)

@@ -2,13 +2,16 @@
 """Two place methods paired on the rooms of several place_classify runs, pooled.
 
     pool_place_runs.py METHOD REFERENCE RUN_DIR [RUN_DIR ...] [--suffix _removed]
-                       [--bootstrap 20000] [--seed 1]
+                       [--reference-runs RUN_DIR ...] [--bootstrap 20000] [--seed 1]
 
 place.compare pairs methods within one run; fresh test sets come from separate runs
 (--set synth_test.first=...), so a pooled test needs their rooms together. Each run
 folder holds <method><suffix>_places.csv (scene, true_place, predicted_place, ...);
 --suffix _removed takes the cut rooms (learned_removed_places.csv). A room (scene id) may
 appear in one run only: the same room twice would count its evidence twice.
+--reference-runs reads REFERENCE from other runs, one per RUN_DIR in the same order, on
+the same rooms: two variants of the graph (say training_set=mine against the default),
+the same method or another, paired room by room.
 
 Prints the rooms, both accuracies, the difference METHOD - REFERENCE with a percentile
 95% interval from a paired bootstrap over rooms (the same resample for both), b (rooms
@@ -57,17 +60,25 @@ def main():
     ap.add_argument("reference")
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--suffix", default="", help="'_removed' for the cut rooms")
+    ap.add_argument("--reference-runs", nargs="+", default=None,
+                    help="read REFERENCE from these runs (one per run, same order, same rooms)")
     ap.add_argument("--bootstrap", type=int, default=20000)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     if a.bootstrap < 100:
         fail("--bootstrap must be at least 100")
+    if a.reference_runs is not None and len(a.reference_runs) != len(a.runs):
+        fail(f"--reference-runs names {len(a.reference_runs)} runs for {len(a.runs)}: give one per run, in the same order")
+    if a.reference_runs is None and a.method == a.reference:
+        fail(f"{a.method} against itself in the same runs: give --reference-runs for another variant")
+    refs = a.reference_runs or a.runs
     A, B, origin = {}, {}, {}
-    for run in a.runs:
+    for run, ref in zip(a.runs, refs):
         ra = right_per_room(run, a.method + a.suffix)
-        rb = right_per_room(run, a.reference + a.suffix)
+        rb = right_per_room(ref, a.reference + a.suffix)
         if set(ra) != set(rb):
-            fail(f"{run}: {a.method} and {a.reference} scored different rooms")
+            where = run if ref == run else f"{run} and {ref}"
+            fail(f"{where}: {a.method} and {a.reference} scored different rooms")
         for s in ra:
             if s in origin:
                 fail(f"room '{s}' is in both {origin[s]} and {run}: pool disjoint test sets only")

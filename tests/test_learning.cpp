@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <set>
 
 #include <catch2/catch.hpp>
 #include <libsvm/svm.h>
@@ -338,4 +339,77 @@ TEST_CASE("prior=corrected moves Platt's probabilities to the scans' prior recor
     CHECK_FALSE(bad.res.ok);
     CHECK(bad.res.error.find("prior=corrected needs the class priors") != std::string::npos);
   }
+}
+
+TEST_CASE("samples.hard_negatives adds the negatives the first model scores highest, none twice, capped per scene", "[learning][fast]") {
+  // 600 samples -> balance (k = 1) -> svm.train -> mine k = 1 per positive -> svm.train again.
+  auto graph = [](const std::string& mine_params) {
+    return R"(<graph seed="5">
+  <node id="data" stage="test.samples"><param name="n" value="600"/><param name="separation" value="0.6"/></node>
+  <node id="balance" stage="samples.balance"><param name="k" value="1"/><input port="samples" from="data.samples"/></node>
+  <node id="first" stage="svm.train"><param name="gamma" value="0.2"/><input port="samples" from="balance.samples"/></node>
+  <node id="mine" stage="samples.hard_negatives">)" + mine_params + R"(<input port="model" from="first.model"/>
+    <input port="samples" from="data.samples"/><input port="training_set" from="balance.samples"/></node>
+  <node id="second" stage="svm.train"><param name="gamma" value="0.2"/><input port="samples" from="mine.samples"/></node>
+</graph>)";
+  };
+  TempDir t;
+  auto r = run_graph_with(full_registry(), t, graph("<param name=\"max_scene_share\" value=\"0\"/>"), "mine.xml");
+  INFO(r.res.error << r.log);
+  REQUIRE(r.res.ok);
+  auto data = r.get<Samples>("data", "samples");
+  auto bal = r.get<Samples>("balance", "samples");
+  auto mined = r.get<Samples>("mine", "samples");
+  auto m = svm::ModelData::deserialize(r.get<Model>("first", "model")->payload);
+  std::size_t positives = 0;
+  for (auto y : bal->y) positives += y > 0;
+  REQUIRE(mined->rows() == bal->rows() + positives);
+  // The set comes first, unchanged.
+  for (std::size_t i = 0; i < bal->rows() * bal->dim; ++i) REQUIRE(mined->x[i] == bal->x[i]);
+  // The first model's score of every negative of the data (exact decision values).
+  std::vector<double> X(data->rows() * data->dim), dec(data->rows());
+  for (std::size_t r2 = 0; r2 < data->rows(); ++r2) m.scaling.apply(data->row(r2), X.data() + r2 * data->dim, data->dim);
+  svm::decision_values(m, X.data(), data->rows(), dec.data());
+  const double sign = m.label0 == 1 ? 1 : -1;
+  std::set<uint32_t> in_set(bal->qpoint.begin(), bal->qpoint.end()), added;
+  double lowest_added = HUGE_VAL;
+  for (std::size_t r2 = bal->rows(); r2 < mined->rows(); ++r2) {
+    const uint32_t q = mined->qpoint[r2];
+    CHECK(mined->y[r2] < 0);
+    CHECK(in_set.count(q) == 0);
+    CHECK(added.insert(q).second);
+    for (uint32_t k = 0; k < data->dim; ++k) REQUIRE(mined->row(r2)[k] == data->row(q)[k]);
+    lowest_added = std::min(lowest_added, sign * dec[q]);
+  }
+  // Every negative left out scores no higher than the lowest one taken (float predictor: 1e-4).
+  double highest_left = -HUGE_VAL, random_mean = 0, added_mean = 0;
+  std::size_t random_n = 0;
+  for (std::size_t q = 0; q < data->rows(); ++q) {
+    if (data->y[q] > 0) continue;
+    if (in_set.count(static_cast<uint32_t>(q))) random_mean += sign * dec[q], ++random_n;
+    else if (added.count(static_cast<uint32_t>(q))) added_mean += sign * dec[q];
+    else highest_left = std::max(highest_left, sign * dec[q]);
+  }
+  CHECK(highest_left <= lowest_added + 1e-4);
+  CHECK(added_mean / static_cast<double>(added.size()) > random_mean / static_cast<double>(random_n));
+  CHECK(std::stod(mined->provenance.at("prior.training_set")) == Approx(static_cast<double>(positives) / static_cast<double>(mined->rows())));
+  CHECK(mined->provenance.at("training_set.hard_negatives") == std::to_string(positives));
+  CHECK(r.get<Model>("second", "model") != nullptr);
+
+  // One scene may give at most a quarter of the mined negatives (the default): with one
+  // scene, a quarter is all there is, and the log says so.
+  auto capped = run_graph_with(full_registry(), t, graph(""), "mine_capped.xml");
+  INFO(capped.res.error << capped.log);
+  REQUIRE(capped.res.ok);
+  CHECK(capped.get<Samples>("mine", "samples")->rows() ==
+        bal->rows() + static_cast<std::size_t>(std::ceil(0.25 * static_cast<double>(positives))));
+  CHECK(capped.log.find("could be mined for the") != std::string::npos);
+
+  // A model of another classifier is refused, naming what mining needs.
+  std::string g = graph("");
+  g.replace(g.find("stage=\"svm.train\"><param name=\"gamma\" value=\"0.2\"/><input port=\"samples\" from=\"balance.samples\"/>"),
+            std::string("stage=\"svm.train\"><param name=\"gamma\" value=\"0.2\"/>").size(), "stage=\"gbt.train\">");
+  auto bad = run_graph_with(full_registry(), t, g, "mine_gbt.xml");
+  CHECK_FALSE(bad.res.ok);
+  CHECK(bad.res.error.find("mining needs an svm.train model") != std::string::npos);
 }

@@ -71,6 +71,24 @@ class Pool(unittest.TestCase):
         self.assertEqual(rc, 2)
         self.assertIn("scored different rooms", out)
 
+    def test_reference_from_other_runs_pairs_two_variants_room_by_room(self):
+        # A variant of run a: learned wrong on r0 only. Against a's learned: b = 0, c = 1.
+        v = os.path.join(self.tmp.name, "variant")
+        write_places(v, "learned", [("r0", "office", "kitchen")] + [(f"r{i}", "office", "office") for i in (1, 2, 3)])
+        rc, out = run("learned", "learned", v, "--reference-runs", self.a, "--bootstrap", "2000")
+        self.assertEqual(rc, 0, out)
+        self.assertIn("learned 0.750  learned 1.000", out)
+        self.assertIn("b 0 (only learned right), c 1", out)
+        rc, out = run("learned", "learned", v)
+        self.assertEqual(rc, 2)
+        self.assertIn("--reference-runs", out)
+        rc, out = run("learned", "learned", v, self.b, "--reference-runs", self.a)
+        self.assertEqual(rc, 2)
+        self.assertIn("one per run", out)
+        rc, out = run("learned", "learned", v, "--reference-runs", self.b)
+        self.assertEqual(rc, 2)
+        self.assertIn("scored different rooms", out)
+
 
 if __name__ == "__main__":
     unittest.main()

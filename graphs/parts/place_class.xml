@@ -13,6 +13,8 @@
   <var name="max_train_samples" value="3000"/>
   <var name="gamma" value="0.01"/>
   <var name="train_negative_share" value="0.25"/>
+  <var name="training_set" value="balance" doc="what the context model trains on: balance, every positive and twice as many random negatives (the thesis); mine, that set plus the negatives a first model on it scores highest (samples.hard_negatives, hard_k per positive)"/>
+  <var name="hard_k" value="1" doc="training_set=mine: hard negatives added per positive"/>
   <input name="remove_source" type="scene" optional="true" doc="scenes to take this class's objects out of (the previous class's remove.scene)"/>
   <input name="train_scene" type="scene" doc="the training rooms in the world frame"/>
   <input name="train_normals" type="normals"/>
@@ -32,7 +34,10 @@
     <input port="candidates" from="cand.candidates"/><input port="keypoints" from="${train_keypoints}"/>
   </node>
   <node id="balance" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features.samples"/></node>
-  <node id="train" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="balance.samples"/></node>
+  <node id="first" stage="svm.train" run="if-used"><param name="gamma" value="${gamma}"/><input port="samples" from="balance.samples"/></node>
+  <node id="mine" stage="samples.hard_negatives" run="if-used"><param name="k" value="${hard_k}"/>
+    <input port="model" from="first.model"/><input port="samples" from="features.samples"/><input port="training_set" from="balance.samples"/></node>
+  <node id="train" stage="svm.train"><param name="gamma" value="${gamma}"/><input port="samples" from="${training_set}.samples"/></node>
   <node id="predict_val" stage="svm.predict" run="if-used"><param name="object_class" value="${cls}"/>
     <input port="model" from="train.model"/><input port="samples" from="${val_samples}"/>
     <input port="candidates" from="${val_candidates}"/></node>
