@@ -366,6 +366,11 @@ TEST_CASE("samples.hard_negatives adds the negatives the first model scores high
   REQUIRE(mined->rows() == bal->rows() + positives);
   // The set comes first, unchanged.
   for (std::size_t i = 0; i < bal->rows() * bal->dim; ++i) REQUIRE(mined->x[i] == bal->x[i]);
+  for (std::size_t i = 0; i < bal->rows(); ++i) {
+    REQUIRE(mined->y[i] == bal->y[i]);
+    REQUIRE(mined->qpoint[i] == bal->qpoint[i]);
+    REQUIRE(mined->scene_ids.at(mined->scene[i]) == bal->scene_ids.at(bal->scene[i]));
+  }
   // The first model's score of every negative of the data (exact decision values).
   std::vector<double> X(data->rows() * data->dim), dec(data->rows());
   for (std::size_t r2 = 0; r2 < data->rows(); ++r2) m.scaling.apply(data->row(r2), X.data() + r2 * data->dim, data->dim);
@@ -392,8 +397,32 @@ TEST_CASE("samples.hard_negatives adds the negatives the first model scores high
   }
   CHECK(highest_left <= lowest_added + 1e-4);
   CHECK(added_mean / static_cast<double>(added.size()) > random_mean / static_cast<double>(random_n));
+  // The direction against LIBSVM's own predictor (so a sign error shared with the decision
+  // values above cannot pass): the mined negatives are the likelier positives.
+  {
+    svm_model* lib = svm::load_libsvm(m);
+    int labels[2];
+    svm_get_labels(lib, labels);
+    auto p_lib = [&](std::size_t q) {
+      std::vector<double> xs(data->dim);
+      m.scaling.apply(data->row(q), xs.data(), data->dim);
+      std::vector<svm_node> nodes;
+      for (uint32_t k = 0; k < data->dim; ++k)
+        if (xs[k] != 0) nodes.push_back({static_cast<int>(k + 1), xs[k]});
+      nodes.push_back({-1, 0});
+      double est[2];
+      svm_predict_probability(lib, nodes.data(), est);
+      return labels[0] == 1 ? est[0] : est[1];
+    };
+    double p_added = 0, p_random = 0;
+    for (auto q : added) p_added += p_lib(q);
+    for (std::size_t q = 0; q < data->rows(); ++q)
+      if (data->y[q] < 0 && in_set.count(static_cast<uint32_t>(q))) p_random += p_lib(q);
+    svm_free_and_destroy_model(&lib);
+    CHECK(p_added / static_cast<double>(added.size()) > p_random / static_cast<double>(random_n));
+  }
   CHECK(std::stod(mined->provenance.at("prior.training_set")) == Approx(static_cast<double>(positives) / static_cast<double>(mined->rows())));
-  CHECK(mined->provenance.at("training_set.hard_negatives") == std::to_string(positives));
+  CHECK(mined->provenance.at("prior.hard_negatives") == std::to_string(positives));
   CHECK(r.get<Model>("second", "model") != nullptr);
 
   // One scene may give at most a quarter of the mined negatives (the default): with one
@@ -412,4 +441,13 @@ TEST_CASE("samples.hard_negatives adds the negatives the first model scores high
   auto bad = run_graph_with(full_registry(), t, g, "mine_gbt.xml");
   CHECK_FALSE(bad.res.ok);
   CHECK(bad.res.error.find("mining needs an svm.train model") != std::string::npos);
+  // A training set drawn from other samples is refused: its rows would be mined again.
+  std::string g2 = graph("");
+  g2.replace(g2.find("<node id=\"balance\""), 0,
+             "<node id=\"other\" stage=\"test.samples\"><param name=\"n\" value=\"700\"/></node>\n  ");
+  g2.replace(g2.find("<input port=\"samples\" from=\"data.samples\"/></node>\n  <node id=\"first\""),
+             std::string("<input port=\"samples\" from=\"data.samples\"/>").size(), "<input port=\"samples\" from=\"other.samples\"/>");
+  auto other = run_graph_with(full_registry(), t, g2, "mine_other.xml");
+  CHECK_FALSE(other.res.ok);
+  CHECK(other.res.error.find("draw training_set from input 'samples'") != std::string::npos);
 }

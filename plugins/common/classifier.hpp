@@ -122,6 +122,12 @@ inline void correct_prior(Context& ctx, const Model& model, std::vector<double>&
   if (!ok_a || !ok_b || !(pa > 0 && pa < 1) || !(pb > 0 && pb < 1))
     throw Error("the model's recorded priors are not probabilities: " + a->second + ", " + b->second);
   const double r = (pa / (1 - pa)) / (pb / (1 - pb));
+  // Mined negatives (samples.hard_negatives) are not a random draw: Platt's curve is already
+  // lowered where they lie, and the odds correction lowers it again.
+  auto h = model.meta.find("pre.prior.hard_negatives");
+  if (h != model.meta.end() && h->second != "0")
+    ctx.warn("prior=corrected on a model trained with " + h->second + " mined hard negatives: the correction assumes "
+             "random negatives, so its probabilities are too low where the mined ones lie (the ranking is unchanged)");
   for (double& v : p) v = r * v / (r * v + 1 - v);
   ctx.metric("prior_odds_ratio", r);
 }

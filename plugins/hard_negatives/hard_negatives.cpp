@@ -6,7 +6,7 @@
 // positives highest-scoring ones that are not in the set yet; svm.train on the result is
 // the second round. Mining changes the negatives' distribution, so a prior correction
 // (svm.predict prior=corrected) afterwards is only approximate: the stage records the new
-// positive share as prior.training_set and the number mined as training_set.hard_negatives.
+// positive share as prior.training_set and the number mined as prior.hard_negatives.
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -42,8 +42,8 @@ class HardNegatives : public Stage {
         .output(kOut, "training_set's rows, then the mined negatives in scene and row order")
         .param(Param::Float(kK, 1).range(0, 1000).describe("hard negatives added per positive of training_set"))
         .param(Param::Float(kPerScene, 0.25).range(0, 1)
-                   .describe("cap on the share of the mined negatives one scene may give (0: none), so one odd room "
-                             "does not make the whole second round"))
+                   .describe("cap on what one scene may give, as a share of the negatives asked for (0: none), so one "
+                             "odd room does not make the whole second round"))
         .gathered_one_by_one(kScenes)
         .with_version("1");
   }
@@ -72,7 +72,7 @@ class HardNegatives : public Stage {
     // the best of all. (score, scene item, row)
     std::vector<std::tuple<double, std::size_t, std::size_t>> pool;
     std::vector<std::string> keys;
-    std::size_t scored = 0, skipped_nonfinite = 0;
+    std::size_t scored = 0, skipped_nonfinite = 0, set_rows_found = 0;
     const std::size_t per_scene_cap =
         share > 0 ? std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(share * static_cast<double>(want)))) : want;
     ctx.each(kScenes, [&](const std::string& key, const Samples& s) {
@@ -81,8 +81,11 @@ class HardNegatives : public Stage {
       m.check_layout(s, "scene '" + key + "'");
       const std::string sid = s.scene_ids.empty() ? key : s.scene_ids[0];
       std::vector<std::size_t> rows;
-      for (std::size_t r = 0; r < s.rows(); ++r)
-        if (s.y[r] < 0 && !in_set.count(Key{sid, s.qpoint[r], s.candidate[r]})) rows.push_back(r);
+      for (std::size_t r = 0; r < s.rows(); ++r) {
+        const bool in = in_set.count(Key{sid, s.qpoint[r], s.candidate[r]}) > 0;
+        set_rows_found += in;
+        if (s.y[r] < 0 && !in) rows.push_back(r);
+      }
       std::vector<double> score(rows.size(), -HUGE_VAL);
       std::vector<uint8_t> finite(rows.size(), 1);
       constexpr std::size_t kBlock = 1024;
@@ -113,6 +116,11 @@ class HardNegatives : public Stage {
       for (std::size_t i = 0; i < keep; ++i) pool.emplace_back(score[order[i]], item, rows[order[i]]);
     });
     if (keys.empty()) throw Error("no samples are connected to input 'samples'");
+    // Otherwise the set's own rows would be mined again as new ones.
+    if (set_rows_found < set->rows())
+      throw Error("only " + std::to_string(set_rows_found) + " of training_set's " + std::to_string(set->rows()) +
+                  " rows are among the scenes' samples (by scene id, query point, candidate): draw training_set from "
+                  "input 'samples'");
     if (skipped_nonfinite)
       ctx.warn(std::to_string(skipped_nonfinite) + " negatives have NaN or infinite features and were not mined");
     std::sort(pool.begin(), pool.end(), [](const auto& a, const auto& b) { return std::get<0>(a) > std::get<0>(b); });
@@ -148,10 +156,10 @@ class HardNegatives : public Stage {
       }
       ++item;
     });
-    if (k != pool.size()) throw Error("the scenes came as " + std::to_string(item) + ", not " + std::to_string(keys.size()) + ", the second time");
+    if (k != pool.size() || item != keys.size()) throw Error("the scenes came as " + std::to_string(item) + ", not " + std::to_string(keys.size()) + ", the second time");
     const double n = static_cast<double>(out->rows());
     out->provenance["prior.training_set"] = provenance::num(static_cast<double>(positives) / n);
-    out->provenance["training_set.hard_negatives"] = std::to_string(pool.size());
+    out->provenance["prior.hard_negatives"] = std::to_string(pool.size());
     ctx.metric("negatives_scored", static_cast<double>(scored));
     ctx.metric("mined", static_cast<double>(pool.size()));
     ctx.metric("mined_mean_p", pool.empty() ? 0.0 : mined_p / static_cast<double>(pool.size()));
