@@ -95,11 +95,12 @@ def main():
     lo, hi = means[int(0.025 * a.bootstrap)], means[int(0.975 * a.bootstrap)]
     acc_a = sum(A.values()) / n
     acc_b = sum(B.values()) / n
+    ref = a.reference + a.suffix + (" (reference runs)" if a.reference_runs else "")
     print(f"rooms {n} from {len(a.runs)} runs")
-    print(f"{a.method}{a.suffix} {acc_a:.3f}  {a.reference}{a.suffix} {acc_b:.3f}")
+    print(f"{a.method}{a.suffix} {acc_a:.3f}  {ref} {acc_b:.3f}")
     print(f"difference {acc_a - acc_b:+.3f} [{lo:+.3f}, {hi:+.3f}] (paired percentile bootstrap, "
           f"{a.bootstrap} resamples, seed {a.seed})")
-    print(f"b {b} (only {a.method} right), c {c} (only {a.reference} right), exact McNemar p {mcnemar_exact(b, c):.3g}")
+    print(f"b {b} (only {a.method} right), c {c} (only {ref} right), exact McNemar p {mcnemar_exact(b, c):.3g}")
 
 
 if __name__ == "__main__":
