@@ -100,7 +100,7 @@ def main():
     print(f"{a.method}{a.suffix} {acc_a:.3f}  {ref} {acc_b:.3f}")
     print(f"difference {acc_a - acc_b:+.3f} [{lo:+.3f}, {hi:+.3f}] (paired percentile bootstrap, "
           f"{a.bootstrap} resamples, seed {a.seed})")
-    print(f"b {b} (only {a.method} right), c {c} (only {ref} right), exact McNemar p {mcnemar_exact(b, c):.3g}")
+    print(f"b {b} (only {a.method}{a.suffix} right), c {c} (only {ref} right), exact McNemar p {mcnemar_exact(b, c):.3g}")
 
 
 if __name__ == "__main__":
