@@ -189,5 +189,7 @@ add_test(NAME "results: identical tables compare equal"
     ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json ${CMAKE_CURRENT_SOURCE_DIR}/results/recorded.json)
 add_test(NAME "results: compare_results.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_compare_results.py)
 add_test(NAME "results: pool_place_runs.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_pool_place_runs.py)
+add_test(NAME "results: presence_auc.py" COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_presence_auc.py)
 set_tests_properties("results: identical tables compare equal" "results: compare_results.py" "results: pool_place_runs.py"
+  "results: presence_auc.py"
   PROPERTIES LABELS "fast;scripts")
