@@ -69,6 +69,12 @@ add_test(NAME "cli: validate a stacked feature set" COMMAND ${CLI} validate ${CM
   --set feature_set=context_geometry_bins)
 set_tests_properties("cli: validate a stacked feature set" PROPERTIES PASS_REGULAR_EXPRESSION
   "bins_fit : geometry.fit_bins.*geometry <- train_geometry.geometry.*removed_test_features : features.join_geometry.*bins <- bins_fit.model.*train_features : features.join_geometry.*bins <- bins_fit.model")
+# Hard negative mining: the context model trains on the mined set, mined with a first model
+# on the balanced one (parts/place_class.xml training_set=mine).
+add_test(NAME "cli: validate hard negative mining in the place graph" COMMAND ${CLI} validate ${CMAKE_SOURCE_DIR}/graphs/place_classify.xml
+  --print --set training_set=mine)
+set_tests_properties("cli: validate hard negative mining in the place graph" PROPERTIES PASS_REGULAR_EXPRESSION
+  "c1_mine : samples.hard_negatives.*model <- c1_first.model.*samples <- c1_features.samples.*training_set <- c1_balance.samples.*c1_train : svm.train.*samples <- c1_mine.samples")
 add_test(NAME "cli: inspect a missing graph part" COMMAND ${EXPECT_EXIT} 1 "cannot read graph file '.*no_such_part.xml'"
   ${CLI} inspect ${CMAKE_SOURCE_DIR}/graphs/parts/no_such_part.xml)
 # find_package(ctx3d) from an installed prefix, a plugin built out of tree, run by the
