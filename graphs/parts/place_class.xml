@@ -33,7 +33,8 @@
     <input port="scene" from="${train_scene}"/><input port="normals" from="${train_normals}"/>
     <input port="candidates" from="cand.candidates"/><input port="keypoints" from="${train_keypoints}"/>
   </node>
-  <node id="balance" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/><input port="samples" from="features.samples"/></node>
+  <node id="balance" stage="samples.balance"><param name="max_samples" value="${max_train_samples}"/>
+    <param name="extraction_negative_share" value="${train_negative_share}"/><input port="samples" from="features.samples"/></node>
   <node id="first" stage="svm.train" run="if-used"><param name="gamma" value="${gamma}"/><input port="samples" from="balance.samples"/></node>
   <node id="mine" stage="samples.hard_negatives" run="if-used"><param name="k" value="${hard_k}"/>
     <input port="model" from="first.model"/><input port="samples" from="features.samples"/><input port="training_set" from="balance.samples"/></node>
